@@ -1,0 +1,40 @@
+"""fta: fault-tolerance analysis of robot arms (Bergerman & Xu, "Dexterity of underactuated
+manipulators"), on Pinocchio."""
+
+from fta.errors import FtaError, LockError, OptionError, PointsError, RobotError
+from fta.locking import LockedArm, lock, parse_lock
+from fta.measures.base import Estimate, LossResult
+from fta.measures.manipulability import (
+    INDICES,
+    ManipulabilityStudy,
+    manipulability_loss,
+)
+from fta.optimize import BestLock, Optimum, best_lock
+from fta.robot import TASKS, Arm, Joint, builtin_robots, load
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "INDICES",
+    "TASKS",
+    "Arm",
+    "BestLock",
+    "Estimate",
+    "FtaError",
+    "Joint",
+    "LockError",
+    "LockedArm",
+    "LossResult",
+    "ManipulabilityStudy",
+    "Optimum",
+    "OptionError",
+    "PointsError",
+    "RobotError",
+    "__version__",
+    "best_lock",
+    "builtin_robots",
+    "load",
+    "lock",
+    "manipulability_loss",
+    "parse_lock",
+]

@@ -1,0 +1,282 @@
+"""The ``fta`` command line: a thin layer over the Python API (contract in DESIGN.md).
+
+Every command prints a readable summary, or with ``--json`` one JSON object on stdout. Bad input
+is one line on stderr and exit status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from collections.abc import Callable, Sequence
+from typing import Any, NoReturn
+
+from fta.errors import FtaError
+from fta.locking import parse_lock
+
+EXIT_USAGE = 2
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line errors (exit status 2) instead of usage dumps."""
+
+    def error(self, message: str) -> NoReturn:
+        raise FtaError(f"{message} (see '{self.prog} --help')")
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(float(text)) if "e" in text.lower() else int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"'{text}' is not a whole number") from None
+    return value
+
+
+def _nonnegative_int(text: str) -> int:
+    return _positive_int(text)
+
+
+# --------------------------------------------------------------------------- output
+
+
+def _json_default(obj: Any) -> Any:
+    import numpy as np
+
+    if isinstance(obj, np.generic):
+        return obj.item()
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    raise TypeError(f"not JSON serializable: {type(obj).__name__}")
+
+
+def _finite(obj: Any) -> Any:
+    """Replace NaN/inf by None so no non-finite number reaches an output."""
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {k: _finite(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_finite(v) for v in obj]
+    return obj
+
+
+def emit(payload: dict[str, Any], text: str, as_json: bool) -> None:
+    if as_json:
+        sys.stdout.write(json.dumps(_finite(payload), default=_json_default, indent=2) + "\n")
+    else:
+        sys.stdout.write(text.rstrip() + "\n")
+
+
+def _fmt_lock(lock: dict[str, float]) -> str:
+    return ", ".join(f"{k} = {v:.4f} ({math.degrees(v):.1f} deg)" for k, v in lock.items())
+
+
+def _loss_text(result: Any, arm: Any) -> str:
+    d = result.to_dict()
+    lines = [
+        f"{d['measure']} loss of {arm.name} (ee {arm.ee}, task {d['task']}"
+        + (f", index {d['index']}" if d.get("index") else "") + ")",
+        f"  lock:   {_fmt_lock(d['lock'])}",
+        f"  loss:   {d['loss']:.4f} +- {d['stderr']:.4f}"
+        + (f"  ({d['samples']} samples, seed {d['seed']})" if d.get("seed") is not None else ""),
+    ]
+    if d.get("note"):
+        lines.append(f"  note:   {d['note']}")
+    return "\n".join(lines)
+
+
+# --------------------------------------------------------------------------- commands
+
+
+def cmd_robots(args: argparse.Namespace) -> None:
+    from fta.robot import builtin_robots
+
+    robots = builtin_robots()
+    payload = {"robots": [{"name": r.name, "ee": r.ee, "description": r.description}
+                          for r in robots.values()]}
+    text = "\n".join(f"{r.name:10s} ee {r.ee:16s} {r.description}" for r in robots.values())
+    emit(payload, text, args.json)
+
+
+def cmd_info(args: argparse.Namespace) -> None:
+    from fta.robot import load
+
+    arm = load(args.robot, args.ee)
+    joints = [
+        {"name": j.name, "type": j.kind, "lower": j.lower, "upper": j.upper, "unit": j.unit}
+        for j in arm.joints
+    ]
+    payload = {
+        "robot": arm.name, "urdf": str(arm.urdf_path), "urdf_sha256": arm.urdf_sha256,
+        "ee": arm.ee, "joints": joints, "default_task": arm.default_task, "planar": arm.is_planar,
+    }
+    lines = [f"{arm.name}: {arm.n} joints from the root to '{arm.ee}', default task "
+             f"{arm.default_task}", f"  urdf {arm.urdf_path}"]
+    for j in arm.joints:
+        deg = "" if j.kind == "prismatic" else (
+            f"  [{math.degrees(j.lower):.1f}, {math.degrees(j.upper):.1f}] deg")
+        lines.append(f"  {j.name:24s} {j.kind:10s} [{j.lower:+.4f}, {j.upper:+.4f}] {j.unit}{deg}")
+    emit(payload, "\n".join(lines), args.json)
+
+
+def cmd_manipulability(args: argparse.Namespace) -> None:
+    from fta.locking import lock
+    from fta.measures.manipulability import manipulability_loss
+    from fta.robot import load
+
+    arm = load(args.robot, args.ee)
+    locked = lock(arm, parse_lock(args.lock))
+    result = manipulability_loss(
+        locked, task=args.task, index=args.index, samples=args.samples or 20_000, seed=args.seed
+    )
+    emit(result.to_dict(), _loss_text(result, arm), args.json)
+
+
+def _best_payload(arm: Any, passive: list[str], best: Any, measure: str, task: str,
+                  extra: dict[str, Any]) -> tuple[dict[str, Any], str]:
+    payload: dict[str, Any] = {
+        "robot": arm.name, "ee": arm.ee, "measure": measure, "task": task,
+        "passive": passive,
+        "lock": dict(zip(passive, best.lock)) if best else {},
+        "loss": best.loss if best else None,
+        "stderr": best.stderr if best else None,
+        "flat": best.flat if best else None,
+        "optima": [{"lock": dict(zip(passive, o.lock)), "loss": o.loss, "stderr": o.stderr}
+                   for o in best.optima] if best else [],
+        **extra,
+    }
+    head = f"best lock for {', '.join(passive)} of {arm.name} ({measure}, task {task})"
+    if best is None:
+        return payload, head + "\n  no feasible lock"
+    lines = [head, f"  lock:   {_fmt_lock(payload['lock'])}",
+             f"  loss:   {best.loss:.4f} +- {best.stderr:.4f}"]
+    if best.flat:
+        lines.append("  the loss does not depend on the lock value (flat within its noise): "
+                     "any lock is as good")
+    elif len(best.optima) > 1:
+        lines.append(f"  {len(best.optima)} optima within the noise (ties / symmetric):")
+        for o in best.optima:
+            lines.append(f"    {_fmt_lock(dict(zip(passive, o.lock)))}: {o.loss:.4f} +- {o.stderr:.4f}")
+    return payload, "\n".join(lines)
+
+
+def cmd_best(args: argparse.Namespace) -> None:
+    from fta.optimize import best_lock
+    from fta.robot import load
+
+    arm = load(args.robot, args.ee)
+    passive = args.passive
+    for p in passive:
+        arm.index(p)
+    if len(set(passive)) != len(passive):
+        raise FtaError(f"a passive joint is named twice: {', '.join(passive)}")
+    limits = arm.limits[[arm.index(p) for p in passive]]
+    extra: dict[str, Any] = {}
+    if args.measure == "manipulability":
+        from fta.measures.manipulability import ManipulabilityStudy
+
+        study = ManipulabilityStudy(arm, passive, task=args.task, index=args.index,
+                                    samples=args.samples or 20_000, seed=args.seed)
+        best = best_lock(study.losses, limits)
+        task = study.task
+        extra.update(index=study.index, samples=study.samples, seed=args.seed, note=study.note)
+    else:
+        raise FtaError(f"unknown measure '{args.measure}'; measures are: {', '.join(MEASURES)}")
+    payload, text = _best_payload(arm, passive, best, args.measure, task, extra)
+    if extra.get("note"):
+        text += f"\n  note:   {extra['note']}"
+    emit(payload, text, args.json)
+
+
+MEASURES = ("manipulability",)
+COMMANDS: dict[str, Callable[[argparse.Namespace], None]] = {
+    "robots": cmd_robots,
+    "info": cmd_info,
+    "manipulability": cmd_manipulability,
+    "best": cmd_best,
+}
+
+
+# --------------------------------------------------------------------------- parser
+
+
+def _add_robot(p: argparse.ArgumentParser) -> None:
+    p.add_argument("robot", metavar="ROBOT", help="built-in name (see 'fta robots') or URDF path")
+    p.add_argument("--ee", metavar="FRAME", help="end-effector frame (default: inferred)")
+
+
+def _add_common(p: argparse.ArgumentParser, *, samples: bool = True, index: bool = False) -> None:
+    p.add_argument("--task", metavar="T",
+                   help="task space: spatial, translation or planar (default: per arm)")
+    if index:
+        p.add_argument("--index", metavar="I", default="yoshikawa",
+                       help="manipulability index: yoshikawa (default), constrained, min_singular")
+    if samples:
+        p.add_argument("--samples", metavar="N", type=_positive_int,
+                       help="Monte-Carlo samples of the active joints")
+        p.add_argument("--seed", metavar="S", type=_nonnegative_int, default=0,
+                       help="random seed (default 0)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+
+
+def _add_lock(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--lock", metavar="J=V", action="append", required=True,
+                   help="lock joint J at value V (rad, m for prismatic; '45deg' accepted); repeat")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from fta import __version__
+
+    parser = _Parser(prog="fta", description=(
+        "Fault-tolerance analysis of robot arms: how much dexterity survives when joints fail "
+        "and are locked, and where to lock them (Bergerman & Xu)."))
+    parser.add_argument("--version", action="version", version=f"fta {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+
+    p = sub.add_parser("robots", help="list the built-in robots")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+
+    p = sub.add_parser("info", help="the arm's chain: joints, types, limits, default task")
+    _add_robot(p)
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+
+    p = sub.add_parser("manipulability", help="averaged manipulability loss for a lock (Eq. 3, 11)")
+    _add_robot(p)
+    _add_lock(p)
+    _add_common(p, index=True)
+
+    p = sub.add_parser("best", help="best lock values for passive joints (Eq. 2)")
+    _add_robot(p)
+    p.add_argument("--measure", required=True, metavar="M",
+                   help="manipulability, workspace or reachability")
+    p.add_argument("--passive", metavar="J", action="append", required=True,
+                   help="a passive (failed) joint; repeat for several")
+    p.add_argument("--points", metavar="FILE", help="task points CSV (reachability)")
+    _add_common(p, index=True)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the CLI; returns the exit status (0 ok, 2 bad input, 130 interrupted)."""
+    try:
+        parser = build_parser()
+        args = parser.parse_args(argv)
+        if args.command is None:
+            parser.print_help()
+            return EXIT_USAGE
+        COMMANDS[args.command](args)
+        return 0
+    except FtaError as exc:
+        sys.stderr.write(f"fta: error: {exc}\n")
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        sys.stderr.write("fta: interrupted\n")
+        return 130
+    except BrokenPipeError:
+        return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

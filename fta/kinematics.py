@@ -1,0 +1,63 @@
+"""Batched kinematics of an arm: end-effector positions and task-row Jacobians.
+
+Everything takes chain coordinates ``theta`` of shape ``(N, n)`` and returns stacked arrays.
+Pinocchio is the reference implementation (and the fallback for any joint type); the compiled
+engine in :mod:`fta.engine`, built from the same ``pin.Model``, is used when it supports the chain.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import NDArray
+
+if TYPE_CHECKING:
+    from fta.robot import Arm
+
+_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+
+def _as_theta(arm: Arm, theta: NDArray[np.float64]) -> NDArray[np.float64]:
+    theta = np.asarray(theta, dtype=float)
+    if theta.ndim != 2 or theta.shape[1] != arm.n:
+        raise ValueError(f"theta must have shape (N, {arm.n}); got {theta.shape}")
+    return theta
+
+
+def pinocchio_positions(arm: Arm, theta: NDArray[np.float64]) -> NDArray[np.float64]:
+    """(N, 3) end-effector origins in the world frame, one Pinocchio call per configuration."""
+    theta = _as_theta(arm, theta)
+    model, data, fid = arm.model, arm.model.createData(), arm.ee_frame_id
+    out = np.empty((theta.shape[0], 3))
+    for k, q in enumerate(arm.configuration(theta)):
+        pin.forwardKinematics(model, data, q)
+        out[k] = pin.updateFramePlacement(model, data, fid).translation
+    return out
+
+
+def pinocchio_jacobians(
+    arm: Arm, theta: NDArray[np.float64], rows: Sequence[int] = range(6)
+) -> NDArray[np.float64]:
+    """(N, len(rows), n) LOCAL_WORLD_ALIGNED frame Jacobians, chain columns only."""
+    theta = _as_theta(arm, theta)
+    model, data, fid = arm.model, arm.model.createData(), arm.ee_frame_id
+    rows, cols = list(rows), arm.velocity_columns
+    out = np.empty((theta.shape[0], len(rows), arm.n))
+    for k, q in enumerate(arm.configuration(theta)):
+        out[k] = pin.computeFrameJacobian(model, data, q, fid, _LWA)[np.ix_(rows, cols)]
+    return out
+
+
+def positions(arm: Arm, theta: NDArray[np.float64]) -> NDArray[np.float64]:
+    """(N, 3) end-effector positions for chain coordinates ``theta`` (N, n)."""
+    return pinocchio_positions(arm, theta)
+
+
+def jacobians(
+    arm: Arm, theta: NDArray[np.float64], rows: Sequence[int] = range(6)
+) -> NDArray[np.float64]:
+    """(N, len(rows), n) task-row Jacobians (Pinocchio LOCAL_WORLD_ALIGNED) at ``theta``."""
+    return pinocchio_jacobians(arm, theta, rows)

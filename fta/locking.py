@@ -1,0 +1,124 @@
+"""Passive joints: the failed joints ``I_p`` of an arm, locked at values ``q_p``.
+
+The locked arm moves only its active joints. Its Jacobian is the full arm's with the passive
+columns deleted (Eq. 9); its configuration is assembled from the active values and the lock.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from collections.abc import Mapping
+from dataclasses import dataclass
+from types import MappingProxyType
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import NDArray
+
+from fta.errors import LockError
+from fta.robot import Arm
+
+_DEG = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*deg\s*$")
+
+
+def parse_value(text: str, joint: str = "") -> float:
+    """A lock value from text: radians (metres for prismatic) or degrees with a ``deg`` suffix."""
+    what = f" for joint '{joint}'" if joint else ""
+    m = _DEG.match(text)
+    try:
+        value = math.radians(float(m.group(1))) if m else float(text)
+    except ValueError:
+        raise LockError(
+            f"lock value '{text}'{what} is not a number (radians, metres, or degrees like 45deg)",
+            joint=joint or None,
+        ) from None
+    if not math.isfinite(value):
+        raise LockError(f"lock value '{text}'{what} is not finite", joint=joint or None)
+    return value
+
+
+def parse_lock(items: list[str] | tuple[str, ...]) -> dict[str, float]:
+    """``["J=V", ...]`` -> ``{J: V}``; a missing ``=`` or a joint given twice is an error."""
+    lock: dict[str, float] = {}
+    for item in items:
+        name, sep, text = item.partition("=")
+        name = name.strip()
+        if not sep or not name or not text.strip():
+            raise LockError(f"lock '{item}' is not of the form JOINT=VALUE (e.g. elbow_joint=0.5)")
+        if name in lock:
+            raise LockError(f"joint '{name}' is locked twice", joint=name)
+        lock[name] = parse_value(text.strip(), name)
+    return lock
+
+
+@dataclass(frozen=True, eq=False)
+class LockedArm:
+    """An arm whose ``passive`` joints are held at ``values``; the rest stay active.
+
+    Attributes:
+        arm: the full arm.
+        passive: chain indices of the passive joints, ascending.
+        values: their lock values, in the same order.
+    """
+
+    arm: Arm
+    passive: tuple[int, ...]
+    values: tuple[float, ...]
+
+    @property
+    def active(self) -> tuple[int, ...]:
+        return tuple(i for i in range(self.arm.n) if i not in self.passive)
+
+    @property
+    def lock(self) -> Mapping[str, float]:
+        """Passive joint name -> lock value."""
+        names = self.arm.joint_names
+        return MappingProxyType({names[i]: v for i, v in zip(self.passive, self.values)})
+
+    @property
+    def active_limits(self) -> NDArray[np.float64]:
+        return self.arm.limits[list(self.active)]
+
+    def full_theta(self, theta_active: NDArray[np.float64]) -> NDArray[np.float64]:
+        """(N, n) chain coordinates from active coordinates (N, n_active) and the lock."""
+        theta_active = np.atleast_2d(np.asarray(theta_active, dtype=float))
+        theta = np.empty((theta_active.shape[0], self.arm.n))
+        theta[:, list(self.active)] = theta_active
+        theta[:, list(self.passive)] = self.values
+        return theta
+
+    def reduced_model(self) -> pin.Model:
+        """Pinocchio's own reduced model with the passive joints locked (for cross-checks)."""
+        q = self.arm.configuration(self.full_theta(np.zeros((1, len(self.active)))))[0]
+        ids = [self.arm.joints[i].id for i in self.passive]
+        return pin.buildReducedModel(self.arm.model, ids, q)
+
+
+def lock(arm: Arm, values: Mapping[str, float]) -> LockedArm:
+    """Lock joints of ``arm`` at the given values (radians, or metres for prismatic joints).
+
+    Raises:
+        RobotError: a joint is unknown or does not move the end effector.
+        LockError: a value is not finite or outside the joint's limits, or every joint is locked.
+    """
+    pairs = []
+    for name, value in values.items():
+        i = arm.index(name)
+        joint = arm.joints[i]
+        value = float(value)
+        if not math.isfinite(value):
+            raise LockError(f"lock value {value} for joint '{name}' is not finite", joint=name)
+        if not joint.contains(value):
+            raise LockError(
+                f"lock value {value:g} {joint.unit} for joint '{name}' is outside its limits "
+                f"[{joint.lower:g}, {joint.upper:g}]",
+                joint=name, value=value, limits=(joint.lower, joint.upper),
+            )
+        pairs.append((i, value))
+    if len(pairs) >= arm.n:
+        raise LockError(
+            f"all {arm.n} joints of '{arm.name}' are locked; at least one must stay active"
+        )
+    pairs.sort()
+    return LockedArm(arm, tuple(i for i, _ in pairs), tuple(v for _, v in pairs))

@@ -1,0 +1,247 @@
+"""Manipulability loss of a locked arm (Eq. 8-12), averaged over the active joints (Eq. 3).
+
+The core functions work on plain Jacobian stacks ``J`` of shape ``(N, m, n)`` (m task rows,
+n joints), so they are testable without any URDF.
+
+References:
+    Bergerman & Xu, "Dexterity of underactuated manipulators", Sec. 6.
+    Yoshikawa, "Manipulability of robotic mechanisms", IJRR 1985.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Literal, get_args
+
+import numpy as np
+from numpy.typing import NDArray
+
+from fta.errors import OptionError
+from fta.kinematics import jacobians
+from fta.locking import LockedArm
+from fta.measures.base import LossResult
+from fta.robot import TASK_ROWS, Arm, Task
+from fta.sampling import check_samples, uniform
+
+Index = Literal["yoshikawa", "constrained", "min_singular"]
+INDICES: tuple[Index, ...] = get_args(Index)
+
+#: Default sample count: the standard error stays <= 0.003 on the built-in arms.
+DEFAULT_SAMPLES = 20_000
+#: A configuration whose Jacobian has condition number above 1/SINGULAR_RTOL counts as singular.
+SINGULAR_RTOL = 1e-10
+
+
+def check_index(index: str) -> Index:
+    if index not in INDICES:
+        raise OptionError(f"unknown index '{index}'; indices are: {', '.join(INDICES)}")
+    return index  # type: ignore[return-value]
+
+
+def yoshikawa(J: NDArray[np.float64]) -> NDArray[np.float64]:
+    r"""Yoshikawa's manipulability of each Jacobian in a stack, Eq. (8).
+
+    .. math:: w = \sqrt{\det(J J^T)}
+
+    Args:
+        J: (N, m, n) Jacobians.
+
+    Returns:
+        (N,) manipulability (0 where n < m).
+    """
+    G = J @ np.swapaxes(J, -1, -2)
+    return np.sqrt(np.clip(np.linalg.det(G), 0.0, None))
+
+
+def generic_rank(J: NDArray[np.float64], rtol: float = 1e-9) -> int:
+    """The rank a stack of Jacobians has almost everywhere (max numerical rank over the stack)."""
+    s = np.linalg.svd(J, compute_uv=False)  # (N, min(m, n))
+    if s.shape[-1] == 0:
+        return 0
+    return int((s > rtol * s[:, :1]).sum(axis=1).max())
+
+
+def ratios(
+    J: NDArray[np.float64],
+    passive: Sequence[int],
+    index: Index = "yoshikawa",
+    rank: int | None = None,
+) -> NDArray[np.float64]:
+    r"""Locked-over-full dexterity ratio per configuration, ``1 - ratio`` being the loss (Eq. 11).
+
+    The locked Jacobian is ``J`` with the ``passive`` columns deleted (Eq. 9).
+
+    - ``yoshikawa``: :math:`w_p / w`, Eq. (10)/(8).
+    - ``constrained``: the product of the locked Jacobian's ``rank`` nonzero singular values over
+      the product of the full Jacobian's ``rank`` largest (each ratio of singular values is <= 1 by
+      interlacing, so the loss stays in [0, 1]).
+    - ``min_singular``: smallest task singular value, locked over full.
+
+    Args:
+        J: (N, m, n) full-arm Jacobians at the locked configurations.
+        passive: indices of the deleted columns.
+        index: the manipulability index.
+        rank: the locked Jacobian's generic rank (``constrained`` only; computed if omitted).
+
+    Returns:
+        (N,) ratios in [0, 1]; NaN where the full arm is singular (a set of measure zero).
+    """
+    N, m, n = J.shape
+    Jp = np.delete(J, list(passive), axis=2)
+    k = Jp.shape[2]
+    if index == "yoshikawa":
+        G = J @ np.swapaxes(J, -1, -2)
+        det = np.linalg.det(G)
+        # det(G) <= prod(diag G) (Hadamard): their ratio is a scale-free conditioning measure
+        singular = det <= SINGULAR_RTOL**2 * np.prod(np.diagonal(G, axis1=1, axis2=2), axis=1)
+        if k < m:
+            out = np.zeros(N)
+        else:
+            detp = np.linalg.det(Jp @ np.swapaxes(Jp, -1, -2))
+            with np.errstate(divide="ignore", invalid="ignore"):
+                out = np.sqrt(np.clip(detp / det, 0.0, 1.0))
+    else:
+        s = np.linalg.svd(J, compute_uv=False)  # (N, min(m, n)), descending
+        sp = np.linalg.svd(Jp, compute_uv=False) if k else np.zeros((N, 0))
+        if index == "constrained":
+            r = generic_rank(Jp) if rank is None else rank
+            singular = s[:, r - 1] <= SINGULAR_RTOL * s[:, 0]
+            with np.errstate(divide="ignore", invalid="ignore"):
+                out = np.prod(sp[:, :r] / s[:, :r], axis=1)
+        else:  # min_singular
+            singular = s[:, m - 1] <= SINGULAR_RTOL * s[:, 0]
+            with np.errstate(divide="ignore", invalid="ignore"):
+                out = sp[:, m - 1] / s[:, m - 1] if k >= m else np.zeros(N)
+        out = np.clip(out, 0.0, 1.0)
+    return np.where(singular, np.nan, out)
+
+
+def _mean_loss(ratio: NDArray[np.float64]) -> tuple[float, float, int]:
+    """Mean loss and its standard error over the non-singular configurations."""
+    valid = ratio[~np.isnan(ratio)]
+    if valid.size == 0:
+        return float("nan"), float("nan"), 0
+    loss = 1.0 - valid
+    stderr = float(loss.std(ddof=1) / np.sqrt(valid.size)) if valid.size > 1 else float("inf")
+    return float(loss.mean()), stderr, int(valid.size)
+
+
+class ManipulabilityStudy:
+    """Averaged manipulability loss of one passive-joint set over many lock values.
+
+    The same active-joint samples serve every lock (common random numbers), so a loss curve is
+    smooth and comparisons between locks are not noise.
+    """
+
+    def __init__(
+        self,
+        arm: Arm,
+        passive: Sequence[str],
+        *,
+        task: str | None = None,
+        index: str = "yoshikawa",
+        samples: int = DEFAULT_SAMPLES,
+        seed: int = 0,
+    ) -> None:
+        self.arm = arm
+        self.passive = tuple(sorted(arm.index(p) for p in passive))
+        if len(set(self.passive)) != len(self.passive):
+            raise OptionError("a passive joint is named twice")
+        if len(self.passive) >= arm.n:
+            raise OptionError(f"all {arm.n} joints of '{arm.name}' are passive; one must stay active")
+        self.task: Task = arm.check_task(task)
+        self.index: Index = check_index(index)
+        self.samples = check_samples(samples)
+        self.seed = seed
+        self.active = [i for i in range(arm.n) if i not in self.passive]
+        self.theta_active = uniform(arm.limits[self.active], self.samples, seed)
+        self.rows = TASK_ROWS[self.task]
+        self._check_ranks()
+
+    def _jacobians(self, values: Sequence[float]) -> NDArray[np.float64]:
+        theta = np.empty((self.samples, self.arm.n))
+        theta[:, self.active] = self.theta_active
+        theta[:, list(self.passive)] = values
+        return jacobians(self.arm, theta, self.rows)
+
+    def _check_ranks(self) -> None:
+        m = len(self.rows)
+        # generic ranks: at random configurations of every joint (a lock value can be singular)
+        J = jacobians(self.arm, uniform(self.arm.limits, 64, seed=12345), self.rows)
+        full = generic_rank(J)
+        self.rank = generic_rank(np.delete(J, list(self.passive), axis=2))
+        self.note: str | None = None
+        if self.index != "constrained" and full < m:
+            raise OptionError(
+                f"the full arm's Jacobian has rank {full} on the {m} '{self.task}' rows, so its "
+                f"{self.index} index is identically 0; use --index constrained or a smaller task"
+            )
+        if self.index != "constrained" and self.rank < m:
+            k = len(self.active)
+            self.note = (
+                f"loss is identically 1: with {k} active joints the locked Jacobian has rank "
+                f"{self.rank} < {m} '{self.task}' rows, so its {self.index} index is 0 everywhere; "
+                "use --task translation or --index constrained for a meaningful comparison"
+            )
+
+    def losses(self, locks: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Averaged loss and standard error at each lock: ``locks`` (G, n_passive) -> (G,), (G,)."""
+        locks = np.asarray(locks, dtype=float).reshape(-1, len(self.passive))
+        loss, err = np.empty(len(locks)), np.empty(len(locks))
+        for g, values in enumerate(locks):
+            r = ratios(self._jacobians(values), self.passive, self.index, self.rank)
+            loss[g], err[g], _ = _mean_loss(r)
+        return loss, err
+
+    def result(self, values: Sequence[float]) -> LossResult:
+        """The loss at one lock as a :class:`LossResult`."""
+        r = ratios(self._jacobians(values), self.passive, self.index, self.rank)
+        loss, err, valid = _mean_loss(r)
+        names = self.arm.joint_names
+        singular = self.samples - valid
+        note = self.note
+        if valid == 0:
+            note = ("the full arm is singular at every sampled configuration with this lock, so "
+                    "the relative loss is undefined (0/0); choose another lock value")
+        return LossResult(
+            measure="manipulability",
+            loss=loss,
+            stderr=err,
+            samples=self.samples,
+            lock={names[i]: float(v) for i, v in zip(self.passive, values)},
+            task=self.task,
+            seed=self.seed,
+            index=self.index,
+            note=note,
+            details={"singular_samples": singular},
+        )
+
+
+def manipulability_loss(
+    locked: LockedArm,
+    *,
+    task: str | None = None,
+    index: str = "yoshikawa",
+    samples: int = DEFAULT_SAMPLES,
+    seed: int = 0,
+) -> LossResult:
+    r"""Relative manipulability loss of a locked arm averaged over its active joints.
+
+    .. math:: \bar J_w(q_p) = \frac{1}{|Q_a|}\int_{Q_a} \left(1 - \frac{w_{I_p}(q)}{w(q)}\right) dq_a
+
+    Eq. (3) with Eq. (11); the active joints are sampled uniformly within their limits.
+    Configurations where the full arm is singular (measure zero) are left out and counted in
+    ``details["singular_samples"]``.
+
+    Args:
+        locked: the arm with its passive joints and lock values.
+        task: ``spatial``, ``translation`` or ``planar`` (default: the arm's default task).
+        index: ``yoshikawa``, ``constrained`` or ``min_singular``.
+        samples: Monte-Carlo samples of the active joints.
+        seed: random seed.
+    """
+    names = [locked.arm.joint_names[i] for i in locked.passive]
+    study = ManipulabilityStudy(
+        locked.arm, names, task=task, index=index, samples=samples, seed=seed
+    )
+    return study.result(locked.values)
