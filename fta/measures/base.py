@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from types import MappingProxyType
-from typing import Any
+from typing import Any, Protocol
+
+import numpy as np
+from numpy.typing import NDArray
 
 
 @dataclass(frozen=True)
@@ -69,3 +72,25 @@ class LossResult:
         out["note"] = self.note
         out.update(self.details)
         return out
+
+
+class Study(Protocol):
+    """One measure's loss for one set of passive joints, evaluable at many lock values.
+
+    A study draws its active-joint samples once (common random numbers): every lock value is
+    evaluated on the same samples, so a loss curve is smooth and comparisons are not noise.
+    Constructed as ``Study(arm, passive_joint_names, *, task=None, samples=..., seed=0, ...)``.
+    """
+
+    task: str
+    samples: int
+    seed: int
+
+    def losses(self, locks: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Loss and standard error at each lock: ``locks`` (G, n_passive) -> (G,), (G,).
+        NaN loss marks a lock where the measure is undefined or infeasible."""
+        ...
+
+    def result(self, values: Sequence[float]) -> LossResult:
+        """The loss at one lock as a :class:`LossResult`."""
+        ...
