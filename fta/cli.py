@@ -90,6 +90,11 @@ def _loss_text(result: Any, arm: Any) -> str:
 # --------------------------------------------------------------------------- commands
 
 
+def _samples(args: argparse.Namespace) -> dict[str, int]:
+    """``samples=`` only when given, so each measure keeps its own default."""
+    return {} if args.samples is None else {"samples": args.samples}
+
+
 def cmd_robots(args: argparse.Namespace) -> None:
     from fta.robot import builtin_robots
 
@@ -128,9 +133,8 @@ def cmd_manipulability(args: argparse.Namespace) -> None:
 
     arm = load(args.robot, args.ee)
     locked = lock(arm, parse_lock(args.lock))
-    result = manipulability_loss(
-        locked, task=args.task, index=args.index, samples=args.samples or 20_000, seed=args.seed
-    )
+    result = manipulability_loss(locked, task=args.task, index=args.index, seed=args.seed,
+                                 **_samples(args))
     emit(result.to_dict(), _loss_text(result, arm), args.json)
 
 
@@ -166,6 +170,8 @@ def cmd_best(args: argparse.Namespace) -> None:
     from fta.optimize import best_lock
     from fta.robot import load
 
+    if args.measure not in MEASURES:
+        raise FtaError(f"unknown measure '{args.measure}'; measures are: {', '.join(MEASURES)}")
     arm = load(args.robot, args.ee)
     passive = args.passive
     for p in passive:
@@ -178,7 +184,7 @@ def cmd_best(args: argparse.Namespace) -> None:
         from fta.measures.manipulability import ManipulabilityStudy
 
         study = ManipulabilityStudy(arm, passive, task=args.task, index=args.index,
-                                    samples=args.samples or 20_000, seed=args.seed)
+                                    seed=args.seed, **_samples(args))
         best = best_lock(study.losses, limits)
         task = study.task
         extra.update(index=study.index, samples=study.samples, seed=args.seed, note=study.note)

@@ -190,9 +190,17 @@ def _erd_robots_dir() -> Path:
     return Path(str(dist.locate_file("cmeel.prefix/share/example-robot-data/robots")))
 
 
+def _robots_folder() -> Path:
+    """``robots/``: installed as ``fta.robots``; in a source checkout, beside the package."""
+    try:
+        return Path(str(importlib.resources.files("fta.robots")))
+    except ModuleNotFoundError:
+        return Path(__file__).resolve().parent.parent / "robots"
+
+
 def builtin_robots() -> dict[str, BuiltinRobot]:
     """The built-in robots by name, from ``robots/registry.toml``."""
-    folder = importlib.resources.files("fta.robots")
+    folder = _robots_folder()
     table = tomllib.loads((folder / "registry.toml").read_text())
     robots = {}
     for name, entry in table.items():
@@ -293,7 +301,7 @@ def _default_ee(model: pin.Model, where: str) -> str:
         raise RobotError(f"{where}: the URDF has no movable joints")
     best = sorted(i for i in tips if depth[i] == longest)
     if len(best) > 1:
-        names = ", ".join(model.frames[i].name for i in best)
+        names = ", ".join(sorted(model.frames[i].name for i in best))
         raise RobotError(
             f"{where}: ambiguous end effector, {len(best)} chains of {longest} joints end at: "
             f"{names}; choose one with --ee"

@@ -28,8 +28,12 @@ INDICES: tuple[Index, ...] = get_args(Index)
 
 #: Default sample count: the standard error stays <= 0.003 on the built-in arms.
 DEFAULT_SAMPLES = 20_000
-#: A configuration whose Jacobian has condition number above 1/SINGULAR_RTOL counts as singular.
-SINGULAR_RTOL = 1e-10
+#: A configuration counts as singular (and is left out: a set of measure zero) when its smallest
+#: task singular value is below SINGULAR_RTOL times its largest, or, for the determinant path,
+#: when det(J J^T) is below DET_RTOL times the Hadamard bound prod(diag(J J^T)). Both sit well
+#: above the round-off floor (~1e-16), so the ratio is accurate to ~1e-4 at the threshold.
+SINGULAR_RTOL = 1e-8
+DET_RTOL = 1e-12
 
 
 def check_index(index: str) -> Index:
@@ -93,7 +97,7 @@ def ratios(
         G = J @ np.swapaxes(J, -1, -2)
         det = np.linalg.det(G)
         # det(G) <= prod(diag G) (Hadamard): their ratio is a scale-free conditioning measure
-        singular = det <= SINGULAR_RTOL**2 * np.prod(np.diagonal(G, axis1=1, axis2=2), axis=1)
+        singular = det <= DET_RTOL * np.prod(np.diagonal(G, axis1=1, axis2=2), axis=1)
         if k < m:
             out = np.zeros(N)
         else:

@@ -1,0 +1,62 @@
+"""Shared fixtures: built-in arms (loaded once) and small URDFs written inline."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+import fta
+
+#: A 4-joint spatial arm with every supported joint type: revolute, continuous, prismatic.
+MIXED_URDF = """<?xml version="1.0"?>
+<robot name="mixed">
+  <link name="base"/><link name="l1"/><link name="l2"/><link name="l3"/><link name="l4"/>
+  <link name="tool"/>
+  <joint name="yaw" type="continuous">
+    <parent link="base"/><child link="l1"/><origin xyz="0 0 0.1" rpy="0 0 0"/>
+    <axis xyz="0 0 1"/>
+  </joint>
+  <joint name="pitch" type="revolute">
+    <parent link="l1"/><child link="l2"/><origin xyz="0 0 0.2" rpy="0.1 0 0"/>
+    <axis xyz="0 1 0"/><limit lower="-1.5" upper="1.5" effort="1" velocity="1"/>
+  </joint>
+  <joint name="slide" type="prismatic">
+    <parent link="l2"/><child link="l3"/><origin xyz="0.3 0 0" rpy="0 0.2 0"/>
+    <axis xyz="1 0 0"/><limit lower="0.0" upper="0.25" effort="1" velocity="1"/>
+  </joint>
+  <joint name="wrist" type="revolute">
+    <parent link="l3"/><child link="l4"/><origin xyz="0.05 0.02 0" rpy="0 0 0.3"/>
+    <axis xyz="0.6 0 0.8"/><limit lower="-2" upper="2" effort="1" velocity="1"/>
+  </joint>
+  <joint name="tool_joint" type="fixed">
+    <parent link="l4"/><child link="tool"/><origin xyz="0.1 0 0.05" rpy="0 0 0"/>
+  </joint>
+</robot>
+"""
+
+
+def write_urdf(tmp_path: Path, text: str, name: str = "arm.urdf") -> Path:
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+@pytest.fixture(scope="session")
+def planar3r() -> fta.Arm:
+    return fta.load("planar3r")
+
+
+@pytest.fixture(scope="session")
+def panda() -> fta.Arm:
+    return fta.load("panda")
+
+
+@pytest.fixture(scope="session")
+def ur5() -> fta.Arm:
+    return fta.load("ur5")
+
+
+@pytest.fixture()
+def mixed(tmp_path: Path) -> fta.Arm:
+    return fta.load(write_urdf(tmp_path, MIXED_URDF))

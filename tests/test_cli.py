@@ -1,0 +1,118 @@
+"""The command line: the DESIGN.md contract, readable output, one-line errors with status 2."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from fta.cli import main
+
+
+def run(capsys, *argv: str) -> tuple[int, str, str]:
+    code = main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_robots_and_info(capsys) -> None:
+    code, out, _ = run(capsys, "robots", "--json")
+    assert code == 0
+    names = [r["name"] for r in json.loads(out)["robots"]]
+    assert names == ["planar3r", "panda", "ur3", "ur5", "ur10"]
+    code, out, _ = run(capsys, "info", "ur5", "--json")
+    info = json.loads(out)
+    assert info["ee"] == "tool0" and info["default_task"] == "translation"
+    assert [j["name"] for j in info["joints"]][2] == "elbow_joint"
+    code, out, _ = run(capsys, "info", "planar3r")
+    assert code == 0 and "joint2" in out and "default task planar" in out
+
+
+def test_manipulability_json_contract(capsys) -> None:
+    code, out, _ = run(capsys, "manipulability", "planar3r", "--lock", "joint2=0deg",
+                       "--samples", "1000", "--seed", "3", "--json")
+    d = json.loads(out)
+    assert code == 0
+    assert set(d) >= {"loss", "stderr", "samples", "lock", "task"}
+    assert d["lock"] == {"joint2": 0.0} and d["task"] == "planar" and d["samples"] == 1000
+    assert d["loss"] == pytest.approx(1 - 2 / 6**0.5, abs=1e-9)
+
+
+def test_manipulability_text_says_rank_deficiency(capsys) -> None:
+    code, out, _ = run(capsys, "manipulability", "ur5", "--lock", "elbow_joint=1",
+                       "--task", "spatial", "--samples", "300")
+    assert code == 0
+    assert "loss:   1.0000" in out and "identically 1" in out and "--index constrained" in out
+
+
+def test_best_manipulability(capsys) -> None:
+    code, out, _ = run(capsys, "best", "planar3r", "--measure", "manipulability",
+                       "--passive", "joint2", "--samples", "2000", "--json")
+    d = json.loads(out)
+    assert code == 0 and set(d) >= {"lock", "loss", "stderr"}
+    assert d["lock"]["joint2"] == pytest.approx(0.0, abs=0.02)
+    assert d["loss"] == pytest.approx(0.1835, abs=0.005)
+    code, out, _ = run(capsys, "best", "planar3r", "--measure", "manipulability",
+                       "--passive", "joint1", "--samples", "500")
+    assert "does not depend on the lock value" in out
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["info", "nope"], "robot 'nope' not found: not a built-in name"),
+        (["info", "planar3r", "--ee", "hand"], "frame 'hand' not found in 'planar3r'"),
+        (["manipulability", "planar3r", "--lock", "elbow=0"],
+         "joint 'elbow' not found; joints are: joint1, joint2, joint3"),
+        (["manipulability", "planar3r", "--lock", "joint2=4"],
+         "lock value 4 rad for joint 'joint2' is outside its limits [-3.14159, 3.14159]"),
+        (["manipulability", "planar3r", "--lock", "joint2=abc"],
+         "lock value 'abc' for joint 'joint2' is not a number"),
+        (["manipulability", "planar3r", "--lock", "joint2"], "lock 'joint2' is not of the form"),
+        (["manipulability", "planar3r", "--lock", "joint2=0", "--lock", "joint2=1"],
+         "joint 'joint2' is locked twice"),
+        (["manipulability", "planar3r", "--lock", "joint1=0", "--lock", "joint2=0",
+          "--lock", "joint3=0"], "all 3 joints of 'planar3r' are locked"),
+        (["manipulability", "planar3r", "--lock", "joint2=0", "--samples", "0"],
+         "samples must be a positive integer; got 0"),
+        (["manipulability", "planar3r", "--lock", "joint2=0", "--samples", "-5"],
+         "samples must be a positive integer; got -5"),
+        (["manipulability", "planar3r", "--lock", "joint2=0", "--samples", "1e12"],
+         "samples 1,000,000,000,000 is more than 200,000,000"),
+        (["manipulability", "planar3r", "--lock", "joint2=0", "--task", "joint"],
+         "unknown task 'joint'; tasks are: spatial, translation, planar"),
+        (["manipulability", "planar3r", "--lock", "joint2=0", "--index", "foo"],
+         "unknown index 'foo'; indices are: yoshikawa, constrained, min_singular"),
+        (["manipulability", "panda", "--lock", "panda_joint1=0", "--task", "planar"],
+         "task 'planar' needs a planar arm"),
+        (["best", "planar3r", "--measure", "speed", "--passive", "joint2"],
+         "unknown measure 'speed'; measures are: manipulability"),
+        (["frobnicate"], "argument COMMAND: invalid choice: 'frobnicate'"),
+    ],
+)
+def test_bad_input_one_line_status_2(capsys, argv: list[str], message: str) -> None:
+    code, out, err = run(capsys, *argv)
+    assert code == 2
+    assert out == ""
+    assert err.count("\n") == 1 and err.startswith("fta: error: ")
+    assert message in err
+    assert "Traceback" not in err
+
+
+def test_malformed_urdf(capsys, tmp_path) -> None:
+    bad = tmp_path / "bad.urdf"
+    bad.write_text("<robot name='x'><link name='a'>")
+    code, _, err = run(capsys, "info", str(bad))
+    assert code == 2 and "not a well-formed URDF" in err and err.count("\n") == 1
+
+
+def test_real_subprocess_error_has_no_traceback(tmp_path) -> None:
+    # from another folder, so the installed package answers
+    proc = subprocess.run([sys.executable, "-m", "fta.cli", "manipulability", "ur5", "--lock",
+                           "elbow_joint=9"], capture_output=True, text=True, timeout=120,
+                          cwd=tmp_path)
+    assert proc.returncode == 2
+    assert proc.stderr == ("fta: error: lock value 9 rad for joint 'elbow_joint' is outside "
+                           "its limits [-3.14159, 3.14159]\n")

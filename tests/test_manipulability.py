@@ -1,0 +1,136 @@
+"""Manipulability loss (Eq. 8-12) against the paper's Example 3 closed forms."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import fta
+from fta.errors import OptionError
+from fta.measures.manipulability import ManipulabilityStudy, ratios, yoshikawa
+from fta.optimize import best_lock
+
+L = 0.3
+
+
+def closed_forms(q: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Example 3: w and w_1, w_2, w_3 of the 3-link planar arm, l1 = l2 = l3 = 0.3."""
+    s2, s3, s23 = np.sin(q[:, 1]), np.sin(q[:, 2]), np.sin(q[:, 1] + q[:, 2])
+    l1 = l2 = l3 = L
+    w = np.sqrt((l2 * l3 * s3) ** 2 + (l2 * l3 * s3 + l1 * l3 * s23) ** 2
+                + (l1 * l2 * s2 + l1 * l3 * s23) ** 2)
+    return w, np.abs(l2 * l3 * s3), np.abs(l2 * l3 * s3 + l1 * l3 * s23), np.abs(
+        l1 * l2 * s2 + l1 * l3 * s23)
+
+
+def test_example3_closed_forms(planar3r: fta.Arm) -> None:
+    q = fta.sampling.uniform(planar3r.limits, 200, seed=7)
+    J = fta.kinematics.jacobians(planar3r, q, (0, 1))
+    w, w1, w2, w3 = closed_forms(q)
+    np.testing.assert_allclose(yoshikawa(J), w, atol=1e-12)
+    for i, wi in enumerate((w1, w2, w3)):
+        np.testing.assert_allclose(ratios(J, [i]), wi / w, atol=1e-9)
+
+
+def test_example3_best_locks(planar3r: fta.Arm) -> None:
+    expected = {"joint2": 1 - 2 / np.sqrt(6), "joint3": 0.1056}
+    for joint, loss in expected.items():
+        study = ManipulabilityStudy(planar3r, [joint], samples=4000, seed=1)
+        best = best_lock(study.losses, planar3r.limits[[planar3r.index(joint)]], points=37)
+        assert best.lock[0] == pytest.approx(0.0, abs=0.02)
+        assert best.loss == pytest.approx(loss, abs=0.005)
+        assert not best.flat and len(best.optima) == 1
+    # joint 1 passive: w1 / w does not depend on q1 at all
+    study = ManipulabilityStudy(planar3r, ["joint1"], samples=2000, seed=1)
+    locks = np.linspace(-np.pi, np.pi, 9)[:, None]
+    loss, err = study.losses(locks)
+    np.testing.assert_allclose(loss, loss[0], atol=1e-12)
+    assert best_lock(study.losses, planar3r.limits[:1], points=9).flat
+
+
+def test_joint3_average_against_quadrature(planar3r: fta.Arm) -> None:
+    """Eq. (3) by Monte Carlo equals a deterministic quadrature of the closed form."""
+    g = np.linspace(-np.pi, np.pi, 801)[:-1]
+    q1, q2 = np.meshgrid(g, g, indexing="ij")
+    q = np.stack([q1.ravel(), q2.ravel(), np.zeros(q1.size)], axis=1)
+    w, _, _, w3 = closed_forms(q)
+    ok = w > 1e-12
+    exact = float(np.mean(1 - w3[ok] / w[ok]))
+    result = fta.manipulability_loss(fta.lock(planar3r, {"joint3": 0.0}), samples=20000, seed=3)
+    assert abs(result.loss - exact) < 4 * result.stderr + 1e-4
+    assert result.stderr <= 0.003
+
+
+def test_same_seed_same_result_and_stderr_shrinks(panda: fta.Arm) -> None:
+    locked = fta.lock(panda, {"panda_joint4": -1.5})
+    a = fta.manipulability_loss(locked, samples=2000, seed=5)
+    b = fta.manipulability_loss(locked, samples=2000, seed=5)
+    c = fta.manipulability_loss(locked, samples=2000, seed=6)
+    assert a == b and a.loss != c.loss
+    big = fta.manipulability_loss(locked, samples=8000, seed=5)
+    assert big.stderr < a.stderr
+    assert 0.0 <= a.loss <= 1.0
+
+
+@pytest.mark.parametrize("index", ["yoshikawa", "constrained", "min_singular"])
+def test_losses_in_unit_interval(index: str, mixed: fta.Arm, ur5: fta.Arm) -> None:
+    for arm, lock in ((mixed, {"pitch": 0.3}), (ur5, {"elbow_joint": 1.0})):
+        r = fta.manipulability_loss(fta.lock(arm, lock), index=index, samples=1000, seed=0)
+        assert 0.0 <= r.loss <= 1.0 and r.stderr >= 0.0
+
+
+def test_ur5_spatial_rank_deficient_is_said(ur5: fta.Arm) -> None:
+    r = fta.manipulability_loss(fta.lock(ur5, {"elbow_joint": 1.0}), task="spatial",
+                                samples=500, seed=0)
+    assert r.loss == 1.0
+    assert r.note.startswith("loss is identically 1: with 5 active joints the locked Jacobian "
+                             "has rank 5 < 6 'spatial' rows")
+    assert "--task translation or --index constrained" in r.note
+    c = fta.manipulability_loss(fta.lock(ur5, {"elbow_joint": 1.0}), task="spatial",
+                                index="constrained", samples=500, seed=0)
+    assert c.note is None and 0.0 < c.loss < 1.0
+
+
+def test_singular_lock_is_undefined_not_nan_silently(ur5: fta.Arm) -> None:
+    # planar3r-like stretched arm: the full planar arm is singular everywhere when q2 = q3 = 0
+    arm = fta.load("planar3r")
+    r = fta.manipulability_loss(fta.lock(arm, {"joint2": 0.0, "joint3": 0.0}), samples=100)
+    assert r.details["singular_samples"] == 100
+    assert "singular at every sampled configuration" in r.note
+
+
+def test_nothing_locked_loses_nothing() -> None:
+    rng = np.random.default_rng(0)
+    J = rng.normal(size=(50, 6, 7))
+    np.testing.assert_allclose(ratios(J, []), 1.0)
+    for index in ("constrained", "min_singular"):
+        np.testing.assert_allclose(ratios(J, [], index), 1.0)
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    m=st.integers(1, 6), extra=st.integers(0, 3), seed=st.integers(0, 2**31),
+    index=st.sampled_from(["yoshikawa", "constrained", "min_singular"]),
+)
+def test_ratios_are_in_unit_interval(m: int, extra: int, seed: int, index: str) -> None:
+    """Cauchy-Binet / interlacing: deleting columns never increases the index."""
+    rng = np.random.default_rng(seed)
+    n = m + extra
+    J = rng.normal(size=(20, m, n))
+    passive = sorted(rng.choice(n, size=rng.integers(1, n) if n > 1 else 0, replace=False))
+    r = ratios(J, passive, index)
+    r = r[~np.isnan(r)]
+    assert np.all((r >= 0) & (r <= 1))
+
+
+def test_bad_options(planar3r: fta.Arm) -> None:
+    locked = fta.lock(planar3r, {"joint2": 0.0})
+    with pytest.raises(OptionError, match="unknown index 'foo'; indices are: yoshikawa, "
+                                          "constrained, min_singular"):
+        fta.manipulability_loss(locked, index="foo")
+    with pytest.raises(OptionError, match="samples must be a positive integer; got 0"):
+        fta.manipulability_loss(locked, samples=0)
+    with pytest.raises(OptionError, match="has rank 3 on the 6 'spatial' rows"):
+        fta.manipulability_loss(locked, task="spatial")

@@ -1,0 +1,156 @@
+"""Loading arms: built-ins, any URDF, chain extraction, default end effector and task."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import fta
+from fta.errors import OptionError, RobotError
+from tests.conftest import MIXED_URDF, write_urdf
+
+
+def test_public_names_exist() -> None:
+    for name in fta.__all__:
+        assert hasattr(fta, name), name
+
+
+@pytest.mark.parametrize(
+    ("name", "ee", "n", "task"),
+    [("planar3r", "ee", 3, "planar"), ("panda", "panda_hand_tcp", 7, "spatial"),
+     ("ur3", "tool0", 6, "translation"), ("ur5", "tool0", 6, "translation"),
+     ("ur10", "tool0", 6, "translation")],
+)
+def test_builtins_load(name: str, ee: str, n: int, task: str) -> None:
+    arm = fta.load(name)
+    assert (arm.ee, arm.n, arm.default_task) == (ee, n, task)
+    assert len(arm.urdf_sha256) == 64
+
+
+def test_panda_fingers_are_left_out(panda: fta.Arm) -> None:
+    assert panda.joint_names == tuple(f"panda_joint{i}" for i in range(1, 8))
+    assert panda.model.nq == 9  # the two finger joints exist in the model, not in the chain
+    with pytest.raises(RobotError, match="does not move the end effector 'panda_hand_tcp'"):
+        panda.index("panda_finger_joint1")
+
+
+def test_planar3r_matches_the_paper(planar3r: fta.Arm) -> None:
+    assert planar3r.joint_names == ("joint1", "joint2", "joint3")
+    np.testing.assert_allclose(planar3r.limits, [[-math.pi, math.pi]] * 3)
+    theta = np.array([[0.3, -0.7, 1.1]])
+    x = fta.kinematics.positions(planar3r, theta)[0]
+    c = np.cumsum(theta[0])
+    np.testing.assert_allclose(x, [0.3 * np.cos(c).sum(), 0.3 * np.sin(c).sum(), 0.0], atol=1e-12)
+
+
+def test_mixed_joint_types(mixed: fta.Arm) -> None:
+    assert [j.kind for j in mixed.joints] == ["continuous", "revolute", "prismatic", "revolute"]
+    assert mixed.joints[0].lower == -math.pi and mixed.joints[0].upper == math.pi
+    assert mixed.model.nq == 5 and mixed.model.nv == 4  # continuous: cos/sin in q
+    assert mixed.ee == "tool"  # the unique tip of the longest chain
+    assert mixed.default_task == "translation"
+    q = mixed.configuration(np.array([[0.5, 0.1, 0.2, -0.3]]))[0]
+    np.testing.assert_allclose(q[:2], [math.cos(0.5), math.sin(0.5)])
+
+
+def test_other_branch_is_left_out(tmp_path) -> None:
+    text = MIXED_URDF.replace(
+        "</robot>",
+        '<link name="side"/><joint name="side_joint" type="revolute"><parent link="l1"/>'
+        '<child link="side"/><axis xyz="1 0 0"/>'
+        '<limit lower="-1" upper="1" effort="1" velocity="1"/></joint></robot>',
+    )
+    arm = fta.load(write_urdf(tmp_path, text), ee="tool")
+    assert "side_joint" not in arm.joint_names and arm.n == 4
+
+
+def test_ambiguous_tree_asks_for_ee(tmp_path) -> None:
+    text = MIXED_URDF.replace(
+        "</robot>",
+        '<link name="s1"/><link name="s2"/><link name="s3"/>'
+        '<joint name="a" type="revolute"><parent link="l1"/><child link="s1"/><axis xyz="1 0 0"/>'
+        '<limit lower="-1" upper="1" effort="1" velocity="1"/></joint>'
+        '<joint name="b" type="revolute"><parent link="s1"/><child link="s2"/><axis xyz="1 0 0"/>'
+        '<limit lower="-1" upper="1" effort="1" velocity="1"/></joint>'
+        '<joint name="c" type="revolute"><parent link="s2"/><child link="s3"/><axis xyz="1 0 0"/>'
+        '<limit lower="-1" upper="1" effort="1" velocity="1"/></joint></robot>',
+    )
+    path = write_urdf(tmp_path, text)
+    with pytest.raises(RobotError, match=r"ambiguous end effector, 2 chains of 4 joints end at: "
+                                         r"s3, tool; choose one with --ee"):
+        fta.load(path)
+    assert fta.load(path, ee="s3").joint_names == ("yaw", "a", "b", "c")
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("<robot name='x'><link name='a'/></robot>", "the URDF has no movable joints"),
+        ("<robot name='x'><link", "not a well-formed URDF (XML error"),
+        ("<html/>", "the root element is <html>, a URDF needs <robot>"),
+        ("<!DOCTYPE r [<!ENTITY a 'aaaa'>]><robot name='x'>&a;</robot>",
+         "DOCTYPE/ENTITY declarations are refused"),
+        (MIXED_URDF.replace('type="prismatic"', 'type="planar"'),
+         "joint 'slide' is of type Planar; fta supports revolute, continuous and prismatic"),
+        (MIXED_URDF.replace('type="prismatic"', 'type="hinge"'),
+         "joint 'slide' has unknown type 'hinge'"),
+        (MIXED_URDF.replace('<axis xyz="1 0 0"/><limit', '<mimic joint="pitch"/><axis xyz="1 0 0"/><limit'),
+         "joint 'slide' in the chain to 'tool' is a mimic joint"),
+    ],
+)
+def test_bad_urdf(tmp_path, text: str, message: str) -> None:
+    with pytest.raises(RobotError, match=message.replace("(", r"\(").replace("[", r"\[")):
+        fta.load(write_urdf(tmp_path, text))
+
+
+def test_unknown_robot_and_frame() -> None:
+    with pytest.raises(RobotError, match=r"robot 'nope' not found: not a built-in name "
+                                         r"\(planar3r, panda, ur3, ur5, ur10\)"):
+        fta.load("nope")
+    with pytest.raises(RobotError, match=r"frame 'hand' not found in 'planar3r'; links are: "):
+        fta.load("planar3r", ee="hand")
+
+
+def test_task_validation(panda: fta.Arm, planar3r: fta.Arm) -> None:
+    assert planar3r.is_planar and not panda.is_planar
+    with pytest.raises(OptionError, match="unknown task 'joint'; tasks are: spatial, translation, planar"):
+        panda.check_task("joint")
+    with pytest.raises(OptionError, match="task 'planar' needs a planar arm"):
+        panda.check_task("planar")
+
+
+def test_jacobian_matches_finite_differences(mixed: fta.Arm, panda: fta.Arm, ur5: fta.Arm) -> None:
+    """Linear rows: d(position)/d(theta) by central differences of Pinocchio's own FK."""
+    rng = np.random.default_rng(1)
+    for arm in (mixed, panda, ur5):
+        theta = fta.sampling.uniform(arm.limits, 3, rng)
+        theta = np.clip(theta, arm.limits[:, 0] + 1e-3, arm.limits[:, 1] - 1e-3)
+        J = fta.kinematics.jacobians(arm, theta, range(6))
+        h = 1e-6
+        for i in range(arm.n):
+            tp, tm = theta.copy(), theta.copy()
+            tp[:, i] += h
+            tm[:, i] -= h
+            fd = (fta.kinematics.positions(arm, tp) - fta.kinematics.positions(arm, tm)) / (2 * h)
+            np.testing.assert_allclose(J[:, :3, i], fd, atol=1e-7)
+
+
+def test_angular_rows_match_pinocchio_rotation_differences(mixed: fta.Arm) -> None:
+    theta = np.array([[0.4, -0.2, 0.1, 0.7]])
+    J = fta.kinematics.jacobians(mixed, theta, range(6))[0]
+    data = mixed.model.createData()
+
+    def rot(t):
+        q = mixed.configuration(t)[0]
+        pin.framesForwardKinematics(mixed.model, data, q)
+        return data.oMf[mixed.ee_frame_id].rotation.copy()
+
+    h = 1e-6
+    for i in range(mixed.n):
+        tp = theta.copy()
+        tp[0, i] += h
+        omega = pin.log3(rot(tp) @ rot(theta).T) / h  # world-frame angular velocity
+        np.testing.assert_allclose(J[3:, i], omega, atol=1e-6)
