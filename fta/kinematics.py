@@ -47,7 +47,8 @@ def pinocchio_jacobians(
     rows, cols = list(rows), arm.velocity_columns
     out = np.empty((theta.shape[0], len(rows), arm.n))
     for k, q in enumerate(arm.configuration(theta)):
-        out[k] = pin.computeFrameJacobian(model, data, q, fid, _LWA)[np.ix_(rows, cols)]
+        J = pin.computeFrameJacobian(model, data, q, fid, _LWA).reshape(6, -1)  # nv = 1: 1-D
+        out[k] = J[np.ix_(rows, cols)]
     return out
 
 

@@ -1,0 +1,93 @@
+"""Invariants over random arms and locks (hypothesis): losses in [0, 1], locking nothing loses
+nothing, Pinocchio's reduced model equals column deletion, same seed same number."""
+
+from __future__ import annotations
+
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+import fta
+from fta.measures.manipulability import ratios
+from tests.randomarms import random_arm_urdf
+
+SETTINGS = settings(max_examples=25, deadline=None,
+                    suppress_health_check=[HealthCheck.too_slow])
+
+
+def _load(text: str) -> fta.Arm:
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "random.urdf"
+        path.write_text(text)
+        return fta.load(path, ee="tool")
+
+
+@st.composite
+def arm_and_lock(draw):
+    arm = _load(draw(random_arm_urdf()))
+    k = draw(st.integers(1, arm.n - 1))
+    idx = sorted(draw(st.permutations(range(arm.n)))[:k])
+    lock = {}
+    for i in idx:
+        j = arm.joints[i]
+        lock[j.name] = draw(st.floats(j.lower, j.upper))
+    return arm, lock
+
+
+@SETTINGS
+@given(arm_and_lock(), st.sampled_from(["yoshikawa", "constrained", "min_singular"]),
+       st.sampled_from(["spatial", "translation"]))
+def test_loss_in_unit_interval_and_reproducible(case, index: str, task: str) -> None:
+    arm, lock = case
+    locked = fta.lock(arm, lock)
+    try:
+        a = fta.manipulability_loss(locked, task=task, index=index, samples=200, seed=4)
+    except fta.OptionError as exc:  # a full arm with too few joints for the task: said, not NaN
+        assert "identically 0" in str(exc)
+        return
+    b = fta.manipulability_loss(locked, task=task, index=index, samples=200, seed=4)
+    assert a == b
+    assert np.isnan(a.loss) or 0.0 <= a.loss <= 1.0
+    if np.isnan(a.loss):
+        assert "undefined" in a.note
+
+
+@SETTINGS
+@given(random_arm_urdf(), st.integers(0, 2**31))
+def test_locking_nothing_loses_nothing(text: str, seed: int) -> None:
+    arm = _load(text)
+    theta = fta.sampling.uniform(arm.limits, 20, seed)
+    J = fta.kinematics.jacobians(arm, theta, range(3))
+    r = ratios(J, [])
+    np.testing.assert_allclose(r[~np.isnan(r)], 1.0, atol=1e-9)
+
+
+@SETTINGS
+@given(arm_and_lock())
+def test_reduced_model_equals_column_deletion(case) -> None:
+    arm, lock = case
+    locked = fta.lock(arm, lock)
+    reduced = locked.reduced_model()
+    data = reduced.createData()
+    fid = reduced.getFrameId(arm.ee)
+    theta_a = fta.sampling.uniform(locked.active_limits, 3, 0)
+    Jp = np.delete(fta.kinematics.jacobians(arm, locked.full_theta(theta_a), range(6)),
+                   list(locked.passive), axis=2)
+    names = [arm.joint_names[i] for i in locked.active]
+    for k in range(len(theta_a)):
+        q = pin.neutral(reduced)
+        cols = []
+        for name, value in zip(names, theta_a[k]):
+            jm = reduced.joints[reduced.getJointId(name)]
+            if jm.nq == 2:
+                q[jm.idx_q:jm.idx_q + 2] = np.cos(value), np.sin(value)
+            else:
+                q[jm.idx_q] = value
+            cols.append(jm.idx_v)
+        Jr = pin.computeFrameJacobian(reduced, data, q, fid, pin.LOCAL_WORLD_ALIGNED)
+        Jr = np.asarray(Jr).reshape(6, -1)[:, cols]  # a (6, 1) Jacobian comes back 1-D
+        np.testing.assert_allclose(Jp[k], Jr, atol=1e-10)
