@@ -40,10 +40,12 @@ __all__ = [
 BLOCK = 64
 """Samples per kernel block (structure-of-arrays width)."""
 
-SINGULAR_TOL = 1e-12
-r"""The full arm counts as singular where a Cholesky pivot of :math:`G = J J^T` satisfies
-:math:`d_k \le \mathrm{tol}\, G_{kk}` (:math:`d_k / G_{kk}` is the squared sine of the angle between
-row k and the span of the rows before it, so the test does not depend on row units)."""
+SINGULAR_TOL = 1e-10
+r"""The full arm counts as singular where :math:`\mathrm{tr}(G)\,\mathrm{tr}(G^{-1}) > 1/\mathrm{tol}`,
+:math:`G = J J^T` on the task rows. That product bounds :math:`\mathrm{cond}(G) = \mathrm{cond}(J)^2`
+from above (and from below by :math:`\mathrm{cond}(G)/m^2`), so configurations with
+:math:`\mathrm{cond}(J) \gtrsim 10^5` are singular: forming :math:`G` squares the condition
+number, and beyond that the ratios would carry errors above about :math:`10^{-6}`."""
 
 REVOLUTE = 0
 PRISMATIC = 1
@@ -367,8 +369,11 @@ def _fk(th, sn, cs, kinds, rot, trans, ee_t, st, ee, jac, want_jac):
 
 
 @njit(cache=True, fastmath=_FASTMATH)
-def _cholesky(jac, rows, gram, chol, inv_diag, w, singular):
-    """Cholesky of G = J_r J_r^T per sample; w = prod diag(L) (0 where singular)."""
+def _cholesky(jac, rows, gram, chol, inv_diag, x, w, singular):
+    """Cholesky of G = J_r J_r^T per sample; w = prod diag(L), 0 where singular.
+
+    x (m, BLOCK) scratch: columns of L^{-1}, for tr(G^{-1}) = ||L^{-1}||_F^2.
+    """
     m = rows.shape[0]
     n = jac.shape[1]
     for p in range(m):
@@ -388,7 +393,8 @@ def _cholesky(jac, rows, gram, chol, inv_diag, w, singular):
             acc = gram[k, k, b]
             for l in range(k):
                 acc -= chol[k, l, b] * chol[k, l, b]
-            ok = acc > SINGULAR_TOL * gram[k, k, b]
+            # a pivot this small already means tr(G) tr(G^-1) > 1e16; it also keeps 1/d finite
+            ok = acc > 1e-16 * gram[k, k, b]
             singular[b] = singular[b] or not ok
             d = np.sqrt(acc) if ok else 1.0
             chol[k, k, b] = d
@@ -400,8 +406,23 @@ def _cholesky(jac, rows, gram, chol, inv_diag, w, singular):
                 for l in range(k):
                     acc -= chol[p, l, b] * chol[k, l, b]
                 chol[p, k, b] = acc * inv_diag[k, b]
+    # tr(G^{-1}) = ||L^{-1}||_F^2, column k of L^{-1} by forward substitution of e_k
+    trace_inv = np.zeros(BLOCK)
+    for k in range(m):
+        for p in range(k, m):
+            for b in range(BLOCK):
+                acc = 1.0 if p == k else 0.0
+                for l in range(k, p):
+                    acc -= chol[p, l, b] * x[l, b]
+                xp = acc * inv_diag[p, b]
+                x[p, b] = xp
+                trace_inv[b] += xp * xp
     for b in range(BLOCK):
-        if singular[b]:
+        trace = 0.0
+        for k in range(m):
+            trace += gram[k, k, b]
+        if singular[b] or not trace * trace_inv[b] * SINGULAR_TOL <= 1.0:
+            singular[b] = True
             w[b] = 0.0
 
 
@@ -440,6 +461,7 @@ def _run(mode, theta, kinds, rot, trans, ee_t, rows, passive, out_pos, out_jac, 
         gram = np.empty((m, m, BLOCK))
         chol = np.empty((m, m, BLOCK))
         inv_diag = np.empty((m, BLOCK))
+        x = np.empty((m, BLOCK))
         w = np.empty(BLOCK)
         singular = np.empty(BLOCK, dtype=np.bool_)
         y = np.empty((max(k, 1), m, BLOCK))
@@ -463,7 +485,7 @@ def _run(mode, theta, kinds, rot, trans, ee_t, rows, passive, out_pos, out_jac, 
                         for j in range(n):
                             out_jac[s0 + b, p, j] = jac[rows[p], j, b]
                 continue
-            _cholesky(jac, rows, gram, chol, inv_diag, w, singular)
+            _cholesky(jac, rows, gram, chol, inv_diag, x, w, singular)
             for b in range(cnt):
                 out_w[s0 + b] = w[b]
             if mode == MODE_SINGLE:
@@ -624,7 +646,7 @@ def manipulability(chain: Chain, theta: NDArray, rows: Sequence[int] = range(6),
     .. math:: w = \sqrt{\det(J J^T)}
 
     computed as the product of the Cholesky diagonal of :math:`J J^T`; 0 where the arm is
-    singular (see :data:`SINGULAR_TOL`).
+    singular, :math:`\\mathrm{cond}(J) \\gtrsim 10^5` (see :data:`SINGULAR_TOL`).
 
     Returns:
         ``(N,)`` manipulability.
