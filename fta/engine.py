@@ -279,11 +279,11 @@ def _trig(th, kinds, sn, cs):
     for j in range(n):
         if kinds[j] != REVOLUTE:
             continue
-        big = 0.0
+        big = 0
         for b in range(BLOCK):
             sn[j, b], cs[j, b] = _sincos(th[j, b])
-            big = max(big, abs(th[j, b]))
-        if big >= _TRIG_RANGE:
+            big += abs(th[j, b]) >= _TRIG_RANGE
+        if big:
             for b in range(BLOCK):
                 if abs(th[j, b]) >= _TRIG_RANGE:
                     sn[j, b] = np.sin(th[j, b])
@@ -303,52 +303,58 @@ def _fk(th, sn, cs, kinds, rot, trans, ee_t, st, ee, jac, want_jac):
         p3, p4, p5 = rot[j, 3], rot[j, 4], rot[j, 5]
         p6, p7, p8 = rot[j, 6], rot[j, 7], rot[j, 8]
         t0, t1, t2 = trans[j, 0], trans[j, 1], trans[j, 2]
-        revolute = kinds[j] == REVOLUTE
-        for b in range(BLOCK):
-            if j == 0:
-                a0, a1, a2, a3, a4, a5, a6, a7, a8 = p0, p1, p2, p3, p4, p5, p6, p7, p8
-                x, y, z = t0, t1, t2
-            else:
+        # st <- st * (rot_j, trans_j): the joint frame before its own motion
+        if j == 0:
+            for b in range(BLOCK):
+                st[0, b], st[1, b], st[2, b] = p0, p1, p2
+                st[3, b], st[4, b], st[5, b] = p3, p4, p5
+                st[6, b], st[7, b], st[8, b] = p6, p7, p8
+                st[9, b], st[10, b], st[11, b] = t0, t1, t2
+        else:
+            for b in range(BLOCK):
                 r0, r1, r2 = st[0, b], st[1, b], st[2, b]
                 r3, r4, r5 = st[3, b], st[4, b], st[5, b]
                 r6, r7, r8 = st[6, b], st[7, b], st[8, b]
-                x = st[9, b] + r0 * t0 + r1 * t1 + r2 * t2
-                y = st[10, b] + r3 * t0 + r4 * t1 + r5 * t2
-                z = st[11, b] + r6 * t0 + r7 * t1 + r8 * t2
-                a0 = r0 * p0 + r1 * p3 + r2 * p6
-                a1 = r0 * p1 + r1 * p4 + r2 * p7
-                a2 = r0 * p2 + r1 * p5 + r2 * p8
-                a3 = r3 * p0 + r4 * p3 + r5 * p6
-                a4 = r3 * p1 + r4 * p4 + r5 * p7
-                a5 = r3 * p2 + r4 * p5 + r5 * p8
-                a6 = r6 * p0 + r7 * p3 + r8 * p6
-                a7 = r6 * p1 + r7 * p4 + r8 * p7
-                a8 = r6 * p2 + r7 * p5 + r8 * p8
-            # (a2, a5, a8) is the joint axis in world axes, (x, y, z) the joint origin.
+                st[9, b] += r0 * t0 + r1 * t1 + r2 * t2
+                st[10, b] += r3 * t0 + r4 * t1 + r5 * t2
+                st[11, b] += r6 * t0 + r7 * t1 + r8 * t2
+                st[0, b] = r0 * p0 + r1 * p3 + r2 * p6
+                st[1, b] = r0 * p1 + r1 * p4 + r2 * p7
+                st[2, b] = r0 * p2 + r1 * p5 + r2 * p8
+                st[3, b] = r3 * p0 + r4 * p3 + r5 * p6
+                st[4, b] = r3 * p1 + r4 * p4 + r5 * p7
+                st[5, b] = r3 * p2 + r4 * p5 + r5 * p8
+                st[6, b] = r6 * p0 + r7 * p3 + r8 * p6
+                st[7, b] = r6 * p1 + r7 * p4 + r8 * p7
+                st[8, b] = r6 * p2 + r7 * p5 + r8 * p8
+        # column (st[2], st[5], st[8]) is the joint axis in world axes, st[9:12] its origin
+        revolute = kinds[j] == REVOLUTE
+        if want_jac:
             if revolute:
+                # linear rows hold the joint origin until the ee position is known
+                for b in range(BLOCK):
+                    jac[0, j, b], jac[1, j, b], jac[2, j, b] = st[9, b], st[10, b], st[11, b]
+                    jac[3, j, b], jac[4, j, b], jac[5, j, b] = st[2, b], st[5, b], st[8, b]
+            else:
+                for b in range(BLOCK):
+                    jac[0, j, b], jac[1, j, b], jac[2, j, b] = st[2, b], st[5, b], st[8, b]
+                    jac[3, j, b], jac[4, j, b], jac[5, j, b] = 0.0, 0.0, 0.0
+        if revolute:
+            for b in range(BLOCK):
                 c, s = cs[j, b], sn[j, b]
+                a0, a1, a3, a4, a6, a7 = st[0, b], st[1, b], st[3, b], st[4, b], st[6, b], st[7, b]
                 st[0, b] = a0 * c + a1 * s
                 st[1, b] = a1 * c - a0 * s
                 st[3, b] = a3 * c + a4 * s
                 st[4, b] = a4 * c - a3 * s
                 st[6, b] = a6 * c + a7 * s
                 st[7, b] = a7 * c - a6 * s
-                st[9, b], st[10, b], st[11, b] = x, y, z
-            else:
+        else:
+            for b in range(BLOCK):
                 d = th[j, b]
-                st[0, b], st[1, b], st[3, b], st[4, b], st[6, b], st[7, b] = a0, a1, a3, a4, a6, a7
-                st[9, b] = x + a2 * d
-                st[10, b] = y + a5 * d
-                st[11, b] = z + a8 * d
-            st[2, b], st[5, b], st[8, b] = a2, a5, a8
-            if want_jac:
-                if revolute:
-                    # linear rows hold the joint origin until the ee position is known
-                    jac[0, j, b], jac[1, j, b], jac[2, j, b] = x, y, z
-                    jac[3, j, b], jac[4, j, b], jac[5, j, b] = a2, a5, a8
-                else:
-                    jac[0, j, b], jac[1, j, b], jac[2, j, b] = a2, a5, a8
-                    jac[3, j, b], jac[4, j, b], jac[5, j, b] = 0.0, 0.0, 0.0
+                st[9, b] += st[2, b] * d
+                st[10, b] += st[5, b] * d
+                st[11, b] += st[8, b] * d
     e0, e1, e2 = ee_t[0], ee_t[1], ee_t[2]
     for b in range(BLOCK):
         ee[0, b] = st[9, b] + st[0, b] * e0 + st[1, b] * e1 + st[2, b] * e2
@@ -369,10 +375,11 @@ def _fk(th, sn, cs, kinds, rot, trans, ee_t, st, ee, jac, want_jac):
 
 
 @njit(cache=True, fastmath=_FASTMATH)
-def _cholesky(jac, rows, gram, chol, inv_diag, x, w, singular):
+def _cholesky(jac, rows, gram, chol, inv_diag, x, trace_inv, w, singular):
     """Cholesky of G = J_r J_r^T per sample; w = prod diag(L), 0 where singular.
 
-    x (m, BLOCK) scratch: columns of L^{-1}, for tr(G^{-1}) = ||L^{-1}||_F^2.
+    x (m, BLOCK), trace_inv (BLOCK,) scratch: columns of L^{-1}, tr(G^{-1}) = ||L^{-1}||_F^2.
+    Loops keep the sample index innermost so that they vectorize.
     """
     m = rows.shape[0]
     n = jac.shape[1]
@@ -381,45 +388,53 @@ def _cholesky(jac, rows, gram, chol, inv_diag, x, w, singular):
         for q in range(p + 1):
             rq = rows[q]
             for b in range(BLOCK):
-                gram[p, q, b] = 0.0
-            for j in range(n):
+                gram[p, q, b] = jac[rp, 0, b] * jac[rq, 0, b]
+            for j in range(1, n):
                 for b in range(BLOCK):
                     gram[p, q, b] += jac[rp, j, b] * jac[rq, j, b]
     for b in range(BLOCK):
         singular[b] = False
         w[b] = 1.0
+        trace_inv[b] = 0.0
     for k in range(m):
         for b in range(BLOCK):
-            acc = gram[k, k, b]
-            for l in range(k):
-                acc -= chol[k, l, b] * chol[k, l, b]
+            chol[k, k, b] = gram[k, k, b]
+        for l in range(k):
+            for b in range(BLOCK):
+                chol[k, k, b] -= chol[k, l, b] * chol[k, l, b]
+        for b in range(BLOCK):
             # a pivot this small already means tr(G) tr(G^-1) > 1e16; it also keeps 1/d finite
-            ok = acc > 1e-16 * gram[k, k, b]
+            ok = chol[k, k, b] > 1e-16 * gram[k, k, b]
             singular[b] = singular[b] or not ok
-            d = np.sqrt(acc) if ok else 1.0
+            d = np.sqrt(chol[k, k, b]) if ok else 1.0
             chol[k, k, b] = d
             inv_diag[k, b] = 1.0 / d
             w[b] *= d
         for p in range(k + 1, m):
             for b in range(BLOCK):
-                acc = gram[p, k, b]
-                for l in range(k):
-                    acc -= chol[p, l, b] * chol[k, l, b]
-                chol[p, k, b] = acc * inv_diag[k, b]
-    # tr(G^{-1}) = ||L^{-1}||_F^2, column k of L^{-1} by forward substitution of e_k
-    trace_inv = np.zeros(BLOCK)
-    for k in range(m):
-        for p in range(k, m):
+                chol[p, k, b] = gram[p, k, b]
+            for l in range(k):
+                for b in range(BLOCK):
+                    chol[p, k, b] -= chol[p, l, b] * chol[k, l, b]
             for b in range(BLOCK):
-                acc = 1.0 if p == k else 0.0
-                for l in range(k, p):
-                    acc -= chol[p, l, b] * x[l, b]
-                xp = acc * inv_diag[p, b]
-                x[p, b] = xp
-                trace_inv[b] += xp * xp
+                chol[p, k, b] *= inv_diag[k, b]
+    # tr(G^{-1}) = ||L^{-1}||_F^2; column k of L^{-1} by forward substitution of e_k
+    for k in range(m):
+        for b in range(BLOCK):
+            x[k, b] = inv_diag[k, b]
+            trace_inv[b] += inv_diag[k, b] * inv_diag[k, b]
+        for p in range(k + 1, m):
+            for b in range(BLOCK):
+                x[p, b] = -chol[p, k, b] * x[k, b]
+            for l in range(k + 1, p):
+                for b in range(BLOCK):
+                    x[p, b] -= chol[p, l, b] * x[l, b]
+            for b in range(BLOCK):
+                x[p, b] *= inv_diag[p, b]
+                trace_inv[b] += x[p, b] * x[p, b]
     for b in range(BLOCK):
-        trace = 0.0
-        for k in range(m):
+        trace = gram[0, 0, b]
+        for k in range(1, m):
             trace += gram[k, k, b]
         if singular[b] or not trace * trace_inv[b] * SINGULAR_TOL <= 1.0:
             singular[b] = True
@@ -428,15 +443,51 @@ def _cholesky(jac, rows, gram, chol, inv_diag, x, w, singular):
 
 @njit(cache=True, fastmath=_FASTMATH)
 def _solve_column(jac, rows, i, chol, inv_diag, y):
-    """y = L^{-1} J_r[:, i]; returns nothing, y (m, BLOCK)."""
+    """y (m, BLOCK) = L^{-1} J_r[:, i] by forward substitution."""
     m = rows.shape[0]
     for p in range(m):
         rp = rows[p]
         for b in range(BLOCK):
-            acc = jac[rp, i, b]
-            for l in range(p):
-                acc -= chol[p, l, b] * y[l, b]
-            y[p, b] = acc * inv_diag[p, b]
+            y[p, b] = jac[rp, i, b]
+        for l in range(p):
+            for b in range(BLOCK):
+                y[p, b] -= chol[p, l, b] * y[l, b]
+        for b in range(BLOCK):
+            y[p, b] *= inv_diag[p, b]
+
+
+@njit(cache=True, fastmath=_FASTMATH)
+def _det_identity_minus_gram(y, mk, det):
+    """det (BLOCK,) = det(I_k - Y^T Y) for y (k, m, BLOCK), by Cholesky in mk (k, k, BLOCK).
+
+    The matrix is positive semi-definite in exact arithmetic; a non-positive pivot means det 0.
+    """
+    k, m = y.shape[0], y.shape[1]
+    for a in range(k):
+        for c in range(a + 1):
+            diag = 1.0 if a == c else 0.0
+            for b in range(BLOCK):
+                mk[a, c, b] = diag
+            for p in range(m):
+                for b in range(BLOCK):
+                    mk[a, c, b] -= y[a, p, b] * y[c, p, b]
+    for b in range(BLOCK):
+        det[b] = 1.0
+    for a in range(k):
+        for c in range(a):
+            for b in range(BLOCK):
+                mk[a, a, b] -= mk[a, c, b] * mk[a, c, b]
+        for b in range(BLOCK):
+            piv = mk[a, a, b]
+            positive = piv > 0.0
+            det[b] = det[b] * piv if positive else 0.0
+            mk[a, a, b] = np.sqrt(piv) if positive else 1.0
+        for p in range(a + 1, k):
+            for c in range(a):
+                for b in range(BLOCK):
+                    mk[p, a, b] -= mk[p, c, b] * mk[a, c, b]
+            for b in range(BLOCK):
+                mk[p, a, b] /= mk[a, a, b]
 
 
 MODE_POSITIONS, MODE_JACOBIANS, MODE_MANIPULABILITY, MODE_SINGLE, MODE_LOCKED = 0, 1, 2, 3, 4
@@ -462,6 +513,7 @@ def _run(mode, theta, kinds, rot, trans, ee_t, rows, passive, out_pos, out_jac, 
         chol = np.empty((m, m, BLOCK))
         inv_diag = np.empty((m, BLOCK))
         x = np.empty((m, BLOCK))
+        trace_inv = np.empty(BLOCK)
         w = np.empty(BLOCK)
         singular = np.empty(BLOCK, dtype=np.bool_)
         y = np.empty((max(k, 1), m, BLOCK))
@@ -485,7 +537,7 @@ def _run(mode, theta, kinds, rot, trans, ee_t, rows, passive, out_pos, out_jac, 
                         for j in range(n):
                             out_jac[s0 + b, p, j] = jac[rows[p], j, b]
                 continue
-            _cholesky(jac, rows, gram, chol, inv_diag, x, w, singular)
+            _cholesky(jac, rows, gram, chol, inv_diag, x, trace_inv, w, singular)
             for b in range(cnt):
                 out_w[s0 + b] = w[b]
             if mode == MODE_SINGLE:
@@ -511,33 +563,7 @@ def _run(mode, theta, kinds, rot, trans, ee_t, rows, passive, out_pos, out_jac, 
                 else:
                     for a in range(k):
                         _solve_column(jac, rows, passive[a], chol, inv_diag, y[a])
-                    # M = I_k - Y^T Y; det(M) by Cholesky, a non-positive pivot meaning det 0
-                    for a in range(k):
-                        for c in range(a + 1):
-                            for b in range(BLOCK):
-                                mk[a, c, b] = 1.0 if a == c else 0.0
-                            for p in range(m):
-                                for b in range(BLOCK):
-                                    mk[a, c, b] -= y[a, p, b] * y[c, p, b]
-                    for b in range(BLOCK):
-                        det[b] = 1.0
-                    for a in range(k):
-                        for b in range(BLOCK):
-                            piv = mk[a, a, b]
-                            for c in range(a):
-                                piv -= mk[a, c, b] * mk[a, c, b]
-                            if piv > 0.0:
-                                det[b] *= piv
-                                mk[a, a, b] = np.sqrt(piv)
-                            else:
-                                det[b] = 0.0
-                                mk[a, a, b] = 1.0
-                        for p in range(a + 1, k):
-                            for b in range(BLOCK):
-                                piv = mk[p, a, b]
-                                for c in range(a):
-                                    piv -= mk[p, c, b] * mk[a, c, b]
-                                mk[p, a, b] = piv / mk[a, a, b]
+                    _det_identity_minus_gram(y[:k], mk, det)
                 for b in range(cnt):
                     out_ratio[s0 + b, 0] = np.nan if singular[b] else np.sqrt(det[b])
 
