@@ -392,10 +392,7 @@ def _cholesky(jac, rows, gram, chol, inv_diag, x, trace_inv, w, singular):
             for j in range(1, n):
                 for b in range(BLOCK):
                     gram[p, q, b] += jac[rp, j, b] * jac[rq, j, b]
-    for b in range(BLOCK):
-        singular[b] = False
-        w[b] = 1.0
-        trace_inv[b] = 0.0
+    # Each loop writes one array: more arrays defeat LLVM's runtime alias checks (no SIMD).
     for k in range(m):
         for b in range(BLOCK):
             chol[k, k, b] = gram[k, k, b]
@@ -403,13 +400,12 @@ def _cholesky(jac, rows, gram, chol, inv_diag, x, trace_inv, w, singular):
             for b in range(BLOCK):
                 chol[k, k, b] -= chol[k, l, b] * chol[k, l, b]
         for b in range(BLOCK):
-            # a pivot this small already means tr(G) tr(G^-1) > 1e16; it also keeps 1/d finite
-            ok = chol[k, k, b] > 1e-16 * gram[k, k, b]
-            singular[b] = singular[b] or not ok
-            d = np.sqrt(chol[k, k, b]) if ok else 1.0
-            chol[k, k, b] = d
-            inv_diag[k, b] = 1.0 / d
-            w[b] *= d
+            # a pivot this small already means tr(G) tr(G^-1) > 1e16; 0 marks the failure
+            piv = chol[k, k, b]
+            chol[k, k, b] = np.sqrt(piv) if piv > 1e-16 * gram[k, k, b] else 0.0
+        for b in range(BLOCK):
+            d = chol[k, k, b]
+            inv_diag[k, b] = 1.0 / d if d > 0.0 else 1.0
         for p in range(k + 1, m):
             for b in range(BLOCK):
                 chol[p, k, b] = gram[p, k, b]
@@ -419,10 +415,11 @@ def _cholesky(jac, rows, gram, chol, inv_diag, x, trace_inv, w, singular):
             for b in range(BLOCK):
                 chol[p, k, b] *= inv_diag[k, b]
     # tr(G^{-1}) = ||L^{-1}||_F^2; column k of L^{-1} by forward substitution of e_k
+    for b in range(BLOCK):
+        trace_inv[b] = 0.0
     for k in range(m):
         for b in range(BLOCK):
             x[k, b] = inv_diag[k, b]
-            trace_inv[b] += inv_diag[k, b] * inv_diag[k, b]
         for p in range(k + 1, m):
             for b in range(BLOCK):
                 x[p, b] = -chol[p, k, b] * x[k, b]
@@ -431,14 +428,22 @@ def _cholesky(jac, rows, gram, chol, inv_diag, x, trace_inv, w, singular):
                     x[p, b] -= chol[p, l, b] * x[l, b]
             for b in range(BLOCK):
                 x[p, b] *= inv_diag[p, b]
+        for p in range(k, m):
+            for b in range(BLOCK):
                 trace_inv[b] += x[p, b] * x[p, b]
+    for b in range(BLOCK):
+        w[b] = chol[0, 0, b]
+    for k in range(1, m):
+        for b in range(BLOCK):
+            w[b] *= chol[k, k, b]
     for b in range(BLOCK):
         trace = gram[0, 0, b]
         for k in range(1, m):
             trace += gram[k, k, b]
-        if singular[b] or not trace * trace_inv[b] * SINGULAR_TOL <= 1.0:
-            singular[b] = True
-            w[b] = 0.0
+        # a failed pivot made w 0; NaN counts as singular
+        singular[b] = w[b] == 0.0 or not trace * trace_inv[b] * SINGULAR_TOL <= 1.0
+    for b in range(BLOCK):
+        w[b] = 0.0 if singular[b] else w[b]
 
 
 @njit(cache=True, fastmath=_FASTMATH)
