@@ -41,22 +41,26 @@ BLOCK = 64
 """Samples per kernel block (structure-of-arrays width)."""
 
 SINGULAR_TOL = 1e-10
-r"""The full arm counts as singular where :math:`\mathrm{tr}(G)\,\mathrm{tr}(G^{-1}) > 1/\mathrm{tol}`,
-:math:`G = J J^T` on the task rows. That product bounds :math:`\mathrm{cond}(G) = \mathrm{cond}(J)^2`
-from above (and from below by :math:`\mathrm{cond}(G)/m^2`), so configurations with
-:math:`\mathrm{cond}(J) \gtrsim 10^5` are singular: forming :math:`G` squares the condition
-number, and beyond that the ratios would carry errors above about :math:`10^{-6}`."""
+r"""The full arm counts as singular where
+:math:`\mathrm{tr}(G)\,\mathrm{tr}(G^{-1}) > 1/\mathrm{tol}`, :math:`G = J J^T` on the task rows.
+That product bounds :math:`\mathrm{cond}(G) = \mathrm{cond}(J)^2` from above (and from below by
+:math:`\mathrm{cond}(G)/m^2`), so configurations with :math:`\mathrm{cond}(J) \gtrsim 10^5` are
+singular: forming :math:`G` squares the condition number, and beyond that the ratios would carry
+errors above about :math:`10^{-6}`."""
 
 REVOLUTE = 0
 PRISMATIC = 1
 
 # Pinocchio joint types accepted; the axis itself is read from the joint's motion subspace.
-_REVOLUTE_TYPES = frozenset({"JointModelRX", "JointModelRY", "JointModelRZ",
-                             "JointModelRevoluteUnaligned"})
-_CONTINUOUS_TYPES = frozenset({"JointModelRUBX", "JointModelRUBY", "JointModelRUBZ",
-                               "JointModelRevoluteUnboundedUnaligned"})
-_PRISMATIC_TYPES = frozenset({"JointModelPX", "JointModelPY", "JointModelPZ",
-                              "JointModelPrismaticUnaligned"})
+_REVOLUTE_TYPES = frozenset(
+    {"JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned"}
+)
+_CONTINUOUS_TYPES = frozenset(
+    {"JointModelRUBX", "JointModelRUBY", "JointModelRUBZ", "JointModelRevoluteUnboundedUnaligned"}
+)
+_PRISMATIC_TYPES = frozenset(
+    {"JointModelPX", "JointModelPY", "JointModelPZ", "JointModelPrismaticUnaligned"}
+)
 
 _FASTMATH = {"contract"}  # FMA only: no reassociation, no finite-math assumptions
 _TRIG_RANGE = 1e5  # beyond this |theta| the polynomial's range reduction hands over to libm
@@ -111,8 +115,9 @@ class Chain:
             kinds.append(kind)
             axes.append(axis)
         rotations = np.array([model.jointPlacements[j].rotation for j in support], dtype=np.float64)
-        translations = np.array([model.jointPlacements[j].translation for j in support],
-                                dtype=np.float64)
+        translations = np.array(
+            [model.jointPlacements[j].translation for j in support], dtype=np.float64
+        )
         return cls(
             joint_names=tuple(names),
             kinds=_frozen(np.array(kinds, dtype=np.int8)),
@@ -141,7 +146,8 @@ def _joint_axis(model: pin.Model, jid: int, q0: NDArray) -> tuple[int, NDArray]:
     name, short = model.names[jid], jmodel.shortname()
     unsupported = UnsupportedChain(
         f"joint '{name}' has unsupported type {short} (nq={jmodel.nq}, nv={jmodel.nv}); "
-        "supported: 1-dof revolute, continuous or prismatic")
+        "supported: 1-dof revolute, continuous or prismatic"
+    )
     if short in _REVOLUTE_TYPES or short in _PRISMATIC_TYPES:
         nq = 1
     elif short in _CONTINUOUS_TYPES:
@@ -164,17 +170,19 @@ def _joint_axis(model: pin.Model, jid: int, q0: NDArray) -> tuple[int, NDArray]:
     value = 0.7
     q = q0.copy()
     if nq == 2:
-        q[jmodel.idx_q:jmodel.idx_q + 2] = np.cos(value), np.sin(value)
+        q[jmodel.idx_q : jmodel.idx_q + 2] = np.cos(value), np.sin(value)
     else:
         q[jmodel.idx_q] = q0[jmodel.idx_q] + value
     jmodel.calc(jdata, q)
     m = jdata.M
     if kind == REVOLUTE:
-        ok = (np.allclose(m.rotation, pin.exp3(axis * value), atol=1e-12)
-              and np.allclose(m.translation, 0.0, atol=1e-12))
+        ok = np.allclose(m.rotation, pin.exp3(axis * value), atol=1e-12) and np.allclose(
+            m.translation, 0.0, atol=1e-12
+        )
     else:
-        ok = (np.allclose(m.rotation, np.eye(3), atol=1e-12)
-              and np.allclose(m.translation, axis * (q[jmodel.idx_q]), atol=1e-12))
+        ok = np.allclose(m.rotation, np.eye(3), atol=1e-12) and np.allclose(
+            m.translation, axis * (q[jmodel.idx_q]), atol=1e-12
+        )
     if not ok:
         raise unsupported
     return kind, axis
@@ -209,8 +217,12 @@ def _kernel_constants(chain: Chain) -> tuple[NDArray, NDArray, NDArray, NDArray]
         trans[i] = prev.T @ chain.translations[i]
         prev = q
     ee_t = prev.T @ chain.ee_translation
-    constants = (np.ascontiguousarray(chain.kinds, dtype=np.int64), rot.reshape(n, 9), trans,
-                 np.ascontiguousarray(ee_t))
+    constants = (
+        np.ascontiguousarray(chain.kinds, dtype=np.int64),
+        rot.reshape(n, 9),
+        trans,
+        np.ascontiguousarray(ee_t),
+    )
     object.__setattr__(chain, "_constants", constants)
     return constants
 
@@ -225,8 +237,11 @@ _C4, _C5, _C6 = -2.75573143513906633035e-07, 2.08757232129817482790e-09, -1.1359
 _INV_PIO2 = 6.36619772367581382433e-01
 # pi/2 split in 33 + 33 + 53 bits (fdlibm pio2_1, pio2_2, pio2_3): k * _PIO2_1 is exact for
 # |k| < 2**20.
-_PIO2_1, _PIO2_2, _PIO2_3 = 1.57079632673412561417e+00, 6.07710050630396597660e-11, \
-    2.02226624871116645580e-21
+_PIO2_1, _PIO2_2, _PIO2_3 = (
+    1.57079632673412561417e00,
+    6.07710050630396597660e-11,
+    2.02226624871116645580e-21,
+)
 _ROUND = 6755399441055744.0  # 1.5 * 2**52: (x + _ROUND) - _ROUND rounds x to an integer
 
 
@@ -239,8 +254,9 @@ def _sincos(x):
     s = r + r * z * (_S1 + z * (_S2 + z * (_S3 + z * (_S4 + z * (_S5 + z * _S6)))))
     hz = 0.5 * z
     w = 1.0 - hz
-    c = w + (((1.0 - w) - hz)
-             + z * z * (_C1 + z * (_C2 + z * (_C3 + z * (_C4 + z * (_C5 + z * _C6))))))
+    c = w + (
+        ((1.0 - w) - hz) + z * z * (_C1 + z * (_C2 + z * (_C3 + z * (_C4 + z * (_C5 + z * _C6)))))
+    )
     quadrant = np.int64(k) & 3
     if quadrant & 1:
         s, c = c, s
@@ -260,6 +276,7 @@ def _sincos_array(x, s, c):
 
 # --------------------------------------------------------------------------------------------
 # Block kernels. Scratch arrays have the sample index last: (..., BLOCK).
+
 
 @njit(cache=True, fastmath=_FASTMATH)
 def _gather(theta, s0, cnt, th):
@@ -396,9 +413,9 @@ def _cholesky(jac, rows, gram, chol, inv_diag, x, trace_inv, w, singular):
     for k in range(m):
         for b in range(BLOCK):
             chol[k, k, b] = gram[k, k, b]
-        for l in range(k):
+        for t in range(k):
             for b in range(BLOCK):
-                chol[k, k, b] -= chol[k, l, b] * chol[k, l, b]
+                chol[k, k, b] -= chol[k, t, b] * chol[k, t, b]
         for b in range(BLOCK):
             # a pivot this small already means tr(G) tr(G^-1) > 1e16; 0 marks the failure
             piv = chol[k, k, b]
@@ -409,9 +426,9 @@ def _cholesky(jac, rows, gram, chol, inv_diag, x, trace_inv, w, singular):
         for p in range(k + 1, m):
             for b in range(BLOCK):
                 chol[p, k, b] = gram[p, k, b]
-            for l in range(k):
+            for t in range(k):
                 for b in range(BLOCK):
-                    chol[p, k, b] -= chol[p, l, b] * chol[k, l, b]
+                    chol[p, k, b] -= chol[p, t, b] * chol[k, t, b]
             for b in range(BLOCK):
                 chol[p, k, b] *= inv_diag[k, b]
     # tr(G^{-1}) = ||L^{-1}||_F^2; column k of L^{-1} by forward substitution of e_k
@@ -423,9 +440,9 @@ def _cholesky(jac, rows, gram, chol, inv_diag, x, trace_inv, w, singular):
         for p in range(k + 1, m):
             for b in range(BLOCK):
                 x[p, b] = -chol[p, k, b] * x[k, b]
-            for l in range(k + 1, p):
+            for t in range(k + 1, p):
                 for b in range(BLOCK):
-                    x[p, b] -= chol[p, l, b] * x[l, b]
+                    x[p, b] -= chol[p, t, b] * x[t, b]
             for b in range(BLOCK):
                 x[p, b] *= inv_diag[p, b]
         for p in range(k, m):
@@ -454,9 +471,9 @@ def _solve_column(jac, rows, i, chol, inv_diag, y):
         rp = rows[p]
         for b in range(BLOCK):
             y[p, b] = jac[rp, i, b]
-        for l in range(p):
+        for t in range(p):
             for b in range(BLOCK):
-                y[p, b] -= chol[p, l, b] * y[l, b]
+                y[p, b] -= chol[p, t, b] * y[t, b]
         for b in range(BLOCK):
             y[p, b] *= inv_diag[p, b]
 
@@ -499,8 +516,9 @@ MODE_POSITIONS, MODE_JACOBIANS, MODE_MANIPULABILITY, MODE_SINGLE, MODE_LOCKED = 
 
 
 @njit(cache=True, parallel=True, fastmath=_FASTMATH)
-def _run(mode, theta, kinds, rot, trans, ee_t, rows, passive, out_pos, out_jac, out_w, out_ratio,
-         nchunks):
+def _run(
+    mode, theta, kinds, rot, trans, ee_t, rows, passive, out_pos, out_jac, out_w, out_ratio, nchunks
+):
     """Drive the block kernels over theta (N, n) in ``nchunks`` parallel chunks of blocks."""
     N, n = theta.shape
     m = rows.shape[0]
@@ -585,8 +603,10 @@ _NO_PASSIVE = np.empty(0, dtype=np.int64)
 def _check_theta(chain: Chain, theta: NDArray) -> NDArray[np.float64]:
     arr = np.asarray(theta)
     if arr.ndim != 2 or arr.shape[1] != chain.n:
-        raise ValueError(f"theta must have shape (N, {chain.n}) for a {chain.n}-joint chain; "
-                         f"got shape {arr.shape}")
+        raise ValueError(
+            f"theta must have shape (N, {chain.n}) for a {chain.n}-joint chain; "
+            f"got shape {arr.shape}"
+        )
     try:
         arr = np.ascontiguousarray(arr, dtype=np.float64)
     except (TypeError, ValueError):
@@ -606,14 +626,24 @@ def _check_rows(rows: Sequence[int]) -> NDArray[np.int64]:
 def _check_passive(chain: Chain, passive: Sequence[int]) -> NDArray[np.int64]:
     p = np.array(list(passive), dtype=np.int64).reshape(-1)
     if len(set(p.tolist())) != p.size or (p.size and (p.min() < 0 or p.max() >= chain.n)):
-        raise ValueError(f"passive must be distinct column indices in 0..{chain.n - 1}; "
-                         f"got {list(passive)}")
+        raise ValueError(
+            f"passive must be distinct column indices in 0..{chain.n - 1}; got {list(passive)}"
+        )
     return p
 
 
-def _launch(mode: int, chain: Chain, theta: NDArray, rows: NDArray, passive: NDArray,
-            out_pos: NDArray, out_jac: NDArray, out_w: NDArray, out_ratio: NDArray,
-            workers: int | None) -> None:
+def _launch(
+    mode: int,
+    chain: Chain,
+    theta: NDArray,
+    rows: NDArray,
+    passive: NDArray,
+    out_pos: NDArray,
+    out_jac: NDArray,
+    out_w: NDArray,
+    out_ratio: NDArray,
+    workers: int | None,
+) -> None:
     if theta.shape[0] == 0:
         return
     available = numba.config.NUMBA_NUM_THREADS
@@ -628,8 +658,21 @@ def _launch(mode: int, chain: Chain, theta: NDArray, rows: NDArray, passive: NDA
     previous = numba.get_num_threads()
     numba.set_num_threads(workers)
     try:
-        _run(mode, theta, kinds, rot, trans, ee_t, rows, passive, out_pos, out_jac, out_w,
-             out_ratio, nchunks)
+        _run(
+            mode,
+            theta,
+            kinds,
+            rot,
+            trans,
+            ee_t,
+            rows,
+            passive,
+            out_pos,
+            out_jac,
+            out_w,
+            out_ratio,
+            nchunks,
+        )
     finally:
         numba.set_num_threads(previous)
 
@@ -648,13 +691,24 @@ def positions(chain: Chain, theta: NDArray, *, workers: int | None = None) -> ND
     """
     th = _check_theta(chain, theta)
     out = np.empty((th.shape[0], 3))
-    _launch(MODE_POSITIONS, chain, th, np.arange(6), _NO_PASSIVE, out, _EMPTY3, _EMPTY1, _EMPTY2,
-            workers)
+    _launch(
+        MODE_POSITIONS,
+        chain,
+        th,
+        np.arange(6),
+        _NO_PASSIVE,
+        out,
+        _EMPTY3,
+        _EMPTY1,
+        _EMPTY2,
+        workers,
+    )
     return out
 
 
-def jacobians(chain: Chain, theta: NDArray, rows: Sequence[int] = range(6), *,
-              workers: int | None = None) -> NDArray[np.float64]:
+def jacobians(
+    chain: Chain, theta: NDArray, rows: Sequence[int] = range(6), *, workers: int | None = None
+) -> NDArray[np.float64]:
     """End-effector frame Jacobians, Pinocchio's ``LOCAL_WORLD_ALIGNED`` convention.
 
     Rows 0-2 are the linear velocity of the ee origin in world axes, rows 3-5 the angular
@@ -670,8 +724,9 @@ def jacobians(chain: Chain, theta: NDArray, rows: Sequence[int] = range(6), *,
     return out
 
 
-def manipulability(chain: Chain, theta: NDArray, rows: Sequence[int] = range(6), *,
-                   workers: int | None = None) -> NDArray[np.float64]:
+def manipulability(
+    chain: Chain, theta: NDArray, rows: Sequence[int] = range(6), *, workers: int | None = None
+) -> NDArray[np.float64]:
     r"""Yoshikawa manipulability on the given Jacobian rows, Eq. (8).
 
     .. math:: w = \sqrt{\det(J J^T)}
@@ -685,13 +740,13 @@ def manipulability(chain: Chain, theta: NDArray, rows: Sequence[int] = range(6),
     th = _check_theta(chain, theta)
     r = _check_rows(rows)
     w = np.empty(th.shape[0])
-    _launch(MODE_MANIPULABILITY, chain, th, r, _NO_PASSIVE, _EMPTY2, _EMPTY3, w, _EMPTY2,
-            workers)
+    _launch(MODE_MANIPULABILITY, chain, th, r, _NO_PASSIVE, _EMPTY2, _EMPTY3, w, _EMPTY2, workers)
     return w
 
 
-def single_failure_ratios(chain: Chain, theta: NDArray, rows: Sequence[int] = range(6), *,
-                          workers: int | None = None) -> tuple[NDArray, NDArray]:
+def single_failure_ratios(
+    chain: Chain, theta: NDArray, rows: Sequence[int] = range(6), *, workers: int | None = None
+) -> tuple[NDArray, NDArray]:
     r"""Manipulability and its ratio for every single deleted (locked) column, Eq. (10).
 
     From one Cholesky factor :math:`G = J J^T = L L^T` per configuration, the matrix determinant
@@ -712,9 +767,14 @@ def single_failure_ratios(chain: Chain, theta: NDArray, rows: Sequence[int] = ra
     return w, ratio
 
 
-def locked_ratio(chain: Chain, theta: NDArray, passive: Sequence[int],
-                 rows: Sequence[int] = range(6), *,
-                 workers: int | None = None) -> tuple[NDArray, NDArray]:
+def locked_ratio(
+    chain: Chain,
+    theta: NDArray,
+    passive: Sequence[int],
+    rows: Sequence[int] = range(6),
+    *,
+    workers: int | None = None,
+) -> tuple[NDArray, NDArray]:
     r"""Manipulability and its ratio with the ``passive`` columns deleted, Eq. (10)-(12).
 
     .. math:: \frac{w_p^2}{w^2} = \frac{\det(G - C C^T)}{\det G} = \det(I_k - Y^T Y),

@@ -1,4 +1,4 @@
-"""Tests of the batched kinematics engine; truth comes from Pinocchio and explicit numpy deletion."""
+"""Tests of the batched kinematics engine; truth from Pinocchio and explicit column deletion."""
 
 from __future__ import annotations
 
@@ -23,7 +23,8 @@ from fta.engine import (
 )
 
 ROBOTS = importlib.metadata.distribution("example-robot-data").locate_file(
-    "cmeel.prefix/share/example-robot-data/robots")
+    "cmeel.prefix/share/example-robot-data/robots"
+)
 ARMS = {
     "panda": ("panda_description/urdf/panda.urdf", "panda_hand_tcp"),
     "ur3": ("ur_description/urdf/ur3_robot.urdf", "tool0"),
@@ -77,7 +78,7 @@ def full_q(model: pin.Model, chain: Chain, theta_row: np.ndarray) -> np.ndarray:
     q = pin.neutral(model)
     for jm, value in zip(chain_joints(model, chain), theta_row, strict=True):
         if jm.nq == 2:
-            q[jm.idx_q:jm.idx_q + 2] = math.cos(value), math.sin(value)
+            q[jm.idx_q : jm.idx_q + 2] = math.cos(value), math.sin(value)
         else:
             q[jm.idx_q] = value
     return q
@@ -112,6 +113,7 @@ def assert_ratios_close(actual, expected, jac: np.ndarray) -> None:
 # ---------------------------------------------------------------------------------------------
 # Kinematics against Pinocchio.
 
+
 def test_panda_chain_is_the_seven_arm_joints(panda):
     _, _, chain = panda
     assert chain.joint_names == tuple(f"panda_joint{i}" for i in range(1, 8))
@@ -132,8 +134,9 @@ def test_jacobians_match_pinocchio(arm):
     theta = sample(model, chain, 200, seed=2)
     _, jac = pinocchio_truth(model, fid, chain, theta)
     np.testing.assert_allclose(jacobians(chain, theta), jac, rtol=0, atol=TOL)
-    np.testing.assert_allclose(jacobians(chain, theta, rows=[5, 0, 1]), jac[:, [5, 0, 1]],
-                               rtol=0, atol=TOL)
+    np.testing.assert_allclose(
+        jacobians(chain, theta, rows=[5, 0, 1]), jac[:, [5, 0, 1]], rtol=0, atol=TOL
+    )
 
 
 def test_large_angles_fall_back_to_libm_and_stay_exact(ur5):
@@ -148,8 +151,14 @@ def test_large_angles_fall_back_to_libm_and_stay_exact(ur5):
 
 def test_polynomial_sincos_matches_libm():
     rng = np.random.default_rng(4)
-    x = np.concatenate([rng.uniform(-7, 7, 100_000), rng.uniform(-9e4, 9e4, 10_000),
-                        np.arange(-64, 65) * (np.pi / 4), [0.0, -0.0, 1e-300]])
+    x = np.concatenate(
+        [
+            rng.uniform(-7, 7, 100_000),
+            rng.uniform(-9e4, 9e4, 10_000),
+            np.arange(-64, 65) * (np.pi / 4),
+            [0.0, -0.0, 1e-300],
+        ]
+    )
     s, c = np.empty_like(x), np.empty_like(x)
     engine._sincos_array(x, s, c)
     assert np.abs(s - np.sin(x)).max() <= 2.3e-16
@@ -158,6 +167,7 @@ def test_polynomial_sincos_matches_libm():
 
 # ---------------------------------------------------------------------------------------------
 # Random serial URDF chains.
+
 
 def _floats(lo, hi):
     return st.floats(lo, hi, allow_nan=False, allow_infinity=False)
@@ -185,8 +195,10 @@ def serial_urdf(draw) -> tuple[str, str]:
     def add(kind: str, extra: str = "") -> None:
         parent, child = f"l{len(links) - 1}", f"l{len(links)}"
         links.append(f'<link name="{child}"/>')
-        joints.append(f'<joint name="j{len(joints)}" type="{kind}"><parent link="{parent}"/>'
-                      f'<child link="{child}"/>{_origin(draw)}{extra}</joint>')
+        joints.append(
+            f'<joint name="j{len(joints)}" type="{kind}"><parent link="{parent}"/>'
+            f'<child link="{child}"/>{_origin(draw)}{extra}</joint>'
+        )
 
     for _ in range(draw(st.integers(1, 8))):
         for _ in range(draw(st.integers(0, 2))):
@@ -220,6 +232,7 @@ def test_random_serial_chains_match_pinocchio(urdf, seed):
 # ---------------------------------------------------------------------------------------------
 # Manipulability and locked-column ratios against explicit deletion.
 
+
 @pytest.mark.parametrize("rows", [range(6), (0, 1, 2)])
 def test_single_failure_ratios_match_column_deletion(panda, rows):
     model, fid, chain = panda
@@ -228,8 +241,9 @@ def test_single_failure_ratios_match_column_deletion(panda, rows):
     jac = jac[:, list(rows)]
     w, ratio = single_failure_ratios(chain, theta, rows)
     assert w.shape == (300,) and ratio.shape == (300, 7)
-    np.testing.assert_allclose(w, np.sqrt(np.linalg.det(jac @ jac.transpose(0, 2, 1))),
-                               rtol=1e-9, atol=0)
+    np.testing.assert_allclose(
+        w, np.sqrt(np.linalg.det(jac @ jac.transpose(0, 2, 1))), rtol=1e-9, atol=0
+    )
     np.testing.assert_array_equal(manipulability(chain, theta, rows), w)
     for k in range(300):
         expected = [deleted_ratio(jac[k], [i]) for i in range(7)]
@@ -307,8 +321,9 @@ def test_planar_arm_closed_form_and_stretched_singularity():
     w, ratio = single_failure_ratios(chain, q, rows=(0, 1))
     w23 = 0.09 * np.abs(np.sin(q[:, 2]))  # joint 1 deleted: the 2R arm l2, l3
     np.testing.assert_allclose(ratio[:, 0] * w, w23, rtol=0, atol=1e-12)
-    np.testing.assert_allclose(locked_ratio(chain, q, [0], rows=(0, 1))[1] * w, w23,
-                               rtol=0, atol=1e-12)
+    np.testing.assert_allclose(
+        locked_ratio(chain, q, [0], rows=(0, 1))[1] * w, w23, rtol=0, atol=1e-12
+    )
     stretched = np.zeros((3, 3))
     w, ratio = single_failure_ratios(chain, stretched, rows=(0, 1))
     np.testing.assert_array_equal(w, 0.0)
@@ -318,6 +333,7 @@ def test_planar_arm_closed_form_and_stretched_singularity():
 # ---------------------------------------------------------------------------------------------
 # Determinism, validation, unsupported joints.
 
+
 def test_worker_count_and_batching_do_not_change_a_bit(panda):
     model, _, chain = panda
     theta = sample(model, chain, 10 * engine.BLOCK + 37, seed=11)
@@ -326,11 +342,17 @@ def test_worker_count_and_batching_do_not_change_a_bit(panda):
         np.testing.assert_array_equal(one, two)
         np.testing.assert_array_equal(fn(chain, theta), one)
         np.testing.assert_array_equal(fn(chain, theta[5:9], workers=1), one[5:9])
-    for one, two in zip(single_failure_ratios(chain, theta, workers=1),
-                        single_failure_ratios(chain, theta, workers=2), strict=True):
+    for one, two in zip(
+        single_failure_ratios(chain, theta, workers=1),
+        single_failure_ratios(chain, theta, workers=2),
+        strict=True,
+    ):
         np.testing.assert_array_equal(one, two)
-    for one, two in zip(locked_ratio(chain, theta, [0, 3], workers=1),
-                        locked_ratio(chain, theta[::-1], [0, 3], workers=2), strict=True):
+    for one, two in zip(
+        locked_ratio(chain, theta, [0, 3], workers=1),
+        locked_ratio(chain, theta[::-1], [0, 3], workers=2),
+        strict=True,
+    ):
         np.testing.assert_array_equal(one, two[::-1])
 
 
@@ -345,8 +367,11 @@ def test_empty_batch(panda):
 
 def test_bad_theta_raises_value_error_naming_the_shape(panda):
     _, _, chain = panda
-    with pytest.raises(ValueError, match=r"^theta must have shape \(N, 7\) for a 7-joint chain; "
-                                         r"got shape \(10, 6\)$"):
+    with pytest.raises(
+        ValueError,
+        match=r"^theta must have shape \(N, 7\) for a 7-joint chain; "
+        r"got shape \(10, 6\)$",
+    ):
         positions(chain, np.zeros((10, 6)))
     with pytest.raises(ValueError, match=r"got shape \(7,\)$"):
         jacobians(chain, np.zeros(7))
@@ -354,11 +379,17 @@ def test_bad_theta_raises_value_error_naming_the_shape(panda):
     bad[2, 3] = np.nan
     with pytest.raises(ValueError, match=r"^theta of shape \(4, 7\) contains non-finite values$"):
         manipulability(chain, bad)
-    with pytest.raises(ValueError, match=r"^rows must be distinct Jacobian rows in 0\.\.5; "
-                                         r"got \[0, 0\]$"):
+    with pytest.raises(
+        ValueError,
+        match=r"^rows must be distinct Jacobian rows in 0\.\.5; "
+        r"got \[0, 0\]$",
+    ):
         manipulability(chain, np.zeros((1, 7)), rows=[0, 0])
-    with pytest.raises(ValueError, match=r"^passive must be distinct column indices in 0\.\.6; "
-                                         r"got \[7\]$"):
+    with pytest.raises(
+        ValueError,
+        match=r"^passive must be distinct column indices in 0\.\.6; "
+        r"got \[7\]$",
+    ):
         locked_ratio(chain, np.zeros((1, 7)), [7])
 
 
@@ -372,15 +403,18 @@ def _two_joint_xml(middle: str) -> str:
         <limit lower="-1" upper="1" effort="1" velocity="1"/></joint></robot>"""
 
 
-@pytest.mark.parametrize(("middle", "shortname", "nq", "nv"),
-                         [("floating", "JointModelFreeFlyer", 7, 6),
-                          ("planar", "JointModelPlanar", 4, 3)])
+@pytest.mark.parametrize(
+    ("middle", "shortname", "nq", "nv"),
+    [("floating", "JointModelFreeFlyer", 7, 6), ("planar", "JointModelPlanar", 4, 3)],
+)
 def test_unsupported_joint_in_chain_is_named(middle, shortname, nq, nv):
     model = pin.buildModelFromXML(_two_joint_xml(middle))
     with pytest.raises(UnsupportedChain) as info:
         Chain.from_model(model, model.getFrameId("c"))
-    assert str(info.value) == (f"joint 'odd' has unsupported type {shortname} (nq={nq}, nv={nv}); "
-                               "supported: 1-dof revolute, continuous or prismatic")
+    assert str(info.value) == (
+        f"joint 'odd' has unsupported type {shortname} (nq={nq}, nv={nv}); "
+        "supported: 1-dof revolute, continuous or prismatic"
+    )
     # a frame whose chain avoids that joint is fine
     assert Chain.from_model(model, model.getFrameId("d")).joint_names == ("side",)
 
