@@ -67,14 +67,20 @@ def load_panda() -> tuple[pin.Model, int, engine.Chain, str]:
     return model, fid, engine.Chain.from_model(model, fid), path
 
 
-def median_rate(fn, samples: int, repeat: int) -> tuple[float, object]:
-    """(configurations per second, last result) over ``repeat`` timed runs; median time."""
-    times, result = [], None
+def interleaved_rates(cases, samples: int, repeat: int) -> tuple[list[float], list[object]]:
+    """Configurations per second (median time) of each callable, and its last result.
+
+    The cases run in turn within every repeat, so that load from other processes on a shared
+    machine hits them alike.
+    """
+    times = [[] for _ in cases]
+    results = [None] * len(cases)
     for _ in range(repeat):
-        start = time.perf_counter()
-        result = fn()
-        times.append(time.perf_counter() - start)
-    return samples / float(np.median(times)), result
+        for i, fn in enumerate(cases):
+            start = time.perf_counter()
+            results[i] = fn()
+            times[i].append(time.perf_counter() - start)
+    return [samples / float(np.median(t)) for t in times], results
 
 
 def baseline_jacobians(model: pin.Model, fid: int, q: np.ndarray) -> np.ndarray:
@@ -154,55 +160,41 @@ def main() -> None:
 
     print(
         f"Panda {EE}, spatial (6 rows), {args.samples} configurations, median of {args.repeat}; "
-        f"numba {numba.__version__}, pinocchio {pin.__version__}, {cores} cores"
+        f"numba {numba.__version__}, pinocchio {pin.__version__}, {cores} cores, "
+        f"load average {os.getloadavg()[0]:.2f} at start"
     )
     engine.single_failure_ratios(chain, theta[:10], workers=1)  # compile / load before timing
 
-    rows = []
-    base_rate, w_ref = median_rate(
-        lambda: baseline_manipulability(model, fid, q), args.samples, args.repeat
-    )
-    fta_rate, w = median_rate(
-        lambda: engine.manipulability(chain, theta, workers=1), args.samples, args.repeat
-    )
-    fta_all, _ = median_rate(
-        lambda: engine.manipulability(chain, theta, workers=cores), args.samples, args.repeat
-    )
-    rows.append(("(a0) J + w", base_rate, fta_rate, fta_all, np.abs(w - w_ref).max(), ""))
+    def run(baseline, kernel):
+        rates, results = interleaved_rates(
+            [baseline, lambda: kernel(workers=1), lambda: kernel(workers=cores)],
+            args.samples,
+            args.repeat,
+        )
+        return rates, results[0], results[1]
 
-    base_rate, (w_ref, r_ref) = median_rate(
-        lambda: baseline_ratios(model, fid, q), args.samples, args.repeat
+    rows = []
+    (base, one, many), w_ref, w = run(
+        lambda: baseline_manipulability(model, fid, q),
+        lambda workers: engine.manipulability(chain, theta, workers=workers),
     )
-    fta_rate, (w, r) = median_rate(
-        lambda: engine.single_failure_ratios(chain, theta, workers=1), args.samples, args.repeat
-    )
-    fta_all, _ = median_rate(
-        lambda: engine.single_failure_ratios(chain, theta, workers=cores), args.samples, args.repeat
+    rows.append(("(a0) J + w", base, one, many, np.abs(w - w_ref).max(), ""))
+
+    (base, one, many), (w_ref, r_ref), (w, r) = run(
+        lambda: baseline_ratios(model, fid, q),
+        lambda workers: engine.single_failure_ratios(chain, theta, workers=workers),
     )
     finite = np.isfinite(r).all(axis=1)
     diff = max(np.abs(w - w_ref).max(), np.abs(r[finite] - r_ref[finite]).max())
     typical = np.median(np.abs(r[finite] - r_ref[finite]))
-    rows.append(
-        (
-            "(a) J + w + all single-failure ratios",
-            base_rate,
-            fta_rate,
-            fta_all,
-            diff,
-            f"ratios: median |diff| {typical:.0e}, {np.count_nonzero(~finite)} singular (NaN)",
-        )
-    )
+    note = f"ratios: median |diff| {typical:.0e}, {np.count_nonzero(~finite)} singular (NaN)"
+    rows.append(("(a) J + w + all single-failure ratios", base, one, many, diff, note))
 
-    base_rate, p_ref = median_rate(
-        lambda: baseline_positions(model, fid, q), args.samples, args.repeat
+    (base, one, many), p_ref, p = run(
+        lambda: baseline_positions(model, fid, q),
+        lambda workers: engine.positions(chain, theta, workers=workers),
     )
-    fta_rate, p = median_rate(
-        lambda: engine.positions(chain, theta, workers=1), args.samples, args.repeat
-    )
-    fta_all, _ = median_rate(
-        lambda: engine.positions(chain, theta, workers=cores), args.samples, args.repeat
-    )
-    rows.append(("(b) ee positions", base_rate, fta_rate, fta_all, np.abs(p - p_ref).max(), ""))
+    rows.append(("(b) ee positions", base, one, many, np.abs(p - p_ref).max(), ""))
 
     print(
         f"{'':40s} {'baseline':>10s} {'fta 1 core':>11s} {'ratio':>7s} "
@@ -214,6 +206,7 @@ def main() -> None:
             f"{many / 1e6:8.2f} M/s {err:11.1e}  {note}"
         )
 
+    print(f"load average {os.getloadavg()[0]:.2f} at end")
     if not args.no_first_call:
         for label, cost in first_call_costs(urdf).items():
             print(
