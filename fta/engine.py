@@ -16,7 +16,7 @@ code: results do not depend on the batch, the block position or the number of wo
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 
 import numba
@@ -30,6 +30,7 @@ __all__ = [
     "SINGULAR_TOL",
     "Chain",
     "UnsupportedChain",
+    "iter_blocks",
     "jacobians",
     "locked_ratio",
     "manipulability",
@@ -675,6 +676,18 @@ def _launch(
         )
     finally:
         numba.set_num_threads(previous)
+
+
+def iter_blocks(theta: NDArray, size: int = 1 << 16) -> Iterator[tuple[int, NDArray]]:
+    """Yield ``(start, theta[start:start + size])`` views: stream a large batch in bounded memory.
+
+    Results do not depend on how a batch is split, so per-block outputs concatenate to exactly
+    the whole-batch outputs.
+    """
+    if size < 1:
+        raise ValueError(f"block size must be positive; got {size}")
+    for start in range(0, len(theta), size):
+        yield start, theta[start : start + size]
 
 
 def positions(chain: Chain, theta: NDArray, *, workers: int | None = None) -> NDArray[np.float64]:

@@ -356,6 +356,16 @@ def test_worker_count_and_batching_do_not_change_a_bit(panda):
         np.testing.assert_array_equal(one, two[::-1])
 
 
+def test_streaming_blocks_concatenate_to_the_whole_batch(panda):
+    model, _, chain = panda
+    theta = sample(model, chain, 1000, seed=12)
+    whole = single_failure_ratios(chain, theta)
+    parts = [single_failure_ratios(chain, block) for _, block in engine.iter_blocks(theta, 300)]
+    assert [start for start, _ in engine.iter_blocks(theta, 300)] == [0, 300, 600, 900]
+    np.testing.assert_array_equal(np.concatenate([w for w, _ in parts]), whole[0])
+    np.testing.assert_array_equal(np.concatenate([r for _, r in parts]), whole[1])
+
+
 def test_empty_batch(panda):
     _, _, chain = panda
     empty = np.empty((0, 7))
