@@ -14,6 +14,8 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
+from fta import engine
+
 if TYPE_CHECKING:
     from fta.robot import Arm
 
@@ -52,13 +54,24 @@ def pinocchio_jacobians(
     return out
 
 
-def positions(arm: Arm, theta: NDArray[np.float64]) -> NDArray[np.float64]:
-    """(N, 3) end-effector positions for chain coordinates ``theta`` (N, n)."""
-    return pinocchio_positions(arm, theta)
+def positions(
+    arm: Arm, theta: NDArray[np.float64], *, workers: int | None = None
+) -> NDArray[np.float64]:
+    """(N, 3) end-effector positions for chain coordinates ``theta`` (N, n).
+
+    The compiled engine when it supports the chain, Pinocchio otherwise; ``workers`` threads
+    (``None``: every core). Results do not depend on ``workers``.
+    """
+    if arm.chain is None:
+        return pinocchio_positions(arm, theta)
+    return engine.positions(arm.chain, _as_theta(arm, theta), workers=workers)
 
 
 def jacobians(
-    arm: Arm, theta: NDArray[np.float64], rows: Sequence[int] = range(6)
+    arm: Arm, theta: NDArray[np.float64], rows: Sequence[int] = range(6), *,
+    workers: int | None = None,
 ) -> NDArray[np.float64]:
     """(N, len(rows), n) task-row Jacobians (Pinocchio LOCAL_WORLD_ALIGNED) at ``theta``."""
-    return pinocchio_jacobians(arm, theta, rows)
+    if arm.chain is None:
+        return pinocchio_jacobians(arm, theta, rows)
+    return engine.jacobians(arm.chain, _as_theta(arm, theta), rows, workers=workers)

@@ -23,6 +23,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
+from fta import engine
 from fta.errors import OptionError, RobotError
 
 JointKind = Literal["revolute", "continuous", "prismatic"]
@@ -164,6 +165,15 @@ class Arm:
             else:
                 q[:, j.idx_q] = theta[:, i]
         return q
+
+    @cached_property
+    def chain(self) -> engine.Chain | None:
+        """The chain as the compiled engine sees it; ``None`` when a joint type needs the
+        Pinocchio fallback (correct, slower)."""
+        try:
+            return engine.Chain.from_model(self.model, self.ee_frame_id)
+        except engine.UnsupportedChain:
+            return None
 
     @property
     def velocity_columns(self) -> list[int]:

@@ -16,6 +16,7 @@ from typing import Literal, get_args
 import numpy as np
 from numpy.typing import NDArray
 
+from fta import engine
 from fta.errors import OptionError
 from fta.kinematics import jacobians
 from fta.locking import LockedArm
@@ -146,8 +147,10 @@ class ManipulabilityStudy:
         index: str = "yoshikawa",
         samples: int = DEFAULT_SAMPLES,
         seed: int = 0,
+        workers: int | None = None,
     ) -> None:
         self.arm = arm
+        self.workers = workers
         self.passive = tuple(sorted(arm.index(p) for p in passive))
         if len(set(self.passive)) != len(self.passive):
             raise OptionError("a passive joint is named twice")
@@ -162,16 +165,28 @@ class ManipulabilityStudy:
         self.rows = TASK_ROWS[self.task]
         self._check_ranks()
 
-    def _jacobians(self, values: Sequence[float]) -> NDArray[np.float64]:
+    def _theta(self, values: Sequence[float]) -> NDArray[np.float64]:
         theta = np.empty((self.samples, self.arm.n))
         theta[:, self.active] = self.theta_active
         theta[:, list(self.passive)] = values
-        return jacobians(self.arm, theta, self.rows)
+        return theta
+
+    def ratios(self, values: Sequence[float]) -> NDArray[np.float64]:
+        """Per-sample ratio (locked over full index) at one lock; NaN where the full arm is
+        singular. Yoshikawa on the compiled engine takes one Cholesky of J J^T per sample."""
+        theta = self._theta(values)
+        if self.index == "yoshikawa" and self.arm.chain is not None:
+            _, r = engine.locked_ratio(self.arm.chain, theta, self.passive, self.rows,
+                                       workers=self.workers)
+            return r
+        J = jacobians(self.arm, theta, self.rows, workers=self.workers)
+        return ratios(J, self.passive, self.index, self.rank)
 
     def _check_ranks(self) -> None:
         m = len(self.rows)
         # generic ranks: at random configurations of every joint (a lock value can be singular)
-        J = jacobians(self.arm, uniform(self.arm.limits, 64, seed=12345), self.rows)
+        J = jacobians(self.arm, uniform(self.arm.limits, 64, seed=12345), self.rows,
+                      workers=self.workers)
         full = generic_rank(J)
         self.rank = generic_rank(np.delete(J, list(self.passive), axis=2))
         self.note: str | None = None
@@ -193,14 +208,12 @@ class ManipulabilityStudy:
         locks = np.asarray(locks, dtype=float).reshape(-1, len(self.passive))
         loss, err = np.empty(len(locks)), np.empty(len(locks))
         for g, values in enumerate(locks):
-            r = ratios(self._jacobians(values), self.passive, self.index, self.rank)
-            loss[g], err[g], _ = _mean_loss(r)
+            loss[g], err[g], _ = _mean_loss(self.ratios(values))
         return loss, err
 
     def result(self, values: Sequence[float]) -> LossResult:
         """The loss at one lock as a :class:`LossResult`."""
-        r = ratios(self._jacobians(values), self.passive, self.index, self.rank)
-        loss, err, valid = _mean_loss(r)
+        loss, err, valid = _mean_loss(self.ratios(values))
         names = self.arm.joint_names
         singular = self.samples - valid
         note = self.note
@@ -228,6 +241,7 @@ def manipulability_loss(
     index: str = "yoshikawa",
     samples: int = DEFAULT_SAMPLES,
     seed: int = 0,
+    workers: int | None = None,
 ) -> LossResult:
     r"""Relative manipulability loss of a locked arm averaged over its active joints.
 
@@ -243,9 +257,10 @@ def manipulability_loss(
         index: ``yoshikawa``, ``constrained`` or ``min_singular``.
         samples: Monte-Carlo samples of the active joints.
         seed: random seed.
+        workers: threads for the kinematics (``None``: every core); results do not depend on it.
     """
     names = [locked.arm.joint_names[i] for i in locked.passive]
     study = ManipulabilityStudy(
-        locked.arm, names, task=task, index=index, samples=samples, seed=seed
+        locked.arm, names, task=task, index=index, samples=samples, seed=seed, workers=workers
     )
     return study.result(locked.values)
