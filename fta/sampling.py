@@ -42,3 +42,69 @@ def uniform(
     limits = np.asarray(limits, dtype=float).reshape(-1, 2)
     u = generator(seed).random((check_samples(samples), limits.shape[0]))
     return limits[:, 0] + u * (limits[:, 1] - limits[:, 0])
+
+
+#: Samples per streamed block.
+BLOCK = 1 << 16
+#: Streams smaller than this keep their blocks in memory instead of regenerating them.
+CACHE_BYTES = 64 * 2**20
+
+
+class SampleStream:
+    """Active-joint samples, uniform in ``limits``, delivered in blocks of :data:`BLOCK`.
+
+    Block ``b`` is drawn from ``default_rng([seed, b])``, so every pass yields the same samples
+    (common random numbers across lock values) for any worker count, while memory stays bounded:
+    a large stream is regenerated on each pass instead of being held.
+    """
+
+    def __init__(self, limits: NDArray[np.float64], samples: int, seed: int,
+                 block: int = BLOCK) -> None:
+        generator(seed)  # validates the seed
+        self.limits = np.asarray(limits, dtype=float).reshape(-1, 2)
+        self.samples = check_samples(samples)
+        self.seed = int(seed)
+        self.block = block
+        self._cache: list[NDArray[np.float64]] | None = None
+        if self.samples * max(1, len(self.limits)) * 8 <= CACHE_BYTES:
+            self._cache = list(self._generate())
+
+    def _generate(self):
+        lo, span = self.limits[:, 0], self.limits[:, 1] - self.limits[:, 0]
+        for b, start in enumerate(range(0, self.samples, self.block)):
+            size = min(self.block, self.samples - start)
+            u = np.random.default_rng([self.seed, b]).random((size, len(self.limits)))
+            yield lo + u * span
+
+    def __iter__(self):
+        return iter(self._cache) if self._cache is not None else self._generate()
+
+
+class Mean:
+    """Running mean and standard error of the finite values pushed (NaN values are skipped)."""
+
+    def __init__(self) -> None:
+        self.count, self.total, self.total_sq = 0, 0.0, 0.0
+        self._shift: float | None = None  # shifted sums keep the variance accurate
+
+    def push(self, values: NDArray[np.float64]) -> None:
+        v = values[np.isfinite(values)]
+        if v.size == 0:
+            return
+        if self._shift is None:
+            self._shift = float(v[0])
+        d = v - self._shift
+        self.count += v.size
+        self.total += float(d.sum())
+        self.total_sq += float(d @ d)
+
+    @property
+    def mean(self) -> float:
+        return float("nan") if self.count == 0 else self._shift + self.total / self.count
+
+    @property
+    def stderr(self) -> float:
+        if self.count < 2:
+            return float("nan") if self.count == 0 else float("inf")
+        var = (self.total_sq - self.total**2 / self.count) / (self.count - 1)
+        return float(np.sqrt(max(var, 0.0) / self.count))

@@ -22,7 +22,7 @@ from fta.kinematics import jacobians
 from fta.locking import LockedArm
 from fta.measures.base import LossResult
 from fta.robot import TASK_ROWS, Arm, Task
-from fta.sampling import check_samples, uniform
+from fta.sampling import Mean, SampleStream, check_samples, uniform
 
 Index = Literal["yoshikawa", "constrained", "min_singular"]
 INDICES: tuple[Index, ...] = get_args(Index)
@@ -121,16 +121,6 @@ def ratios(
     return np.where(singular, np.nan, out)
 
 
-def _mean_loss(ratio: NDArray[np.float64]) -> tuple[float, float, int]:
-    """Mean loss and its standard error over the non-singular configurations."""
-    valid = ratio[~np.isnan(ratio)]
-    if valid.size == 0:
-        return float("nan"), float("nan"), 0
-    loss = 1.0 - valid
-    stderr = float(loss.std(ddof=1) / np.sqrt(valid.size)) if valid.size > 1 else float("inf")
-    return float(loss.mean()), stderr, int(valid.size)
-
-
 class ManipulabilityStudy:
     """Averaged manipulability loss of one passive-joint set over many lock values.
 
@@ -161,20 +151,24 @@ class ManipulabilityStudy:
         self.samples = check_samples(samples)
         self.seed = seed
         self.active = [i for i in range(arm.n) if i not in self.passive]
-        self.theta_active = uniform(arm.limits[self.active], self.samples, seed)
+        self.stream = SampleStream(arm.limits[self.active], self.samples, seed)
         self.rows = TASK_ROWS[self.task]
         self._check_ranks()
 
-    def _theta(self, values: Sequence[float]) -> NDArray[np.float64]:
-        theta = np.empty((self.samples, self.arm.n))
-        theta[:, self.active] = self.theta_active
-        theta[:, list(self.passive)] = values
-        return theta
+    def _mean(self, values: Sequence[float]) -> Mean:
+        """The loss averaged over the sample stream at one lock (blocks: bounded memory)."""
+        acc = Mean()
+        for theta_active in self.stream:
+            theta = np.empty((len(theta_active), self.arm.n))
+            theta[:, self.active] = theta_active
+            theta[:, list(self.passive)] = values
+            acc.push(1.0 - self.ratios(theta))
+        return acc
 
-    def ratios(self, values: Sequence[float]) -> NDArray[np.float64]:
-        """Per-sample ratio (locked over full index) at one lock; NaN where the full arm is
-        singular. Yoshikawa on the compiled engine takes one Cholesky of J J^T per sample."""
-        theta = self._theta(values)
+    def ratios(self, theta: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Per-sample ratio (locked over full index) at full configurations ``theta`` (N, n);
+        NaN where the full arm is singular. Yoshikawa on the compiled engine takes one Cholesky
+        of J J^T per sample."""
         if self.index == "yoshikawa" and self.arm.chain is not None:
             _, r = engine.locked_ratio(self.arm.chain, theta, self.passive, self.rows,
                                        workers=self.workers)
@@ -208,12 +202,14 @@ class ManipulabilityStudy:
         locks = np.asarray(locks, dtype=float).reshape(-1, len(self.passive))
         loss, err = np.empty(len(locks)), np.empty(len(locks))
         for g, values in enumerate(locks):
-            loss[g], err[g], _ = _mean_loss(self.ratios(values))
+            acc = self._mean(values)
+            loss[g], err[g] = acc.mean, acc.stderr
         return loss, err
 
     def result(self, values: Sequence[float]) -> LossResult:
         """The loss at one lock as a :class:`LossResult`."""
-        loss, err, valid = _mean_loss(self.ratios(values))
+        acc = self._mean(values)
+        loss, err, valid = acc.mean, acc.stderr, acc.count
         names = self.arm.joint_names
         singular = self.samples - valid
         note = self.note
