@@ -1,0 +1,79 @@
+"""Atomic file output: a reader sees the old file or the complete new one, never half of one.
+
+Each write goes to a temporary file in the target's folder (same file system), is flushed to disk,
+then renamed over the target (``os.replace`` is atomic on POSIX). An interruption at any point
+leaves at most a ``*.tmp`` file behind, which :func:`remove_stale` cleans up.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+
+from fta.errors import FtaError
+
+TMP_SUFFIX = ".tmp"
+
+
+def _umask() -> int:
+    old = os.umask(0)
+    os.umask(old)
+    return old
+
+
+#: Final files get the usual permissions (mkstemp creates them 0600).
+_MODE = 0o666 & ~_umask()
+
+
+def atomic_write(path: str | Path, data: str | bytes) -> Path:
+    """Write ``data`` to ``path`` atomically (temporary file + rename).
+
+    Raises:
+        FtaError: the folder does not exist or is not writable (one line naming the path).
+    """
+    path = Path(path)
+    raw = data.encode("utf-8") if isinstance(data, str) else data
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=TMP_SUFFIX, dir=path.parent)
+    except OSError as exc:
+        raise FtaError(f"cannot write '{path}': {exc.strerror}") from None
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(raw)
+            f.flush()
+            os.fsync(f.fileno())
+            os.fchmod(f.fileno(), _MODE)
+        os.replace(tmp, path)
+    except BaseException as exc:  # also KeyboardInterrupt: never leave the temporary file
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        if isinstance(exc, OSError):
+            raise FtaError(f"cannot write '{path}': {exc.strerror}") from None
+        raise
+    return path
+
+
+def ensure_dir(path: str | Path) -> Path:
+    """Create folder ``path`` (and parents) or fail with one line saying why."""
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise FtaError(f"cannot write into '{path}': it exists and is not a folder")
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise FtaError(f"cannot create folder '{path}': {exc.strerror}") from None
+    if not os.access(path, os.W_OK | os.X_OK):
+        raise FtaError(f"cannot write into '{path}': permission denied")
+    return path
+
+
+def remove_stale(folder: str | Path) -> None:
+    """Delete temporary files an interrupted :func:`atomic_write` left in ``folder``."""
+    for p in Path(folder).glob(f".*{TMP_SUFFIX}"):
+        try:
+            p.unlink()
+        except OSError:
+            pass
