@@ -1,0 +1,112 @@
+"""Export a locked arm as a URDF: the post-failure robot for any simulator or planner.
+
+Each locked joint becomes a ``fixed`` joint whose origin has the lock folded in,
+
+.. math:: T_\\text{origin}' = T_\\text{origin} \\, M(q_p),
+
+with :math:`M` the joint's motion at its lock value (rotation about its axis for revolute and
+continuous joints, translation along it for prismatic ones). Everything else (links, mesh
+references, inertias, other joints and their limits) is kept. A joint that mimics a locked
+joint is fixed too, at ``multiplier * q_p + offset``; transmissions of locked joints are dropped
+(nothing drives a fixed joint); other top-level elements yourdfpy does not model (``gazebo``)
+are copied from the source. yourdfpy reads and writes the file without loading any mesh.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+
+from lxml import etree
+
+from fta.atomic import atomic_write
+from fta.errors import FtaError, RobotError
+from fta.locking import lock
+from fta.robot import Arm
+
+
+def joint_motion(kind: str, axis: NDArray[np.float64] | None, value: float) -> NDArray[np.float64]:
+    """(4, 4) motion of a URDF joint of type ``kind`` about/along ``axis`` at ``value``."""
+    a = np.array([1.0, 0.0, 0.0]) if axis is None else np.asarray(axis, dtype=float)
+    norm = float(np.linalg.norm(a))
+    if norm == 0.0:
+        raise RobotError("a joint axis has zero length")
+    a = a / norm
+    T = np.eye(4)
+    if kind == "prismatic":
+        T[:3, 3] = value * a
+    elif kind in ("revolute", "continuous"):
+        K = np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
+        T[:3, :3] = np.eye(3) + math.sin(value) * K + (1.0 - math.cos(value)) * (K @ K)
+    else:
+        raise RobotError(f"cannot lock a joint of type '{kind}'")
+    return T
+
+
+def export_locked_urdf(arm: Arm, lock_values: Mapping[str, float], out: str | Path) -> Path:
+    """Write the arm with ``lock_values`` (joint -> rad, or m) as fixed joints to ``out``.
+
+    Args:
+        arm: the arm (its URDF file is read again).
+        lock_values: the locked joints of the arm's chain and their values.
+        out: the URDF file to write (atomically).
+
+    Returns:
+        ``out``.
+
+    Raises:
+        RobotError, LockError: an unknown joint or a value outside its limits.
+        FtaError: the arm has no URDF file, or ``out`` cannot be written.
+    """
+    import yourdfpy
+
+    locked = lock(arm, lock_values)  # validates names, limits, leaves an active joint
+    if arm.urdf_path is None:
+        raise FtaError(f"arm '{arm.name}' was not loaded from a URDF file; nothing to export")
+    try:
+        # the identity filename handler keeps mesh references exactly as written (package://...)
+        urdf = yourdfpy.URDF.load(str(arm.urdf_path), build_scene_graph=False, load_meshes=False,
+                                  load_collision_meshes=False, filename_handler=lambda f: f)
+    except Exception as exc:  # yourdfpy raises many types on odd files
+        raise RobotError(f"yourdfpy cannot read '{arm.urdf_path}': {exc}") from None
+    values = dict(locked.lock)
+    joints = {j.name: j for j in urdf.robot.joints}
+    for j in urdf.robot.joints:  # followers of a locked joint stay where the leader puts them
+        if j.mimic is not None and j.mimic.joint in values and j.name not in values:
+            values[j.name] = (j.mimic.multiplier or 1.0) * values[j.mimic.joint] + (
+                j.mimic.offset or 0.0)
+    for name, value in values.items():
+        j = joints[name]
+        origin = np.eye(4) if j.origin is None else np.asarray(j.origin, dtype=float)
+        j.origin = origin @ joint_motion(j.type, j.axis, float(value))
+        j.type, j.axis, j.limit, j.mimic = "fixed", None, None, None
+        j.dynamics = j.calibration = j.safety_controller = None
+    urdf.robot.transmission = []  # copied from the source below (yourdfpy drops most)
+    urdf.robot.name = f"{urdf.robot.name}_locked"
+    tree = urdf.write_xml()
+    _copy_extras(Path(arm.urdf_path), tree.getroot(), set(values))
+    text = etree.tostring(tree, xml_declaration=True, encoding="utf-8", pretty_print=True)
+    return atomic_write(Path(out), text)
+
+
+def _copy_extras(source: Path, root: etree._Element, locked: set[str]) -> None:
+    """Append the source's top-level elements yourdfpy does not model (``transmission``,
+    ``gazebo``, ...), minus what refers to a locked joint."""
+    parser = etree.XMLParser(resolve_entities=False, no_network=True, remove_comments=True)
+    src = etree.parse(str(source), parser).getroot()
+    for el in src:
+        if not isinstance(el.tag, str) or el.tag in ("link", "joint", "material"):
+            continue
+        if el.tag == "transmission":
+            for j in el.findall("joint"):
+                if j.get("name") in locked:
+                    el.remove(j)
+            if el.find("joint") is None:
+                continue  # nothing left to drive
+        elif el.get("reference") in locked:
+            continue
+        root.append(el)
