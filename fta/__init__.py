@@ -2,6 +2,7 @@
 manipulators"), on Pinocchio."""
 
 from fta.errors import FtaError, LockError, OptionError, PointsError, RobotError
+from fta.export import export_locked_urdf
 from fta.locking import LockedArm, lock, parse_lock
 from fta.measures.base import Estimate, LossResult
 from fta.measures.manipulability import (
@@ -11,6 +12,7 @@ from fta.measures.manipulability import (
 )
 from fta.optimize import BestLock, Optimum, best_lock
 from fta.robot import TASKS, Arm, Joint, builtin_robots, load
+from fta.tables import MEASURES, LockTable, Lookup, TableInterrupted, build_table
 
 __version__ = "0.1.0"
 
@@ -23,16 +25,22 @@ __all__ = [
     "FtaError",
     "Joint",
     "LockError",
+    "LockTable",
     "LockedArm",
+    "Lookup",
+    "MEASURES",
     "LossResult",
     "ManipulabilityStudy",
     "Optimum",
     "OptionError",
     "PointsError",
     "RobotError",
+    "TableInterrupted",
     "__version__",
     "best_lock",
+    "build_table",
     "builtin_robots",
+    "export_locked_urdf",
     "load",
     "lock",
     "manipulability_loss",

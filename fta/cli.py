@@ -190,12 +190,125 @@ def cmd_best(args: argparse.Namespace) -> None:
     emit(payload, text, args.json)
 
 
+# --------------------------------------------------------------------------- tables and export
+
+
+def _read_points(path: str) -> Any:
+    """A points CSV: 2 or 3 numeric columns, optional header (minimal; reachability's own reader
+    should replace it)."""
+    import numpy as np
+
+    from fta.errors import PointsError
+
+    try:
+        text = open(path, encoding="utf-8").read()
+    except (OSError, UnicodeDecodeError) as exc:
+        raise PointsError(f"cannot read points file '{path}': {exc}") from None
+    rows = [ln.split(",") for ln in text.splitlines() if ln.strip()]
+    try:
+        pts = np.array([[float(x) for x in r] for r in rows[1:]]) if rows and not all(
+            _is_number(x) for x in rows[0]) else np.array([[float(x) for x in r] for r in rows])
+    except ValueError:
+        raise PointsError(f"points file '{path}' has a non-numeric value") from None
+    if pts.ndim != 2 or pts.shape[0] == 0 or pts.shape[1] not in (2, 3):
+        raise PointsError(f"points file '{path}' needs rows of 2 or 3 numbers")
+    if not np.isfinite(pts).all():
+        raise PointsError(f"points file '{path}' has a non-finite value")
+    return pts
+
+
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
+
+
+def cmd_table(args: argparse.Namespace) -> int:
+    from fta.robot import load
+    from fta.tables import TableInterrupted, build_table
+
+    import signal
+
+    # the promise is that Ctrl-C / kill -INT stops a table, even when started as a background
+    # job (whose shell set SIGINT to be ignored)
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    arm = load(args.robot, args.ee)
+    points = _read_points(args.points) if args.points else None
+    try:
+        table = build_table(
+            arm, joints=args.joints, pairs=args.pairs, measures=args.measures, values=args.values,
+            task=args.task, index=args.index, samples=args.samples, seed=args.seed, points=points,
+            out=args.out, workers=args.workers or None, force=args.force,
+            progress=not (args.quiet or args.json),
+        )
+    except TableInterrupted as exc:
+        sys.stderr.write(f"fta: {exc}\n")
+        return 130
+    s = table.summary
+    payload = {"out": str(table.folder), "robot": s["robot"], "ee": s["ee"], "task": s["task"],
+               "measures": s["measures"], "values": s["values"],
+               "files": sorted(s["files"]) + ["summary.json"], "best": s["best"]}
+    lines = [f"lock table of {s['robot']} (ee {s['ee']}, task {s['task']}): {len(table.joints)} "
+             f"joints x {s['values']} values, {', '.join(s['measures'])} -> {table.folder}"]
+    for j in table.joints:
+        for m in table.measures:
+            b = s["best"][j][m]
+            if not b["feasible"]:
+                lines.append(f"  {j:24s} {m:15s} no feasible lock")
+            else:
+                flat = "  (flat: any lock)" if b["flat"] else ""
+                lines.append(f"  {j:24s} {m:15s} best {b['value']:+.4f} rad "
+                             f"({math.degrees(b['value']):+.1f} deg), loss {b['loss']:.4f}{flat}")
+    emit(payload, "\n".join(lines), args.json)
+    return 0
+
+
+def cmd_lookup(args: argparse.Namespace) -> None:
+    from fta.locking import parse_value
+    from fta.tables import LockTable
+
+    table = LockTable.load(args.dir)
+    value = parse_value(args.value, args.joint)
+    found = table.lookup(args.joint, value)
+    best = {m: table.best(args.joint, m) for m in table.measures}
+    payload = {"robot": table.summary["robot"], "task": table.summary["task"],
+               "joint": args.joint, "value": value, "value_deg": math.degrees(value),
+               "losses": {m: {"loss": v.loss, "stderr": v.stderr} for m, v in found.items()},
+               "best": best}
+    lines = [f"{args.joint} of {table.summary['robot']} stuck at {value:.4f} "
+             f"({math.degrees(value):.1f} deg):"]
+    for m, v in found.items():
+        loss = "undefined" if math.isnan(v.loss) else f"{v.loss:.4f} +- {v.stderr:.4f}"
+        b = best[m]
+        where = (f"best lock {b['value']:+.4f} ({math.degrees(b['value']):+.1f} deg), "
+                 f"loss {b['loss']:.4f}") if b["feasible"] else "no feasible lock"
+        lines.append(f"  {m:15s} loss {loss};  {where}")
+    emit(payload, "\n".join(lines), args.json)
+
+
+def cmd_export(args: argparse.Namespace) -> None:
+    from fta.export import export_locked_urdf
+    from fta.robot import load
+
+    arm = load(args.robot, args.ee)
+    values = parse_lock(args.lock)
+    out = export_locked_urdf(arm, values, args.out)
+    payload = {"out": str(out), "robot": arm.name, "ee": arm.ee, "lock": values,
+               "active": [j for j in arm.joint_names if j not in values]}
+    emit(payload, f"{arm.name} with {_fmt_lock(values)} fixed -> {out}", args.json)
+
+
 MEASURES = ("manipulability",)
-COMMANDS: dict[str, Callable[[argparse.Namespace], None]] = {
+COMMANDS: dict[str, Callable[[argparse.Namespace], int | None]] = {
     "robots": cmd_robots,
     "info": cmd_info,
     "manipulability": cmd_manipulability,
     "best": cmd_best,
+    "table": cmd_table,
+    "lookup": cmd_lookup,
+    "export": cmd_export,
 }
 
 
@@ -255,6 +368,35 @@ def build_parser() -> argparse.ArgumentParser:
                    help="a passive (failed) joint; repeat for several")
     p.add_argument("--points", metavar="FILE", help="task points CSV (reachability)")
     _add_common(p, index=True)
+
+    p = sub.add_parser("table", help="lock table: every measure's loss over each joint's lock values")
+    _add_robot(p)
+    p.add_argument("--joints", metavar="J1,J2,...", help="joints (default: all of the chain)")
+    p.add_argument("--pairs", action="store_true", help="also every pair of joints (N x N grid)")
+    p.add_argument("--measures", metavar="M1,M2", default="workspace,manipulability",
+                   help="measures (default workspace,manipulability; reachability needs --points)")
+    p.add_argument("--values", metavar="N", type=_positive_int, default=73,
+                   help="lock values per joint, over its limits (default 73)")
+    p.add_argument("--points", metavar="FILE", help="task points CSV (reachability)")
+    p.add_argument("--workers", metavar="W", type=_positive_int, default=1,
+                   help="worker processes (default 1, 0 = every core); the table does not depend on it")
+    p.add_argument("--force", action="store_true", help="discard what --out holds and start over")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--out", metavar="DIR", required=True, help="output folder")
+    _add_common(p, index=True)
+
+    p = sub.add_parser("lookup", help="a table's losses at a stuck joint value")
+    p.add_argument("dir", metavar="DIR", help="folder written by 'fta table'")
+    p.add_argument("--joint", metavar="J", required=True, help="the failed joint")
+    p.add_argument("--value", metavar="V", required=True,
+                   help="its value (rad, m for prismatic; '45deg' accepted; write --value=-45deg)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+
+    p = sub.add_parser("export", help="write the locked arm as a URDF (locks become fixed joints)")
+    _add_robot(p)
+    _add_lock(p)
+    p.add_argument("--out", metavar="FILE.urdf", required=True, help="URDF file to write")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
     return parser
 
 
@@ -266,8 +408,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.command is None:
             parser.print_help()
             return EXIT_USAGE
-        COMMANDS[args.command](args)
-        return 0
+        return COMMANDS[args.command](args) or 0
     except FtaError as exc:
         sys.stderr.write(f"fta: error: {exc}\n")
         return EXIT_USAGE
