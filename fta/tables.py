@@ -837,9 +837,16 @@ class LockTable:
     def lookup(self, joint: str, value: float) -> dict[str, Lookup]:
         r"""Every measure's loss at ``joint`` locked at ``value``, linearly interpolated.
 
-        Exact at grid values. Between them the stderr is interpolated too; interpolation adds
-        an error of about :math:`h^2 |L''| / 8` (h the grid step), small at the default 73 values.
-        A loss undefined at either neighbouring grid value is NaN.
+        Exact at grid values (the stored loss and stderr). Between grid values ``i`` and
+        ``i + 1`` at fraction ``t``, the stderr is the interpolated stderr combined in quadrature
+        with an estimate of the interpolation error from the curve's second differences,
+
+        .. math:: e = \frac{t (1 - t)}{2} \max(|\Delta^2 L_i|, |\Delta^2 L_{i+1}|),
+
+        which matters where the loss bends sharply. It assumes a smooth curve: on the interval
+        next to a grid end where the loss rises non-smoothly to 1 (a folded arm at +-pi) it can
+        underestimate the error by about 2x. A loss undefined at either neighbouring grid value
+        is NaN.
 
         Raises:
             FtaError: the joint is not in the table.
@@ -851,7 +858,10 @@ class LockTable:
         out = {}
         for m in self.measures:
             loss, err = cols[f"{m}_loss"], cols[f"{m}_stderr"]
-            out[m] = Lookup(_lerp(loss, i, t), _lerp(err, i, t))
+            se = _lerp(err, i, t)
+            if t:
+                se = math.hypot(se, 0.5 * t * (1 - t) * _curvature(loss, i))
+            out[m] = Lookup(_lerp(loss, i, t), se)
         return out
 
     def lookup_pair(self, joint_a: str, value_a: float, joint_b: str,
@@ -898,6 +908,14 @@ def _bracket(grid: NDArray[np.float64], value: float) -> tuple[int, float]:
     if grid[i] == value or i == len(grid) - 1:
         return i, 0.0
     return i, (value - grid[i]) / (grid[i + 1] - grid[i])
+
+
+def _curvature(y: NDArray[np.float64], i: int) -> float:
+    """Largest |second difference| of ``y`` at grid points i and i + 1 (where defined)."""
+    d2 = [abs(y[k - 1] - 2 * y[k] + y[k + 1]) for k in (i, i + 1) if 0 < k < len(y) - 1]
+    if not d2:  # a two-value grid: no curvature information
+        return 0.0
+    return float(max(d2))
 
 
 def _lerp(y: NDArray[np.float64], i: int, t: float) -> float:
