@@ -117,7 +117,8 @@ def available_measures() -> list[str]:
     out = []
     for name, f in MEASURES.items():
         try:
-            getattr(importlib.import_module(f.module), f.cls)  # type: ignore[attr-defined]
+            if hasattr(f, "module"):
+                getattr(importlib.import_module(f.module), f.cls)  # type: ignore[attr-defined]
         except (ImportError, AttributeError):
             continue
         out.append(name)
@@ -135,7 +136,8 @@ def check_measures(measures: Sequence[str] | str) -> tuple[str, ...]:
         if m not in MEASURES:
             raise OptionError(f"unknown measure '{m}'; measures are: {', '.join(MEASURES)}")
         f = MEASURES[m]
-        _resolve(f.module, f.cls)  # type: ignore[attr-defined]
+        if hasattr(f, "module"):  # a lazily imported Study: is it installed?
+            _resolve(f.module, f.cls)  # type: ignore[attr-defined]
     if len(set(measures)) != len(measures):
         raise OptionError(f"a measure is named twice: {', '.join(measures)}")
     return measures

@@ -1,0 +1,391 @@
+"""Lock tables: the paper's Example 3 on a grid, best = fta best, lookup, resume, interruption."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import fta
+from fta.cli import main
+from fta.errors import FtaError, LockError, OptionError
+from fta.measures.manipulability import ManipulabilityStudy
+from fta.optimize import best_lock
+from fta.tables import MEASURES, LockTable, TableInterrupted, build_table, cell_seed
+
+ROOT = Path(__file__).resolve().parents[1]
+SAMPLES = 1000
+VALUES = 9
+OPTS = dict(measures=["manipulability"], values=VALUES, samples=SAMPLES, progress=False)
+
+
+@pytest.fixture(scope="module")
+def planar3r() -> fta.Arm:
+    return fta.load("planar3r")
+
+
+@pytest.fixture(scope="module")
+def table_dir(tmp_path_factory, planar3r) -> Path:
+    out = tmp_path_factory.mktemp("tables") / "planar3r"
+    build_table(planar3r, out=out, **OPTS)
+    return out
+
+
+@pytest.fixture()
+def table(table_dir) -> LockTable:
+    return LockTable.load(table_dir)
+
+
+def _study(arm: fta.Arm, joint: str, samples: int = SAMPLES) -> ManipulabilityStudy:
+    seed = cell_seed(0, (arm.index(joint),), "manipulability")
+    return ManipulabilityStudy(arm, [joint], samples=samples, seed=seed)
+
+
+def _copy(src: Path, dst: Path) -> Path:
+    shutil.copytree(src, dst)
+    return dst
+
+
+# --------------------------------------------------------------------------- the numbers
+
+
+def test_example3_closed_forms_on_the_grid(table):
+    # joint 2 locked at 0: w_p / w = 2 / sqrt(6) at every configuration (Example 3)
+    j2 = table.lookup("joint2", 0.0)["manipulability"]
+    assert j2.loss == pytest.approx(1 - 2 / math.sqrt(6), abs=1e-12)
+    assert j2.stderr < 1e-9
+    # joint 3 locked at 0: a constant ratio too, 2 / sqrt(5): loss 0.1056 ("about 11%")
+    j3 = table.lookup("joint3", 0.0)["manipulability"]
+    assert j3.loss == pytest.approx(1 - 2 / math.sqrt(5), abs=1e-12)
+    assert round(j3.loss, 4) == 0.1056
+    # joint 1 passive: constant, flagged flat
+    col = table.frame.loc[table.frame.joint == "joint1", "manipulability_loss"]
+    assert np.ptp(col.to_numpy()) < 1e-12
+    assert table.best("joint1", "manipulability")["flat"] is True
+
+
+def test_best_refined_near_zero(table):
+    for joint, exact in [("joint2", 1 - 2 / math.sqrt(6)), ("joint3", 1 - 2 / math.sqrt(5))]:
+        b = table.best(joint, "manipulability")
+        assert b["feasible"] and not b["flat"]
+        assert abs(b["value"]) < 0.01  # refined far below the 45-degree grid step
+        assert b["loss"] == pytest.approx(exact, abs=1e-3)
+
+
+def test_grid_equals_the_study(table, planar3r):
+    grid = np.linspace(-math.pi, math.pi, VALUES)
+    for joint in planar3r.joint_names:
+        loss, err = _study(planar3r, joint).losses(grid[:, None])
+        rows = table.frame[table.frame.joint == joint]
+        np.testing.assert_array_equal(rows["value"].to_numpy(), grid)
+        np.testing.assert_array_equal(rows["manipulability_loss"].to_numpy(), loss)
+        np.testing.assert_array_equal(rows["manipulability_stderr"].to_numpy(), err)
+        np.testing.assert_allclose(rows["value_deg"].to_numpy(), np.degrees(grid))
+
+
+def test_best_equals_best_lock_on_the_same_study(table, planar3r):
+    for joint in planar3r.joint_names:
+        i = planar3r.index(joint)
+        ref = best_lock(_study(planar3r, joint).losses, planar3r.limits[[i]])
+        b = table.best(joint, "manipulability")
+        assert (b["value"], b["loss"], b["stderr"], b["flat"]) == (
+            ref.lock[0], ref.loss, ref.stderr, ref.flat)
+        assert [o["value"] for o in b["optima"]] == [o.lock[0] for o in ref.optima]
+
+
+def test_best_equals_fta_best_cli(table, planar3r, capsys):
+    seed = cell_seed(0, (planar3r.index("joint3"),), "manipulability")
+    assert main(["best", "planar3r", "--measure", "manipulability", "--passive", "joint3",
+                 "--samples", str(SAMPLES), "--seed", str(seed), "--json"]) == 0
+    cli = json.loads(capsys.readouterr().out)
+    b = table.best("joint3", "manipulability")
+    assert (b["value"], b["loss"], b["stderr"]) == (cli["lock"]["joint3"], cli["loss"],
+                                                    cli["stderr"])
+    assert table.summary["cells"]["joint3"]["manipulability"]["seed"] == seed
+
+
+def test_lookup_exact_at_grid_and_close_between(tmp_path, planar3r):
+    tab = build_table(planar3r, joints=["joint3"], measures=["manipulability"], values=73,
+                      samples=SAMPLES, out=tmp_path / "t", progress=False)
+    rows = tab.frame[tab.frame.joint == "joint3"]
+    for v, loss, err in rows[["value", "manipulability_loss", "manipulability_stderr"]].to_numpy():
+        assert tab.lookup("joint3", v)["manipulability"] == (loss, err)
+    study = _study(planar3r, "joint3")
+    grid = rows["value"].to_numpy()
+    h = grid[1] - grid[0]
+    # interior intervals (the two at +-pi, where the loss rises non-smoothly to 1, are excluded)
+    for k in range(2, 70, 3):
+        for t in (0.3, 0.5):
+            v = grid[k] + t * h
+            got = tab.lookup("joint3", v)["manipulability"]
+            direct = study.result([v])
+            assert abs(got.loss - direct.loss) <= got.stderr, (v, got, direct.loss)
+
+
+def test_lookup_errors(table):
+    with pytest.raises(LockError) as info:
+        table.lookup("joint2", 3.5)
+    assert str(info.value) == ("lock value 3.5 rad for joint 'joint2' is outside its limits "
+                               "[-3.14159, 3.14159]")
+    assert (info.value.joint, info.value.value) == ("joint2", 3.5)
+    assert info.value.limits == pytest.approx((-math.pi, math.pi))
+    with pytest.raises(FtaError, match="joint 'elbow' is not in this table; its joints are: "
+                                       "joint1, joint2, joint3"):
+        table.lookup("elbow", 0.0)
+    with pytest.raises(FtaError, match="measure 'workspace' is not in this table"):
+        table.best("joint1", "workspace")
+    assert table.joints == ("joint1", "joint2", "joint3")
+    assert table.measures == ("manipulability",)
+
+
+def test_files_and_summary_schema(table_dir, table):
+    header = (table_dir / "table.csv").read_text().splitlines()[0]
+    assert header == "joint,value,value_deg,manipulability_loss,manipulability_stderr"
+    assert len(table.frame) == 3 * VALUES
+    s = table.summary
+    for key in ("robot", "urdf_sha256", "ee", "task", "index", "samples", "seed", "values",
+                "measures", "fta_version", "created", "command", "options", "best"):
+        assert key in s
+    assert (s["robot"], s["task"], s["samples"], s["values"]) == ("planar3r", "planar", SAMPLES,
+                                                                 VALUES)
+    assert s["urdf_sha256"] == fta.load("planar3r").urdf_sha256
+    assert not list(table_dir.rglob("*.tmp"))
+    assert "NaN" not in (table_dir / "summary.json").read_text()
+
+
+def test_load_validates(tmp_path, table_dir):
+    with pytest.raises(FtaError, match="is not a folder holding a lock table"):
+        LockTable.load(tmp_path / "missing")
+    d = _copy(table_dir, tmp_path / "edited")
+    csv = d / "table.csv"
+    csv.write_text(csv.read_text().replace("joint1,", "joint1 ,", 1))
+    with pytest.raises(FtaError, match="does not match summary.json"):
+        LockTable.load(d)
+    (d / "summary.json").unlink()
+    with pytest.raises(FtaError, match="summary.json is missing .an unfinished run"):
+        LockTable.load(d)
+
+
+# --------------------------------------------------------------------------- reproducibility
+
+
+def test_same_table_for_any_worker_count(tmp_path, planar3r, table_dir):
+    two = build_table(planar3r, out=tmp_path / "w2", workers=2, **OPTS)
+    assert (two.folder / "table.csv").read_bytes() == (table_dir / "table.csv").read_bytes()
+    assert two.summary["best"] == LockTable.load(table_dir).summary["best"]
+
+
+def test_resume_after_deleting_cells_rewrites_identically(tmp_path, planar3r, table_dir):
+    d = _copy(table_dir, tmp_path / "resume")
+    (d / ".fta-checkpoint" / "j01__manipulability.json").unlink()
+    (d / ".fta-checkpoint" / "j02__manipulability.json").unlink()
+    build_table(planar3r, out=d, **OPTS)
+    for name in ("table.csv", "summary.json"):
+        assert (d / name).read_bytes() == (table_dir / name).read_bytes().replace(
+            str(table_dir).encode(), str(d).encode())
+
+
+def test_other_options_refused_force_restarts(tmp_path, planar3r, table_dir):
+    d = _copy(table_dir, tmp_path / "other")
+    with pytest.raises(FtaError) as info:
+        build_table(planar3r, out=d, **{**OPTS, "samples": 500})
+    assert str(info.value) == (f"{d} holds a table computed with other options (samples: 1000 "
+                               "there, 500 now); use --force to start over or another --out")
+    tab = build_table(planar3r, out=d, force=True, **{**OPTS, "samples": 500})
+    assert tab.summary["samples"] == 500
+    assert main(["table", "planar3r", "--measures", "manipulability", "--values", "9",
+                 "--samples", "1000", "--quiet", "--out", str(d)]) == 2
+
+
+def test_interrupted_cell_resumes_from_partial(tmp_path, planar3r, table_dir, monkeypatch):
+    real = ManipulabilityStudy.losses
+    calls = {"n": 0}
+
+    def flaky(self, locks):
+        calls["n"] += 1
+        if calls["n"] == 30:  # inside joint1's best-lock grid, after its table grid
+            raise KeyboardInterrupt
+        return real(self, locks)
+
+    monkeypatch.setattr("fta.tables.PARTIAL_EVERY", 0.0)
+    monkeypatch.setattr(ManipulabilityStudy, "losses", flaky)
+    d = tmp_path / "partial"
+    with pytest.raises(TableInterrupted) as info:
+        build_table(planar3r, out=d, **OPTS)
+    assert (info.value.saved, info.value.total) == (0, 3)
+    assert str(info.value) == (f"interrupted; 0 of 3 cells saved in {d}, rerun the same "
+                               "command to resume")
+    assert not (d / "table.csv").exists()
+    partial = json.loads((d / ".fta-checkpoint" / "j00__manipulability.partial.json").read_text())
+    assert len(partial["locks"]) == 29
+    monkeypatch.setattr(ManipulabilityStudy, "losses", real)
+    build_table(planar3r, out=d, **OPTS)
+    assert (d / "table.csv").read_bytes() == (table_dir / "table.csv").read_bytes()
+
+
+def test_sigint_stops_a_real_run_and_rerun_resumes(tmp_path, planar3r):
+    d = tmp_path / "sig"
+    cmd = [sys.executable, "-m", "fta.cli", "table", "planar3r", "--measures", "manipulability",
+           "--values", "9", "--samples", "4000", "--quiet", "--out", str(d)]
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    first = d / ".fta-checkpoint" / "j00__manipulability.json"
+    deadline = time.monotonic() + 60
+    while not first.exists() and proc.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.02)
+    proc.send_signal(signal.SIGINT)
+    sent = time.monotonic()
+    _, err = proc.communicate(timeout=30)
+    assert time.monotonic() - sent < 2.0
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err
+    assert err.strip().splitlines() == [f"fta: interrupted; 1 of 3 cells saved in {d}, rerun the "
+                                        "same command to resume"]
+    assert not (d / "table.csv").exists() and not (d / "summary.json").exists()
+    done = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    ref = build_table(planar3r, out=tmp_path / "ref", measures=["manipulability"], values=9,
+                      samples=4000, progress=False)
+    assert (d / "table.csv").read_bytes() == (ref.folder / "table.csv").read_bytes()
+
+
+# --------------------------------------------------------------------------- other shapes
+
+
+def test_pairs_grid_and_bilinear_lookup(tmp_path, planar3r):
+    tab = build_table(planar3r, joints=["joint2", "joint3"], pairs=True, measures=["manipulability"],
+                      values=5, samples=300, out=tmp_path / "pairs", progress=False)
+    pf = tab.pairs_frame
+    assert list(pf.columns[:6]) == ["joint_a", "value_a", "value_a_deg", "joint_b", "value_b",
+                                    "value_b_deg"]
+    assert len(pf) == 25
+    row = pf.iloc[7]
+    exact = tab.lookup_pair("joint2", row.value_a, "joint3", row.value_b)["manipulability"]
+    assert exact.loss == row.manipulability_loss
+    assert tab.lookup_pair("joint3", row.value_b, "joint2", row.value_a) == {"manipulability": exact}
+    a0, a1 = pf.value_a.unique()[1:3]
+    b0 = pf.value_b.unique()[2]
+    z = [pf[(pf.value_a == a) & (pf.value_b == b0)].manipulability_loss.item() for a in (a0, a1)]
+    mid = tab.lookup_pair("joint2", (a0 + a1) / 2, "joint3", b0)["manipulability"]
+    assert mid.loss == pytest.approx((z[0] + z[1]) / 2)
+    best = tab.summary["best_pairs"]["joint2|joint3"]["manipulability"]
+    assert set(best["value"]) == {"joint2", "joint3"}
+    study = ManipulabilityStudy(planar3r, ["joint2", "joint3"], samples=300,
+                                seed=cell_seed(0, (1, 2), "manipulability"))
+    ref = best_lock(study.losses, planar3r.limits[[1, 2]])
+    assert (best["value"]["joint2"], best["value"]["joint3"], best["loss"]) == (*ref.lock, ref.loss)
+
+
+class _Blind:
+    """A measure undefined (infeasible) at negative locks, and everywhere for joint1."""
+
+    task, samples, note = "planar", 1, None
+
+    def __init__(self, arm, passive, **_):
+        self.passive = passive
+
+    def losses(self, locks):
+        locks = np.asarray(locks, dtype=float).reshape(-1)
+        bad = (locks < 0) | (self.passive == ["joint1"])
+        return np.where(bad, np.nan, 0.5 + 0.01 * locks**2), np.where(bad, np.nan, 0.01)
+
+
+def test_nan_never_reaches_a_file(tmp_path, planar3r, monkeypatch):
+    monkeypatch.setitem(MEASURES, "reachability",
+                        lambda arm, passive, **kw: _Blind(arm, passive, **kw))
+    tab = build_table(planar3r, measures=["reachability"], values=5, points=np.zeros((1, 2)),
+                      out=tmp_path / "nan", progress=False)
+    text = (tab.folder / "table.csv").read_text()
+    assert "nan" not in text.lower()
+    assert text.splitlines()[1] == "joint1,-3.141592653589793,-180.0,,,false"
+    assert text.splitlines()[-1] == f"joint3,{math.pi!r},180.0,{0.5 + 0.01 * math.pi**2!r},0.01,true"
+    s = json.loads((tab.folder / "summary.json").read_text())
+    assert s["best"]["joint1"]["reachability"]["feasible"] is False
+    assert s["best"]["joint2"]["reachability"]["value"] == pytest.approx(0.0, abs=1e-3)
+    assert s["cells"]["joint2"]["reachability"]["undefined"] == [-math.pi, -math.pi / 2]
+    assert math.isnan(tab.lookup("joint2", -0.1)["reachability"].loss)
+
+
+def test_bad_options(tmp_path, planar3r, monkeypatch):
+    out = tmp_path / "bad"
+    monkeypatch.setitem(MEASURES, "reachability", lambda arm, passive, **kw: _Blind(arm, passive))
+    with pytest.raises(OptionError, match="unknown measure 'dexterity'; measures are: "
+                                          "manipulability, workspace, reachability"):
+        build_table(planar3r, measures=["dexterity"], out=out)
+    with pytest.raises(OptionError, match="values must be a whole number from 2 to"):
+        build_table(planar3r, measures=["manipulability"], values=1, out=out)
+    with pytest.raises(fta.RobotError, match="joint 'elbow' not found"):
+        build_table(planar3r, measures=["manipulability"], joints=["elbow"], out=out)
+    with pytest.raises(OptionError, match="measure 'reachability' needs task points"):
+        build_table(planar3r, measures=["reachability"], out=out)
+    assert not out.exists()
+
+
+def test_missing_measure_is_named(tmp_path, planar3r):
+    if "workspace" in fta.tables.available_measures():
+        pytest.skip("the workspace measure is installed")
+    with pytest.raises(OptionError, match=r"^measure 'workspace' is not available in this "
+                                          r"installation \(fta.measures.workspace.WorkspaceStudy "
+                                          r"is missing\); available measures: "):
+        build_table(planar3r, out=tmp_path / "ws")
+
+
+# --------------------------------------------------------------------------- CLI
+
+
+def test_cli_table_and_lookup(tmp_path, table_dir, capsys):
+    assert main(["lookup", str(table_dir), "--joint", "joint2", "--value", "0deg", "--json"]) == 0
+    got = json.loads(capsys.readouterr().out)
+    assert got["losses"]["manipulability"]["loss"] == pytest.approx(1 - 2 / math.sqrt(6),
+                                                                      abs=1e-12)
+    assert got["value"] == 0.0 and got["best"]["manipulability"]["feasible"] is True
+    assert main(["lookup", str(table_dir), "--joint", "joint2", "--value", "200deg"]) == 2
+    assert "outside its limits" in capsys.readouterr().err
+    assert main(["lookup", str(tmp_path), "--joint", "joint2", "--value", "0"]) == 2
+    assert "holds no lock table" in capsys.readouterr().err
+
+
+def test_cli_table_out_not_writable(tmp_path, capsys):
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    assert main(["table", "planar3r", "--measures", "manipulability", "--values", "3",
+                 "--samples", "10", "--out", str(blocker / "sub")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("fta: error: cannot create folder")
+    assert main(["table", "planar3r", "--measures", "manipulability", "--values", "3",
+                 "--samples", "10", "--out", str(blocker)]) == 2
+    assert "exists and is not a folder" in capsys.readouterr().err
+    assert blocker.read_text() == "x"
+
+
+# --------------------------------------------------------------------------- other measures
+
+
+def test_workspace_table_reproduces_table1(tmp_path, planar3r):
+    pytest.importorskip("fta.measures.workspace")
+    tab = build_table(planar3r, measures=["workspace"], values=5, out=tmp_path / "ws",
+                      progress=False)
+    rows = tab.frame[tab.frame.joint == "joint1"]["workspace_loss"].to_numpy()
+    np.testing.assert_allclose(rows, 1 - 4 * 0.3 * 0.3 / 0.81, atol=0.01)
+    assert tab.lookup("joint2", 0.0)["workspace"].loss == pytest.approx(1 - 0.72 / 0.81, abs=0.01)
+    assert abs(tab.best("joint3", "workspace")["value"]) < 0.05
+
+
+def test_reachability_table_example2(tmp_path, planar3r):
+    pytest.importorskip("fta.measures.reachability")
+    points = np.array([[-0.3, 0.3], [-0.3, 0.6], [-0.6, 0.3], [-0.6, 0.6]])
+    tab = build_table(planar3r, joints=["joint1"], measures=["reachability"], values=73,
+                      points=points, out=tmp_path / "re", progress=False)
+    b = tab.best("joint1", "reachability")
+    assert math.degrees(b["value"]) == pytest.approx(135, abs=1.0)
+    assert b["loss"] == pytest.approx(0.0545, abs=0.005)
+    assert math.isnan(tab.lookup("joint1", 0.0)["reachability"].loss)  # infeasible there
