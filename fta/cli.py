@@ -226,10 +226,10 @@ def _is_number(text: str) -> bool:
 
 
 def cmd_table(args: argparse.Namespace) -> int:
+    import signal
+
     from fta.robot import load
     from fta.tables import TableInterrupted, build_table
-
-    import signal
 
     # the promise is that Ctrl-C / kill -INT stops a table, even when started as a background
     # job (whose shell set SIGINT to be ignored)
@@ -369,7 +369,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--points", metavar="FILE", help="task points CSV (reachability)")
     _add_common(p, index=True)
 
-    p = sub.add_parser("table", help="lock table: every measure's loss over each joint's lock values")
+    p = sub.add_parser("table", help="lock table: each measure's loss over each joint's locks")
     _add_robot(p)
     p.add_argument("--joints", metavar="J1,J2,...", help="joints (default: all of the chain)")
     p.add_argument("--pairs", action="store_true", help="also every pair of joints (N x N grid)")
@@ -379,7 +379,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="lock values per joint, over its limits (default 73)")
     p.add_argument("--points", metavar="FILE", help="task points CSV (reachability)")
     p.add_argument("--workers", metavar="W", type=_positive_int, default=1,
-                   help="worker processes (default 1, 0 = every core); the table does not depend on it")
+                   help="worker processes (default 1, 0 = every core); the table is the same")
     p.add_argument("--force", action="store_true", help="discard what --out holds and start over")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--out", metavar="DIR", required=True, help="output folder")

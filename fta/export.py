@@ -19,9 +19,8 @@ from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
-from numpy.typing import NDArray
-
 from lxml import etree
+from numpy.typing import NDArray
 
 from fta.atomic import atomic_write
 from fta.errors import FtaError, RobotError

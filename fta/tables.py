@@ -44,7 +44,7 @@ import time
 import zlib
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any, NamedTuple
 
@@ -83,7 +83,9 @@ def _lazy(module: str, cls: str, *, needs_points: bool = False) -> MeasureFactor
         if samples is not None:
             offered["samples"] = samples
         params = inspect.signature(study_cls).parameters
-        kwargs = {k: v for k, v in offered.items() if k in params}
+        takes_any = any(p.kind is p.VAR_KEYWORD for p in params.values())
+        # pass only the options the Study declares (workspace has no index, for instance)
+        kwargs = {k: v for k, v in offered.items() if takes_any or k in params}
         if needs_points:
             return study_cls(arm, list(passive), points, **kwargs)
         return study_cls(arm, list(passive), **kwargs)
@@ -249,12 +251,14 @@ class _Evaluations:
         try:
             old = json.loads(path.read_text())
             if {k: old.get(k) for k in header} == header:
-                for lock, loss, err in zip(old["locks"], old["loss"], old["stderr"]):
+                for lock, loss, err in zip(old["locks"], old["loss"], old["stderr"], strict=True):
                     self.done[tuple(float(v) for v in lock)] = (_unnum(loss), _unnum(err))
         except (OSError, ValueError, KeyError, TypeError):
             pass  # nothing saved yet (or unreadable): evaluate from scratch
 
-    def __call__(self, locks: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    def __call__(
+        self, locks: NDArray[np.float64]
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         locks = np.atleast_2d(np.asarray(locks, dtype=float))
         loss, err = np.empty(len(locks)), np.empty(len(locks))
         for g, row in enumerate(locks):
@@ -281,11 +285,12 @@ class _Evaluations:
 
 def _best_entry(best: BestLock | None, joints: tuple[str, ...]) -> dict[str, Any]:
     def value(lock: tuple[float, ...]) -> Any:
-        return lock[0] if len(joints) == 1 else dict(zip(joints, lock))
+        return lock[0] if len(joints) == 1 else dict(zip(joints, lock, strict=True))
 
     if best is None:
         return {"value": None, "loss": None, "stderr": None, "optima": [], "flat": None,
-                "feasible": False, "reason": "the loss is undefined (infeasible) at every lock value"}
+                "feasible": False,
+                "reason": "the loss is undefined (infeasible) at every lock value"}
     return {"value": value(best.lock), "loss": _num(best.loss), "stderr": _num(best.stderr),
             "optima": [{"value": value(o.lock), "loss": _num(o.loss), "stderr": _num(o.stderr)}
                        for o in best.optima],
@@ -496,14 +501,14 @@ def _prepare(out: Path, opts: TableOptions, force: bool) -> tuple[Path, str]:
             previous = {"unreadable summary.json": True}
     if previous is not None and previous != fingerprint:
         raise FtaError(
-            f"{out} holds a table computed with other options ({_differences(previous, fingerprint)}); "
-            "use --force to start over or another --out"
+            f"{out} holds a table computed with other options "
+            f"({_differences(previous, fingerprint)}); use --force to start over or another --out"
         )
     ensure_dir(folder)
     remove_stale(folder)
     remove_stale(out)
     if created is None:
-        created = datetime.now(timezone.utc).isoformat(timespec="seconds")
+        created = datetime.now(UTC).isoformat(timespec="seconds")
         atomic_write(meta, json.dumps({"format": FORMAT, "options": fingerprint,
                                        "created": created}, indent=2))
     return folder, created
@@ -630,7 +635,7 @@ def _measure_cells(opts: TableOptions, recs: Mapping[str, dict[str, Any]], g: in
 
 
 def _cell_info(rec: dict[str, Any]) -> dict[str, Any]:
-    undefined = [g for g, v in zip(rec["grid"], rec["loss"]) if v is None]
+    undefined = [g for g, v in zip(rec["grid"], rec["loss"], strict=True) if v is None]
     info: dict[str, Any] = {"seed": rec["seed"], "samples": rec["samples"], "note": rec["note"]}
     if undefined:
         info["undefined"] = [g[0] if len(g) == 1 else g for g in undefined]
@@ -747,7 +752,8 @@ class LockTable:
 
     def __init__(self, folder: Path, summary: dict[str, Any], frame: Any,
                  pairs_frame: Any | None) -> None:
-        self.folder, self.summary, self.frame, self.pairs_frame = folder, summary, frame, pairs_frame
+        self.folder, self.summary = folder, summary
+        self.frame, self.pairs_frame = frame, pairs_frame
         self._limits = {j["name"]: (float(j["lower"]), float(j["upper"]), j["unit"])
                         for j in summary["joints"]}
         self._grids: dict[str, tuple[NDArray[np.float64], dict[str, NDArray[np.float64]]]] = {}

@@ -1,4 +1,4 @@
-"""URDF export of a locked arm: Pinocchio reloads it with the original's kinematics, lock applied."""
+"""URDF export of a locked arm: Pinocchio reloads it with the original's kinematics, locked."""
 
 from __future__ import annotations
 
@@ -94,7 +94,7 @@ def test_everything_else_is_kept_ur5(tmp_path):
     dst = yourdfpy.URDF.load(str(out), build_scene_graph=False, load_meshes=False,
                              filename_handler=lambda f: f)
     assert [lk.name for lk in dst.robot.links] == [lk.name for lk in src.robot.links]
-    for a, b in zip(src.robot.links, dst.robot.links):
+    for a, b in zip(src.robot.links, dst.robot.links, strict=True):
         assert [v.geometry.mesh.filename for v in a.visuals if v.geometry.mesh] == \
             [v.geometry.mesh.filename for v in b.visuals if v.geometry.mesh]
         if a.inertial is not None:

@@ -262,8 +262,9 @@ def test_sigint_stops_a_real_run_and_rerun_resumes(tmp_path, planar3r):
 
 
 def test_pairs_grid_and_bilinear_lookup(tmp_path, planar3r):
-    tab = build_table(planar3r, joints=["joint2", "joint3"], pairs=True, measures=["manipulability"],
-                      values=5, samples=300, out=tmp_path / "pairs", progress=False)
+    tab = build_table(planar3r, joints=["joint2", "joint3"], pairs=True,
+                      measures=["manipulability"], values=5, samples=300, out=tmp_path / "pairs",
+                      progress=False)
     pf = tab.pairs_frame
     assert list(pf.columns[:6]) == ["joint_a", "value_a", "value_a_deg", "joint_b", "value_b",
                                     "value_b_deg"]
@@ -271,7 +272,8 @@ def test_pairs_grid_and_bilinear_lookup(tmp_path, planar3r):
     row = pf.iloc[7]
     exact = tab.lookup_pair("joint2", row.value_a, "joint3", row.value_b)["manipulability"]
     assert exact.loss == row.manipulability_loss
-    assert tab.lookup_pair("joint3", row.value_b, "joint2", row.value_a) == {"manipulability": exact}
+    swapped = tab.lookup_pair("joint3", row.value_b, "joint2", row.value_a)
+    assert swapped == {"manipulability": exact}
     a0, a1 = pf.value_a.unique()[1:3]
     b0 = pf.value_b.unique()[2]
     z = [pf[(pf.value_a == a) & (pf.value_b == b0)].manipulability_loss.item() for a in (a0, a1)]
@@ -307,7 +309,8 @@ def test_nan_never_reaches_a_file(tmp_path, planar3r, monkeypatch):
     text = (tab.folder / "table.csv").read_text()
     assert "nan" not in text.lower()
     assert text.splitlines()[1] == "joint1,-3.141592653589793,-180.0,,,false"
-    assert text.splitlines()[-1] == f"joint3,{math.pi!r},180.0,{0.5 + 0.01 * math.pi**2!r},0.01,true"
+    last = f"joint3,{math.pi!r},180.0,{0.5 + 0.01 * math.pi**2!r},0.01,true"
+    assert text.splitlines()[-1] == last
     s = json.loads((tab.folder / "summary.json").read_text())
     assert s["best"]["joint1"]["reachability"]["feasible"] is False
     assert s["best"]["joint2"]["reachability"]["value"] == pytest.approx(0.0, abs=1e-3)
