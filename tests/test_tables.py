@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import re
 import shutil
 import signal
 import subprocess
@@ -232,15 +233,25 @@ def test_interrupted_cell_resumes_from_partial(tmp_path, planar3r, table_dir, mo
     assert (d / "table.csv").read_bytes() == (table_dir / "table.csv").read_bytes()
 
 
-def test_sigint_stops_a_real_run_and_rerun_resumes(tmp_path, planar3r):
+@pytest.fixture(scope="module")
+def reference_4000(tmp_path_factory, planar3r) -> Path:
+    out = tmp_path_factory.mktemp("ref") / "t"
+    build_table(planar3r, out=out, **{**OPTS, "samples": 4000})
+    return out
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_sigint_stops_a_real_run_and_rerun_resumes(tmp_path, reference_4000, workers):
     d = tmp_path / "sig"
     cmd = [sys.executable, "-m", "fta.cli", "table", "planar3r", "--measures", "manipulability",
-           "--values", "9", "--samples", "4000", "--quiet", "--out", str(d)]
+           "--values", "9", "--samples", "4000", "--workers", str(workers), "--quiet",
+           "--out", str(d)]
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    first = d / ".fta-checkpoint" / "j00__manipulability.json"
+    folder = d / ".fta-checkpoint"
     deadline = time.monotonic() + 60
-    while not first.exists() and proc.poll() is None and time.monotonic() < deadline:
+    while (not list(folder.glob("j*__manipulability.json")) and proc.poll() is None
+           and time.monotonic() < deadline):
         time.sleep(0.02)
     proc.send_signal(signal.SIGINT)
     sent = time.monotonic()
@@ -248,14 +259,14 @@ def test_sigint_stops_a_real_run_and_rerun_resumes(tmp_path, planar3r):
     assert time.monotonic() - sent < 2.0
     assert proc.returncode == 130, err
     assert "Traceback" not in err
-    assert err.strip().splitlines() == [f"fta: interrupted; 1 of 3 cells saved in {d}, rerun the "
-                                        "same command to resume"]
+    lines = err.strip().splitlines()
+    assert len(lines) == 1
+    assert re.fullmatch(rf"fta: interrupted; [12] of 3 cells saved in {re.escape(str(d))}, "
+                        "rerun the same command to resume", lines[0])
     assert not (d / "table.csv").exists() and not (d / "summary.json").exists()
     done = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr
-    ref = build_table(planar3r, out=tmp_path / "ref", measures=["manipulability"], values=9,
-                      samples=4000, progress=False)
-    assert (d / "table.csv").read_bytes() == (ref.folder / "table.csv").read_bytes()
+    assert (d / "table.csv").read_bytes() == (reference_4000 / "table.csv").read_bytes()
 
 
 # --------------------------------------------------------------------------- other shapes
