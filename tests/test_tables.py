@@ -286,7 +286,7 @@ def test_pairs_grid_and_bilinear_lookup(tmp_path, planar3r):
     swapped = tab.lookup_pair("joint3", row.value_b, "joint2", row.value_a)
     assert swapped == {"manipulability": exact}
     a0, a1 = pf.value_a.unique()[1:3]
-    b0 = pf.value_b.unique()[2]
+    b0 = pf.value_b.unique()[1]  # not q3 = 0: with q2 = 0 too the full arm is singular (NaN)
     z = [pf[(pf.value_a == a) & (pf.value_b == b0)].manipulability_loss.item() for a in (a0, a1)]
     mid = tab.lookup_pair("joint2", (a0 + a1) / 2, "joint3", b0)["manipulability"]
     assert mid.loss == pytest.approx((z[0] + z[1]) / 2)
