@@ -9,6 +9,20 @@ from fta.measures.manipulability import (
     ManipulabilityStudy,
     manipulability_loss,
 )
+from fta.measures.reachability import (
+    ReachabilityStudy,
+    feasible_intervals,
+    load_points,
+    reachability_loss,
+)
+from fta.measures.workspace import (
+    WorkspaceGrid,
+    WorkspaceSize,
+    WorkspaceStudy,
+    workspace_grid,
+    workspace_loss,
+    workspace_size,
+)
 from fta.optimize import BestLock, Optimum, best_lock
 from fta.robot import TASKS, Arm, Joint, builtin_robots, load
 
@@ -29,12 +43,22 @@ __all__ = [
     "Optimum",
     "OptionError",
     "PointsError",
+    "ReachabilityStudy",
     "RobotError",
+    "WorkspaceGrid",
+    "WorkspaceSize",
+    "WorkspaceStudy",
     "__version__",
     "best_lock",
     "builtin_robots",
+    "feasible_intervals",
     "load",
+    "load_points",
     "lock",
     "manipulability_loss",
     "parse_lock",
+    "reachability_loss",
+    "workspace_grid",
+    "workspace_loss",
+    "workspace_size",
 ]

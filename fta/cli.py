@@ -134,6 +134,40 @@ def cmd_manipulability(args: argparse.Namespace) -> None:
     emit(result.to_dict(), _loss_text(result, arm), args.json)
 
 
+def cmd_workspace(args: argparse.Namespace) -> None:
+    from fta.locking import lock
+    from fta.measures.workspace import DEFAULT_SAMPLES, workspace_loss
+    from fta.robot import load
+
+    arm = load(args.robot, args.ee)
+    locked = lock(arm, parse_lock(args.lock))
+    result = workspace_loss(locked, task=args.task, samples=args.samples or DEFAULT_SAMPLES,
+                            seed=args.seed)
+    d = result.details
+    text = _loss_text(result, arm) + (
+        f"\n  size:   {d['size']:.6g} +- {d['size_stderr']:.2g} {d['unit']} ({d['method']}), full "
+        f"arm {d['full_size']:.6g} +- {d['full_stderr']:.2g} {d['unit']} ({d['full_method']})")
+    emit(result.to_dict(), text, args.json)
+
+
+def cmd_reachability(args: argparse.Namespace) -> None:
+    from fta.locking import lock
+    from fta.measures.reachability import reachability_loss
+    from fta.measures.workspace import DEFAULT_SAMPLES
+    from fta.robot import load
+
+    arm = load(args.robot, args.ee)
+    locked = lock(arm, parse_lock(args.lock))
+    result = reachability_loss(locked, args.points, task=args.task,
+                               samples=args.samples or DEFAULT_SAMPLES, seed=args.seed)
+    d = result.details
+    res = "exact" if d["resolution"] == 0 else f"resolution {d['resolution'] * 1000:.2g} mm"
+    text = _loss_text(result, arm) + (
+        f"\n  reach:  d_p = {d['d']:.4f} m, d = {d['d_full']:.4f} m ({d['method']}, {res})"
+        if d["reachable"] else "\n  not every point is reachable at this lock (infeasible)")
+    emit(result.to_dict(), text, args.json)
+
+
 def _best_payload(arm: Any, passive: list[str], best: Any, measure: str, task: str,
                   extra: dict[str, Any]) -> tuple[dict[str, Any], str]:
     payload: dict[str, Any] = {
@@ -182,19 +216,52 @@ def cmd_best(args: argparse.Namespace) -> None:
         best = best_lock(study.losses, limits)
         task = study.task
         extra.update(index=study.index, samples=study.samples, seed=args.seed, note=study.note)
+    elif args.measure in ("workspace", "reachability"):
+        best, task, study = _best_geometric(args, arm, passive, limits, extra)
     else:
         raise FtaError(f"unknown measure '{args.measure}'; measures are: {', '.join(MEASURES)}")
     payload, text = _best_payload(arm, passive, best, args.measure, task, extra)
+    if "feasible" in extra:
+        iv = extra["feasible"]
+        text += ("\n  feasible locks: " + ", ".join(
+            f"[{math.degrees(a):.1f}, {math.degrees(b):.1f}] deg" for a, b in iv) if iv
+            else "\n  not fault tolerant for these points: no lock reaches them all")
     if extra.get("note"):
         text += f"\n  note:   {extra['note']}"
     emit(payload, text, args.json)
 
 
-MEASURES = ("manipulability",)
+def _best_geometric(args: argparse.Namespace, arm: Any, passive: list[str], limits: Any,
+                    extra: dict[str, Any]) -> tuple[Any, str, Any]:
+    """Best lock for the workspace or reachability measure (and feasible intervals)."""
+    from fta.measures.reachability import ReachabilityStudy, feasible_intervals
+    from fta.measures.workspace import DEFAULT_SAMPLES, WorkspaceStudy
+    from fta.optimize import best_lock
+
+    samples = args.samples or DEFAULT_SAMPLES
+    if args.measure == "workspace":
+        study: Any = WorkspaceStudy(arm, passive, task=args.task, samples=samples, seed=args.seed)
+    else:
+        if not args.points:
+            raise FtaError("--measure reachability needs --points FILE (CSV of task points)")
+        study = ReachabilityStudy(arm, passive, args.points, task=args.task, samples=samples,
+                                  seed=args.seed)
+    best = best_lock(study.losses, limits)
+    extra.update(samples=study.samples, seed=args.seed)
+    if args.measure == "reachability" and len(passive) == 1:
+        extra["feasible"] = [list(iv) for iv in feasible_intervals(study)]
+        if not extra["feasible"] or best is None:
+            extra["note"] = "not fault tolerant for these points: no lock reaches them all"
+    return best, study.task, study
+
+
+MEASURES = ("manipulability", "workspace", "reachability")
 COMMANDS: dict[str, Callable[[argparse.Namespace], None]] = {
     "robots": cmd_robots,
     "info": cmd_info,
     "manipulability": cmd_manipulability,
+    "workspace": cmd_workspace,
+    "reachability": cmd_reachability,
     "best": cmd_best,
 }
 
@@ -246,6 +313,18 @@ def build_parser() -> argparse.ArgumentParser:
     _add_robot(p)
     _add_lock(p)
     _add_common(p, index=True)
+
+    p = sub.add_parser("workspace", help="workspace area/volume loss for a lock (Eq. 4)")
+    _add_robot(p)
+    _add_lock(p)
+    _add_common(p)
+
+    p = sub.add_parser("reachability", help="reachability loss of task points for a lock (Eq. 7)")
+    _add_robot(p)
+    p.add_argument("--points", metavar="FILE", required=True,
+                   help="task points CSV: 2 (planar) or 3 numeric columns, header optional")
+    _add_lock(p)
+    _add_common(p)
 
     p = sub.add_parser("best", help="best lock values for passive joints (Eq. 2)")
     _add_robot(p)

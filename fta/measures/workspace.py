@@ -57,7 +57,9 @@ DEFAULT_SAMPLES = 1_000_000
 #: Grid cells along the longest side, by grid kind (meridian: along z; rho gets half).
 DEFAULT_RESOLUTION = {"plane": 512, "meridian": 512, "voxel": 48}
 #: Samples that seed the radius refinement of the annulus method.
-ANNULUS_SEEDS = 16_384
+ANNULUS_SEEDS = 4_096
+#: Local refinements of each radius, from the most extreme seeds.
+RESTARTS = 3
 #: Configurations per kinematics call: peak memory does not grow with the sample count.
 CHUNK = 2**16
 #: Fraction of the budget spent on uniform samples; the rest perturbs boundary cells.
@@ -436,7 +438,7 @@ def _annulus(chain: _Chain, c: NDArray, u: NDArray, samples: int,
     order = np.argsort(rho)
     evals = n
     rmax = float(rho[order[-1]])
-    for x0 in x[order[-4:]]:
+    for x0 in x[order[-RESTARTS:]]:
         res = optimize.minimize(
             lambda xv: -float(perp(xv) @ perp(xv)), x0,
             jac=lambda xv: -2.0 * perp(xv) @ perp_jac(xv),
@@ -446,7 +448,7 @@ def _annulus(chain: _Chain, c: NDArray, u: NDArray, samples: int,
         rmax = max(rmax, math.sqrt(max(-float(res.fun), 0.0)))
     rmin = float(rho[order[0]])
     span = hi - lo
-    for x0 in x[order[:4]]:
+    for x0 in x[order[:RESTARTS]]:
         x0 = np.clip(x0, lo + 1e-12 * span, hi - 1e-12 * span)
         res = optimize.least_squares(perp, x0, jac=perp_jac, bounds=(lo, hi),
                                      xtol=1e-15, ftol=1e-15, gtol=1e-15)
@@ -465,11 +467,14 @@ def measure_region(
     samples: int,
     seed: int,
     resolution: int | None = None,
+    cache: dict | None = None,
 ) -> Region:
     """The workspace of ``arm`` with joints ``passive`` locked at ``values``, measured.
 
     The method follows the module docstring: ``annulus``/``meridian`` when the first active joint
     is a full-turn revolute joint (all joints before it locked), else ``plane``/``voxel``.
+    ``cache`` (a dict owned by the caller, for one arm, task, sample count and seed) keeps the
+    annulus radii, which do not depend on the locks of joints before the symmetry axis.
     """
     dim = task_dim(task)
     passive = list(passive)
@@ -494,7 +499,14 @@ def measure_region(
         c, u = _joint_axis(arm, theta0, a0)
         chain = _Chain(arm, active[1:], fixed0)
         if dim == 2:
-            rmin, rmax, n = _annulus(chain, c, u, samples, rng)
+            # the radii depend only on the joints after a0 (the axis carries the rest)
+            key = (a0, tuple(sorted((i, v) for i, v in fixed.items() if i > a0)))
+            if cache is not None and key in cache:
+                rmin, rmax, n = cache[key]
+            else:
+                rmin, rmax, n = _annulus(chain, c, u, samples, rng)
+                if cache is not None:
+                    cache[key] = (rmin, rmax, n)
             size = math.pi * (rmax**2 - rmin**2)
             err = 2 * math.pi * 1e-8 * rmax**2  # optimizer tolerance
             return Region(WorkspaceSize(size, err, n, 0.0, "annulus", 2), center=c, axis=u,
@@ -575,6 +587,8 @@ class WorkspaceStudy:
         generator(seed)  # validates
         self.dim = task_dim(self.task)
         self.frame = _Frame.of(arm, self.seed)
+        self._cache: dict[tuple[float, ...], Region] = {}
+        self._radii: dict = {}
         self.full = self.region_full()
         if self.full.size.value <= 0:
             raise OptionError(
@@ -587,10 +601,21 @@ class WorkspaceStudy:
                               samples=self.samples, seed=self.seed, resolution=self.resolution)
 
     def region(self, values: Sequence[float]) -> Region:
-        """The locked arm's workspace at lock ``values`` (one per passive joint)."""
-        values = [float(v) for v in np.ravel(values)]
+        """The locked arm's workspace at lock ``values`` (one per passive joint); the last few
+        are cached, so the loss, reachability and feasibility at one lock share one measurement."""
+        values = tuple(float(v) for v in np.ravel(values))
+        if values in self._cache:
+            return self._cache[values]
+        region = self._measure(values)
+        if len(self._cache) >= 8:
+            self._cache.pop(next(iter(self._cache)))
+        self._cache[values] = region
+        return region
+
+    def _measure(self, values: Sequence[float]) -> Region:
         return measure_region(self.arm, self.passive, values, self.task, frame=self.frame,
-                              samples=self.samples, seed=self.seed, resolution=self.resolution)
+                              samples=self.samples, seed=self.seed, resolution=self.resolution,
+                              cache=self._radii)
 
     def _loss(self, region: Region) -> tuple[float, float]:
         V, sV = self.full.size.value, self.full.size.stderr
