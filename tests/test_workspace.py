@@ -78,7 +78,7 @@ def test_table1_planar3r(studies, joint, q):
 
 def test_table1_best_locks(studies, planar3r_arm):
     for j in (2, 3):
-        b = best_lock(studies[j].losses, planar3r_arm.limits[[j - 1]])
+        b = best_lock(studies[j].losses, planar3r_arm.limits[[j - 1]], points=37)
         assert b.lock[0] == pytest.approx(0.0, abs=0.01)
         assert b.loss == pytest.approx(1 - 0.72 / 0.81, abs=0.005)
         assert 1 - 0.72 / 0.81 == pytest.approx(0.1111, abs=1e-4)

@@ -174,10 +174,12 @@ class ReachabilityStudy:
             return float("nan"), float("nan")
         dp = float(dist.sum())
         ratio = dp / self.d
-        # each grid distance is good to about half a cell
+        # a grid distance is good to about a cell (whether boundary cells lie inside or
+        # outside the true boundary depends on how densely it was sampled), and the error can
+        # be the same for every point: add them linearly
         P = len(dist)
-        s_dp = 0.5 * region.size.resolution * math.sqrt(P)
-        s_d = 0.5 * self._res_full * math.sqrt(P)
+        s_dp = region.size.resolution * P
+        s_d = self._res_full * P
         err = math.hypot(s_dp / self.d, ratio * s_d / self.d)
         return float(min(1.0, max(0.0, 1.0 - ratio))), err
 

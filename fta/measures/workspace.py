@@ -59,7 +59,7 @@ DEFAULT_RESOLUTION = {"plane": 512, "meridian": 512, "voxel": 48}
 #: Samples that seed the radius refinement of the annulus method.
 ANNULUS_SEEDS = 4_096
 #: Local refinements of each radius, from the most extreme seeds.
-RESTARTS = 3
+RESTARTS = 2
 #: Configurations per kinematics call: peak memory does not grow with the sample count.
 CHUNK = 2**16
 #: Fraction of the budget spent on uniform samples; the rest perturbs boundary cells.
@@ -67,8 +67,10 @@ UNIFORM_FRACTION = 0.5
 BOUNDARY_ROUNDS = 3
 #: Relative margin added around the full arm's sampled reach for grid bounds.
 MARGIN = 0.1
-#: An inner radius below this fraction of the outer one is a zero-area hole (not a boundary).
-ZERO_HOLE = 1e-6
+#: An inner radius below this fraction of the outer one is a zero-area hole (not a boundary):
+#: the refinement reaches ~1e-9 when the true inner radius is 0; a real hole this small would
+#: hold 1e-8 of the area.
+ZERO_HOLE = 1e-4
 
 Method = str  # "annulus" | "meridian" | "plane" | "voxel" | "degenerate"
 
@@ -442,7 +444,7 @@ def _annulus(chain: _Chain, c: NDArray, u: NDArray, samples: int,
         res = optimize.minimize(
             lambda xv: -float(perp(xv) @ perp(xv)), x0,
             jac=lambda xv: -2.0 * perp(xv) @ perp_jac(xv),
-            method="L-BFGS-B", bounds=list(zip(lo, hi)), options={"ftol": 1e-15, "gtol": 1e-12},
+            method="L-BFGS-B", bounds=list(zip(lo, hi)), options={"ftol": 1e-13, "gtol": 1e-10},
         )
         evals += int(res.nfev)
         rmax = max(rmax, math.sqrt(max(-float(res.fun), 0.0)))

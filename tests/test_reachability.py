@@ -1,0 +1,214 @@
+"""Reachability loss (Eq. 6-7), feasible lock intervals, points input and the CLI.
+
+Expected values come from geometry: with joint 1 of planar3r locked at q, the workspace is the
+disc of radius 0.6 about the second joint, 0.3 (cos q, sin q); the full arm's is the disc of
+radius 0.9 (the centre of an equal-link annulus is a zero-area hole, not a boundary).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+from arms import chord, planar_urdf, write, yaw_pitch_urdf
+from scipy import optimize
+
+import fta
+from fta.cli import main
+from fta.measures.reachability import ReachabilityStudy, feasible_intervals, load_points
+from fta.optimize import best_lock
+
+X = np.array([(-0.3, 0.3), (-0.3, 0.6), (-0.6, 0.3), (-0.6, 0.6)])
+
+
+def elbow(q: float) -> np.ndarray:
+    return 0.3 * np.array([math.cos(q), math.sin(q)])
+
+
+def example2_loss(q: float) -> float:
+    d = np.sum(0.9 - np.linalg.norm(X, axis=1))
+    dp = np.sum(0.6 - np.linalg.norm(X - elbow(q), axis=1))
+    return 1 - dp / d
+
+
+def example2_interval() -> tuple[float, float]:
+    """Locks where the farthest point is exactly 0.6 from the elbow (closed form by root)."""
+    def slack(q):
+        return 0.6 - np.linalg.norm(X - elbow(q), axis=1).max()
+    best = optimize.minimize_scalar(lambda q: -slack(q), bounds=(1.5, 3.0), method="bounded").x
+    return optimize.brentq(slack, 1.0, best), optimize.brentq(slack, best, 3.5)
+
+
+@pytest.fixture(scope="module")
+def planar3r():
+    return fta.load("planar3r")
+
+
+@pytest.fixture(scope="module")
+def example2(planar3r):
+    return ReachabilityStudy(planar3r, ["joint1"], X)
+
+
+@pytest.fixture()
+def points_csv(tmp_path):
+    path = tmp_path / "points.csv"
+    path.write_text("x,y\n" + "\n".join(f"{a},{b}" for a, b in X) + "\n")
+    return path
+
+
+# --------------------------------------------------------------------------- Example 2
+
+
+def test_example2_feasible_interval(example2):
+    lo, hi = example2_interval()
+    assert math.degrees(lo) == pytest.approx(107.1, abs=0.05)
+    assert math.degrees(hi) == pytest.approx(162.9, abs=0.05)
+    (got,) = feasible_intervals(example2)
+    assert math.degrees(got[0]) == pytest.approx(math.degrees(lo), abs=1.0)
+    assert math.degrees(got[1]) == pytest.approx(math.degrees(hi), abs=1.0)
+
+
+def test_example2_best_lock(example2, planar3r):
+    best = best_lock(example2.losses, planar3r.limits[[0]])
+    assert math.degrees(best.lock[0]) == pytest.approx(135.0, abs=1.5)
+    assert best.loss == pytest.approx(example2_loss(math.radians(135)), abs=0.005)
+    assert example2_loss(math.radians(135)) == pytest.approx(0.0545, abs=5e-4)
+
+
+def test_example2_details(example2):
+    r = example2.result([2.0])
+    assert r.details["reachable"] and r.details["unreachable"] == []
+    assert r.details["distances"] == pytest.approx(0.6 - np.linalg.norm(X - elbow(2.0), axis=1))
+    assert r.details["d_full"] == pytest.approx(np.sum(0.9 - np.linalg.norm(X, axis=1)))
+    assert r.details["resolution"] == 0.0 and r.loss == pytest.approx(example2_loss(2.0))
+    r = example2.result([0.0])
+    assert math.isnan(r.loss) and not r.details["reachable"]
+    assert r.details["unreachable"] == [0, 1, 2, 3]
+    assert r.note == ("infeasible lock: task point(s) 0, 1, 2, 3 (0-based) lie outside the locked "
+                      "workspace")
+
+
+def test_inner_boundary_counts(tmp_path):
+    """Unequal links 0.5, 0.2, 0.15: an annulus [0.15, 0.85]; its inner circle is boundary."""
+    arm = fta.load(str(write(tmp_path, planar_urdf([0.5, 0.2, 0.15]), "unequal")))
+    pts = np.array([(0.3, 0.0), (0.0, -0.6)])
+    r_pts = np.linalg.norm(pts, axis=1)
+    study = ReachabilityStudy(arm, ["j3"], pts)
+    assert study.full_distances == pytest.approx(np.minimum(r_pts - 0.15, 0.85 - r_pts))
+    q = 1.0
+    l23 = chord(0.2, 0.15, q)
+    ri, ro = 0.5 - l23, 0.5 + l23
+    assert ri < r_pts.min() and r_pts.max() < ro
+    r = study.result([q])
+    assert r.details["distances"] == pytest.approx(np.minimum(r_pts - ri, ro - r_pts))
+
+
+def test_meridian_distances(tmp_path):
+    """Yaw + pitch 0.4, 0.3, 0.2 with p2 locked at 1: a shell about (0, 0, 0.1)."""
+    arm = fta.load(str(write(tmp_path, yaw_pitch_urdf([0.4, 0.3, 0.2]), "yp")))
+    pts = np.array([(0.3, 0.2, 0.4), (-0.5, 0.1, -0.2), (0.0, 0.0, 0.7)])
+    r_pts = np.linalg.norm(pts - [0, 0, 0.1], axis=1)
+    study = ReachabilityStudy(arm, ["p2"], pts, samples=300_000)
+    res = study.workspace.full.size.resolution
+    assert study.full_distances == pytest.approx(0.9 - r_pts, abs=1.5 * res)
+    l12 = chord(0.4, 0.3, 1.0)
+    ri, ro = abs(l12 - 0.2), l12 + 0.2
+    r = study.result([1.0])
+    assert r.details["resolution"] == pytest.approx(res)
+    assert r.details["distances"] == pytest.approx(np.minimum(r_pts - ri, ro - r_pts),
+                                                   abs=1.5 * res)
+    dp, d = np.sum(np.minimum(r_pts - ri, ro - r_pts)), np.sum(0.9 - r_pts)
+    assert abs(r.loss - (1 - dp / d)) <= r.stderr and r.stderr < 0.05
+
+
+# --------------------------------------------------------------------------- bad input
+
+
+@pytest.mark.parametrize(("text", "message"), [
+    ("", "points file '{p}' has no points"),
+    ("x,y\n", "points file '{p}' has no points"),
+    ("1,2\n3,abc\n", "points file '{p}', line 2: 'abc' is not a number"),
+    ("1,2,3\n", "points file '{p}', line 1: 3 columns; the task needs 2 (x, y)"),
+    ("1,2\nnan,1\n", "points file '{p}', line 2: non-finite value in nan,1"),
+])
+def test_bad_points_file(tmp_path, text, message):
+    path = tmp_path / "p.csv"
+    path.write_text(text)
+    with pytest.raises(fta.PointsError) as exc:
+        load_points(path, 2)
+    assert str(exc.value) == message.format(p=path)
+
+
+def test_missing_points_file(tmp_path):
+    with pytest.raises(fta.PointsError, match=r"^points file '.*nope.csv' not found$"):
+        load_points(tmp_path / "nope.csv", 2)
+
+
+def test_header_optional(points_csv, tmp_path):
+    bare = tmp_path / "bare.csv"
+    bare.write_text("\n".join(f"{a}, {b}" for a, b in X))
+    assert load_points(points_csv, 2) == pytest.approx(X)
+    assert load_points(bare, 2) == pytest.approx(X)
+
+
+def test_points_on_full_boundary(planar3r):
+    with pytest.raises(fta.PointsError) as exc:
+        ReachabilityStudy(planar3r, ["joint1"], [(0.9, 0.0), (0.0, -0.9)])
+    assert str(exc.value) == ("the task points lie on the full arm's workspace boundary (d = 0), "
+                              "so the relative reachability loss 1 - d_p/d (Eq. 7) is undefined")
+
+
+def run(capsys, *argv):
+    code = main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_cli_bad_input_exit_2(capsys, tmp_path, points_csv):
+    wide = tmp_path / "wide.csv"
+    wide.write_text("1,2,3\n")
+    code, out, err = run(capsys, "reachability", "planar3r", "--points", str(wide),
+                         "--lock", "joint1=2")
+    assert code == 2 and out == ""
+    assert err == f"fta: error: points file '{wide}', line 1: 3 columns; the task needs 2 (x, y)\n"
+    code, out, err = run(capsys, "workspace", "ur5", "--lock", "elbow_joint=0", "--task", "planar")
+    assert code == 2 and out == "" and err.count("\n") == 1
+    assert err.startswith("fta: error: task 'planar' needs a planar arm")
+    code, _, err = run(capsys, "best", "planar3r", "--measure", "reachability",
+                       "--passive", "joint1")
+    assert code == 2 and err == ("fta: error: --measure reachability needs --points FILE "
+                                 "(CSV of task points)\n")
+
+
+def test_cli_json(capsys, points_csv):
+    code, out, _ = run(capsys, "workspace", "planar3r", "--lock", "joint2=0", "--json")
+    d = json.loads(out)
+    assert code == 0 and {"loss", "stderr", "samples", "lock", "task"} <= d.keys()
+    assert d["loss"] == pytest.approx(1 - 0.72 / 0.81, abs=1e-6) and d["lock"] == {"joint2": 0.0}
+    code, out, _ = run(capsys, "reachability", "planar3r", "--points", str(points_csv),
+                       "--lock", "joint1=135deg", "--json")
+    d = json.loads(out)
+    assert code == 0 and d["reachable"] is True and d["unreachable"] == []
+    assert d["loss"] == pytest.approx(example2_loss(math.radians(135)), abs=1e-6)
+    code, out, _ = run(capsys, "best", "planar3r", "--measure", "reachability", "--passive",
+                       "joint1", "--points", str(points_csv), "--json")
+    d = json.loads(out)
+    assert code == 0 and len(d["feasible"]) == 1
+    assert math.degrees(d["lock"]["joint1"]) == pytest.approx(135, abs=1.5)
+    lo, hi = example2_interval()
+    assert d["feasible"][0] == pytest.approx([lo, hi], abs=math.radians(1))
+
+
+def test_cli_not_fault_tolerant(capsys, tmp_path):
+    """(+-0.8, 0) are 1.6 apart: no disc of radius 0.6 holds both."""
+    path = tmp_path / "far.csv"
+    path.write_text("0.8,0\n-0.8,0\n")
+    code, out, _ = run(capsys, "best", "planar3r", "--measure", "reachability", "--passive",
+                       "joint1", "--points", str(path))
+    assert code == 0 and "not fault tolerant for these points" in out
+    code, out, _ = run(capsys, "best", "planar3r", "--measure", "reachability", "--passive",
+                       "joint1", "--points", str(path), "--json")
+    d = json.loads(out)
+    assert code == 0 and d["feasible"] == [] and d["loss"] is None
