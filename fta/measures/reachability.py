@@ -209,14 +209,15 @@ class ReachabilityStudy:
             loss=loss,
             stderr=err,
             samples=region.size.samples,
-            lock={names[i]: float(v) for i, v in zip(self.passive, np.ravel(values))},
+            lock={names[i]: float(v) for i, v in zip(self.passive, np.ravel(values), strict=True)},
             task=self.task,
             seed=self.seed,
             note=note,
             details={
                 "reachable": not unreachable,
                 "unreachable": unreachable,
-                "distances": [float(x) if ok else float("nan") for x, ok in zip(dist, inside)],
+                "distances": [float(x) if ok else float("nan")
+                              for x, ok in zip(dist, inside, strict=True)],
                 "d": float(dist[inside].sum()) if not unreachable else float("nan"),
                 "d_full": self.d,
                 "full_distances": [float(x) for x in self.full_distances],

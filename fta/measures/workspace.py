@@ -143,7 +143,9 @@ class Region:
     grid: WorkspaceGrid | None = None
     _edt: list = field(default_factory=list, repr=False)
 
-    def distances(self, points: NDArray[np.float64]) -> tuple[NDArray[np.bool_], NDArray[np.float64]]:
+    def distances(
+        self, points: NDArray[np.float64]
+    ) -> tuple[NDArray[np.bool_], NDArray[np.float64]]:
         """Whether each point (P, dim) is inside, and its distance to the boundary (Eq. 6)."""
         P = len(points)
         method = self.size.method
@@ -204,7 +206,8 @@ def position_rank(arm: Arm, passive: Sequence[int], values: Sequence[float], dim
 def full_turn(arm: Arm, i: int) -> bool:
     """Whether joint ``i`` turns a full revolution (continuous, or revolute with range >= 2 pi)."""
     j = arm.joints[i]
-    return j.kind == "continuous" or (j.kind == "revolute" and j.upper - j.lower >= 2 * math.pi - 1e-9)
+    full = j.upper - j.lower >= 2 * math.pi - 1e-9
+    return j.kind == "continuous" or (j.kind == "revolute" and full)
 
 
 def _joint_axis(arm: Arm, theta: NDArray[np.float64], i: int) -> tuple[NDArray, NDArray]:
@@ -412,7 +415,7 @@ class _Frame:
 
     def reach(self, c: NDArray[np.float64]) -> float:
         """Radius about ``c`` of a ball containing the whole (margined) box."""
-        corners = np.array(np.meshgrid(*zip(self.lo, self.hi))).reshape(3, -1).T
+        corners = np.array(np.meshgrid(*zip(self.lo, self.hi, strict=True))).reshape(3, -1).T
         return float(np.linalg.norm(corners - c, axis=1).max())
 
 
@@ -444,7 +447,8 @@ def _annulus(chain: _Chain, c: NDArray, u: NDArray, samples: int,
         res = optimize.minimize(
             lambda xv: -float(perp(xv) @ perp(xv)), x0,
             jac=lambda xv: -2.0 * perp(xv) @ perp_jac(xv),
-            method="L-BFGS-B", bounds=list(zip(lo, hi)), options={"ftol": 1e-13, "gtol": 1e-10},
+            method="L-BFGS-B", bounds=list(zip(lo, hi, strict=True)),
+            options={"ftol": 1e-13, "gtol": 1e-10},
         )
         evals += int(res.nfev)
         rmax = max(rmax, math.sqrt(max(-float(res.fun), 0.0)))
@@ -480,7 +484,7 @@ def measure_region(
     """
     dim = task_dim(task)
     passive = list(passive)
-    fixed = dict(zip(passive, (float(v) for v in values)))
+    fixed = dict(zip(passive, (float(v) for v in values), strict=True))
     active = [i for i in range(arm.n) if i not in fixed]
     rank = position_rank(arm, passive, list(fixed.values()), dim)
     if rank < dim:
@@ -577,7 +581,9 @@ class WorkspaceStudy:
         if len(set(self.passive)) != len(self.passive):
             raise OptionError("a passive joint is named twice")
         if len(self.passive) >= arm.n:
-            raise OptionError(f"all {arm.n} joints of '{arm.name}' are passive; one must stay active")
+            raise OptionError(
+                f"all {arm.n} joints of '{arm.name}' are passive; one must stay active"
+            )
         self.task: Task = arm.check_task(task)
         self.samples = check_samples(samples)
         if resolution is not None and (isinstance(resolution, bool) or not isinstance(
@@ -643,7 +649,7 @@ class WorkspaceStudy:
             loss=loss,
             stderr=err,
             samples=s.samples,
-            lock={names[i]: float(v) for i, v in zip(self.passive, np.ravel(values))},
+            lock={names[i]: float(v) for i, v in zip(self.passive, np.ravel(values), strict=True)},
             task=self.task,
             seed=self.seed,
             note=s.note,
@@ -712,7 +718,8 @@ def workspace_grid(
     axes = [lo[k] + cell * (np.arange(shape[k]) + 0.5) for k in range(dim)]
     pts = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, dim)
     inside = region.distances(pts)[0].reshape(shape)
-    return WorkspaceGrid("plane" if dim == 2 else "voxel", inside, inside.astype(np.int64), lo, cell)
+    kind = "plane" if dim == 2 else "voxel"
+    return WorkspaceGrid(kind, inside, inside.astype(np.int64), lo, cell)
 
 
 def workspace_loss(
