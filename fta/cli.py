@@ -138,6 +138,40 @@ def cmd_manipulability(args: argparse.Namespace) -> None:
     emit(result.to_dict(), _loss_text(result, arm), args.json)
 
 
+def cmd_workspace(args: argparse.Namespace) -> None:
+    from fta.locking import lock
+    from fta.measures.workspace import DEFAULT_SAMPLES, workspace_loss
+    from fta.robot import load
+
+    arm = load(args.robot, args.ee)
+    locked = lock(arm, parse_lock(args.lock))
+    result = workspace_loss(locked, task=args.task, samples=args.samples or DEFAULT_SAMPLES,
+                            seed=args.seed)
+    d = result.details
+    text = _loss_text(result, arm) + (
+        f"\n  size:   {d['size']:.6g} +- {d['size_stderr']:.2g} {d['unit']} ({d['method']}), full "
+        f"arm {d['full_size']:.6g} +- {d['full_stderr']:.2g} {d['unit']} ({d['full_method']})")
+    emit(result.to_dict(), text, args.json)
+
+
+def cmd_reachability(args: argparse.Namespace) -> None:
+    from fta.locking import lock
+    from fta.measures.reachability import reachability_loss
+    from fta.measures.workspace import DEFAULT_SAMPLES
+    from fta.robot import load
+
+    arm = load(args.robot, args.ee)
+    locked = lock(arm, parse_lock(args.lock))
+    result = reachability_loss(locked, args.points, task=args.task,
+                               samples=args.samples or DEFAULT_SAMPLES, seed=args.seed)
+    d = result.details
+    res = "exact" if d["resolution"] == 0 else f"resolution {d['resolution'] * 1000:.2g} mm"
+    text = _loss_text(result, arm) + (
+        f"\n  reach:  d_p = {d['d']:.4f} m, d = {d['d_full']:.4f} m ({d['method']}, {res})"
+        if d["reachable"] else "\n  not every point is reachable at this lock (infeasible)")
+    emit(result.to_dict(), text, args.json)
+
+
 def _best_payload(arm: Any, passive: list[str], best: Any, measure: str, task: str,
                   extra: dict[str, Any]) -> tuple[dict[str, Any], str]:
     payload: dict[str, Any] = {
@@ -188,47 +222,22 @@ def cmd_best(args: argparse.Namespace) -> None:
         best = best_lock(study.losses, limits)
         task = study.task
         extra.update(index=study.index, samples=study.samples, seed=args.seed, note=study.note)
+    elif args.measure in ("workspace", "reachability"):
+        best, task, study = _best_geometric(args, arm, passive, limits, extra)
     else:
         raise FtaError(f"unknown measure '{args.measure}'; measures are: {', '.join(MEASURES)}")
     payload, text = _best_payload(arm, passive, best, args.measure, task, extra)
+    if "feasible" in extra:
+        iv = extra["feasible"]
+        text += ("\n  feasible locks: " + ", ".join(
+            f"[{math.degrees(a):.1f}, {math.degrees(b):.1f}] deg" for a, b in iv) if iv
+            else "\n  not fault tolerant for these points: no lock reaches them all")
     if extra.get("note"):
         text += f"\n  note:   {extra['note']}"
     emit(payload, text, args.json)
 
 
 # --------------------------------------------------------------------------- tables and export
-
-
-def _read_points(path: str) -> Any:
-    """A points CSV: 2 or 3 numeric columns, optional header (minimal; reachability's own reader
-    should replace it)."""
-    import numpy as np
-
-    from fta.errors import PointsError
-
-    try:
-        text = open(path, encoding="utf-8").read()
-    except (OSError, UnicodeDecodeError) as exc:
-        raise PointsError(f"cannot read points file '{path}': {exc}") from None
-    rows = [ln.split(",") for ln in text.splitlines() if ln.strip()]
-    try:
-        pts = np.array([[float(x) for x in r] for r in rows[1:]]) if rows and not all(
-            _is_number(x) for x in rows[0]) else np.array([[float(x) for x in r] for r in rows])
-    except ValueError:
-        raise PointsError(f"points file '{path}' has a non-numeric value") from None
-    if pts.ndim != 2 or pts.shape[0] == 0 or pts.shape[1] not in (2, 3):
-        raise PointsError(f"points file '{path}' needs rows of 2 or 3 numbers")
-    if not np.isfinite(pts).all():
-        raise PointsError(f"points file '{path}' has a non-finite value")
-    return pts
-
-
-def _is_number(text: str) -> bool:
-    try:
-        float(text)
-    except ValueError:
-        return False
-    return True
 
 
 def cmd_table(args: argparse.Namespace) -> int:
@@ -241,7 +250,11 @@ def cmd_table(args: argparse.Namespace) -> int:
     # job (whose shell set SIGINT to be ignored)
     signal.signal(signal.SIGINT, signal.default_int_handler)
     arm = load(args.robot, args.ee)
-    points = _read_points(args.points) if args.points else None
+    points = None
+    if args.points:
+        from fta.measures.reachability import load_points
+
+        points = load_points(args.points, 2 if arm.check_task(args.task) == "planar" else 3)
     try:
         table = build_table(
             arm, joints=args.joints, pairs=args.pairs, measures=args.measures, values=args.values,
@@ -306,11 +319,37 @@ def cmd_export(args: argparse.Namespace) -> None:
     emit(payload, f"{arm.name} with {_fmt_lock(values)} fixed -> {out}", args.json)
 
 
-MEASURES = ("manipulability",)
+def _best_geometric(args: argparse.Namespace, arm: Any, passive: list[str], limits: Any,
+                    extra: dict[str, Any]) -> tuple[Any, str, Any]:
+    """Best lock for the workspace or reachability measure (and feasible intervals)."""
+    from fta.measures.reachability import ReachabilityStudy, feasible_intervals
+    from fta.measures.workspace import DEFAULT_SAMPLES, WorkspaceStudy
+    from fta.optimize import best_lock
+
+    samples = args.samples or DEFAULT_SAMPLES
+    if args.measure == "workspace":
+        study: Any = WorkspaceStudy(arm, passive, task=args.task, samples=samples, seed=args.seed)
+    else:
+        if not args.points:
+            raise FtaError("--measure reachability needs --points FILE (CSV of task points)")
+        study = ReachabilityStudy(arm, passive, args.points, task=args.task, samples=samples,
+                                  seed=args.seed)
+    best = best_lock(study.losses, limits)
+    extra.update(samples=study.samples, seed=args.seed)
+    if args.measure == "reachability" and len(passive) == 1:
+        extra["feasible"] = [list(iv) for iv in feasible_intervals(study)]
+        if not extra["feasible"] or best is None:
+            extra["note"] = "not fault tolerant for these points: no lock reaches them all"
+    return best, study.task, study
+
+
+MEASURES = ("manipulability", "workspace", "reachability")
 COMMANDS: dict[str, Callable[[argparse.Namespace], int | None]] = {
     "robots": cmd_robots,
     "info": cmd_info,
     "manipulability": cmd_manipulability,
+    "workspace": cmd_workspace,
+    "reachability": cmd_reachability,
     "best": cmd_best,
     "table": cmd_table,
     "lookup": cmd_lookup,
@@ -365,6 +404,18 @@ def build_parser() -> argparse.ArgumentParser:
     _add_robot(p)
     _add_lock(p)
     _add_common(p, index=True)
+
+    p = sub.add_parser("workspace", help="workspace area/volume loss for a lock (Eq. 4)")
+    _add_robot(p)
+    _add_lock(p)
+    _add_common(p)
+
+    p = sub.add_parser("reachability", help="reachability loss of task points for a lock (Eq. 7)")
+    _add_robot(p)
+    p.add_argument("--points", metavar="FILE", required=True,
+                   help="task points CSV: 2 (planar) or 3 numeric columns, header optional")
+    _add_lock(p)
+    _add_common(p)
 
     p = sub.add_parser("best", help="best lock values for passive joints (Eq. 2)")
     _add_robot(p)
