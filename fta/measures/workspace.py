@@ -40,6 +40,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import pinocchio as pin
+from numba import njit
 from numpy.typing import NDArray
 from scipy import ndimage, optimize
 
@@ -234,12 +235,14 @@ class _Chain:
         self.limits = arm.limits[self.free]
         self.periodic = np.array([full_turn(arm, i) for i in self.free], bool)
         self.revolute = np.array([arm.joints[i].kind != "prismatic" for i in self.free], bool)
+        self._free = np.array(self.free, np.int64)
+        self._fixed_idx = np.array(list(fixed), np.int64)
+        self._fixed_val = np.array([fixed[i] for i in fixed], np.float64)
 
     def theta(self, x: NDArray[np.float64]) -> NDArray[np.float64]:
         th = np.empty((len(x), self.arm.n))
-        th[:, self.free] = x
-        for i, v in self.fixed.items():
-            th[:, i] = v
+        _assemble(np.ascontiguousarray(x, dtype=np.float64), self._free, self._fixed_idx,
+                  self._fixed_val, th)
         return th
 
     def positions(self, x: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -247,9 +250,55 @@ class _Chain:
 
     def project(self, x: NDArray[np.float64]) -> NDArray[np.float64]:
         """Wrap full-turn joints and clip the others into their limits."""
-        lo, hi = self.limits[:, 0], self.limits[:, 1]
-        wrapped = lo + np.mod(x - lo, hi - lo)
-        return np.where(self.periodic, wrapped, np.clip(x, lo, hi))
+        out = np.array(x, dtype=np.float64, order="C")
+        _project(out, self.limits[:, 0].copy(), self.limits[:, 1].copy(), self.periodic)
+        return out
+
+
+@njit(cache=True)
+def _assemble(x, free, fixed_idx, fixed_val, out):  # pragma: no cover - compiled
+    """out[:, free] = x; out[:, fixed_idx] = fixed_val (full chain coordinates)."""
+    for s in range(x.shape[0]):
+        for k in range(free.size):
+            out[s, free[k]] = x[s, k]
+        for k in range(fixed_idx.size):
+            out[s, fixed_idx[k]] = fixed_val[k]
+
+
+@njit(cache=True)
+def _project(x, lo, hi, periodic):  # pragma: no cover - compiled
+    """In place: wrap full-turn joints into [lo, hi), clip the others into their limits."""
+    for s in range(x.shape[0]):
+        for k in range(x.shape[1]):
+            if periodic[k]:
+                span = hi[k] - lo[k]
+                x[s, k] = lo[k] + np.mod(x[s, k] - lo[k], span)
+            else:
+                x[s, k] = min(max(x[s, k], lo[k]), hi[k])
+
+
+@njit(cache=True)
+def _bin(coords, dims, x, n0, counts, rep):  # pragma: no cover - compiled
+    """Count samples per grid cell (split by sample parity, for the error estimate) and keep
+    the last configuration that landed in each cell. Returns the samples outside the grid."""
+    d = dims.size
+    outside = 0
+    for s in range(coords.shape[0]):
+        flat = 0
+        ok = True
+        for a in range(d):
+            c = np.floor(coords[s, a])
+            if not (c >= 0 and c < dims[a]):  # NaN-safe
+                ok = False
+                break
+            flat = flat * dims[a] + int(c)
+        if not ok:
+            outside += 1
+            continue
+        counts[(n0 + s) & 1, flat] += 1
+        for k in range(x.shape[1]):
+            rep[flat, k] = x[s, k]
+    return outside
 
 
 def _uniform_chunks(limits: NDArray, n: int, rng: np.random.Generator):
@@ -310,17 +359,12 @@ def _occupy(chain: _Chain, to_grid: Callable[[NDArray], NDArray], shape: tuple[i
     counts = np.zeros((2, ncell), np.int64)
     rep = np.zeros((ncell, len(chain.free)))  # one configuration that landed in each cell
     state = {"n": 0, "outside": 0}
-    dims = np.array(shape)
+    dims = np.array(shape, np.int64)
 
     def add(x: NDArray) -> None:
-        c = np.floor(to_grid(chain.positions(x))).astype(np.int64)
-        ok = np.all((c >= 0) & (c < dims), axis=1)
-        state["outside"] += int((~ok).sum())
-        flat = np.ravel_multi_index(tuple(c[ok].T), shape)
-        parity = (np.arange(len(x))[ok] + state["n"]) & 1
-        for p in (0, 1):
-            counts[p] += np.bincount(flat[parity == p], minlength=ncell)
-        rep[flat] = x[ok]
+        coords = np.ascontiguousarray(to_grid(chain.positions(x)), dtype=np.float64)
+        state["outside"] += _bin(coords, dims, np.ascontiguousarray(x, dtype=np.float64),
+                                 state["n"], counts, rep)
         state["n"] += len(x)
 
     n_uniform = max(1, int(samples * UNIFORM_FRACTION))
