@@ -46,12 +46,10 @@ def pinocchio_jacobians(
     """(N, len(rows), n) LOCAL_WORLD_ALIGNED frame Jacobians, chain columns only."""
     theta = _as_theta(arm, theta)
     model, data, fid = arm.model, arm.model.createData(), arm.ee_frame_id
-    rows, cols = list(rows), arm.velocity_columns
-    out = np.empty((theta.shape[0], len(rows), arm.n))
+    full = np.empty((theta.shape[0], 6, model.nv))
     for k, q in enumerate(arm.configuration(theta)):
-        J = pin.computeFrameJacobian(model, data, q, fid, _LWA).reshape(6, -1)  # nv = 1: 1-D
-        out[k] = J[np.ix_(rows, cols)]
-    return out
+        full[k] = pin.computeFrameJacobian(model, data, q, fid, _LWA).reshape(6, -1)  # nv=1: 1-D
+    return full[:, list(rows)][:, :, arm.velocity_columns]
 
 
 def positions(

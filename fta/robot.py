@@ -11,6 +11,7 @@ import hashlib
 import importlib.metadata
 import importlib.resources
 import math
+import os
 import re
 import tomllib
 import xml.etree.ElementTree as ET
@@ -169,7 +170,10 @@ class Arm:
     @cached_property
     def chain(self) -> engine.Chain | None:
         """The chain as the compiled engine sees it; ``None`` when a joint type needs the
-        Pinocchio fallback (correct, slower)."""
+        Pinocchio fallback (correct, slower), or when the environment variable
+        ``FTA_KINEMATICS=pinocchio`` asks for it (cross-checks and benchmarks)."""
+        if os.environ.get("FTA_KINEMATICS", "").lower() == "pinocchio":
+            return None
         try:
             return engine.Chain.from_model(self.model, self.ee_frame_id)
         except engine.UnsupportedChain:
