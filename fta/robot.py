@@ -314,6 +314,14 @@ def _default_ee(model: pin.Model, where: str) -> str:
     if longest == 0:
         raise RobotError(f"{where}: the URDF has no movable joints")
     best = sorted(i for i in tips if depth[i] == longest)
+    # tips on the same joint at the same origin (UR's ee_link and tool0) are one end effector:
+    # LOCAL_WORLD_ALIGNED Jacobians and positions depend only on the frame origin
+    world = model.createData()
+    pin.framesForwardKinematics(model, world, pin.neutral(model))
+    key = {i: (model.frames[i].parentJoint, tuple(np.round(world.oMf[i].translation, 9)))
+           for i in best}
+    if len(set(key.values())) == 1:
+        return min(model.frames[i].name for i in best)
     if len(best) > 1:
         names = ", ".join(sorted(model.frames[i].name for i in best))
         raise RobotError(

@@ -154,3 +154,12 @@ def test_angular_rows_match_pinocchio_rotation_differences(mixed: fta.Arm) -> No
         tp[0, i] += h
         omega = pin.log3(rot(tp) @ rot(theta).T) / h  # world-frame angular velocity
         np.testing.assert_allclose(J[3:, i], omega, atol=1e-6)
+
+
+def test_tips_at_one_origin_are_one_end_effector(ur5: fta.Arm) -> None:
+    """UR5's URDF ends in two frames at the same point (ee_link, tool0): not ambiguous."""
+    arm = fta.load(ur5.urdf_path)
+    assert arm.ee == "ee_link" and arm.joint_names == ur5.joint_names
+    theta = fta.sampling.uniform(arm.limits, 5, 0)
+    np.testing.assert_allclose(fta.kinematics.jacobians(arm, theta),
+                               fta.kinematics.jacobians(ur5, theta), atol=1e-12)
