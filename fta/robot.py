@@ -11,9 +11,13 @@ import hashlib
 import importlib.metadata
 import importlib.resources
 import math
+import os
 import re
+import sys
+import tempfile
 import tomllib
 import xml.etree.ElementTree as ET
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
@@ -237,12 +241,23 @@ def _read_urdf(path: Path) -> str:
         ) from None
     except OSError as exc:
         raise RobotError(f"cannot read '{path}': {exc.strerror}") from None
+    too_big = f"a URDF larger than {_MAX_URDF_BYTES // 2**20} MiB is refused"
     if size > _MAX_URDF_BYTES:
-        raise RobotError(f"'{path}' is {size / 2**20:.0f} MiB; a URDF larger than 50 MiB is refused")
+        raise RobotError(f"'{path}' is {size / 2**20:.0f} MiB; {too_big}")
     try:
-        return path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise RobotError(f"cannot read '{path}' as UTF-8 text: {exc}") from None
+        # at most the cap plus one byte: a device or pipe (/dev/zero) cannot exhaust memory
+        with open(path, "rb") as f:
+            raw = f.read(_MAX_URDF_BYTES + 1)
+    except OSError as exc:
+        raise RobotError(f"cannot read '{path}': {exc.strerror}") from None
+    if len(raw) > _MAX_URDF_BYTES:
+        raise RobotError(f"'{path}' holds more than {_MAX_URDF_BYTES // 2**20} MiB; {too_big}")
+    try:
+        return raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise RobotError(
+            f"'{path}' is not a URDF: not UTF-8 text (byte {exc.start} is 0x{raw[exc.start]:02x})"
+        ) from None
 
 
 def _check_urdf_xml(text: str, where: str) -> set[str]:
@@ -266,15 +281,62 @@ def _check_urdf_xml(text: str, where: str) -> set[str]:
                 f"{where}: joint '{joint.get('name')}' has unknown type '{jtype}'; URDF joint types "
                 f"are: {', '.join(sorted(_URDF_JOINT_TYPES))}"
             )
+        axis = joint.find("axis")
+        if jtype in ("revolute", "continuous", "prismatic") and axis is not None:
+            _check_axis(axis.get("xyz", "1 0 0"), str(joint.get("name")), jtype, where)
     return mimic
 
 
-def _build_model(text: str, where: str) -> pin.Model:
+def _check_axis(text: str, joint: str, jtype: str, where: str) -> None:
+    """A zero axis would make a joint that moves nothing (Pinocchio accepts it silently)."""
     try:
-        return pin.buildModelFromXML(text)
+        xyz = [float(v) for v in text.split()]
+    except ValueError:
+        xyz = []
+    if len(xyz) != 3 or not all(map(math.isfinite, xyz)) or not any(xyz):
+        raise RobotError(
+            f"{where}: joint '{joint}' has axis '{text}'; a {jtype} joint needs three finite "
+            "numbers, not all zero"
+        )
+
+
+@contextmanager
+def _c_stderr(captured: list[str]):
+    """Collect what C++ code writes to file descriptor 2 (urdfdom reports errors there, several
+    lines each, bypassing Python) into ``captured``."""
+    try:
+        sys.stderr.flush()
+        saved = os.dup(2)
+    except (OSError, ValueError, AttributeError):  # no stderr to protect
+        yield
+        return
+    with tempfile.TemporaryFile() as tmp:
+        os.dup2(tmp.fileno(), 2)
+        try:
+            yield
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            tmp.seek(0)
+            captured.append(tmp.read(64 * 1024).decode("utf-8", "replace"))
+
+
+def _build_model(text: str, where: str) -> pin.Model:
+    captured: list[str] = []
+    try:
+        with _c_stderr(captured):
+            model = pin.buildModelFromXML(text)
     except (RuntimeError, ValueError) as exc:
+        # urdfdom's own first error says what is wrong; Pinocchio's exception only that it failed
+        reasons = [ln.split(":", 1)[1].strip() for ln in "".join(captured).splitlines()
+                   if ln.startswith("Error:")]
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        raise RobotError(f"{where}: Pinocchio cannot build a model: {first}") from None
+        why = (reasons[0] if reasons else first).split(".  ")[0]  # urdfdom appends advice
+        raise RobotError(f"{where}: not a valid URDF, Pinocchio cannot build a model: {why}") \
+            from None
+    if "".join(captured).strip():  # warnings of a model that did build: still the user's to see
+        sys.stderr.write("".join(captured))
+    return model
 
 
 def _joint_kind(model: pin.Model, jid: int) -> JointKind:
