@@ -98,6 +98,8 @@ class LockedArm:
 def lock(arm: Arm, values: Mapping[str, float]) -> LockedArm:
     """Lock joints of ``arm`` at the given values (radians, or metres for prismatic joints).
 
+    A continuous joint takes any angle; it is stored as the equivalent angle in [-pi, pi].
+
     Raises:
         RobotError: a joint is unknown or does not move the end effector.
         LockError: a value is not finite or outside the joint's limits, or every joint is locked.
@@ -109,6 +111,8 @@ def lock(arm: Arm, values: Mapping[str, float]) -> LockedArm:
         value = float(value)
         if not math.isfinite(value):
             raise LockError(f"lock value {value} for joint '{name}' is not finite", joint=name)
+        if joint.kind == "continuous":  # any angle: the same pose as its value in [-pi, pi]
+            value = math.remainder(value, 2 * math.pi)
         if not joint.contains(value):
             raise LockError(
                 f"lock value {value:g} {joint.unit} for joint '{name}' is outside its limits "

@@ -756,6 +756,7 @@ class LockTable:
         self.frame, self.pairs_frame = frame, pairs_frame
         self._limits = {j["name"]: (float(j["lower"]), float(j["upper"]), j["unit"])
                         for j in summary["joints"]}
+        self._continuous = {j["name"] for j in summary["joints"] if j.get("kind") == "continuous"}
         self._grids: dict[str, tuple[NDArray[np.float64], dict[str, NDArray[np.float64]]]] = {}
         for joint, df in frame.groupby("joint", sort=False):
             cols = {c: df[c].to_numpy(dtype=float) for c in df.columns if c.endswith(("_loss",
@@ -835,6 +836,8 @@ class LockTable:
         value = float(value)
         if not math.isfinite(value):
             raise LockError(f"lock value {value} for joint '{joint}' is not finite", joint=joint)
+        if joint in self._continuous:  # any angle, as fta.lock takes it
+            value = math.remainder(value, 2 * math.pi)
         tol = 1e-9 * max(1.0, hi - lo)
         if not lo - tol <= value <= hi + tol:
             raise LockError(
