@@ -9,18 +9,33 @@ from fta.errors import OptionError
 
 #: Upper bound on one request, so a typo (``--samples 1e12``) is refused instead of tried.
 MAX_SAMPLES = 200_000_000
+#: Rough throughput of one estimate, samples per second on one core (benchmarks/), for the
+#: message that refuses an absurd sample count. A workspace estimate also measures the full arm.
+RATES = {"manipulability": 2e6, "workspace": 5e5, "reachability": 5e5}
 
 
-def check_samples(samples: int) -> int:
-    """Validate a sample count; a clear error for <= 0 or absurdly large counts."""
+def _duration(seconds: float) -> str:
+    for unit, size in (("days", 86400), ("h", 3600), ("min", 60)):
+        if seconds >= size:
+            return f"{seconds / size:.0f} {unit}"
+    return f"{seconds:.0f} s"
+
+
+def check_samples(samples: int, measure: str | None = None) -> int:
+    """Validate a sample count; a clear error for <= 0 or absurdly large counts, saying how long
+    ``measure`` would take."""
     if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)):
         raise OptionError(f"samples must be a positive integer; got {samples!r}")
     if samples <= 0:
         raise OptionError(f"samples must be a positive integer; got {samples}")
     if samples > MAX_SAMPLES:
+        rate = RATES.get(measure or "", RATES["manipulability"])
+        what = f"the {measure} measure" if measure in RATES else "fta"
         raise OptionError(
-            f"samples {samples:,} is more than {MAX_SAMPLES:,}: at ~5 M configurations/s that "
-            f"is over {samples / 5e6 / 60:.0f} min per estimate; use fewer samples"
+            f"samples {samples:,} is more than {MAX_SAMPLES:,}: {what} evaluates about "
+            f"{rate / 1e6:g} M samples/s per core, so one estimate would take about "
+            f"{_duration(samples / rate)} (fta best and fta table make one per lock value); "
+            "use fewer samples"
         )
     return int(samples)
 

@@ -436,7 +436,9 @@ def _options(arm: Arm, *, joints: Sequence[str] | None, pairs: bool, measures: S
             2 <= values <= MAX_VALUES):
         raise OptionError(f"values must be a whole number from 2 to {MAX_VALUES}; got {values!r}")
     if samples is not None:
-        samples = check_samples(samples)
+        # the slowest measure of the table names the cost
+        samples = check_samples(samples, next((m for m in ("workspace", "reachability")
+                                               if m in measures), measures[0]))
     generator(seed)  # validates the seed
     if joints is None:
         chosen = list(arm.joint_names)

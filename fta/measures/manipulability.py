@@ -148,7 +148,7 @@ class ManipulabilityStudy:
             raise OptionError(f"all {arm.n} joints of '{arm.name}' are passive; one must stay active")
         self.task: Task = arm.check_task(task)
         self.index: Index = check_index(index)
-        self.samples = check_samples(samples)
+        self.samples = check_samples(samples, "manipulability")
         self.seed = seed
         self.active = [i for i in range(arm.n) if i not in self.passive]
         self.stream = SampleStream(arm.limits[self.active], self.samples, seed)

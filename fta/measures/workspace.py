@@ -72,6 +72,9 @@ MARGIN = 0.1
 #: hold 1e-8 of the area.
 ZERO_HOLE = 1e-4
 
+#: Most cells of one occupancy grid (2048^2 pixels, 161^3 voxels): a few hundred MiB at most.
+MAX_CELLS = 2**22
+
 Method = str  # "annulus" | "meridian" | "plane" | "voxel" | "degenerate"
 
 
@@ -546,12 +549,24 @@ def measure_region(
 
         grid_kw = {}
         lever = float(np.linalg.norm(hi - lo)) / 2
+    _check_cells(shape, res, kind, len(chain.free))
     if not chain.free:  # unreachable after the rank check, kept for safety
         return Region(WorkspaceSize(0.0, 0.0, 0, cell, "degenerate", dim, "no free joint"))
     occ = _occupy(chain, to_grid, shape, cell, lever, samples, rng)
     size, err, mask = _grid_size(occ, cell, kind)
     grid = WorkspaceGrid(kind, mask, occ.counts.sum(0), origin, cell, **grid_kw)
     return Region(WorkspaceSize(size, err, occ.samples, cell, kind, dim), grid=grid)
+
+
+def _check_cells(shape: tuple[int, ...], res: int, kind: str, free: int) -> None:
+    """Refuse a grid whose arrays would not fit in memory, saying how much it would take."""
+    cells = int(np.prod(shape))
+    if cells > MAX_CELLS:
+        mib = cells * (40 + 8 * free) / 2**20  # counts, one configuration per cell, masks
+        raise OptionError(
+            f"resolution {res} gives a {kind} grid of {cells:,} cells, about {mib:,.0f} MiB; "
+            f"at most {MAX_CELLS:,} cells are allowed (use a smaller resolution)"
+        )
 
 
 # --------------------------------------------------------------------------- public API
@@ -585,7 +600,7 @@ class WorkspaceStudy:
                 f"all {arm.n} joints of '{arm.name}' are passive; one must stay active"
             )
         self.task: Task = arm.check_task(task)
-        self.samples = check_samples(samples)
+        self.samples = check_samples(samples, "workspace")
         if resolution is not None and (isinstance(resolution, bool) or not isinstance(
                 resolution, (int, np.integer)) or not 8 <= resolution <= 4096):
             raise OptionError(f"resolution must be a whole number of cells in [8, 4096]; "
@@ -684,7 +699,7 @@ def workspace_size(
     values = arm.values if isinstance(arm, LockedArm) else ()
     t = full.check_task(task)
     return measure_region(full, passive, values, t, frame=_Frame.of(full, seed),
-                          samples=check_samples(samples), seed=seed, resolution=resolution).size
+                          samples=check_samples(samples, "workspace"), seed=seed, resolution=resolution).size
 
 
 def workspace_grid(
@@ -707,7 +722,7 @@ def workspace_grid(
     t = full.check_task(task)
     frame = _Frame.of(full, seed)
     region = measure_region(full, passive, values, t, frame=frame,
-                            samples=check_samples(samples), seed=seed, resolution=resolution)
+                            samples=check_samples(samples, "workspace"), seed=seed, resolution=resolution)
     if region.grid is not None:
         return region.grid
     dim = task_dim(t)
