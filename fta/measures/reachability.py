@@ -37,6 +37,8 @@ from fta.measures.workspace import DEFAULT_SAMPLES, Region, WorkspaceStudy
 from fta.robot import Arm
 
 _AXES = ("x", "y", "z")
+#: Largest points file read (about a million points).
+MAX_POINTS_BYTES = 64 * 2**20
 
 
 def _is_number(text: str) -> bool:
@@ -63,13 +65,22 @@ def load_points(source: str | Path | NDArray[np.float64] | Sequence[Sequence[flo
         path = Path(source)
         where = f"points file '{path}'"
         try:
-            text = path.read_text(encoding="utf-8")
+            with open(path, "rb") as f:  # bounded: a device or pipe cannot exhaust memory
+                raw = f.read(MAX_POINTS_BYTES + 1)
         except FileNotFoundError:
             raise PointsError(f"{where} not found") from None
         except IsADirectoryError:
             raise PointsError(f"{where} is a directory, not a CSV file") from None
-        except (OSError, UnicodeDecodeError) as exc:
-            raise PointsError(f"{where} cannot be read: {exc}") from None
+        except OSError as exc:
+            raise PointsError(f"{where} cannot be read: {exc.strerror}") from None
+        if len(raw) > MAX_POINTS_BYTES:
+            raise PointsError(f"{where} holds more than {MAX_POINTS_BYTES // 2**20} MiB; a "
+                              "points file that large is refused")
+        try:
+            text = raw.decode("utf-8")
+        except UnicodeDecodeError as exc:
+            raise PointsError(f"{where} is not CSV text (byte {exc.start} is not UTF-8)") \
+                from None
         rows = []
         for lineno, row in enumerate(csv.reader(io.StringIO(text)), start=1):
             cells = [c.strip() for c in row]
@@ -89,7 +100,8 @@ def load_points(source: str | Path | NDArray[np.float64] | Sequence[Sequence[flo
                 raise PointsError(f"{where}, line {lineno}: non-finite value in {','.join(cells)}")
             rows.append(values)
         if not rows:
-            raise PointsError(f"{where} has no points")
+            raise PointsError(f"{where} has no points; it needs {need} numeric columns, "
+                              "comma-separated, one point per line (header optional)")
         return np.array(rows, dtype=float)
     try:
         pts = np.array(source, dtype=float)
