@@ -33,6 +33,8 @@ def atomic_write(path: str | Path, data: str | bytes) -> Path:
         FtaError: the folder does not exist or is not writable (one line naming the path).
     """
     path = Path(path)
+    if path.is_dir():  # also '' (the current folder): os.replace would fail obscurely
+        raise FtaError(f"cannot write '{path}': it is a folder; give a file name")
     raw = data.encode("utf-8") if isinstance(data, str) else data
     try:
         fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=TMP_SUFFIX, dir=path.parent)
