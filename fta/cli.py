@@ -10,7 +10,7 @@ import argparse
 import json
 import math
 import sys
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any, NoReturn
 
 from fta.errors import FtaError
@@ -52,19 +52,36 @@ def _json_default(obj: Any) -> Any:
 
 
 def _finite(obj: Any) -> Any:
-    """Replace NaN/inf by None so no non-finite number reaches an output."""
+    """Replace NaN/inf by None so no non-finite number reaches an output (numpy values and
+    read-only mappings included)."""
+    import numpy as np
+
+    if isinstance(obj, (np.generic, np.ndarray)):
+        obj = obj.tolist()
     if isinstance(obj, float):
         return obj if math.isfinite(obj) else None
-    if isinstance(obj, dict):
+    if isinstance(obj, Mapping):
         return {k: _finite(v) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):
         return [_finite(v) for v in obj]
     return obj
 
 
+def _num(x: Any, spec: str = ".4f") -> str:
+    """A number for the human summary; NaN/inf (a loss that does not exist) is 'undefined'."""
+    return format(x, spec) if x is not None and math.isfinite(x) else "undefined"
+
+
+def _pm(loss: Any, stderr: Any) -> str:
+    """'loss +- stderr', or 'undefined' for a loss that does not exist."""
+    return _num(loss) if _num(loss) == "undefined" else f"{_num(loss)} +- {_num(stderr)}"
+
+
 def emit(payload: dict[str, Any], text: str, as_json: bool) -> None:
     if as_json:
-        sys.stdout.write(json.dumps(_finite(payload), default=_json_default, indent=2) + "\n")
+        # strict JSON: allow_nan=False guards the promise that NaN/Infinity never get out
+        sys.stdout.write(json.dumps(_finite(payload), default=_json_default, indent=2,
+                                    allow_nan=False) + "\n")
     else:
         sys.stdout.write(text.rstrip() + "\n")
 
@@ -79,7 +96,7 @@ def _loss_text(result: Any, arm: Any) -> str:
         f"{d['measure']} loss of {arm.name} (ee {arm.ee}, task {d['task']}"
         + (f", index {d['index']}" if d.get("index") else "") + ")",
         f"  lock:   {_fmt_lock(d['lock'])}",
-        f"  loss:   {d['loss']:.4f} +- {d['stderr']:.4f}"
+        f"  loss:   {_pm(d['loss'], d['stderr'])}"
         + (f"  ({d['samples']} samples, seed {d['seed']})" if d.get("seed") is not None else ""),
     ]
     if d.get("note"):
@@ -145,12 +162,13 @@ def cmd_workspace(args: argparse.Namespace) -> None:
 
     arm = load(args.robot, args.ee)
     locked = lock(arm, parse_lock(args.lock))
-    result = workspace_loss(locked, task=args.task, samples=args.samples or DEFAULT_SAMPLES,
-                            seed=args.seed)
+    result = workspace_loss(locked, task=args.task, seed=args.seed,
+                            samples=DEFAULT_SAMPLES if args.samples is None else args.samples)
     d = result.details
     text = _loss_text(result, arm) + (
-        f"\n  size:   {d['size']:.6g} +- {d['size_stderr']:.2g} {d['unit']} ({d['method']}), full "
-        f"arm {d['full_size']:.6g} +- {d['full_stderr']:.2g} {d['unit']} ({d['full_method']})")
+        f"\n  size:   {_num(d['size'], '.6g')} +- {_num(d['size_stderr'], '.2g')} {d['unit']} "
+        f"({d['method']}), full arm {_num(d['full_size'], '.6g')} +- "
+        f"{_num(d['full_stderr'], '.2g')} {d['unit']} ({d['full_method']})")
     emit(result.to_dict(), text, args.json)
 
 
@@ -162,12 +180,12 @@ def cmd_reachability(args: argparse.Namespace) -> None:
 
     arm = load(args.robot, args.ee)
     locked = lock(arm, parse_lock(args.lock))
-    result = reachability_loss(locked, args.points, task=args.task,
-                               samples=args.samples or DEFAULT_SAMPLES, seed=args.seed)
+    result = reachability_loss(locked, args.points, task=args.task, seed=args.seed,
+                               samples=DEFAULT_SAMPLES if args.samples is None else args.samples)
     d = result.details
     res = "exact" if d["resolution"] == 0 else f"resolution {d['resolution'] * 1000:.2g} mm"
     text = _loss_text(result, arm) + (
-        f"\n  reach:  d_p = {d['d']:.4f} m, d = {d['d_full']:.4f} m ({d['method']}, {res})"
+        f"\n  reach:  d_p = {_num(d['d'])} m, d = {_num(d['d_full'])} m ({d['method']}, {res})"
         if d["reachable"] else "\n  not every point is reachable at this lock (infeasible)")
     emit(result.to_dict(), text, args.json)
 
@@ -189,14 +207,14 @@ def _best_payload(arm: Any, passive: list[str], best: Any, measure: str, task: s
     if best is None:
         return payload, head + "\n  no feasible lock"
     lines = [head, f"  lock:   {_fmt_lock(payload['lock'])}",
-             f"  loss:   {best.loss:.4f} +- {best.stderr:.4f}"]
+             f"  loss:   {_pm(best.loss, best.stderr)}"]
     if best.flat:
         lines.append("  the loss does not depend on the lock value (flat within its noise): "
                      "any lock is as good")
     elif len(best.optima) > 1:
         lines.append(f"  {len(best.optima)} optima within the noise (ties / symmetric):")
         for o in best.optima:
-            lines.append(f"    {_fmt_lock(dict(zip(passive, o.lock)))}: {o.loss:.4f} +- {o.stderr:.4f}")
+            lines.append(f"    {_fmt_lock(dict(zip(passive, o.lock)))}: {_pm(o.loss, o.stderr)}")
     return payload, "\n".join(lines)
 
 
@@ -204,8 +222,11 @@ def cmd_best(args: argparse.Namespace) -> None:
     from fta.optimize import best_lock
     from fta.robot import load
 
+    from fta.measures.manipulability import check_index
+
     if args.measure not in MEASURES:
         raise FtaError(f"unknown measure '{args.measure}'; measures are: {', '.join(MEASURES)}")
+    check_index(args.index)  # also for a measure without an index: a typo is never ignored
     arm = load(args.robot, args.ee)
     passive = args.passive
     for p in passive:
@@ -279,7 +300,7 @@ def cmd_table(args: argparse.Namespace) -> int:
             else:
                 flat = "  (flat: any lock)" if b["flat"] else ""
                 lines.append(f"  {j:24s} {m:15s} best {b['value']:+.4f} rad "
-                             f"({math.degrees(b['value']):+.1f} deg), loss {b['loss']:.4f}{flat}")
+                             f"({math.degrees(b['value']):+.1f} deg), loss {_num(b['loss'])}{flat}")
     emit(payload, "\n".join(lines), args.json)
     return 0
 
@@ -299,10 +320,10 @@ def cmd_lookup(args: argparse.Namespace) -> None:
     lines = [f"{args.joint} of {table.summary['robot']} stuck at {value:.4f} "
              f"({math.degrees(value):.1f} deg):"]
     for m, v in found.items():
-        loss = "undefined" if math.isnan(v.loss) else f"{v.loss:.4f} +- {v.stderr:.4f}"
+        loss = _pm(v.loss, v.stderr)
         b = best[m]
         where = (f"best lock {b['value']:+.4f} ({math.degrees(b['value']):+.1f} deg), "
-                 f"loss {b['loss']:.4f}") if b["feasible"] else "no feasible lock"
+                 f"loss {_num(b['loss'])}") if b["feasible"] else "no feasible lock"
         lines.append(f"  {m:15s} loss {loss};  {where}")
     emit(payload, "\n".join(lines), args.json)
 
@@ -326,7 +347,7 @@ def _best_geometric(args: argparse.Namespace, arm: Any, passive: list[str], limi
     from fta.measures.workspace import DEFAULT_SAMPLES, WorkspaceStudy
     from fta.optimize import best_lock
 
-    samples = args.samples or DEFAULT_SAMPLES
+    samples = DEFAULT_SAMPLES if args.samples is None else args.samples  # 0 is an error, not "default"
     if args.measure == "workspace":
         study: Any = WorkspaceStudy(arm, passive, task=args.task, samples=samples, seed=args.seed)
     else:
@@ -462,9 +483,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         parser = build_parser()
         args = parser.parse_args(argv)
-        if args.command is None:
+        if args.command is None:  # help for the person, one line for the script
             parser.print_help()
-            return EXIT_USAGE
+            sys.stdout.flush()
+            raise FtaError(f"no command given; commands are: {', '.join(COMMANDS)}")
         return COMMANDS[args.command](args) or 0
     except FtaError as exc:
         sys.stderr.write(f"fta: error: {exc}\n")

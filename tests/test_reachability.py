@@ -126,9 +126,13 @@ def test_meridian_distances(tmp_path):
 # --------------------------------------------------------------------------- bad input
 
 
+NO_POINTS = ("has no points; it needs 2 (x, y) numeric columns, comma-separated, one point per "
+             "line (header optional)")
+
+
 @pytest.mark.parametrize(("text", "message"), [
-    ("", "points file '{p}' has no points"),
-    ("x,y\n", "points file '{p}' has no points"),
+    ("", "points file '{p}' " + NO_POINTS),
+    ("x,y\n", "points file '{p}' " + NO_POINTS),
     ("1,2\n3,abc\n", "points file '{p}', line 2: 'abc' is not a number"),
     ("1,2,3\n", "points file '{p}', line 1: 3 columns; the task needs 2 (x, y)"),
     ("1,2\nnan,1\n", "points file '{p}', line 2: non-finite value in nan,1"),

@@ -192,7 +192,8 @@ class ManipulabilityStudy:
         if self.index != "constrained" and self.rank < m:
             k = len(self.active)
             self.note = (
-                f"loss is identically 1: with {k} active joints the locked Jacobian has rank "
+                f"loss is identically 1: with {k} active joint{'s' if k != 1 else ''} the locked "
+                f"Jacobian has rank "
                 f"{self.rank} < {m} '{self.task}' rows, so its {self.index} index is 0 everywhere; "
                 "use --task translation or --index constrained for a meaningful comparison"
             )
