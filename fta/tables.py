@@ -461,8 +461,7 @@ def _options(arm: Arm, *, joints: Sequence[str] | None, pairs: bool, measures: S
         points = np.asarray(points, dtype=float)
     else:
         points = None
-    if "manipulability" in measures:
-        index = check_index(index)
+    index = check_index(index)  # even without manipulability: a typo is never ignored
     opts = TableOptions(
         robot=_robot_spec(arm), urdf_sha256=arm.urdf_sha256, ee=arm.ee,
         task=arm.check_task(task), index=index, samples=samples, seed=int(seed),
