@@ -66,6 +66,8 @@ BEST_POINTS = {1: 73, 2: 25}
 #: A cell in progress saves the lock values evaluated so far at most this often (seconds).
 PARTIAL_EVERY = 0.5
 MAX_VALUES = 10_001
+#: A pair grid is values^2 locks: 1001^2 is already a million Study evaluations per pair.
+MAX_PAIR_VALUES = 1_001
 
 # --------------------------------------------------------------------------- measures
 
@@ -455,6 +457,11 @@ def _options(arm: Arm, *, joints: Sequence[str] | None, pairs: bool, measures: S
         raise OptionError(f"'{arm.name}' has one joint; locking it leaves nothing to move")
     if pairs and (len(chosen) < 2 or arm.n < 3):
         raise OptionError("pairs need at least two chosen joints and a third joint left active")
+    if pairs and values > MAX_PAIR_VALUES:
+        raise OptionError(
+            f"--pairs with {values} values is a {values}x{values} grid ({values**2:,} locks per "
+            f"pair and measure); at most {MAX_PAIR_VALUES} values with --pairs"
+        )
     if "reachability" in measures:
         if points is None:
             raise OptionError("measure 'reachability' needs task points (--points FILE)")
