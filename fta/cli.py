@@ -219,10 +219,9 @@ def _best_payload(arm: Any, passive: list[str], best: Any, measure: str, task: s
 
 
 def cmd_best(args: argparse.Namespace) -> None:
+    from fta.measures.manipulability import check_index
     from fta.optimize import best_lock
     from fta.robot import load
-
-    from fta.measures.manipulability import check_index
 
     if args.measure not in MEASURES:
         raise FtaError(f"unknown measure '{args.measure}'; measures are: {', '.join(MEASURES)}")
@@ -347,7 +346,8 @@ def _best_geometric(args: argparse.Namespace, arm: Any, passive: list[str], limi
     from fta.measures.workspace import DEFAULT_SAMPLES, WorkspaceStudy
     from fta.optimize import best_lock
 
-    samples = DEFAULT_SAMPLES if args.samples is None else args.samples  # 0 is an error, not "default"
+    # 0 is an error, not "the default"
+    samples = DEFAULT_SAMPLES if args.samples is None else args.samples
     if args.measure == "workspace":
         study: Any = WorkspaceStudy(arm, passive, task=args.task, samples=samples, seed=args.seed)
     else:

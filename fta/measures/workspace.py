@@ -699,7 +699,8 @@ def workspace_size(
     values = arm.values if isinstance(arm, LockedArm) else ()
     t = full.check_task(task)
     return measure_region(full, passive, values, t, frame=_Frame.of(full, seed),
-                          samples=check_samples(samples, "workspace"), seed=seed, resolution=resolution).size
+                          samples=check_samples(samples, "workspace"), seed=seed,
+                          resolution=resolution).size
 
 
 def workspace_grid(
@@ -722,7 +723,8 @@ def workspace_grid(
     t = full.check_task(task)
     frame = _Frame.of(full, seed)
     region = measure_region(full, passive, values, t, frame=frame,
-                            samples=check_samples(samples, "workspace"), seed=seed, resolution=resolution)
+                            samples=check_samples(samples, "workspace"), seed=seed,
+                            resolution=resolution)
     if region.grid is not None:
         return region.grid
     dim = task_dim(t)
