@@ -1,5 +1,6 @@
 """Invariants over random arms and locks (hypothesis): losses in [0, 1], locking nothing loses
-nothing, Pinocchio's reduced model equals column deletion, same seed same number."""
+nothing, Pinocchio's reduced model equals column deletion, same seed same number, locking never
+grows the workspace."""
 
 from __future__ import annotations
 
@@ -91,3 +92,20 @@ def test_reduced_model_equals_column_deletion(case) -> None:
         Jr = pin.computeFrameJacobian(reduced, data, q, fid, pin.LOCAL_WORLD_ALIGNED)
         Jr = np.asarray(Jr).reshape(6, -1)[:, cols]  # a (6, 1) Jacobian comes back 1-D
         np.testing.assert_allclose(Jp[k], Jr, atol=1e-10)
+
+
+@settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.data())
+def test_locking_never_grows_the_workspace(data) -> None:
+    """Random spatial arms (3-D positions): the locked workspace is a subset of the full one, so
+    its measured volume never exceeds the full arm's beyond their error estimates."""
+    from fta.measures.workspace import workspace_size
+
+    arm = _load(data.draw(random_arm_urdf(min_joints=3, max_joints=4)))
+    j = arm.joints[data.draw(st.integers(0, arm.n - 1))]
+    q = data.draw(st.floats(j.lower, j.upper))
+    kw = {"task": "translation", "samples": 100_000, "seed": 1, "resolution": 32}
+    full = workspace_size(arm, **kw)
+    locked = workspace_size(fta.lock(arm, {j.name: q}), **kw)
+    assert locked.value <= full.value + 3 * (full.stderr + locked.stderr)
+    assert np.isfinite([full.value, full.stderr, locked.value, locked.stderr]).all()
