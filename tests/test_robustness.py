@@ -625,3 +625,11 @@ def test_continuous_joint_takes_any_angle(mixed, tmp_path) -> None:
     back = fta.load(fta.export_locked_urdf(mixed, {"yaw": 4.0}, tmp_path / "m.urdf"), ee="tool")
     np.testing.assert_allclose(fta.kinematics.positions(back, theta[:, 1:]),
                                fta.kinematics.positions(mixed, theta), atol=1e-12)
+
+
+def test_table_lookup_of_a_continuous_joint_takes_any_angle(mixed, tmp_path) -> None:
+    table = fta.build_table(mixed, joints=["yaw"], measures="manipulability", values=5,
+                            samples=200, out=tmp_path, progress=False)
+    assert table.lookup("yaw", 4.0) == table.lookup("yaw", 4.0 - 2 * math.pi)
+    with pytest.raises(fta.LockError, match="for joint 'pitch' is outside its limits"):
+        fta.lock(mixed, {"pitch": 4.0})  # a revolute joint keeps its limits
