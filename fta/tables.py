@@ -66,6 +66,8 @@ BEST_POINTS = {1: 73, 2: 25}
 #: A cell in progress saves the lock values evaluated so far at most this often (seconds).
 PARTIAL_EVERY = 0.5
 MAX_VALUES = 10_001
+#: A pair grid is values^2 locks: 1001^2 is already a million Study evaluations per pair.
+MAX_PAIR_VALUES = 1_001
 
 # --------------------------------------------------------------------------- measures
 
@@ -436,7 +438,9 @@ def _options(arm: Arm, *, joints: Sequence[str] | None, pairs: bool, measures: S
             2 <= values <= MAX_VALUES):
         raise OptionError(f"values must be a whole number from 2 to {MAX_VALUES}; got {values!r}")
     if samples is not None:
-        samples = check_samples(samples)
+        # the slowest measure of the table names the cost
+        samples = check_samples(samples, next((m for m in ("workspace", "reachability")
+                                               if m in measures), measures[0]))
     generator(seed)  # validates the seed
     if joints is None:
         chosen = list(arm.joint_names)
@@ -453,14 +457,18 @@ def _options(arm: Arm, *, joints: Sequence[str] | None, pairs: bool, measures: S
         raise OptionError(f"'{arm.name}' has one joint; locking it leaves nothing to move")
     if pairs and (len(chosen) < 2 or arm.n < 3):
         raise OptionError("pairs need at least two chosen joints and a third joint left active")
+    if pairs and values > MAX_PAIR_VALUES:
+        raise OptionError(
+            f"--pairs with {values} values is a {values}x{values} grid ({values**2:,} locks per "
+            f"pair and measure); at most {MAX_PAIR_VALUES} values with --pairs"
+        )
     if "reachability" in measures:
         if points is None:
             raise OptionError("measure 'reachability' needs task points (--points FILE)")
         points = np.asarray(points, dtype=float)
     else:
         points = None
-    if "manipulability" in measures:
-        index = check_index(index)
+    index = check_index(index)  # even without manipulability: a typo is never ignored
     opts = TableOptions(
         robot=_robot_spec(arm), urdf_sha256=arm.urdf_sha256, ee=arm.ee,
         task=arm.check_task(task), index=index, samples=samples, seed=int(seed),
@@ -756,6 +764,7 @@ class LockTable:
         self.frame, self.pairs_frame = frame, pairs_frame
         self._limits = {j["name"]: (float(j["lower"]), float(j["upper"]), j["unit"])
                         for j in summary["joints"]}
+        self._continuous = {j["name"] for j in summary["joints"] if j.get("kind") == "continuous"}
         self._grids: dict[str, tuple[NDArray[np.float64], dict[str, NDArray[np.float64]]]] = {}
         for joint, df in frame.groupby("joint", sort=False):
             cols = {c: df[c].to_numpy(dtype=float) for c in df.columns if c.endswith(("_loss",
@@ -835,6 +844,8 @@ class LockTable:
         value = float(value)
         if not math.isfinite(value):
             raise LockError(f"lock value {value} for joint '{joint}' is not finite", joint=joint)
+        if joint in self._continuous:  # any angle, as fta.lock takes it
+            value = math.remainder(value, 2 * math.pi)
         tol = 1e-9 * max(1.0, hi - lo)
         if not lo - tol <= value <= hi + tol:
             raise LockError(

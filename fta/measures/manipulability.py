@@ -148,7 +148,7 @@ class ManipulabilityStudy:
             raise OptionError(f"all {arm.n} joints of '{arm.name}' are passive; one must stay active")
         self.task: Task = arm.check_task(task)
         self.index: Index = check_index(index)
-        self.samples = check_samples(samples)
+        self.samples = check_samples(samples, "manipulability")
         self.seed = seed
         self.active = [i for i in range(arm.n) if i not in self.passive]
         self.stream = SampleStream(arm.limits[self.active], self.samples, seed)
@@ -192,7 +192,8 @@ class ManipulabilityStudy:
         if self.index != "constrained" and self.rank < m:
             k = len(self.active)
             self.note = (
-                f"loss is identically 1: with {k} active joints the locked Jacobian has rank "
+                f"loss is identically 1: with {k} active joint{'s' if k != 1 else ''} the locked "
+                f"Jacobian has rank "
                 f"{self.rank} < {m} '{self.task}' rows, so its {self.index} index is 0 everywhere; "
                 "use --task translation or --index constrained for a meaningful comparison"
             )
