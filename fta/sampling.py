@@ -96,7 +96,9 @@ class Mean:
         d = v - self._shift
         self.count += v.size
         self.total += float(d.sum())
-        self.total_sq += float(d @ d)
+        # not d @ d: BLAS splits a long dot product across its threads, so its last bits
+        # would depend on the thread count (Dask workers run BLAS with one thread)
+        self.total_sq += float(np.sum(d * d))
 
     @property
     def mean(self) -> float:
