@@ -259,7 +259,8 @@ def cmd_table(args: argparse.Namespace) -> int:
         table = build_table(
             arm, joints=args.joints, pairs=args.pairs, measures=args.measures, values=args.values,
             task=args.task, index=args.index, samples=args.samples, seed=args.seed, points=points,
-            out=args.out, workers=args.workers or None, force=args.force,
+            out=args.out, workers=args.workers or None, scheduler=args.scheduler,
+            force=args.force,
             progress=not (args.quiet or args.json),
         )
     except TableInterrupted as exc:
@@ -437,6 +438,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--points", metavar="FILE", help="task points CSV (reachability)")
     p.add_argument("--workers", metavar="W", type=_positive_int, default=1,
                    help="worker processes (default 1, 0 = every core); the table is the same")
+    p.add_argument("--scheduler", metavar="tcp://HOST:PORT",
+                   help="run the cells on this dask.distributed cluster (needs fta[dask]); "
+                        "the table is the same")
     p.add_argument("--force", action="store_true", help="discard what --out holds and start over")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--out", metavar="DIR", required=True, help="output folder")

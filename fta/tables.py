@@ -528,6 +528,7 @@ def build_table(
     points: NDArray[np.float64] | None = None,
     out: str | Path,
     workers: int | None = 1,
+    scheduler: Any = None,
     force: bool = False,
     progress: bool = True,
 ) -> LockTable:
@@ -549,6 +550,9 @@ def build_table(
         out: the output folder (created if needed).
         workers: processes (``None``: every available core; 1: this process). The table does
             not depend on it.
+        scheduler: a ``dask.distributed`` scheduler address (``tcp://HOST:8786``) or
+            ``distributed.Client``: run the cells as tasks on that cluster instead (needs
+            ``fta[dask]``; see :mod:`fta.distributed`). The table does not depend on it.
         force: discard whatever ``out`` holds and start over.
         progress: a progress bar on stderr (only when stderr is a terminal).
 
@@ -568,6 +572,9 @@ def build_table(
             os.cpu_count() or 1)
     if isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) or workers < 1:
         raise OptionError(f"workers must be a positive whole number; got {workers!r}")
+    if scheduler is not None and workers != 1:
+        raise OptionError("workers and scheduler exclude each other: the cluster's workers "
+                          "run the cells")
     folder, created = _prepare(out, opts, force)
     cells = _cells(arm, opts)
     todo = [c for c in cells if _read_cell(folder, c, opts) is None]
@@ -577,7 +584,11 @@ def build_table(
     bar = tqdm(total=len(cells), initial=len(cells) - len(todo), unit="cell", desc="fta table",
                file=sys.stderr, disable=not (progress and sys.stderr.isatty()), leave=False)
     try:
-        if workers > 1 and len(todo) > 1:
+        if scheduler is not None and todo:
+            from fta.distributed import run_cells
+
+            run_cells(scheduler, todo, arm, opts, points, folder, bar.update)
+        elif workers > 1 and len(todo) > 1:
             _run_pool(todo, arm, opts, points, folder, min(workers, len(todo)), bar.update)
         else:
             for c in todo:
