@@ -102,9 +102,9 @@ def run_cells(scheduler: Any, todo: list[Cell], arm: Arm, opts: TableOptions,
         FtaError: Dask is not installed, the scheduler is unreachable, or a cell failed.
         KeyboardInterrupt: the queued and running cells are cancelled first.
     """
+    client, owned = _connect(scheduler)
     from distributed import as_completed
 
-    client, owned = _connect(scheduler)
     futures: list[Any] = []
     try:
         futures = [client.submit(_cell_task, arm, c, opts, points, key=_task_key(c, opts),

@@ -1,0 +1,195 @@
+"""Lock tables on a real dask.distributed cluster (LocalCluster, processes, loopback only).
+
+Truth is the local run: the same options must give the same bytes, whatever the cluster does.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import pytest
+
+import fta
+from fta.cli import main
+from fta.errors import FtaError, OptionError
+from fta.tables import CHECKPOINT, build_table
+
+#: Seven cells of about a second each: long enough to kill a worker in the middle of the run.
+OPTS = dict(measures=["manipulability"], values=5, samples=30_000, seed=7, progress=False)
+ENV = {**os.environ, "PYTHONPATH": os.pathsep.join(
+    [str(Path(fta.__file__).parents[1]), os.environ.get("PYTHONPATH", "")])}
+
+
+def _cell_files(out: Path) -> dict[str, bytes]:
+    return {p.name: p.read_bytes() for p in sorted((out / CHECKPOINT).glob("j*.json"))}
+
+
+@pytest.fixture(scope="module")
+def local(tmp_path_factory, panda) -> Path:
+    out = tmp_path_factory.mktemp("local") / "table"
+    build_table(panda, out=out, **OPTS)
+    return out
+
+
+@pytest.fixture(scope="module")
+def cluster():
+    distributed = pytest.importorskip("distributed")
+    import logging
+
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  host="127.0.0.1", dashboard_address=None,
+                                  silence_logs=logging.CRITICAL) as cl:
+        with distributed.Client(cl, set_as_default=False) as client:
+            # workers must run this tree's fta, not another installed copy
+            assert set(client.run(lambda: fta.__file__).values()) == {fta.__file__}
+            yield cl, client
+
+
+def _same_table(a: Path, b: Path) -> None:
+    assert (a / "table.csv").read_bytes() == (b / "table.csv").read_bytes()
+    assert _cell_files(a) == _cell_files(b)
+    sa, sb = (json.loads((d / "summary.json").read_text()) for d in (a, b))
+    for key in ("best", "cells", "files", "options"):
+        assert sa[key] == sb[key]
+
+
+def test_cluster_table_is_the_local_table_byte_for_byte(tmp_path, panda, local, cluster):
+    cl, _ = cluster
+    out = tmp_path / "dask"
+    tab = build_table(panda, out=out, scheduler=cl.scheduler_address, **OPTS)
+    assert tab.joints == panda.joint_names
+    _same_table(local, out)
+
+
+def test_resume_through_the_cluster_keeps_finished_cells(tmp_path, panda, local, cluster):
+    _, client = cluster
+    out = tmp_path / "resumed"
+    shutil.copytree(local, out)
+    for name in ("table.csv", "summary.json"):
+        (out / name).unlink()
+    ck = out / CHECKPOINT
+    dropped = ["j01__manipulability.json", "j05__manipulability.json"]
+    for name in dropped:
+        (ck / name).unlink()
+    kept = {p.name: p.stat().st_mtime_ns for p in ck.glob("j*.json")}
+    build_table(panda, out=out, scheduler=client, **OPTS)  # a Client object: the API form
+    assert {p.name: p.stat().st_mtime_ns for p in ck.glob("j*.json") if p.name in kept} == kept
+    assert all((ck / name).exists() for name in dropped)
+    _same_table(local, out)
+
+
+def _story_processing(client, key: str) -> int:
+    """How many times the scheduler sent ``key`` to a worker."""
+    def count(dask_scheduler, key=key):
+        return sum(1 for t in dask_scheduler.story(key) if len(t) > 2 and t[2] == "processing")
+
+    return client.run_on_scheduler(count)
+
+
+def test_a_killed_worker_s_cell_is_rerun_and_the_table_is_complete(tmp_path, panda, local,
+                                                                     cluster):
+    cl, client = cluster
+    out = tmp_path / "killed"
+    errors: list[BaseException] = []
+
+    def run() -> None:
+        try:
+            build_table(panda, out=out, scheduler=cl.scheduler_address, **OPTS)
+        except BaseException as exc:  # surfaced below
+            errors.append(exc)
+
+    thread = threading.Thread(target=run, daemon=True)
+    thread.start()
+    deadline = time.monotonic() + 60
+    while not list((out / CHECKPOINT).glob("j*.json")):  # the first cell is back
+        assert time.monotonic() < deadline and thread.is_alive(), errors
+        time.sleep(0.05)
+    victim = None
+    while victim is None:  # a worker busy with a cell
+        assert time.monotonic() < deadline and thread.is_alive(), errors
+        busy = {w: keys for w, keys in client.processing().items() if keys}
+        if busy:
+            victim, keys = next(iter(busy.items()))
+        else:
+            time.sleep(0.02)
+    pid = client.run(os.getpid, workers=[victim])[victim]
+    os.kill(pid, signal.SIGKILL)
+    thread.join(120)
+    assert not thread.is_alive() and not errors, errors
+    _same_table(local, out)
+    assert victim not in client.scheduler_info()["workers"]
+    assert max(_story_processing(client, k) for k in keys) >= 2  # sent again after the kill
+
+
+def test_workers_and_scheduler_exclude_each_other(tmp_path, panda):
+    with pytest.raises(OptionError, match="workers and scheduler exclude each other"):
+        build_table(panda, out=tmp_path / "t", workers=2, scheduler="tcp://127.0.0.1:1", **OPTS)
+
+
+def test_unreachable_scheduler_is_one_line_exit_2(tmp_path, capsys):
+    pytest.importorskip("distributed")
+    with socket.socket() as s:  # a port nobody listens on
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    address = f"tcp://127.0.0.1:{port}"
+    start = time.monotonic()
+    rc = main(["table", "planar3r", "--measures", "manipulability", "--values", "3",
+               "--samples", "500", "--quiet", "--scheduler", address, "--out",
+               str(tmp_path / "t")])
+    assert time.monotonic() - start < 20
+    assert rc == 2
+    err = capsys.readouterr().err
+    assert err == (f"fta: error: cannot reach the Dask scheduler at '{address}' within 5 s: "
+                   f"Timed out trying to connect to {address} after 5 s\n")
+    assert not (tmp_path / "t" / "table.csv").exists()
+
+
+def test_missing_dask_is_one_line(tmp_path, planar3r, monkeypatch):
+    monkeypatch.setitem(sys.modules, "distributed", None)  # import distributed -> ImportError
+    with pytest.raises(FtaError) as info:
+        build_table(planar3r, out=tmp_path / "t", scheduler="tcp://127.0.0.1:8786",
+                    **{**OPTS, "samples": 500})
+    assert str(info.value) == "--scheduler needs dask.distributed: pip install 'fta[dask]'"
+
+
+def test_local_tables_never_import_dask(tmp_path):
+    code = (
+        "import sys\n"
+        "from fta.cli import main\n"
+        f"rc = main(['table', 'planar3r', '--measures', 'manipulability', '--values', '3', "
+        f"'--samples', '500', '--quiet', '--out', {str(tmp_path / 't')!r}])\n"
+        "assert rc == 0, rc\n"
+        "print(sorted(m for m in sys.modules if m.split('.')[0] in ('dask', 'distributed')))\n"
+    )
+    run = subprocess.run([sys.executable, "-c", code], env=ENV, capture_output=True, text=True,
+                         timeout=120)
+    assert run.returncode == 0, run.stderr
+    assert run.stdout.splitlines()[-1] == "[]"  # after the table summary
+
+
+def test_cell_numbers_do_not_depend_on_blas_threads():
+    """Dask workers run BLAS with one thread; a table must not notice."""
+    code = (
+        "import json, fta\n"
+        "from fta.measures.manipulability import ManipulabilityStudy\n"
+        "s = ManipulabilityStudy(fta.load('panda'), ['panda_joint4'], samples=200_000, seed=3)\n"
+        "print(json.dumps([v.tolist() for v in s.losses([[0.3], [-1.0]])]))\n"
+    )
+    outs = []
+    for threads in ("1", "2"):
+        env = {**ENV, "OPENBLAS_NUM_THREADS": threads, "OMP_NUM_THREADS": threads,
+               "MKL_NUM_THREADS": threads}
+        run = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                             text=True, timeout=120)
+        assert run.returncode == 0, run.stderr
+        outs.append(run.stdout)
+    assert outs[0] == outs[1]
