@@ -5,6 +5,7 @@ Truth is the local run: the same options must give the same bytes, whatever the 
 
 from __future__ import annotations
 
+import itertools
 import json
 import os
 import shutil
@@ -87,12 +88,37 @@ def test_resume_through_the_cluster_keeps_finished_cells(tmp_path, panda, local,
     _same_table(local, out)
 
 
-def _story_processing(client, key: str) -> int:
-    """How many times the scheduler sent ``key`` to a worker."""
-    def count(dask_scheduler, key=key):
-        return sum(1 for t in dask_scheduler.story(key) if len(t) > 2 and t[2] == "processing")
+def _sent_after(client, key: str, when: float) -> int:
+    """How many times the scheduler sent ``key`` to a worker after time ``when``."""
+    def count(dask_scheduler, key=key, when=when):
+        return sum(1 for t in dask_scheduler.story(key)
+                   if len(t) > 2 and t[2] == "processing" and t[-1] > when)
 
     return client.run_on_scheduler(count)
+
+
+def _kill_a_busy_worker(client, note: Path, deadline: float) -> dict:
+    """SIGKILL a worker in the middle of a cell; its cell keys and the time of death."""
+    async def die_if_busy(dask_worker, note=str(note)):  # wait=False needs a coroutine
+        # on the worker's event loop: it cannot report the cell finished before it dies
+        from fta.atomic import atomic_write
+
+        keys = [str(ts.key) for ts in dask_worker.state.executing]
+        atomic_write(note, json.dumps({"keys": keys, "time": time.time(),
+                                       "worker": dask_worker.address}))
+        if keys:
+            os.kill(os.getpid(), signal.SIGKILL)
+
+    workers = itertools.cycle(sorted(client.scheduler_info()["workers"]))
+    while time.monotonic() < deadline:
+        note.unlink(missing_ok=True)
+        client.run(die_if_busy, workers=[next(workers)], wait=False)
+        while not note.exists() and time.monotonic() < deadline:
+            time.sleep(0.01)
+        info = json.loads(note.read_text())
+        if info["keys"]:
+            return info
+    raise AssertionError("no worker was busy with a cell")
 
 
 def test_a_killed_worker_s_cell_is_rerun_and_the_table_is_complete(tmp_path, panda, local,
@@ -113,21 +139,13 @@ def test_a_killed_worker_s_cell_is_rerun_and_the_table_is_complete(tmp_path, pan
     while not list((out / CHECKPOINT).glob("j*.json")):  # the first cell is back
         assert time.monotonic() < deadline and thread.is_alive(), errors
         time.sleep(0.05)
-    victim = None
-    while victim is None:  # a worker busy with a cell
-        assert time.monotonic() < deadline and thread.is_alive(), errors
-        busy = {w: keys for w, keys in client.processing().items() if keys}
-        if busy:
-            victim, keys = next(iter(busy.items()))
-        else:
-            time.sleep(0.02)
-    pid = client.run(os.getpid, workers=[victim])[victim]
-    os.kill(pid, signal.SIGKILL)
+    killed = _kill_a_busy_worker(client, tmp_path / "killed.json", deadline)
     thread.join(120)
     assert not thread.is_alive() and not errors, errors
     _same_table(local, out)
-    assert victim not in client.scheduler_info()["workers"]
-    assert max(_story_processing(client, k) for k in keys) >= 2  # sent again after the kill
+    assert killed["worker"] not in client.scheduler_info()["workers"]
+    for key in killed["keys"]:  # sent to a worker again after the kill
+        assert _sent_after(client, key, killed["time"]) >= 1
 
 
 def test_workers_and_scheduler_exclude_each_other(tmp_path, panda):
