@@ -7,9 +7,14 @@ leaves at most a ``*.tmp`` file behind, which :func:`remove_stale` cleans up.
 
 from __future__ import annotations
 
+import math
 import os
 import tempfile
+from collections.abc import Mapping
 from pathlib import Path
+from typing import Any
+
+import numpy as np
 
 from fta.errors import FtaError
 
@@ -79,3 +84,17 @@ def remove_stale(folder: str | Path) -> None:
             p.unlink()
         except OSError:
             pass
+
+
+def json_safe(obj: Any) -> Any:
+    """``obj`` with NaN/inf replaced by None, numpy values as Python ones and mappings as dicts,
+    so no non-finite number reaches a JSON output (every writer dumps with ``allow_nan=False``)."""
+    if isinstance(obj, (np.generic, np.ndarray)):
+        obj = obj.tolist()
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, Mapping):
+        return {k: json_safe(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [json_safe(v) for v in obj]
+    return obj

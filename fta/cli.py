@@ -10,9 +10,10 @@ import argparse
 import json
 import math
 import sys
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Sequence
 from typing import Any, NoReturn
 
+from fta.atomic import json_safe
 from fta.errors import FtaError
 from fta.locking import parse_lock
 
@@ -51,22 +52,6 @@ def _json_default(obj: Any) -> Any:
     raise TypeError(f"not JSON serializable: {type(obj).__name__}")
 
 
-def _finite(obj: Any) -> Any:
-    """Replace NaN/inf by None so no non-finite number reaches an output (numpy values and
-    read-only mappings included)."""
-    import numpy as np
-
-    if isinstance(obj, (np.generic, np.ndarray)):
-        obj = obj.tolist()
-    if isinstance(obj, float):
-        return obj if math.isfinite(obj) else None
-    if isinstance(obj, Mapping):
-        return {k: _finite(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_finite(v) for v in obj]
-    return obj
-
-
 def _num(x: Any, spec: str = ".4f") -> str:
     """A number for the human summary; NaN/inf (a loss that does not exist) is 'undefined'."""
     return format(x, spec) if x is not None and math.isfinite(x) else "undefined"
@@ -80,7 +65,7 @@ def _pm(loss: Any, stderr: Any) -> str:
 def emit(payload: dict[str, Any], text: str, as_json: bool) -> None:
     if as_json:
         # strict JSON: allow_nan=False guards the promise that NaN/Infinity never get out
-        sys.stdout.write(json.dumps(_finite(payload), default=_json_default, indent=2,
+        sys.stdout.write(json.dumps(json_safe(payload), default=_json_default, indent=2,
                                     allow_nan=False) + "\n")
     else:
         sys.stdout.write(text.rstrip() + "\n")

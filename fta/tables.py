@@ -51,7 +51,7 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from fta.atomic import atomic_write, ensure_dir, remove_stale
+from fta.atomic import atomic_write, ensure_dir, json_safe, remove_stale
 from fta.errors import FtaError, LockError, OptionError
 from fta.measures.base import Study
 from fta.optimize import BestLock, best_lock, lock_grid
@@ -731,22 +731,12 @@ def _write_outputs(arm: Arm, opts: TableOptions, cells: list[Cell],
         best_key, cell_key = ("best", "cells") if len(joints) == 1 else ("best_pairs", "pair_cells")
         summary[best_key][name] = {m: recs[m]["best"] for m in opts.measures}
         summary[cell_key][name] = {m: _cell_info(recs[m]) for m in opts.measures}
-    summary = _sanitize(summary)
+    summary = json_safe(summary)
     # CSVs first, summary last: a summary always describes complete CSVs (its sha256 says so)
     atomic_write(out / "table.csv", text)
     if pair_text is not None:
         atomic_write(out / "pairs.csv", pair_text)
     atomic_write(out / "summary.json", json.dumps(summary, indent=2, allow_nan=False) + "\n")
-
-
-def _sanitize(obj: Any) -> Any:
-    if isinstance(obj, float):
-        return obj if math.isfinite(obj) else None
-    if isinstance(obj, dict):
-        return {k: _sanitize(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_sanitize(v) for v in obj]
-    return obj
 
 
 # --------------------------------------------------------------------------- loading and lookup
