@@ -14,6 +14,14 @@ How the size is measured (the method is chosen per lock and reported):
 - ``meridian`` (3-D, same symmetry): the workspace is the revolution of a cross-section region in
   the :math:`(\rho, z)` half-plane (which may have holes); :math:`V = 2\pi\iint \rho\,d\rho\,dz`
   is estimated on a fine 2-D grid, far more precisely than with 3-D voxels.
+- ``sector`` (3-D, first active joint revolute with a partial range ``Delta < 2 pi``, every joint
+  before it locked): its axis is still fixed in the world, but it sweeps a cross-section point
+  at azimuth ``psi0`` only over ``psi0 + [0, Delta]``. With that joint at its lower limit, each
+  meridian cell ``(rho, z)`` keeps the set ``Psi`` of azimuths its samples landed at, as exact
+  arcs (two arcs closer than ``Delta`` sweep the same set as the arc joining them, so at most
+  ``ceil(2 pi / Delta) - 1`` arcs per cell remain); the cell's ring is covered over
+  ``|Psi (+) [0, Delta]| = min(2 pi, sum(L) + n Delta)`` for n arcs of lengths L, and
+  :math:`V = \sum \rho\,d\rho\,dz\,|\Psi \oplus [0, \Delta]|`.
 - ``plane`` / ``voxel`` (no symmetry): a 2-D pixel or 3-D voxel occupancy grid whose bounds come
   from the full arm's reach, so full and locked arm share one grid.
 
@@ -21,8 +29,10 @@ Every grid method samples the free joints uniformly, then spends the rest of its
 perturbations of the configurations that landed in boundary cells (uniform joint sampling is
 sparse near some boundaries, so cells there would be missed), fills single-cell pinholes, and
 counts boundary cells as half. Its error estimate is the sum in quadrature of a discretization
-term (the change when the cell size doubles) and a sampling term (the change when half the
-samples are used).
+term (the change when the cell size doubles), the spread of the half rule, and a sampling term
+(Chao1's estimate of the cells sampling missed). The ``sector`` method adds an angular sampling
+term: sampled arcs fall short of the true ones by about 1/n of their length, so the bias of the
+estimate is about the change when only half the samples (one parity) are used.
 
 A locked arm whose position Jacobian has generic rank below the task dimension (too few active
 joints, or a lock that folds a link back, such as planar3r's joint 2 at pi) reaches a curve or a
@@ -56,7 +66,7 @@ from fta.sampling import check_samples, generator, uniform
 #: ``ANNULUS_SEEDS`` of them). Chosen by measurement (benchmarks/workspace_accuracy.py).
 DEFAULT_SAMPLES = 1_000_000
 #: Grid cells along the longest side, by grid kind (meridian: along z; rho gets half).
-DEFAULT_RESOLUTION = {"plane": 512, "meridian": 512, "voxel": 48}
+DEFAULT_RESOLUTION = {"plane": 512, "meridian": 512, "sector": 512, "voxel": 48}
 #: Samples that seed the radius refinement of the annulus method.
 ANNULUS_SEEDS = 4_096
 #: Local refinements of each radius, from the most extreme seeds.
@@ -72,8 +82,14 @@ MARGIN = 0.1
 #: the refinement reaches ~1e-9 when the true inner radius is 0; a real hole this small would
 #: hold 1e-8 of the area.
 ZERO_HOLE = 1e-4
+#: The sector method keeps at most this many azimuth arcs per meridian cell, so it serves a
+#: first joint with a range above 2 pi / (MAX_ARCS + 1) (40 deg); narrower ones use voxels.
+MAX_ARCS = 8
+#: Sector method: the perturbation rounds also start from both ends of every azimuth arc seen
+#: by at most this many samples.
+RARE_ARC = 4
 
-Method = str  # "annulus" | "meridian" | "plane" | "voxel" | "degenerate"
+Method = str  # "annulus" | "meridian" | "sector" | "plane" | "voxel" | "degenerate"
 
 
 @dataclass(frozen=True)
@@ -85,7 +101,8 @@ class WorkspaceSize:
         stderr: its error estimate (discretization and sampling, in quadrature).
         samples: configurations evaluated.
         resolution: grid cell size in m (0.0 for the ``annulus`` method, exact to tolerance).
-        method: ``annulus``, ``meridian``, ``plane``, ``voxel`` or ``degenerate`` (zero measure).
+        method: ``annulus``, ``meridian``, ``sector``, ``plane``, ``voxel`` or ``degenerate``
+            (zero measure).
         dim: 2 (area) or 3 (volume).
         note: why the size is zero, when it is.
     """
@@ -103,10 +120,16 @@ class WorkspaceSize:
 class WorkspaceGrid:
     """An occupancy grid of a workspace, for figures and distance queries.
 
-    ``kind`` is ``plane`` (axes x, y, world frame), ``voxel`` (x, y, z) or ``meridian``
+    ``kind`` is ``plane`` (axes x, y, world frame), ``voxel`` (x, y, z), ``meridian``
     (axes rho >= 0 and z, the distance from and height along the symmetry axis through ``center``
-    with direction ``axis``). ``mask[i, j(, k)]`` covers the cell whose lower corner is
+    with direction ``axis``) or ``sector`` (the same meridian axes, for a workspace swept over a
+    partial turn). ``mask[i, j(, k)]`` covers the cell whose lower corner is
     ``origin + cell * (i, j(, k))``. ``counts`` are the samples that landed in each cell.
+
+    A ``sector`` grid's mask is the cross-section: cells some azimuth of which is reachable. The
+    reachable azimuths of cell ``c`` (measured about ``axis`` from the direction ``ref``) are the
+    ``narcs[c]`` arcs ``[s, s + L + sweep]`` for ``(s, L)`` in ``arcs[c, :narcs[c]]``
+    (``narcs[c] = -1``: the whole ring); ``coverage[c]`` is their total length over 2 pi.
     """
 
     kind: str
@@ -116,6 +139,11 @@ class WorkspaceGrid:
     cell: float
     center: NDArray[np.float64] | None = None
     axis: NDArray[np.float64] | None = None
+    ref: NDArray[np.float64] | None = None  # sector: the direction of azimuth 0
+    sweep: float = 2 * math.pi  # sector: the range of the sweeping joint
+    arcs: NDArray[np.float64] | None = None  # sector: (*mask.shape, K, 2) start, length
+    narcs: NDArray[np.int64] | None = None  # sector: mask.shape, -1 = full ring
+    coverage: NDArray[np.float64] | None = None  # sector: covered fraction of each ring
 
     def coords(self, p: NDArray[np.float64]) -> NDArray[np.float64]:
         """Grid coordinates (N, d) of world points ``p`` (N, 3)."""
@@ -127,6 +155,11 @@ class WorkspaceGrid:
         z = d @ self.axis
         rho = np.linalg.norm(d - z[:, None] * self.axis, axis=1)
         return np.column_stack([rho, z])
+
+    def azimuth(self, p: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Azimuth in [0, 2 pi) of world points ``p`` (N, 3) about ``axis``, from ``ref``."""
+        d = p - self.center
+        return np.mod(np.arctan2(d @ np.cross(self.axis, self.ref), d @ self.ref), 2 * math.pi)
 
     def centers(self, axis: int) -> NDArray[np.float64]:
         return self.origin[axis] + self.cell * (np.arange(self.mask.shape[axis]) + 0.5)
@@ -167,6 +200,15 @@ class Region:
         g = self.grid
         x = g.coords(p3)
         mask = g.mask
+        if g.kind == "sector":
+            # exact 3-D distances to the rings (cell centres) at the nearest uncovered azimuth
+            psi = g.azimuth(p3)
+            inside = np.zeros(P, bool)
+            dist = np.zeros(P)
+            _sector_distances(np.ascontiguousarray(x[:, 0]), np.ascontiguousarray(x[:, 1]), psi,
+                              g.mask, g.arcs, g.narcs, float(g.origin[1]), g.cell, g.sweep,
+                              inside, dist)
+            return inside, np.maximum(dist - 0.5 * g.cell, 0.0) * inside
         if g.kind == "meridian":
             # mirror across the axis: the axis is interior where the region touches it
             mask = np.concatenate([mask[::-1], mask], axis=0)
@@ -301,6 +343,204 @@ def _bin(coords, dims, x, n0, counts, rep):  # pragma: no cover - compiled
     return outside
 
 
+# Azimuth arcs of the sector method. A cell keeps arcs (start s in [0, 2 pi), length L) of the
+# azimuths its samples reached; the sweep covers each over [s, s + L + delta]. Two arcs whose
+# ccw gap is at most delta sweep exactly what the arc joining them sweeps, so they are merged:
+# the gaps left all exceed delta, hence n arcs need n delta < 2 pi. narcs = -1: the whole ring.
+
+
+def max_arcs(sweep: float) -> int:
+    """Most arcs a cell can keep when the sweep is ``sweep`` (< 2 pi): n sweep < 2 pi."""
+    return max(1, math.ceil(2 * math.pi / sweep - 1e-12) - 1)
+
+
+@njit(cache=True)
+def _wrap(x):  # pragma: no cover - compiled
+    t = 2 * np.pi
+    return x - t * np.floor(x / t)
+
+
+@njit(cache=True)
+def _arc_insert(arcs, narcs, c, s, L, m, delta, reps, lo, hi, track):  # pragma: no cover
+    """Add the arc (s, L) seen by m samples to cell c's arcs (``arcs[c, i] = (s, L, m)``),
+    merging every arc it comes within delta of. With ``track``, ``reps[c, i]`` keeps the
+    configurations at arc i's two ends; ``lo``/``hi`` are the new arc's (overwritten)."""
+    twopi = 2 * np.pi
+    n = narcs[c]
+    if n < 0:
+        return
+    K = arcs.shape[1]
+    while True:
+        if L >= twopi - delta:
+            narcs[c] = -1
+            return
+        hit = -1
+        ns = s
+        E = L
+        take_lo = False
+        take_hi = False
+        for i in range(n):
+            sb = arcs[c, i, 0]
+            Lb = arcs[c, i, 1]
+            off = _wrap(sb - s)
+            if off <= L + delta:  # b starts inside the new arc or within delta after it
+                hit, ns, E = i, s, max(L, off + Lb)
+                take_hi = off + Lb > L
+                break
+            off = _wrap(s - sb)
+            if off <= Lb + delta:  # the new arc starts inside b or within delta after it
+                hit, ns, E = i, sb, max(Lb, off + L)
+                take_lo = True
+                take_hi = off + L <= Lb
+                break
+        if hit < 0:
+            if n < K:
+                break
+            # more arcs than n delta < 2 pi allows (rounding): join the nearest, over-covering
+            sb, Lb = arcs[c, 0, 0], arcs[c, 0, 1]
+            e1 = max(L, _wrap(sb - s) + Lb)
+            e2 = max(Lb, _wrap(s - sb) + L)
+            hit = 0
+            if e1 <= e2:
+                ns, E = s, e1
+                take_hi = e1 > L
+            else:
+                ns, E = sb, e2
+                take_lo = True
+                take_hi = e2 <= Lb
+        if track:
+            if take_lo:
+                lo[:] = reps[c, hit, 0]
+            if take_hi:
+                hi[:] = reps[c, hit, 1]
+        m += arcs[c, hit, 2]
+        n -= 1
+        arcs[c, hit, :] = arcs[c, n, :]
+        if track:
+            reps[c, hit, :, :] = reps[c, n, :, :]
+        s, L = ns, E
+    arcs[c, n, 0] = s
+    arcs[c, n, 1] = L
+    arcs[c, n, 2] = m
+    if track:
+        reps[c, n, 0] = lo
+        reps[c, n, 1] = hi
+    narcs[c] = n + 1
+
+
+@njit(cache=True)
+def _bin_sector(coords, dims, x, n0, counts, rep, arcs, narcs, reps,
+                delta):  # pragma: no cover - compiled
+    """As :func:`_bin` on the (rho, z) columns, and add each sample's azimuth (column 2) to its
+    cell's arcs (``arcs`` (ncell, K, 3), ``narcs`` (ncell,), ``reps`` (ncell, K, 2, nfree))."""
+    outside = 0
+    lo = np.empty(x.shape[1])
+    hi = np.empty(x.shape[1])
+    for s in range(coords.shape[0]):
+        a = np.floor(coords[s, 0])
+        b = np.floor(coords[s, 1])
+        if not (a >= 0 and a < dims[0] and b >= 0 and b < dims[1]):
+            outside += 1
+            continue
+        flat = int(a) * dims[1] + int(b)
+        counts[(n0 + s) & 1, flat] += 1
+        for k in range(x.shape[1]):
+            rep[flat, k] = x[s, k]
+            lo[k] = x[s, k]
+            hi[k] = x[s, k]
+        _arc_insert(arcs, narcs, flat, _wrap(coords[s, 2]), 0.0, 1.0, delta, reps, lo, hi, True)
+    return outside
+
+
+@njit(cache=True)
+def _arc_union(src_arcs, src_n, groups, dst_arcs, dst_n, delta):  # pragma: no cover - compiled
+    """dst cell g = the union of the arcs of src cells groups[g, :] (-1 = none)."""
+    dummy = np.zeros((1, 1, 2, 1))
+    lo = np.zeros(1)
+    hi = np.zeros(1)
+    for g in range(groups.shape[0]):
+        dst_n[g] = 0
+        for k in range(groups.shape[1]):
+            c = groups[g, k]
+            if c < 0:
+                continue
+            if src_n[c] < 0:
+                dst_n[g] = -1
+                break
+            for i in range(src_n[c]):
+                _arc_insert(dst_arcs, dst_n, g, src_arcs[c, i, 0], src_arcs[c, i, 1],
+                            src_arcs[c, i, 2], delta, dummy, lo, hi, False)
+                if dst_n[g] < 0:
+                    break
+            if dst_n[g] < 0:
+                break
+
+
+@njit(cache=True)
+def _coverage(arcs, narcs, delta, out):  # pragma: no cover - compiled
+    """Covered fraction of each cell's ring: min(1, (sum L + n delta) / 2 pi)."""
+    for c in range(narcs.size):
+        n = narcs[c]
+        if n < 0:
+            out[c] = 1.0
+        elif n == 0:
+            out[c] = 0.0
+        else:
+            t = n * delta
+            for i in range(n):
+                t += arcs[c, i, 1]
+            out[c] = min(1.0, t / (2 * np.pi))
+
+
+@njit(cache=True)
+def _sector_distances(rho, z, psi, mask, arcs, narcs, z0, cell, delta,
+                      inside, dist):  # pragma: no cover - compiled
+    """Whether each point (rho, z, psi) is in the swept workspace, and its 3-D distance to the
+    nearest ring cell centre at an azimuth the sweep does not reach (cells outside the mask are
+    not reached at any azimuth)."""
+    nr, nz = mask.shape
+    for p in range(rho.size):
+        i = int(np.floor(rho[p] / cell))
+        j = int(np.floor((z[p] - z0) / cell))
+        if not (0 <= i < nr and 0 <= j < nz) or not mask[i, j]:
+            continue
+        n = narcs[i, j]
+        ok = n < 0
+        for k in range(max(n, 0)):
+            if _wrap(psi[p] - arcs[i, j, k, 0]) <= arcs[i, j, k, 1] + delta:
+                ok = True
+        if not ok:
+            continue
+        inside[p] = True
+        best = np.inf
+        for a in range(nr):
+            ra = (a + 0.5) * cell
+            dr2 = (ra - rho[p]) ** 2
+            if dr2 >= best:
+                if ra > rho[p]:
+                    break
+                continue
+            for b in range(nz):
+                dz2 = (z0 + (b + 0.5) * cell - z[p]) ** 2
+                if dr2 + dz2 >= best:
+                    continue
+                n = narcs[a, b]
+                if n < 0:
+                    continue
+                dpsi = 0.0
+                if mask[a, b]:
+                    for k in range(n):
+                        off = _wrap(psi[p] - arcs[a, b, k, 0])
+                        span = arcs[a, b, k, 1] + delta
+                        if off <= span:
+                            dpsi = min(off, span - off)
+                            break
+                d2 = rho[p] ** 2 + ra * ra - 2 * rho[p] * ra * np.cos(dpsi) + dz2
+                if d2 < best:
+                    best = d2
+        dist[p] = np.sqrt(best)
+
+
 def _uniform_chunks(limits: NDArray, n: int, rng: np.random.Generator):
     done = 0
     while done < n:
@@ -347,24 +587,39 @@ class _Occupancy:
     counts: NDArray[np.int64]  # (2, *shape): samples per cell, by sample parity
     samples: int
     outside: int
+    arcs: NDArray[np.float64] | None = None  # sector: (ncell, K, 3) azimuth arcs (s, L, m)
+    narcs: NDArray[np.int64] | None = None  # sector: (ncell,), -1 = the whole ring
 
 
 def _occupy(chain: _Chain, to_grid: Callable[[NDArray], NDArray], shape: tuple[int, ...],
-            cell: float, lever: float, samples: int, rng: np.random.Generator) -> _Occupancy:
+            cell: float, lever: float, samples: int, rng: np.random.Generator,
+            sweep: float | None = None) -> _Occupancy:
     """Sample the free joints (uniform, then perturbations of boundary cells) into a grid.
 
-    ``to_grid`` maps ee positions (N, 3) to continuous cell coordinates (N, d).
+    ``to_grid`` maps ee positions (N, 3) to continuous cell coordinates (N, d); with ``sweep``
+    (the sector method) it also returns each position's azimuth as column d, which goes into
+    the cell's arcs.
     """
     ncell = int(np.prod(shape))
     counts = np.zeros((2, ncell), np.int64)
     rep = np.zeros((ncell, len(chain.free)))  # one configuration that landed in each cell
     state = {"n": 0, "outside": 0}
     dims = np.array(shape, np.int64)
+    arcs = narcs = reps = None
+    if sweep is not None:
+        K = max_arcs(sweep)
+        arcs = np.zeros((ncell, K, 3))
+        narcs = np.zeros(ncell, np.int64)
+        reps = np.zeros((ncell, K, 2, len(chain.free)))  # configurations at the arc ends
 
     def add(x: NDArray) -> None:
         coords = np.ascontiguousarray(to_grid(chain.positions(x)), dtype=np.float64)
-        state["outside"] += _bin(coords, dims, np.ascontiguousarray(x, dtype=np.float64),
-                                 state["n"], counts, rep)
+        xc = np.ascontiguousarray(x, dtype=np.float64)
+        if sweep is None:
+            state["outside"] += _bin(coords, dims, xc, state["n"], counts, rep)
+        else:
+            state["outside"] += _bin_sector(coords, dims, xc, state["n"], counts, rep, arcs,
+                                            narcs, reps, sweep)
         state["n"] += len(x)
 
     n_uniform = max(1, int(samples * UNIFORM_FRACTION))
@@ -376,19 +631,25 @@ def _occupy(chain: _Chain, to_grid: Callable[[NDArray], NDArray], shape: tuple[i
     for r in range(BOUNDARY_ROUNDS):
         budget = remaining // (BOUNDARY_ROUNDS - r)
         mask = (counts.sum(0) > 0).reshape(shape)
-        ids = np.flatnonzero(_boundary(mask, mirror0=False))
-        if budget <= 0 or ids.size == 0:
+        seeds = rep[np.flatnonzero(_boundary(mask, mirror0=False))]
+        if sweep is not None:
+            # and both ends of the rarely seen azimuth arcs of partly covered cells: their
+            # cells (and neighbours) may miss an arc, or see a short one
+            n = np.arange(K)[None, :] < narcs[:, None]
+            rare = n & (arcs[:, :, 2] <= RARE_ARC)
+            seeds = np.concatenate([seeds, reps[rare].reshape(-1, len(chain.free))])
+        if budget <= 0 or len(seeds) == 0:
             break
-        per = max(1, budget // ids.size)
-        ids = np.repeat(ids, per)[:budget]
+        per = max(1, budget // len(seeds))
+        ids = np.repeat(np.arange(len(seeds)), per)[:budget]
         rng.shuffle(ids)
         for s in range(0, ids.size, CHUNK):
             b = ids[s : s + CHUNK]
             step = rng.standard_normal((b.size, len(chain.free))) * scale
             step *= 10.0 ** rng.uniform(0.0, 1.5, (b.size, 1))
-            add(chain.project(rep[b] + step))
+            add(chain.project(seeds[b] + step))
         remaining -= ids.size
-    return _Occupancy(counts.reshape((2, *shape)), state["n"], state["outside"])
+    return _Occupancy(counts.reshape((2, *shape)), state["n"], state["outside"], arcs, narcs)
 
 
 def _coarsen(mask: NDArray[np.bool_]) -> NDArray[np.bool_]:
@@ -403,21 +664,114 @@ def _coarsen(mask: NDArray[np.bool_]) -> NDArray[np.bool_]:
 
 
 def _cell_measures(shape: tuple[int, ...], cell: float, kind: str) -> NDArray[np.float64]:
-    if kind == "meridian":
+    if kind in ("meridian", "sector"):
         rho = (np.arange(shape[0]) + 0.5) * cell
         return np.broadcast_to((2 * math.pi * cell**2 * rho)[:, None], shape)
     return np.full(shape, cell ** len(shape))
 
 
-def _measure(mask: NDArray[np.bool_], cell: float, kind: str) -> tuple[float, float]:
+def _measure(mask: NDArray[np.bool_], cell: float, kind: str,
+             frac: NDArray[np.float64] | None = None) -> tuple[float, float]:
     """Size of an occupancy mask, interior cells whole and boundary cells half; and the
-    standard deviation of the half rule (each cut cell's inside fraction is ~U(0, 1))."""
-    mirror = kind == "meridian"
+    standard deviation of the half rule (each cut cell's inside fraction is ~U(0, 1)).
+    ``frac``: the fraction of each (filled) cell's ring that is covered (sector)."""
+    mirror = kind in ("meridian", "sector")
     mask = _fill_pinholes(mask, mirror)
     bnd = _boundary(mask, mirror)
     w = _cell_measures(mask.shape, cell, kind)
+    if frac is not None:
+        w = w * frac
     size = float((w * mask).sum() - 0.5 * (w * bnd).sum())
     return size, float(np.sqrt((w[bnd] ** 2).sum() / 12.0))
+
+
+def _sector_arcs(arcs: NDArray, narcs: NDArray, mask: NDArray[np.bool_],
+                 sweep: float) -> tuple[NDArray, NDArray]:
+    """The arcs, with pinhole cells of ``mask`` (filled, no samples) given the union of their
+    face neighbours' arcs."""
+    a, n = arcs.copy(), narcs.copy()
+    holes = np.flatnonzero(mask.ravel() & (n == 0))
+    if holes.size:
+        nr, nz = mask.shape
+        i, j = np.divmod(holes, nz)
+        nb = np.full((holes.size, 4), -1, np.int64)
+        for k, (di, dj) in enumerate(((-1, 0), (1, 0), (0, -1), (0, 1))):
+            ii, jj = i + di, j + dj
+            ok = (ii >= 0) & (ii < nr) & (jj >= 0) & (jj < nz)
+            nb[ok, k] = ii[ok] * nz + jj[ok]
+        ha = np.zeros((holes.size, *a.shape[1:]))
+        hn = np.zeros(holes.size, np.int64)
+        _arc_union(a, n, nb, ha, hn, sweep)
+        ha[:, :, 2] = 0.0  # no sample of their own
+        a[holes], n[holes] = ha, hn
+    return a, n
+
+
+def _coarsen_arcs(arcs: NDArray, narcs: NDArray, shape: tuple[int, int],
+                  sweep: float) -> tuple[NDArray, NDArray]:
+    """Arcs of the 2x coarser grid (as :func:`_coarsen`): the union of the 2x2 fine cells'."""
+    nr, nz = shape
+    cr, cz = (nr + 1) // 2, (nz + 1) // 2
+    I, J = np.divmod(np.arange(cr * cz), cz)
+    groups = np.full((cr * cz, 4), -1, np.int64)
+    for k, (di, dj) in enumerate(((0, 0), (0, 1), (1, 0), (1, 1))):
+        ii, jj = 2 * I + di, 2 * J + dj
+        ok = (ii < nr) & (jj < nz)
+        groups[ok, k] = ii[ok] * nz + jj[ok]
+    a = np.zeros((cr * cz, *arcs.shape[1:]))
+    n = np.zeros(cr * cz, np.int64)
+    _arc_union(arcs, narcs, groups, a, n, sweep)
+    return a, n
+
+
+def _fractions(arcs: NDArray, narcs: NDArray, shape: tuple[int, ...],
+               sweep: float) -> NDArray[np.float64]:
+    out = np.empty(narcs.size)
+    _coverage(arcs, narcs, sweep, out)
+    return out.reshape(shape)
+
+
+def _sector_size(occ: _Occupancy, cell: float, sweep: float) -> tuple[float, float, NDArray,
+                                                                       NDArray, NDArray, NDArray]:
+    """Size and error estimate of a sector occupancy; filled mask, arcs, coverage fractions.
+
+    As :func:`_grid_size` with each cell weighted by the covered fraction of its ring: the
+    change when the cells double (their arcs joined), the spread of the half rule, and Chao1's
+    unseen term, here over the arcs of partly covered cells (each weighted by the part of the
+    ring it sweeps: a missed arc loses that) and the fully covered cells. Added in quadrature:
+    the shortfall of the sampled arcs, each of whose ends lies inside the true one (m samples
+    uniform on an arc span (m - 1)/(m + 1) of it: the missing part is ~2 L/(m - 1); an arc seen
+    once is given three times the mean length of the arcs seen twice)."""
+    kind = "sector"
+    twopi = 2 * math.pi
+    counts = occ.counts
+    shape = counts.shape[1:]
+    total = counts.sum(0).ravel()
+    mask = _fill_pinholes(total.reshape(shape) > 0, True)
+    arcs, narcs = _sector_arcs(occ.arcs, occ.narcs, mask, sweep)
+    frac = _fractions(arcs, narcs, shape, sweep)
+    fine, lattice = _measure(mask, cell, kind, frac)
+    coarse_mask = _coarsen(mask)
+    ca, cn = _coarsen_arcs(arcs, narcs, shape, sweep)
+    coarse, _ = _measure(coarse_mask, 2 * cell, kind,
+                         _fractions(ca, cn, coarse_mask.shape, sweep))
+    disc = abs(fine - coarse)
+    w = _cell_measures(shape, cell, kind).ravel()
+    live = np.arange(arcs.shape[1])[None, :] < narcs[:, None]
+    L, m = arcs[:, :, 1], arcs[:, :, 2]
+    arc_w = w[:, None] * np.minimum(1.0, (L + sweep) / twopi)
+    full = narcs < 0
+    f1 = float(arc_w[live & (m == 1)].sum() + w[full & (total == 1)].sum())
+    f2 = float(arc_w[live & (m == 2)].sum() + w[full & (total == 2)].sum())
+    stat = f1 * f1 / (2 * f2) if f2 > 0 else f1
+    twice = L[live & (m == 2)]
+    once = 3.0 * float(twice.mean()) if twice.size else 0.0
+    short = np.where(m >= 2, 2.0 * L / np.maximum(m - 1.0, 1.0), once)
+    short = np.where(live & (m >= 1), short, 0.0).sum(1)
+    gap = twopi * (1.0 - frac.ravel())
+    ang = float((w * np.minimum(short, gap)).sum()) / twopi
+    err = math.sqrt(disc**2 + lattice**2 + stat**2 + ang**2)
+    return fine, err, mask, arcs, narcs, frac
 
 
 def _grid_size(occ: _Occupancy, cell: float, kind: str) -> tuple[float, float, NDArray]:
@@ -438,6 +792,13 @@ def _grid_size(occ: _Occupancy, cell: float, kind: str) -> tuple[float, float, N
     f1, f2 = float(w[total == 1].sum()), float(w[total == 2].sum())
     stat = f1 * f1 / (2 * f2) if f2 > 0 else f1
     return fine, math.sqrt(disc**2 + lattice**2 + stat**2), _fill_pinholes(mask, kind == "meridian")
+
+
+def _reference(u: NDArray[np.float64]) -> NDArray[np.float64]:
+    """A unit vector perpendicular to ``u`` (the direction of azimuth 0)."""
+    e = np.eye(3)[int(np.argmin(np.abs(u)))]
+    r = e - (e @ u) * u
+    return r / np.linalg.norm(r)
 
 
 # --------------------------------------------------------------------------- the frame
@@ -522,7 +883,8 @@ def measure_region(
     """The workspace of ``arm`` with joints ``passive`` locked at ``values``, measured.
 
     The method follows the module docstring: ``annulus``/``meridian`` when the first active joint
-    is a full-turn revolute joint (all joints before it locked), else ``plane``/``voxel``.
+    is a full-turn revolute joint (all joints before it locked), ``sector`` (3-D) when it is a
+    revolute joint of a partial range above 40 deg, else ``plane``/``voxel``.
     ``cache`` (a dict owned by the caller, for one arm, task, sample count and seed) keeps the
     annulus radii, which do not depend on the locks of joints before the symmetry axis.
     """
@@ -541,7 +903,11 @@ def measure_region(
         return Region(WorkspaceSize(0.0, 0.0, 64, 0.0, "degenerate", dim, note))
     rng = generator(seed)
     a0 = active[0]
-    if full_turn(arm, a0):
+    j0 = arm.joints[a0]
+    sweep = float(j0.upper - j0.lower)
+    sector = (dim == 3 and j0.kind == "revolute" and not full_turn(arm, a0)
+              and sweep > 0 and max_arcs(sweep) <= MAX_ARCS)
+    if full_turn(arm, a0) or sector:
         fixed0 = {**fixed, a0: float(arm.joints[a0].lower)}
         theta0 = np.zeros(arm.n)
         for i, v in fixed0.items():
@@ -561,19 +927,25 @@ def measure_region(
             err = 2 * math.pi * 1e-8 * rmax**2  # optimizer tolerance
             return Region(WorkspaceSize(size, err, n, 0.0, "annulus", 2), center=c, axis=u,
                           rho_min=rmin, rho_max=rmax)
+        # the same grid (axis through c, reach of the full arm) for the full and locked arms
         R = frame.reach(c)
-        res = resolution or DEFAULT_RESOLUTION["meridian"]
+        kind = "sector" if sector else "meridian"
+        res = resolution or DEFAULT_RESOLUTION[kind]
         cell = 2 * R / res
         shape = (res // 2, res)
         origin = np.array([0.0, -R])
+        ref = _reference(u)
+        side = np.cross(u, ref)
 
         def to_grid(p: NDArray) -> NDArray:
             d = p - c
             z = d @ u
             rho = np.linalg.norm(d - z[:, None] * u, axis=1)
-            return (np.column_stack([rho, z]) - origin) / cell
+            cols = [rho / cell, (z + R) / cell]
+            if sector:  # azimuth about u: joint a0 at lower + t turns it by +t
+                cols.append(np.arctan2(d @ side, d @ ref))
+            return np.column_stack(cols)
 
-        kind = "meridian"
         grid_kw = {"center": c, "axis": u}
         lever = R
     else:
@@ -592,6 +964,13 @@ def measure_region(
         lever = float(np.linalg.norm(hi - lo)) / 2
     if not chain.free:  # unreachable after the rank check, kept for safety
         return Region(WorkspaceSize(0.0, 0.0, 0, cell, "degenerate", dim, "no free joint"))
+    if kind == "sector":
+        occ = _occupy(chain, to_grid, shape, cell, lever, samples, rng, sweep=sweep)
+        size, err, mask, arcs, narcs, frac = _sector_size(occ, cell, sweep)
+        grid = WorkspaceGrid(kind, mask, occ.counts.sum(0), origin, cell, center=c, axis=u,
+                             ref=ref, sweep=sweep, arcs=arcs.reshape(*shape, *arcs.shape[1:]),
+                             narcs=narcs.reshape(shape), coverage=frac)
+        return Region(WorkspaceSize(size, err, occ.samples, cell, kind, dim), grid=grid)
     occ = _occupy(chain, to_grid, shape, cell, lever, samples, rng)
     size, err, mask = _grid_size(occ, cell, kind)
     grid = WorkspaceGrid(kind, mask, occ.counts.sum(0), origin, cell, **grid_kw)
