@@ -8,6 +8,7 @@ joints reaches a ball or a spherical shell.
 from __future__ import annotations
 
 import math
+import warnings
 
 import numpy as np
 import pytest
@@ -172,21 +173,199 @@ def test_spatial_two_passive_shell(tmp_path):
     assert abs(r.loss - expect) <= 2 * r.stderr + 1e-4
 
 
-def test_voxel_fallback_half_ball(tmp_path):
-    """Yaw limited to [-pi/4, pi/4]: the meridian disc sweeps pi/2 on both sides: half a ball."""
-    quarter = f"{math.pi / 4:.17g}"
-    text = yaw_pitch_urdf([0.4, 0.3, 0.2]).replace(
-        f'lower="-{math.pi:.17g}" upper="{math.pi:.17g}"',
-        f'lower="-{quarter}" upper="{quarter}"', 1)
-    arm = fta.load(str(write(tmp_path, text, "yawlimited")))
+def test_sector_half_ball(tmp_path):
+    """Yaw limited to [-pi/4, pi/4]: the meridian disc sweeps pi/2 on both sides: half a ball.
+    (A partial first joint used to fall back to voxels; it is now the sector method.)"""
+    arm = fta.load(str(write(tmp_path, yaw_limited([0.4, 0.3, 0.2], math.pi / 4), "yawlimited")))
     study = WorkspaceStudy(arm, ["p2"])
-    assert study.full.size.method == "voxel"
+    assert study.full.size.method == "sector"
     V = 2 / 3 * math.pi * 0.9**3
     assert abs(study.full.size.value - V) <= 2 * study.full.size.stderr
+    assert study.full.size.value == pytest.approx(V, rel=0.003)
     l12 = chord(0.4, 0.3, 1.0)
     expect = 1 - shell(abs(l12 - 0.2), l12 + 0.2) / (2 * V)
     r = study.result([1.0])
-    assert abs(r.loss - expect) <= 2 * r.stderr and r.loss == pytest.approx(expect, abs=0.02)
+    assert abs(r.loss - expect) <= 2 * r.stderr and r.loss == pytest.approx(expect, abs=0.003)
+
+
+# --------------------------------------------------------------------------- sector method
+# A yaw joint limited to [-a, a] over full-range pitch joints: the pitch plane reaches both
+# sides of the yaw axis, so the workspace is two wedges of opening 2a (azimuths [-a, a] and
+# [pi - a, pi + a]) of the ball or shell: min(1, 4a / 2 pi) of its volume.
+
+
+def yaw_limited(links: list[float], hi: float, lo: float | None = None) -> str:
+    lo = -hi if lo is None else lo
+    return yaw_pitch_urdf(links).replace(f'lower="-{math.pi:.17g}" upper="{math.pi:.17g}"',
+                                         f'lower="{lo:.17g}" upper="{hi:.17g}"', 1)
+
+
+def tilted(text: str, lower: float = -1.0, upper: float = 1.0) -> str:
+    """The arm on a base joint ``tilt`` about x (limits [lower, upper]) in front of its yaw."""
+    joint = (f'  <link name="base"/>\n  <joint name="tilt" type="revolute">\n'
+             f'    <parent link="base"/><child link="l0"/>\n'
+             f'    <origin xyz="0 0 0" rpy="0 0 0"/><axis xyz="1 0 0"/>\n'
+             f'    <limit lower="{lower}" upper="{upper}" effort="1" velocity="1"/>\n  </joint>\n')
+    return text.replace('  <link name="l0"/>\n', '  <link name="l0"/>\n' + joint, 1)
+
+
+def wedges(a: float) -> float:
+    """Fraction of the ball the two wedges of opening 2a cover."""
+    return min(1.0, 4 * a / (2 * math.pi))
+
+
+@pytest.fixture(scope="module")
+def yaw1(tmp_path_factory):
+    """Yaw in [-1, 1] + pitch links 0.4, 0.3, 0.2."""
+    tmp = tmp_path_factory.mktemp("yaw1")
+    return fta.load(str(write(tmp, yaw_limited([0.4, 0.3, 0.2], 1.0), "yaw1")))
+
+
+@pytest.fixture(scope="module")
+def yaw1_study(yaw1):
+    return WorkspaceStudy(yaw1, ["p2"])  # default settings
+
+
+def test_sector_wedges_of_ball_and_shell(yaw1_study):
+    full = yaw1_study.full.size
+    V = shell(0.0, 0.9) * wedges(1.0)
+    assert full.method == "sector"
+    assert full.value == pytest.approx(V, rel=0.003) and abs(full.value - V) <= 2 * full.stderr
+    for q in (0.0, 1.0, 2.0):
+        l12 = chord(0.4, 0.3, q)
+        expect = 1 - shell(abs(l12 - 0.2), l12 + 0.2) / shell(0.0, 0.9)  # the wedges cancel
+        r = yaw1_study.result([q])
+        assert r.details["method"] == "sector"
+        assert r.loss == pytest.approx(expect, abs=0.003)
+        assert abs(r.loss - expect) <= 2 * r.stderr and r.stderr < 0.004
+
+
+def test_sector_wide_yaw_fills_the_ball(tmp_path):
+    """Yaw in [-2, 2] (4 > pi): the two wedges overlap into the whole ball; most rings full."""
+    arm = fta.load(str(write(tmp_path, yaw_limited([0.4, 0.3, 0.2], 2.0), "yaw2")))
+    size = workspace_size(arm)
+    V = shell(0.0, 0.9)
+    assert size.method == "sector"
+    assert size.value == pytest.approx(V, rel=0.003) and abs(size.value - V) <= 2 * size.stderr
+
+
+def test_sector_two_passive_shell(tmp_path):
+    links = [0.3, 0.25, 0.2, 0.15]
+    arm = fta.load(str(write(tmp_path, yaw_limited(links, 0.8), "yl4")))
+    study = WorkspaceStudy(arm, ["p2", "p4"])
+    a, b = chord(0.3, 0.25, 1.0), chord(0.2, 0.15, 2.0)
+    expect = 1 - shell(abs(a - b), a + b) / shell(0.0, 0.9)
+    r = study.result([1.0, 2.0])
+    assert r.details["method"] == r.details["full_method"] == "sector"
+    assert study.full.size.value == pytest.approx(shell(0.0, 0.9) * wedges(0.8), rel=0.003)
+    assert r.loss == pytest.approx(expect, abs=0.003)
+    assert abs(r.loss - expect) <= 2 * r.stderr
+
+
+def test_sector_after_a_locked_first_joint(tmp_path):
+    """Locking the first joint (tilt) leaves the limited yaw first: sector about a tilted axis
+    (the same wedges, turned); with no lock the tilt is first and there is no symmetry."""
+    arm = fta.load(str(write(tmp_path, tilted(yaw_limited([0.4, 0.3, 0.2], 1.0)), "tilt")))
+    for q in (0.0, 0.6):
+        size = workspace_size(fta.lock(arm, {"tilt": q}))
+        V = shell(0.0, 0.9) * wedges(1.0)
+        assert size.method == "sector"
+        assert size.value == pytest.approx(V, rel=0.003) and abs(size.value - V) <= 2 * size.stderr
+    # the tilt itself is partial (2 rad) but the arm then has 4 joints; still a sector
+    assert workspace_size(arm, samples=20_000).method == "sector"
+
+
+def test_narrow_first_joint_falls_back_to_voxels(tmp_path):
+    """A yaw range of 0.5 rad (< 40 deg) would need too many arcs per cell: voxels."""
+    arm = fta.load(str(write(tmp_path, tilted(yaw_limited([0.4, 0.3, 0.2], 0.25)), "narrow")))
+    size = workspace_size(fta.lock(arm, {"tilt": 0.2}))
+    V = shell(0.0, 0.9) * wedges(0.25)
+    assert size.method == "voxel"
+    assert abs(size.value - V) <= 2 * size.stderr and size.value == pytest.approx(V, rel=0.1)
+
+
+def scara_urdf(l1: float, l2: float, yaw: tuple[float, float], elbow: tuple[float, float],
+               height: float) -> str:
+    """SCARA: yaw j1 (limits ``yaw``), link l1, yaw j2 (``elbow``), link l2, a z slide."""
+    def joint(name, parent, child, xyz, axis, lim, kind="revolute"):
+        return (f'  <joint name="{name}" type="{kind}"><parent link="{parent}"/>'
+                f'<child link="{child}"/><origin xyz="{xyz}" rpy="0 0 0"/><axis xyz="{axis}"/>'
+                f'<limit lower="{lim[0]:.17g}" upper="{lim[1]:.17g}" effort="1" velocity="1"/>'
+                f'</joint>\n')
+    body = "".join(f'  <link name="{n}"/>\n' for n in ("b", "u", "f", "s", "tip"))
+    body += joint("j1", "b", "u", "0 0 0", "0 0 1", yaw)
+    body += joint("j2", "u", "f", f"{l1} 0 0", "0 0 1", elbow)
+    body += joint("z", "f", "s", f"{l2} 0 0", "0 0 1", (0.0, height), "prismatic")
+    body += ('  <joint name="tip_joint" type="fixed"><parent link="s"/><child link="tip"/>'
+             '<origin xyz="0 0 0" rpy="0 0 0"/></joint>\n')
+    return f'<?xml version="1.0"?>\n<robot name="scara">\n{body}</robot>\n'
+
+
+@pytest.mark.parametrize(("span", "elbow"), [(2.0, (-math.pi, math.pi)), (4.5, (0.2, 2.8))])
+def test_sector_scara_prism(tmp_path, span, elbow):
+    """A SCARA's volume is its height times its planar area: with j2 over its range the polar
+    angle of the tip is psi0 + b(r) for the elbow angles of radius r, so per radius the sweep
+    covers the union of [b, b + span] over them (two elbow branches, or one)."""
+    l1, l2, h = 0.4, 0.3, 0.2
+    yaw = (-span / 2, span / 2)
+    arm = fta.load(str(write(tmp_path, scara_urdf(l1, l2, yaw, elbow, h), "scara")))
+
+    def m(r):
+        q = math.acos(np.clip((r * r - l1 * l1 - l2 * l2) / (2 * l1 * l2), -1, 1))
+        arcs = [(b, b + span) for qq in (q, -q) if elbow[0] <= qq <= elbow[1]
+                for b in [math.atan2(l2 * math.sin(qq), l1 + l2 * math.cos(qq))]]
+        psi = np.linspace(-math.pi, math.pi, 20001)[:-1]
+        hit = np.zeros(psi.size, bool)
+        for lo, hi in arcs:
+            hit |= np.mod(psi - lo, 2 * math.pi) <= hi - lo
+        return 2 * math.pi * hit.mean()
+
+    full = elbow[0] <= -math.pi
+    rmin, rmax = chord(l1, l2, math.pi if full else elbow[1]), chord(l1, l2, 0 if full else elbow[0])
+    with warnings.catch_warnings():  # m(r) is piecewise smooth
+        warnings.simplefilter("ignore", integrate.IntegrationWarning)
+        exact = h * integrate.quad(lambda r: r * m(r), rmin, rmax, limit=200)[0]
+    size = workspace_size(arm)
+    assert size.method == "sector"
+    # the flat top and bottom lie along grid rows, so the half rule's error there is the same
+    # in every cut cell (up to half a row per face, ~1% here), not averaged as on curved faces
+    assert size.value == pytest.approx(exact, rel=0.02)
+    assert abs(size.value - exact) <= 2 * size.stderr
+
+
+def test_sector_distances_and_reachability(yaw1, yaw1_study):
+    """Inside = in a wedge and in the ball (or shell); the distance to the boundary is the
+    least of the sphere distances and rho sin(angle to the nearest wedge face)."""
+    from fta.measures.reachability import ReachabilityStudy
+
+    c = np.array([0.0, 0.0, 0.1])
+    pts = np.array([(0.3, 0.1, 0.4), (-0.4, 0.1, -0.2), (0.2, -0.25, 0.3), (0.05, 0.3, 0.2),
+                    (0.0, 0.5, 0.1), (0.5, 0.0, 0.95), (0.45, 0.3, 0.2)])
+
+    def exact(ri, ro):
+        d = pts - c
+        r, rho = np.linalg.norm(d, axis=1), np.linalg.norm(d[:, :2], axis=1)
+        psi = np.arctan2(d[:, 1], d[:, 0])
+        off = np.minimum(np.abs(psi), math.pi - np.abs(psi))  # from the nearest wedge middle
+        inside = (off <= 1.0) & (ri <= r) & (r <= ro)
+        return inside, np.minimum.reduce([ro - r, r - ri, rho * np.sin(1.0 - off)])
+
+    res = yaw1_study.full.size.resolution
+    inside, dist = yaw1_study.full.distances(pts)
+    e_in, e_dist = exact(0.0, 0.9)
+    assert list(inside) == list(e_in) == [True, True, True, False, False, False, True]
+    assert dist[inside] == pytest.approx(e_dist[inside], abs=1.5 * res)
+    assert np.all(dist[~inside] == 0.0)
+    # reachability on the sector regions (points inside the locked shell wedges)
+    ok = pts[[0, 1, 6]]
+    study = ReachabilityStudy(yaw1, ["p2"], ok)
+    l12 = chord(0.4, 0.3, 1.0)
+    ri, ro = abs(l12 - 0.2), l12 + 0.2
+    r = study.result([1.0])
+    assert r.details["method"] == "sector" and r.details["reachable"]
+    e_in, e_dist = exact(ri, ro)
+    assert r.details["distances"] == pytest.approx(e_dist[[0, 1, 6]], abs=1.5 * res)
+    assert not study.feasible([2.6])  # shell too thin: the points fall outside
 
 
 def test_zero_volume_locks(yawpitch):
@@ -213,6 +392,36 @@ def test_grid_for_figures(planar3r_arm, yawpitch):
     m = workspace_grid(yawpitch, samples=100_000, resolution=128)
     assert m.kind == "meridian" and m.mask.shape == (64, 128)
     assert m.center[:2] == pytest.approx([0, 0]) and abs(m.axis[2]) == pytest.approx(1.0)
+
+
+def test_sector_grid(yaw1):
+    g = workspace_grid(yaw1, samples=100_000, resolution=128)
+    assert g.kind == "sector" and g.mask.shape == (64, 128) and g.sweep == pytest.approx(2.0)
+    assert g.coverage.shape == g.mask.shape and np.all((g.coverage >= 0) & (g.coverage <= 1))
+    assert np.all(g.coverage[~g.mask] == 0)
+    # rings of the ball: two arcs of 2 rad each (the pitch plane at yaw = -1, both sides)
+    inner = g.mask & (g.narcs == 2)
+    assert inner.sum() > 0.9 * g.mask.sum()
+    assert g.coverage[inner] == pytest.approx(4.0 / (2 * math.pi), abs=1e-9)
+    p = np.array([[0.5, 0.3, 0.3]])
+    assert g.azimuth(p) == pytest.approx(np.mod(math.atan2(0.3, 0.5) - math.atan2(
+        g.ref[1], g.ref[0]), 2 * math.pi))
+
+
+def test_panda_sector_methods():
+    """Panda's joint 1 turns 332 deg: every single failure but joint 1's is a sector about it;
+    with joint 1 locked, joint 2 (202 deg) is first and its axis is fixed: a sector about it."""
+    from fta.measures.workspace import _Frame, measure_region
+
+    arm = fta.load("panda")
+    frame = _Frame.of(arm, 0)
+    for k in range(arm.n):
+        mid = float(np.mean(arm.limits[k]))
+        region = measure_region(arm, [k], [mid], "spatial", frame=frame, samples=20_000,
+                                seed=0, resolution=64)
+        assert region.size.method == "sector", arm.joint_names[k]
+        expect = 2 * 1.7628 if k == 0 else 2 * 2.8973
+        assert region.grid.sweep == pytest.approx(expect)
 
 
 # --------------------------------------------------------------------------- properties
