@@ -354,7 +354,7 @@ def max_arcs(sweep: float) -> int:
     return max(1, math.ceil(2 * math.pi / sweep - 1e-12) - 1)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _wrap(x):  # pragma: no cover - compiled
     t = 2 * np.pi
     return x - t * np.floor(x / t)
@@ -429,6 +429,19 @@ def _arc_insert(arcs, narcs, c, s, L, m, delta, reps, lo, hi, track):  # pragma:
 
 
 @njit(cache=True)
+def _cylindrical(p, c, u, ref, side, cell, R, out):  # pragma: no cover - compiled
+    """out[:, 0:3] = rho / cell, (z + R) / cell, azimuth: about the axis (c, u), from ref."""
+    for s in range(p.shape[0]):
+        d0, d1, d2 = p[s, 0] - c[0], p[s, 1] - c[1], p[s, 2] - c[2]
+        z = d0 * u[0] + d1 * u[1] + d2 * u[2]
+        x = d0 * ref[0] + d1 * ref[1] + d2 * ref[2]
+        y = d0 * side[0] + d1 * side[1] + d2 * side[2]
+        out[s, 0] = np.sqrt(x * x + y * y) / cell
+        out[s, 1] = (z + R) / cell
+        out[s, 2] = np.arctan2(y, x)
+
+
+@njit(cache=True)
 def _bin_sector(coords, dims, x, n0, counts, rep, arcs, narcs, reps,
                 delta):  # pragma: no cover - compiled
     """As :func:`_bin` on the (rho, z) columns, and add each sample's azimuth (column 2) to its
@@ -446,9 +459,22 @@ def _bin_sector(coords, dims, x, n0, counts, rep, arcs, narcs, reps,
         counts[(n0 + s) & 1, flat] += 1
         for k in range(x.shape[1]):
             rep[flat, k] = x[s, k]
+        n = narcs[flat]
+        if n < 0:  # the whole ring is covered already
+            continue
+        psi = _wrap(coords[s, 2])
+        inside = False
+        for i in range(n):  # the common case: inside an arc seen before
+            if _wrap(psi - arcs[flat, i, 0]) <= arcs[flat, i, 1]:
+                arcs[flat, i, 2] += 1.0
+                inside = True
+                break
+        if inside:
+            continue
+        for k in range(x.shape[1]):
             lo[k] = x[s, k]
             hi[k] = x[s, k]
-        _arc_insert(arcs, narcs, flat, _wrap(coords[s, 2]), 0.0, 1.0, delta, reps, lo, hi, True)
+        _arc_insert(arcs, narcs, flat, psi, 0.0, 1.0, delta, reps, lo, hi, True)
     return outside
 
 
@@ -938,13 +964,14 @@ def measure_region(
         side = np.cross(u, ref)
 
         def to_grid(p: NDArray) -> NDArray:
+            if sector:  # and the azimuth about u: joint a0 at lower + t turns it by +t
+                out = np.empty((len(p), 3))
+                _cylindrical(np.ascontiguousarray(p), c, u, ref, side, cell, R, out)
+                return out
             d = p - c
             z = d @ u
             rho = np.linalg.norm(d - z[:, None] * u, axis=1)
-            cols = [rho / cell, (z + R) / cell]
-            if sector:  # azimuth about u: joint a0 at lower + t turns it by +t
-                cols.append(np.arctan2(d @ side, d @ ref))
-            return np.column_stack(cols)
+            return np.column_stack([rho / cell, (z + R) / cell])
 
         grid_kw = {"center": c, "axis": u}
         lever = R
