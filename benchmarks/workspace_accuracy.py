@@ -2,8 +2,11 @@
 
     PYTHONPATH=. python benchmarks/workspace_accuracy.py
 
-planar3r (Table 1) and a yaw + 3 pitch arm (ball / spherical shell) have closed forms; Panda and
-UR5 have none, so only the error estimate and the time are printed. Times use whatever
+planar3r (Table 1) and a yaw + 3 pitch arm (ball / spherical shell) have closed forms, and so has
+the same arm with its yaw limited to [-a, a] (sector method: two wedges of the ball or shell,
+min(1, 4a / 2 pi) of its volume). Panda and UR5 have none, so only the error estimate and the
+time are printed; for Panda the sector estimate (joint 1 turns 332 deg) is also compared with
+the 48^3 voxel one it replaced and with an 8 M-sample, 1024-cell sector reference. Times use whatever
 ``fta.kinematics.positions`` is (the Pinocchio loop until the compiled engine lands).
 """
 
@@ -20,7 +23,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 from arms import chord, write, yaw_pitch_urdf  # noqa: E402
 
 import fta  # noqa: E402
+import fta.measures.workspace as ws  # noqa: E402
 from fta.measures.workspace import WorkspaceStudy  # noqa: E402
+
+PI = f"{math.pi:.17g}"
 
 
 def shell(ri: float, ro: float) -> float:
@@ -53,6 +59,20 @@ def main() -> None:
     for q in (0.0, 1.0, 2.0):
         l12 = chord(0.4, 0.3, q)
         row("yawpitch", "p2", q, s, 1 - shell(abs(l12 - 0.2), l12 + 0.2) / shell(0, 0.9))
+    for a in (math.pi / 4, 1.0, 2.0):
+        text = yaw_pitch_urdf([0.4, 0.3, 0.2]).replace(
+            f'lower="-{PI}" upper="{PI}"', f'lower="{-a:.17g}" upper="{a:.17g}"', 1)
+        yl = fta.load(str(write(Path(tempfile.mkdtemp()), text, "yl")))
+        t = time.perf_counter()
+        s = WorkspaceStudy(yl, ["p2"])
+        V = shell(0, 0.9) * min(1.0, 4 * a / (2 * math.pi))
+        print(f"  yaw in [-{a:.3f}, {a:.3f}] full arm: {time.perf_counter() - t:.2f}s, "
+              f"V = {s.full.size.value:.5f} +- {s.full.size.stderr:.5f} (exact {V:.5f}, "
+              f"{s.full.size.method})")
+        for q in (0.0, 1.0, 2.0):
+            l12 = chord(0.4, 0.3, q)
+            row(f"yaw{a:.2f}", "p2", q, s, 1 - shell(abs(l12 - 0.2), l12 + 0.2) / shell(0, 0.9))
+    panda_sector()
     for name, joints in (("panda", ("panda_joint2", "panda_joint4")),
                          ("ur5", ("shoulder_lift_joint", "elbow_joint"))):
         arm = fta.load(name)
@@ -63,6 +83,35 @@ def main() -> None:
                   f"V = {s.full.size.value:.4f} +- {s.full.size.stderr:.4f} ({s.full.size.method})")
             lo, hi = arm.limits[arm.index(j)]
             row(name, j, 0.5 * (lo + hi), s)
+
+
+def panda_sector() -> None:
+    """Panda single failures: sector (default) vs voxel (the old method) vs a reference."""
+    arm = fta.load("panda")
+    print(f"  panda: sector (1 M) vs voxel 48^3 (1 M) vs sector reference (8 M samples, 1024 "
+          f"cells, seed 1); z = (sector - reference) / both stderrs")
+    cases = [(j, -1.57 if j == "panda_joint4" else float(sum(arm.limits[arm.index(j)])) / 2)
+             for j in arm.joint_names]
+    for j, q in cases:
+        out = {}
+        for key, kw, arcs in (("sector", {}, ws.MAX_ARCS), ("voxel", {}, 0),
+                              ("ref", {"samples": 8_000_000, "resolution": 1024, "seed": 1},
+                               ws.MAX_ARCS)):
+            saved, ws.MAX_ARCS = ws.MAX_ARCS, arcs
+            try:
+                t = time.perf_counter()
+                study = WorkspaceStudy(arm, [j], **kw)
+                t1 = time.perf_counter()
+                r = study.result([q])
+                out[key] = (r, time.perf_counter() - t1, t1 - t)
+            finally:
+                ws.MAX_ARCS = saved
+        (rs, ts, _), (rv, tv, _), (rr, tr, _) = out["sector"], out["voxel"], out["ref"]
+        z = (rs.loss - rr.loss) / math.hypot(rs.stderr, rr.stderr)
+        print(f"panda      {j:14s} {q:+5.2f} {rs.details['method']:6s} {rs.loss:.5f} +- "
+              f"{rs.stderr:.5f} ({ts:.2f}s) | {rv.details['method']} {rv.loss:.5f} +- "
+              f"{rv.stderr:.5f} ({tv:.2f}s) | ref {rr.loss:.5f} +- {rr.stderr:.5f} ({tr:.1f}s)"
+              f" z = {z:+.2f}")
 
 
 if __name__ == "__main__":

@@ -84,6 +84,7 @@ MARGIN = 0.1
 ZERO_HOLE = 1e-4
 #: The sector method keeps at most this many azimuth arcs per meridian cell, so it serves a
 #: first joint with a range above 2 pi / (MAX_ARCS + 1) (40 deg); narrower ones use voxels.
+#: 0 turns the sector method off (benchmarks compare it with voxels that way).
 MAX_ARCS = 8
 #: Sector method: the perturbation rounds also start from both ends of every azimuth arc seen
 #: by at most this many samples.
@@ -180,7 +181,11 @@ class Region:
     def distances(
         self, points: NDArray[np.float64]
     ) -> tuple[NDArray[np.bool_], NDArray[np.float64]]:
-        """Whether each point (P, dim) is inside, and its distance to the boundary (Eq. 6)."""
+        """Whether each point (P, dim) is inside, and its distance to the boundary (Eq. 6).
+
+        Grid regions use a distance transform of the mask (good to about a cell); a ``sector``
+        region tests the point's azimuth against its cell's arcs and measures the 3-D distance
+        to the nearest ring cell at an azimuth the sweep misses (also good to about a cell)."""
         P = len(points)
         method = self.size.method
         if method == "degenerate":
@@ -659,11 +664,15 @@ def _occupy(chain: _Chain, to_grid: Callable[[NDArray], NDArray], shape: tuple[i
         mask = (counts.sum(0) > 0).reshape(shape)
         seeds = rep[np.flatnonzero(_boundary(mask, mirror0=False))]
         if sweep is not None:
-            # and both ends of the rarely seen azimuth arcs of partly covered cells: their
-            # cells (and neighbours) may miss an arc, or see a short one
-            n = np.arange(K)[None, :] < narcs[:, None]
-            rare = n & (arcs[:, :, 2] <= RARE_ARC)
-            seeds = np.concatenate([seeds, reps[rare].reshape(-1, len(chain.free))])
+            # and both ends of the rarely seen azimuth arcs of partly covered cells (their
+            # cells and neighbours may miss an arc, or see a short one), and the ends of the
+            # arcs whose estimated shortfall (see _sector_size) exceeds a cell at their radius
+            live = np.arange(K)[None, :] < narcs[:, None]
+            L, m = arcs[:, :, 1], arcs[:, :, 2]
+            rho = (np.arange(ncell) // shape[1] + 0.5)[:, None]  # in cells
+            short = live & (m > 1) & (rho * 2 * L / np.maximum(m - 1, 1) > 1.0)
+            pick = live & (m <= RARE_ARC) | short
+            seeds = np.concatenate([seeds, reps[pick].reshape(-1, len(chain.free))])
         if budget <= 0 or len(seeds) == 0:
             break
         per = max(1, budget // len(seeds))
@@ -1147,8 +1156,10 @@ def workspace_grid(
 ) -> WorkspaceGrid:
     """The workspace as an occupancy grid, for figures (e.g. the paper's Figure 3).
 
-    Returns the ``plane`` (2-D) or ``voxel`` grid, or the ``meridian`` cross-section of a solid of
-    revolution; an exact annulus is rasterized on a plane grid over the full arm's reach.
+    Returns the ``plane`` (2-D) or ``voxel`` grid, the ``meridian`` cross-section of a solid of
+    revolution, or the ``sector`` cross-section of a partial sweep (its mask: cells with any
+    reachable azimuth; ``arcs``/``narcs``/``coverage``: which azimuths); an exact annulus is
+    rasterized on a plane grid over the full arm's reach.
     A degenerate (zero-measure) workspace gives an all-false plane/voxel mask.
     """
     full = arm.arm if isinstance(arm, LockedArm) else arm
