@@ -4,10 +4,10 @@
 
 planar3r (Table 1) and a yaw + 3 pitch arm (ball / spherical shell) have closed forms, and so has
 the same arm with its yaw limited to [-a, a] (sector method: two wedges of the ball or shell,
-min(1, 4a / 2 pi) of its volume). Panda and UR5 have none, so only the error estimate and the
-time are printed; for Panda the sector estimate (joint 1 turns 332 deg) is also compared with
-the 48^3 voxel one it replaced and with an 8 M-sample, 1024-cell sector reference. Times use whatever
-``fta.kinematics.positions`` is (the Pinocchio loop until the compiled engine lands).
+min(1, 4a / 2 pi) of its volume). Panda and UR5 have none, so only the error estimate and
+the time are printed; for Panda the sector estimate (joint 1 turns 332 deg) is also compared
+with the 48^3 voxel one it replaced and with an 8 M-sample, 1024-cell sector reference. Times
+use whatever ``fta.kinematics.positions`` is (the Pinocchio loop until the compiled engine lands).
 """
 
 from __future__ import annotations
@@ -88,8 +88,8 @@ def main() -> None:
 def panda_sector() -> None:
     """Panda single failures: sector (default) vs voxel (the old method) vs a reference."""
     arm = fta.load("panda")
-    print(f"  panda: sector (1 M) vs voxel 48^3 (1 M) vs sector reference (8 M samples, 1024 "
-          f"cells, seed 1); z = (sector - reference) / both stderrs")
+    print("  panda: sector (1 M) vs voxel 48^3 (1 M) vs sector reference (8 M samples, 1024 "
+          "cells, seed 1); z = (sector - reference) / both stderrs")
     cases = [(j, -1.57 if j == "panda_joint4" else float(sum(arm.limits[arm.index(j)])) / 2)
              for j in arm.joint_names]
     for j, q in cases:

@@ -321,7 +321,8 @@ def test_sector_scara_prism(tmp_path, span, elbow):
         return 2 * math.pi * hit.mean()
 
     full = elbow[0] <= -math.pi
-    rmin, rmax = chord(l1, l2, math.pi if full else elbow[1]), chord(l1, l2, 0 if full else elbow[0])
+    rmin = chord(l1, l2, math.pi if full else elbow[1])
+    rmax = chord(l1, l2, 0.0 if full else elbow[0])
     with warnings.catch_warnings():  # m(r) is piecewise smooth
         warnings.simplefilter("ignore", integrate.IntegrationWarning)
         exact = h * integrate.quad(lambda r: r * m(r), rmin, rmax, limit=200)[0]

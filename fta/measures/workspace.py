@@ -747,10 +747,10 @@ def _coarsen_arcs(arcs: NDArray, narcs: NDArray, shape: tuple[int, int],
     """Arcs of the 2x coarser grid (as :func:`_coarsen`): the union of the 2x2 fine cells'."""
     nr, nz = shape
     cr, cz = (nr + 1) // 2, (nz + 1) // 2
-    I, J = np.divmod(np.arange(cr * cz), cz)
+    ci, cj = np.divmod(np.arange(cr * cz), cz)
     groups = np.full((cr * cz, 4), -1, np.int64)
     for k, (di, dj) in enumerate(((0, 0), (0, 1), (1, 0), (1, 1))):
-        ii, jj = 2 * I + di, 2 * J + dj
+        ii, jj = 2 * ci + di, 2 * cj + dj
         ok = (ii < nr) & (jj < nz)
         groups[ok, k] = ii[ok] * nz + jj[ok]
     a = np.zeros((cr * cz, *arcs.shape[1:]))
