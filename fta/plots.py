@@ -151,3 +151,280 @@ def table_figures(table: object, out: Path | str) -> list[Path]:
                                    units=(units.get(ja, "rad"), units.get(jb, "rad")))
                 paths.append(save_png(fig, out / f"pair_{ja}__{jb}_{measure}.png"))
     return paths
+
+
+# --------------------------------------------------------------------------- workspace pictures
+
+_FULL_FILL = "#d9d9d9"
+_LOCK_COLOR = "tab:blue"
+
+
+def _lock_label(arm: object, lock: Mapping[str, float]) -> str:
+    """'joint2 = 120 deg' (m for prismatic joints)."""
+    parts = []
+    for name, v in lock.items():
+        j = arm.joints[arm.index(name)]  # type: ignore[attr-defined]
+        parts.append(f"{name} = {v:.3g} m" if j.kind == "prismatic"
+                     else f"{name} = {math.degrees(v):.0f}°")
+    return ", ".join(parts)
+
+
+def inside(grid: object, points: NDArray[np.float64]) -> NDArray[np.bool_]:
+    """Whether world points (N, 3) lie in an occupancy grid's region (any grid kind)."""
+    g = grid
+    x = g.coords(points)  # type: ignore[attr-defined]
+    idx = np.floor((x - g.origin) / g.cell).astype(np.int64)  # type: ignore[attr-defined]
+    shape = np.array(g.mask.shape)  # type: ignore[attr-defined]
+    ok = np.all((idx >= 0) & (idx < shape), axis=1)
+    out = np.zeros(len(points), bool)
+    out[ok] = g.mask[tuple(idx[ok].T)]  # type: ignore[attr-defined]
+    return out
+
+
+@dataclass(frozen=True, eq=False)
+class WorkspacePicture:
+    """One measured workspace, ready to draw: its size, grid and, when it has zero measure,
+    sampled end-effector positions (the curve or surface it collapses to)."""
+
+    title: str
+    lock: Mapping[str, float]
+    size: object  # fta.measures.workspace.WorkspaceSize
+    grid: object  # fta.measures.workspace.WorkspaceGrid
+    trace: NDArray[np.float64] | None = None
+
+
+def workspace_pictures(arm: object, locks: Sequence[Mapping[str, float]], *,
+                       task: str | None = None, samples: int | None = None, seed: int = 0,
+                       full: bool = True) -> list[WorkspacePicture]:
+    """Measure the full workspace (if ``full``) and the locked one at each lock (Eq. 4).
+
+    Every picture shares the full arm's grid bounds (same ``seed``), so they overlay exactly.
+    """
+    from fta import kinematics
+    from fta.locking import lock as make_lock
+    from fta.measures.workspace import DEFAULT_SAMPLES, measured_grid
+    from fta.sampling import uniform
+
+    samples = samples or DEFAULT_SAMPLES
+    unit = "m²" if arm.check_task(task) == "planar" else "m³"  # type: ignore[attr-defined]
+    out = []
+    base = None
+    targets: list[Mapping[str, float] | None] = ([None] if full else []) + list(locks)
+    for lk in targets:
+        subject = arm if not lk else make_lock(arm, lk)  # type: ignore[arg-type]
+        size, grid = measured_grid(subject, task=task, samples=samples, seed=seed)
+        if lk is None:
+            base = size.value
+            title = f"full arm: {size.value:.3g} {unit}"
+            out.append(WorkspacePicture(title, {}, size, grid))
+            continue
+        trace = None
+        label = _lock_label(arm, lk)
+        if size.method == "degenerate":
+            th = subject.full_theta(uniform(subject.active_limits, 4000, seed=seed))
+            trace = kinematics.positions(arm, th)  # type: ignore[arg-type]
+            what = "a curve" if "curve" in (size.note or "") else "a surface"
+            title = f"{label}\ncollapses to {what}: zero {'area' if unit == 'm²' else 'volume'}"
+        else:
+            loss = f", workspace loss {1 - size.value / base:.3f}" if base else ""
+            title = f"{label}\n{size.value:.3g} {unit}{loss}"
+        out.append(WorkspacePicture(title, dict(lk), size, grid, trace))
+    return out
+
+
+def _draw_mask(ax: plt.Axes, mask: NDArray[np.bool_], extent: Sequence[float], color: str,
+               alpha: float, line: str | None = None) -> None:
+    """Fill a 2-D mask (rows = x, columns = y) and outline it."""
+    rgba = np.zeros((*mask.T.shape, 4))
+    rgba[mask.T] = matplotlib.colors.to_rgba(color, alpha)
+    ax.imshow(rgba, origin="lower", extent=extent, interpolation="nearest", aspect="equal")
+    if line and mask.any() and not mask.all():
+        nx, ny = mask.shape
+        xs = np.linspace(extent[0], extent[1], nx, endpoint=False) + (extent[1] - extent[0]) / nx / 2
+        ys = np.linspace(extent[2], extent[3], ny, endpoint=False) + (extent[3] - extent[2]) / ny / 2
+        ax.contour(xs, ys, mask.T.astype(float), levels=[0.5], colors=line, linewidths=0.8)
+
+
+def _points_overlay(ax: plt.Axes, pts: NDArray[np.float64], ok: NDArray[np.bool_],
+                    cols: tuple[int, int]) -> None:
+    a, b = cols
+    ax.plot(pts[ok, a], pts[ok, b], "o", ms=6, mfc="tab:green", mec="k", mew=0.8,
+            label="task point, reached", zorder=6)
+    ax.plot(pts[~ok, a], pts[~ok, b], "X", ms=8, mfc="tab:red", mec="k", mew=0.8,
+            label="task point, not reached", zorder=6)
+
+
+def _plane_extent(grid: object) -> list[float]:
+    g = grid
+    nx, ny = g.mask.shape  # type: ignore[attr-defined]
+    x0, y0 = g.origin[:2]  # type: ignore[attr-defined]
+    return [x0, x0 + nx * g.cell, y0, y0 + ny * g.cell]  # type: ignore[attr-defined]
+
+
+def _grid_bbox(mask: NDArray[np.bool_], extent: Sequence[float], pad: float = 0.05) -> list[float]:
+    """The extent of the occupied part of a 2-D mask, padded."""
+    nx, ny = mask.shape
+    ix, iy = np.flatnonzero(mask.any(1)), np.flatnonzero(mask.any(0))
+    if not len(ix):
+        return list(extent)
+    dx, dy = (extent[1] - extent[0]) / nx, (extent[3] - extent[2]) / ny
+    b = [extent[0] + ix[0] * dx, extent[0] + (ix[-1] + 1) * dx,
+         extent[2] + iy[0] * dy, extent[2] + (iy[-1] + 1) * dy]
+    p = pad * max(b[1] - b[0], b[3] - b[2])
+    return [b[0] - p, b[1] + p, b[2] - p, b[3] + p]
+
+
+def plot_planar_workspaces(pictures: Sequence[WorkspacePicture], *, robot: str = "",
+                           points: NDArray[np.float64] | None = None,
+                           ncols: int | None = None, suptitle: str | None = None) -> plt.Figure:
+    """Planar workspaces (the paper's Figures 3 and 5): one panel per picture, the full
+    workspace in grey with its outline, the locked one in blue; a workspace that collapses to a
+    curve is drawn as that curve. ``points`` (P, 2): task points, marked reached or not."""
+    full = next((p for p in pictures if not p.lock), None)
+    n = len(pictures)
+    ncols = ncols or (n if n <= 5 else 4)
+    nrows = math.ceil(n / ncols)
+    fig, axes = plt.subplots(nrows, ncols, figsize=(3.1 * ncols, 3.5 * nrows + 0.4),
+                             squeeze=False, layout="constrained")
+    extent = _plane_extent(pictures[0].grid)
+    view = _grid_bbox(full.grid.mask, extent) if full else extent  # type: ignore[attr-defined]
+    for ax, pic in zip(axes.flat, pictures):
+        if full is not None:
+            _draw_mask(ax, full.grid.mask, extent, _FULL_FILL, 1.0,  # type: ignore[attr-defined]
+                       line="0.35")
+        if pic.lock:
+            mask = pic.grid.mask  # type: ignore[attr-defined]
+            _draw_mask(ax, mask, extent, _LOCK_COLOR, 0.75, line="navy")
+            if pic.trace is not None:
+                ax.plot(pic.trace[:, 0], pic.trace[:, 1], ".", ms=1.5, color="tab:red")
+        if points is not None:
+            p3 = np.zeros((len(points), 3))
+            p3[:, :2] = points[:, :2]
+            ok = inside(pic.grid, p3)
+            _points_overlay(ax, p3, ok, (0, 1))
+        ax.plot([0], [0], "k+", ms=8)
+        ax.set_title(pic.title, fontsize=9)
+        ax.set_xlim(view[0], view[1])
+        ax.set_ylim(view[2], view[3])
+        ax.set_aspect("equal")
+        ax.grid(alpha=0.25)
+        ax.set_xlabel("x (m)")
+        ax.set_ylabel("y (m)")
+    for ax in list(axes.flat)[n:]:
+        ax.set_visible(False)
+    if points is not None:
+        fig.legend(*axes.flat[0].get_legend_handles_labels(), loc="outside lower center",
+                   ncols=2, fontsize=8)
+    fig.suptitle(suptitle or f"{robot} workspace: full (grey, outlined) and locked (blue); "
+                 "+ = base", fontsize=10)
+    return fig
+
+
+def _frame_box(arm: object, seed: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    from fta.measures.workspace import _Frame
+
+    f = _Frame.of(arm, seed)  # type: ignore[arg-type]
+    return f.lo, f.hi
+
+
+def plot_spatial_workspaces(pictures: Sequence[WorkspacePicture], arm: object, *, seed: int = 0,
+                            points: NDArray[np.float64] | None = None, cells: int = 140,
+                            suptitle: str | None = None) -> plt.Figure:
+    """3-D workspaces, one column per picture: top row, the vertical cross-section through the
+    base (the plane y = y0 of the first joint's axis); bottom row, the projection onto the xy
+    plane (top view), shaded by how much of each vertical column the workspace fills.
+
+    The full workspace is grey with its outline, the locked one blue. Voxel grids show their
+    cells; meridian grids (solids of revolution) are exact to their fine cross-section grid.
+    """
+    lo, hi = _frame_box(arm, seed)
+    base = _base_point(arm)
+    step = float((hi - lo).max()) / cells
+    ax_ = [lo[k] + step * (np.arange(int(np.ceil((hi[k] - lo[k]) / step))) + 0.5)
+           for k in range(3)]
+    X, Y, Z = ax_
+    vol = np.stack(np.meshgrid(X, Y, Z, indexing="ij"), -1).reshape(-1, 3)
+    ext_xz = [X[0] - step / 2, X[-1] + step / 2, Z[0] - step / 2, Z[-1] + step / 2]
+    ext_xy = [X[0] - step / 2, X[-1] + step / 2, Y[0] - step / 2, Y[-1] + step / 2]
+    j0 = int(np.argmin(np.abs(Y - base[1])))
+
+    def occupancy(pic: WorkspacePicture) -> NDArray:
+        return inside(pic.grid, vol).reshape(len(X), len(Y), len(Z))
+
+    full = next((p for p in pictures if not p.lock), None)
+    full_v = occupancy(full) if full else None
+    n = len(pictures)
+    fig, axes = plt.subplots(2, n, figsize=(3.1 * n, 6.6), squeeze=False, layout="constrained")
+    v_xz = _grid_bbox(full_v[:, j0], ext_xz) if full_v is not None else ext_xz
+    v_xy = _grid_bbox(full_v.any(2), ext_xy) if full_v is not None else ext_xy
+    for k, pic in enumerate(pictures):
+        v = occupancy(pic) if pic is not full else full_v
+        # the section through the base, unless the locked workspace misses it (e.g. a plane
+        # offset from the base axis): then the vertical plane y = const it fills most
+        j = j0
+        if pic.lock and v[:, j0].sum() < 0.5 * v.sum(axis=(0, 2)).max():
+            j = int(np.argmax(v.sum(axis=(0, 2))))
+        s, depth = v[:, j], v.mean(axis=2)
+        top, bottom = axes[0, k], axes[1, k]
+        top.annotate(f"section y = {Y[j]:.2f} m", (0.02, 0.02), xycoords="axes fraction",
+                     fontsize=7)
+        if full_v is not None:
+            _draw_mask(top, full_v[:, j], ext_xz, _FULL_FILL, 1.0, line="0.35")
+            _draw_mask(bottom, full_v.any(2), ext_xy, _FULL_FILL, 1.0, line="0.35")
+        if pic.lock:
+            _draw_mask(top, s, ext_xz, _LOCK_COLOR, 0.75, line="navy")
+            rgba = np.zeros((*depth.T.shape, 4))
+            rgba[..., :3] = matplotlib.colors.to_rgb(_LOCK_COLOR)
+            rgba[..., 3] = np.where(depth.T > 0, 0.25 + 0.75 * depth.T / max(depth.max(), 1e-9),
+                                    0.0)
+            bottom.imshow(rgba, origin="lower", extent=ext_xy, interpolation="nearest")
+            if pic.trace is not None:
+                near = np.abs(pic.trace[:, 1] - Y[j]) < 2 * step
+                top.plot(pic.trace[near, 0], pic.trace[near, 2], ".", ms=1, color="tab:red")
+                bottom.plot(pic.trace[:, 0], pic.trace[:, 1], ".", ms=0.5, color="tab:red",
+                            alpha=0.3)
+        if points is not None:
+            ok = inside(pic.grid, points)
+            _points_overlay(bottom, points, ok, (0, 1))
+        top.plot([base[0]], [base[2]], "k+", ms=8)
+        bottom.plot([base[0]], [base[1]], "k+", ms=8)
+        top.set_title(pic.title, fontsize=9)
+        for a, v in ((top, v_xz), (bottom, v_xy)):
+            a.set_xlim(v[0], v[1])
+            a.set_ylim(v[2], v[3])
+            a.set_aspect("equal")
+            a.grid(alpha=0.25)
+            a.set_xlabel("x (m)")
+        top.set_ylabel("z (m)")
+        bottom.set_ylabel("y (m)")
+    axes[1, 0].annotate("top view (projection)", (0.02, 0.02), xycoords="axes fraction",
+                        fontsize=7)
+    if points is not None:
+        fig.legend(*axes[1, 0].get_legend_handles_labels(), loc="outside lower center",
+                   ncols=2, fontsize=8)
+    robot = getattr(arm, "name", "")
+    fig.suptitle(suptitle or f"{robot} workspace, full (grey, outlined) and locked (blue).\nTop: "
+                 "vertical section (plane y = const); bottom: top view, darker = thicker",
+                 fontsize=10)
+    return fig
+
+
+def _base_point(arm: object) -> NDArray[np.float64]:
+    """A point of the first joint's axis (where the sections pass)."""
+    from fta.measures.workspace import _joint_axis
+
+    c, _ = _joint_axis(arm, np.zeros(arm.n), 0)  # type: ignore[arg-type, attr-defined]
+    return c
+
+
+def plot_workspaces(arm: object, locks: Sequence[Mapping[str, float]], *,
+                    task: str | None = None, samples: int | None = None, seed: int = 0,
+                    points: NDArray[np.float64] | None = None,
+                    suptitle: str | None = None) -> plt.Figure:
+    """The full workspace and the locked one at each of ``locks`` (joint -> value dicts), as
+    planar panels (planar task) or 3-D sections and top views. ``points``: task points."""
+    pics = workspace_pictures(arm, locks, task=task, samples=samples, seed=seed)
+    if arm.check_task(task) == "planar":  # type: ignore[attr-defined]
+        return plot_planar_workspaces(pics, robot=getattr(arm, "name", ""), points=points,
+                                      suptitle=suptitle)
+    return plot_spatial_workspaces(pics, arm, seed=seed, points=points, suptitle=suptitle)

@@ -701,6 +701,18 @@ def workspace_grid(
     revolution; an exact annulus is rasterized on a plane grid over the full arm's reach.
     A degenerate (zero-measure) workspace gives an all-false plane/voxel mask.
     """
+    return measured_grid(arm, task=task, samples=samples, seed=seed, resolution=resolution)[1]
+
+
+def measured_grid(
+    arm: Arm | LockedArm,
+    *,
+    task: str | None = None,
+    samples: int = DEFAULT_SAMPLES,
+    seed: int = 0,
+    resolution: int | None = None,
+) -> tuple[WorkspaceSize, WorkspaceGrid]:
+    """:func:`workspace_grid` and the size from the same measurement (figures show both)."""
     full = arm.arm if isinstance(arm, LockedArm) else arm
     passive = arm.passive if isinstance(arm, LockedArm) else ()
     values = arm.values if isinstance(arm, LockedArm) else ()
@@ -709,7 +721,7 @@ def workspace_grid(
     region = measure_region(full, passive, values, t, frame=frame,
                             samples=check_samples(samples), seed=seed, resolution=resolution)
     if region.grid is not None:
-        return region.grid
+        return region.size, region.grid
     dim = task_dim(t)
     res = resolution or DEFAULT_RESOLUTION["plane" if dim == 2 else "voxel"]
     lo, hi = frame.lo[:dim], frame.hi[:dim]
@@ -719,7 +731,7 @@ def workspace_grid(
     pts = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, dim)
     inside = region.distances(pts)[0].reshape(shape)
     kind = "plane" if dim == 2 else "voxel"
-    return WorkspaceGrid(kind, inside, inside.astype(np.int64), lo, cell)
+    return region.size, WorkspaceGrid(kind, inside, inside.astype(np.int64), lo, cell)
 
 
 def workspace_loss(
