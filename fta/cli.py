@@ -266,9 +266,12 @@ def cmd_table(args: argparse.Namespace) -> int:
         sys.stderr.write(f"fta: {exc}\n")
         return 130
     s = table.summary
+    figures = _figures(table, points) if args.plot else []
     payload = {"out": str(table.folder), "robot": s["robot"], "ee": s["ee"], "task": s["task"],
                "measures": s["measures"], "values": s["values"],
                "files": sorted(s["files"]) + ["summary.json"], "best": s["best"]}
+    if args.plot:
+        payload["figures"] = figures
     lines = [f"lock table of {s['robot']} (ee {s['ee']}, task {s['task']}): {len(table.joints)} "
              f"joints x {s['values']} values, {', '.join(s['measures'])} -> {table.folder}"]
     for j in table.joints:
@@ -280,8 +283,29 @@ def cmd_table(args: argparse.Namespace) -> int:
                 flat = "  (flat: any lock)" if b["flat"] else ""
                 lines.append(f"  {j:24s} {m:15s} best {b['value']:+.4f} rad "
                              f"({math.degrees(b['value']):+.1f} deg), loss {b['loss']:.4f}{flat}")
+    lines += [f"  figure {f}" for f in figures]
     emit(payload, "\n".join(lines), args.json)
     return 0
+
+
+def _figures(table: Any, points: Any, samples: int | None = None) -> list[str]:
+    from fta.plots import write_figures
+
+    return [str(p) for p in write_figures(table, points=points, samples=samples)]
+
+
+def cmd_plot(args: argparse.Namespace) -> None:
+    from fta.tables import LockTable
+
+    table = LockTable.load(args.dir)
+    points = None
+    if args.points:
+        from fta.measures.reachability import load_points
+
+        points = load_points(args.points, 2 if table.summary["task"] == "planar" else 3)
+    figures = _figures(table, points, args.samples)
+    emit({"out": str(table.folder), "figures": figures},
+         "\n".join(f"figure {f}" for f in figures), args.json)
 
 
 def cmd_lookup(args: argparse.Namespace) -> None:
@@ -353,6 +377,7 @@ COMMANDS: dict[str, Callable[[argparse.Namespace], int | None]] = {
     "best": cmd_best,
     "table": cmd_table,
     "lookup": cmd_lookup,
+    "plot": cmd_plot,
     "export": cmd_export,
 }
 
@@ -439,8 +464,16 @@ def build_parser() -> argparse.ArgumentParser:
                    help="worker processes (default 1, 0 = every core); the table is the same")
     p.add_argument("--force", action="store_true", help="discard what --out holds and start over")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--plot", action="store_true", help="also write the figures (PNG) into DIR")
     p.add_argument("--out", metavar="DIR", required=True, help="output folder")
     _add_common(p, index=True)
+
+    p = sub.add_parser("plot", help="figures (PNG) of a table written by 'fta table'")
+    p.add_argument("dir", metavar="DIR", help="folder written by 'fta table'; figures go there")
+    p.add_argument("--points", metavar="FILE", help="task points CSV to mark on the workspaces")
+    p.add_argument("--samples", metavar="N", type=_positive_int,
+                   help="samples per workspace picture (default: the table's, else 1000000)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
 
     p = sub.add_parser("lookup", help="a table's losses at a stuck joint value")
     p.add_argument("dir", metavar="DIR", help="folder written by 'fta table'")

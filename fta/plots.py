@@ -3,6 +3,7 @@ heat maps, and workspace pictures (Figures 3 and 5). PNG files, matplotlib's Agg
 
 from __future__ import annotations
 
+import io
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -16,6 +17,9 @@ import numpy as np  # noqa: E402
 from numpy.typing import NDArray  # noqa: E402
 
 from fta.atomic import atomic_write  # noqa: E402
+
+#: PNG resolution: readable, and small enough to commit inside notebooks.
+DPI = 110
 
 _TITLES = {
     "workspace": "Relative workspace loss (Eq. 4)",
@@ -46,10 +50,12 @@ class Curve:
 
 def save_png(fig: plt.Figure, path: Path) -> Path:
     """Save a figure atomically (no half-written PNG) and close it."""
-    with atomic_write(path, "wb") as fh:
-        fig.savefig(fh, format="png", dpi=120, bbox_inches="tight")
-    plt.close(fig)
-    return path
+    buf = io.BytesIO()
+    try:
+        fig.savefig(buf, format="png", dpi=DPI, bbox_inches="tight")
+    finally:
+        plt.close(fig)
+    return atomic_write(path, buf.getvalue())
 
 
 def _x(values: NDArray[np.float64], unit: str) -> NDArray[np.float64]:
@@ -66,6 +72,9 @@ def plot_curves(curves: Sequence[Curve], measure: str, *, robot: str = "", task:
     for k, c in enumerate(curves):
         x = _x(c.values, c.unit)
         label = c.joint + (" (flat: any lock)" if c.flat else "")
+        twin = next((o for o in curves[:k] if _coincide(o, c)), None)
+        if twin is not None:  # drawn on top of an earlier curve: say so, or it looks missing
+            label += f" (same as {twin.joint})"
         line, = ax.plot(x, c.loss, lw=1.6, ls=styles[k % len(styles)], label=label)
         band = 2 * np.nan_to_num(c.stderr)
         ax.fill_between(x, c.loss - band, c.loss + band, color=line.get_color(), alpha=0.2, lw=0)
@@ -83,6 +92,17 @@ def plot_curves(curves: Sequence[Curve], measure: str, *, robot: str = "", task:
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8, ncol=2 if len(curves) > 4 else 1)
     return fig
+
+
+def _coincide(a: Curve, b: Curve) -> bool:
+    """Two curves equal within their noise on the same grid (e.g. planar3r joints 2 and 3)."""
+    if a.values.shape != b.values.shape or not np.allclose(a.values, b.values):
+        return False
+    ok = np.isfinite(a.loss) & np.isfinite(b.loss)
+    if not ok.any() or (np.isfinite(a.loss) != np.isfinite(b.loss)).any():
+        return False
+    tol = 2 * np.hypot(np.nan_to_num(a.stderr[ok]), np.nan_to_num(b.stderr[ok])) + 1e-6
+    return bool(np.all(np.abs(a.loss[ok] - b.loss[ok]) <= tol))
 
 
 def plot_heatmap(values_a: NDArray[np.float64], values_b: NDArray[np.float64],
@@ -165,8 +185,14 @@ def _lock_label(arm: object, lock: Mapping[str, float]) -> str:
     for name, v in lock.items():
         j = arm.joints[arm.index(name)]  # type: ignore[attr-defined]
         parts.append(f"{name} = {v:.3g} m" if j.kind == "prismatic"
-                     else f"{name} = {math.degrees(v):.0f}°")
+                     else f"{name} = {deg_text(v)}°")
     return ", ".join(parts)
+
+
+def deg_text(value: float) -> str:
+    """An angle in degrees to 0.1, without a trailing '.0' or a '-0'."""
+    text = f"{math.degrees(value):.1f}".removesuffix(".0")
+    return "0" if text == "-0" else text
 
 
 def inside(grid: object, points: NDArray[np.float64]) -> NDArray[np.bool_]:
@@ -240,8 +266,9 @@ def _draw_mask(ax: plt.Axes, mask: NDArray[np.bool_], extent: Sequence[float], c
     ax.imshow(rgba, origin="lower", extent=extent, interpolation="nearest", aspect="equal")
     if line and mask.any() and not mask.all():
         nx, ny = mask.shape
-        xs = np.linspace(extent[0], extent[1], nx, endpoint=False) + (extent[1] - extent[0]) / nx / 2
-        ys = np.linspace(extent[2], extent[3], ny, endpoint=False) + (extent[3] - extent[2]) / ny / 2
+        dx, dy = (extent[1] - extent[0]) / nx, (extent[3] - extent[2]) / ny
+        xs = extent[0] + dx * (np.arange(nx) + 0.5)  # cell centres
+        ys = extent[2] + dy * (np.arange(ny) + 0.5)
         ax.contour(xs, ys, mask.T.astype(float), levels=[0.5], colors=line, linewidths=0.8)
 
 
@@ -428,3 +455,83 @@ def plot_workspaces(arm: object, locks: Sequence[Mapping[str, float]], *,
         return plot_planar_workspaces(pics, robot=getattr(arm, "name", ""), points=points,
                                       suptitle=suptitle)
     return plot_spatial_workspaces(pics, arm, seed=seed, points=points, suptitle=suptitle)
+
+
+# --------------------------------------------------------------------------- a table's figures
+
+#: Locked workspaces drawn for a 3-D arm's table (the most harmful failures).
+SPATIAL_PICTURES = 3
+
+
+def table_arm(table: object) -> object:
+    """The arm a lock table was computed for (built-in name, else its URDF path)."""
+    from fta.robot import builtin_robots, load
+
+    s = table.summary  # type: ignore[attr-defined]
+    spec = s["robot"] if s["robot"] in builtin_robots() else (s.get("urdf") or s["robot"])
+    return load(spec, s.get("ee"))
+
+
+def best_locks(table: object) -> list[tuple[str, str, float, float]]:
+    """Each joint's best lock from a table: (joint, measure, value, loss), preferring the
+    workspace measure, then reachability, then manipulability; joints with a flat or
+    infeasible best are left out (no lock to show)."""
+    s = table.summary  # type: ignore[attr-defined]
+    order = [m for m in ("workspace", "reachability", "manipulability") if m in s["measures"]]
+    out = []
+    for joint in table.joints:  # type: ignore[attr-defined]
+        for m in order:
+            b = s["best"].get(joint, {}).get(m)
+            if b and b.get("feasible") and b.get("value") is not None and not b.get("flat"):
+                out.append((joint, m, float(b["value"]), float(b["loss"])))
+                break
+    return out
+
+
+def table_workspace_figure(table: object, out: Path | str, *,
+                           points: NDArray[np.float64] | None = None,
+                           samples: int | None = None) -> Path | None:
+    """``out/workspace_best.png``: the full workspace and the locked one at each joint's best
+    lock (planar arms), or at the best locks of the (up to three) most harmful failures (3-D).
+    Returns None when no joint has a lock worth drawing (every best is flat or infeasible)."""
+    arm = table_arm(table)
+    s = table.summary  # type: ignore[attr-defined]
+    picks = best_locks(table)
+    planar = s["task"] == "planar"
+    if not planar:
+        picks = sorted(picks, key=lambda p: -p[3])[:SPATIAL_PICTURES]
+    if not picks:
+        return None
+    seed = int(s.get("seed") or 0)
+    samples = samples or (s.get("samples") if "workspace" in s["measures"] else None)
+    pics = workspace_pictures(arm, [{j: v} for j, _, v, _ in picks], task=s["task"],
+                              samples=samples, seed=seed)
+    for k, (_, m, _, loss) in enumerate(picks, start=1):
+        pic = pics[k]
+        head, _, rest = pic.title.partition("\n")
+        extra = "" if m == "workspace" else f"\n{m} loss {loss:.3f}"
+        pics[k] = WorkspacePicture(f"{head}: best {m} lock\n{rest}{extra}",
+                                   pic.lock, pic.size, pic.grid, pic.trace)
+    what = ("each joint's best lock" if planar else
+            f"best locks of the {len(picks)} most harmful failures")
+    title = f"{s['robot']} workspace: full (grey) and locked at {what} (blue)"
+    skipped = [j for j in table.joints if j not in {p[0] for p in picks}]  # type: ignore[attr-defined]
+    if planar and skipped:
+        title += f"; not drawn (loss flat or infeasible at every lock): {', '.join(skipped)}"
+    if planar:
+        fig = plot_planar_workspaces(pics, points=points, suptitle=title)
+    else:
+        fig = plot_spatial_workspaces(pics, arm, seed=seed, points=points,
+                                      suptitle=title + "\ntop: vertical section; bottom: top view")
+    return save_png(fig, Path(out) / "workspace_best.png")
+
+
+def write_figures(table: object, out: Path | str | None = None, *,
+                  points: NDArray[np.float64] | None = None,
+                  samples: int | None = None) -> list[Path]:
+    """Every figure of a lock table into ``out`` (default: the table's folder): loss curves,
+    pair heat maps and the best-lock workspace picture."""
+    out = Path(out) if out is not None else table.folder  # type: ignore[attr-defined]
+    paths = table_figures(table, out)
+    ws = table_workspace_figure(table, out, points=points, samples=samples)
+    return paths + ([ws] if ws else [])
