@@ -90,7 +90,10 @@ def plot_curves(curves: Sequence[Curve], measure: str, *, robot: str = "", task:
     ax.set_title(f"{title}\n{robot}" + (f", task {task}" if task else "") + "; * = best lock",
                  fontsize=10)
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=8, ncol=2 if len(curves) > 4 else 1)
+    if len(curves) > 3:  # many curves: beside the axes, where it hides none of them
+        ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0)
+    else:
+        ax.legend(fontsize=8)
     return fig
 
 

@@ -30,12 +30,15 @@ import numpy as np
 import pandas as pd
 from IPython.display import Image, display
 
+import warnings
+warnings.filterwarnings("ignore", message="IProgress not found")  # tqdm, no widgets needed
+
 import fta
 from fta import plots
 
 QUICK = os.environ.get("FTA_QUICK") == "1"
 plt.rcParams["figure.dpi"] = plots.DPI
-pd.set_option("display.precision", 4)
+pd.set_option("display.float_format", "{:.4f}".format)
 OUT = Path(tempfile.mkdtemp(prefix="fta-notebook-"))
 
 def show(fig, name):
@@ -178,13 +181,14 @@ best_r = fta.best_lock(reach.losses, arm.limits[[0]])
 loss, err = reach.losses(grid[:, None])
 
 def reach_closed_form(q):
-    p1 = l1 * np.array([np.cos(q), np.sin(q)])
-    dist = 0.6 - np.linalg.norm(X - p1, axis=1)
-    d_full = 0.9 - np.linalg.norm(X, axis=1)
-    return np.nan if (dist < 0).any() else 1 - dist.sum() / d_full.sum()
+    """Eq. 7 in closed form at locks q (N,): NaN where a point is outside the locked disc."""
+    p1 = l1 * np.stack([np.cos(q), np.sin(q)], -1)  # the elbow, (N, 2)
+    dist = 0.6 - np.linalg.norm(X[None] - p1[:, None], axis=2)  # (N, 4) to the boundary
+    d_full = (0.9 - np.linalg.norm(X, axis=1)).sum()
+    return np.where((dist >= 0).all(1), 1 - dist.sum(1) / d_full, np.nan)
 
-fine = np.linspace(-math.pi, math.pi, 2001)
-exact = np.array([reach_closed_form(q) for q in fine])
+fine = np.linspace(-math.pi, math.pi, 400_001)  # 0.0009 deg steps
+exact = reach_closed_form(fine)
 fig = plots.plot_curves([plots.Curve("joint1", grid, loss, err, best=(best_r.lock[0], best_r.loss))],
                         "reachability", robot="planar3r", task="planar")
 ax = fig.axes[0]
@@ -192,13 +196,16 @@ ax.plot(np.degrees(fine), exact, "k:", lw=1, label="closed form")
 for lo, hi in feasible:
     ax.axvspan(math.degrees(lo), math.degrees(hi), color="tab:green", alpha=0.12,
                label=f"feasible: [{math.degrees(lo):.1f}, {math.degrees(hi):.1f}] deg")
-ax.legend(fontsize=8)
+ax.set_xlim(-180, 180)
+ax.text(-60, 0.5, "infeasible locks:\na task point is outside\nthe locked workspace", ha="center",
+        fontsize=8, color="0.3")
+ax.legend(fontsize=8, loc="upper left")
 show(fig, "figure4.png")
 ok = ~np.isnan(exact)
 print("feasible locks (deg):", [[round(math.degrees(a), 1), round(math.degrees(b), 1)] for a, b in feasible])
 print(f"closed form: feasible [{math.degrees(fine[ok][0]):.1f}, {math.degrees(fine[ok][-1]):.1f}] deg, "
       f"best {math.degrees(fine[np.nanargmin(exact)]):.1f} deg, loss {np.nanmin(exact):.4f}")
-print(f"fta best lock {math.degrees(best_r.lock[0]):.2f} deg, loss {best_r.loss:.4f} +- {best_r.stderr:.4f}")
+print(f"fta best lock {math.degrees(best_r.lock[0]):.2f} deg, loss {best_r.loss:.4f} +- {best_r.stderr:.1g}")
 assert len(feasible) == 1
 assert abs(math.degrees(feasible[0][0]) - 107.1) < 0.3 and abs(math.degrees(feasible[0][1]) - 162.9) < 0.3
 assert abs(math.degrees(best_r.lock[0]) - 135) < 0.5 and abs(best_r.loss - 0.0545) < 0.002
@@ -250,7 +257,7 @@ def minors(q2, q3):
     return cross(r[0], r[1]), cross(r[0], r[2]), cross(r[1], r[2])
 
 def manip_closed_form(joint, q, n=20001):
-    t = np.linspace(-math.pi, math.pi, n)[:-1]  # the active angle, periodic: midpoint-exact
+    t = -math.pi + 2 * math.pi * (np.arange(n) + 0.5) / n  # midpoints: periodic, skips t = 0
     m12, m13, m23 = minors(q + 0 * t, t) if joint == "joint2" else minors(t, q + 0 * t)
     w = np.sqrt(m12**2 + m13**2 + m23**2)
     wp = np.abs(m13 if joint == "joint2" else m12)
@@ -265,13 +272,14 @@ ax.plot(np.degrees(sub), [manip_closed_form("joint3", q, 4001) for q in sub], "k
 ax.legend(fontsize=8)
 show(fig, "figure6.png")
 for j, b in best_m.items():
-    print(f"{j}: best lock {plots.deg_text(b.lock[0])} deg, loss {b.loss:.4f} +- {b.stderr:.4f}" + (" (flat: any lock)" if b.flat else ""))
+    print(f"{j}: best lock {plots.deg_text(b.lock[0])} deg, loss {b.loss:.4f} +- {b.stderr:.1g}" + (" (flat: any lock)" if b.flat else ""))
 print(f"closed form at 0: joint 2 {exact_j2:.4f} (1 - 2/sqrt 6 = {1 - 2 / math.sqrt(6):.4f}), joint 3 {exact_j3:.4f}")
 assert best_m["joint1"].flat
 for j, target in (("joint2", 1 - 2 / math.sqrt(6)), ("joint3", 0.1056)):
     b = best_m[j]
     assert abs(b.lock[0]) < math.radians(3), (j, b.lock)
     assert abs(b.loss - target) < max(4 * b.stderr, 0.003), (j, b.loss, target)
+assert abs(exact_j2 - (1 - 2 / math.sqrt(6))) < 1e-4 and abs(exact_j3 - 0.1056) < 1e-4
 '''),
         md(r"""
 Joint 1's manipulability loss is constant: rotating the whole arm does not change $w$ or $w_p$
@@ -404,15 +412,22 @@ for col in ("workspace: loss", "manip spatial: loss", "manip translation: loss")
 assert ((best.filter(like="loss") >= 0) & (best.filter(like="loss") <= 1)).all().all()
 '''),
         md(r"""
-How to read it (numbers from the full run; the quick run is noisier): the **elbow (joint 4)** is
-the failure that costs the most workspace even at its best lock: locked near its upper limit
-(almost straight) the arm still loses about a third of its volume, because the elbow is what sets
-the distance from shoulder to wrist; the inner part of the workspace (close to the base) becomes
-unreachable (see the picture below). The **shoulder (joint 2)** and the **wrist joints** cost little
-workspace when locked well but matter for manipulability: with 7 joints and a 6-D task every single
-failure removes the redundancy, so the spatial manipulability loss is large for every joint (a
-6-joint arm has no spare direction to trade), while translation manipulability, which only asks
-the arm to move its tool point, loses much less.
+How to read it (numbers from the full run; the quick run is noisier):
+
+- **Workspace.** The **elbow (joint 4)** is the failure that costs the most workspace even at its
+  best lock (about 23% lost, locked near −55°): the elbow sets the distance from shoulder to wrist,
+  and no other joint can change it. The **base (joint 1)** costs a constant ~18% at any angle (the
+  other joints cannot sweep the arm around the base over the full 332°). The **shoulder (joint 2)**
+  is best locked near ±90° (~10% lost) and **joint 6** near 173° (~5%). Joints **3, 5 and 7** cost
+  nothing at their best lock: the 7th degree of freedom makes up for them (joint 3 only when it
+  is locked near 0°; at ±90° it costs ~25%).
+- **Spatial manipulability.** Every single failure costs 50-76% of Yoshikawa's index: the Panda
+  loses its redundancy, and the remaining 6×6 Jacobian is much closer to singular on average.
+  Joints 6 and 2 hurt most.
+- **Translation manipulability** (the tool point's velocity ellipsoid only) loses much less:
+  the shoulder (joint 2, ~42%) and the base (joint 1, ~36%) hurt most; the wrist joints 5 and 7
+  cost almost nothing for positioning (joint 7 only turns the hand about the flange axis, which
+  barely moves the TCP).
 
 ## Workspaces at the best locks
 
@@ -457,10 +472,12 @@ assert note and "identically 1" in note
 print(f"pair heat maps in {time.time() - t0:.0f} s")
 '''),
         md(r"""
-The shoulder and elbow together: the workspace loss is lowest with the elbow nearly straight and
-depends little on the shoulder angle (the shoulder mostly tilts the remaining workspace), while the
-translation manipulability prefers a bent elbow — the two measures disagree, and a recovery
-controller has to choose which one it values for the task.
+Shoulder and elbow together (full run): the workspace loss is lowest with the shoulder near
+±84° and the elbow near −76° (about 24% lost, hardly more than the elbow alone: the remaining
+joints 1, 3, 5, 6, 7 still reach most of the volume), and highest with the shoulder upright (0°),
+where the arm can no longer lean. Translation manipulability prefers a similar shoulder angle
+and a more bent elbow (about −104°). The heat maps are a coarse grid; `fta table --pairs` or
+`fta best --passive panda_joint2 --passive panda_joint4` refine the optimum.
 """),
     ]
 
@@ -543,16 +560,24 @@ for table, name in ((ws, "workspace"), (tr, "translation"), (cs, "constrained"))
 How to read these: each curve is one failed joint over its lock angle (degrees), ±2 standard-error
 bands, best lock starred; a flat curve means the angle does not matter.
 
-- **Workspace** (Eq. 4): a failed **base joint (shoulder_pan)** leaves the arm sweeping a single
-  slab instead of the full sphere around the base — the biggest loss, independent of the angle
-  (flat). The **wrist joints** cost almost nothing: they orient the tool more than they move it.
-  The **shoulder lift** and **elbow** are best locked where the arm is stretched out.
+- **Workspace** (Eq. 4; numbers from the full run): a failed **base joint (shoulder_pan)** leaves
+  the arm sweeping a single slab instead of the full ball around the base: 87% lost, whatever the
+  angle (flat). The **shoulder lift** is best locked near 0° (upper arm horizontal; 52% lost) and
+  the **elbow** straight (≈0°; 40% lost). The **wrist joints** cost almost nothing (0-2%): they
+  orient the tool more than they move it.
 - **Translation manipulability** (Eq. 11 on the position rows): every single failure keeps the
   tool point mobile in 3-D (the locked Jacobian has rank 3), and the losses say how much of the
   velocity ellipsoid's volume is lost.
+  The base joint (75%) and shoulder lift (68%) hurt most; a failed wrist 3 costs nothing (it
+  only spins the flange, which is on its axis).
 - **Constrained index**: how much of the 5-D motion the locked arm keeps, relative to the full
   arm's best 5 directions. It is a different question from the translation one: a wrist failure
-  hurts orientation, which only the spatial index sees.
+  hurts orientation, which only the spatial index sees — wrist 2 (68%) and wrist 3 (58%) are
+  among the worst here although they cost (almost) nothing for positioning; the elbow, locked
+  straight, is the mildest (18%).
+- The elbow's translation optimum sits at the straight elbow, where the full arm itself is
+  singular: the ratio $w_p/w$ stays finite as both vanish, and the grid value at exactly 0° is
+  undefined (a gap in the curve), as is wrist 2 at multiples of 180° in the spatial index.
 """),
         code('''
 rows = []
