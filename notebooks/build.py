@@ -20,7 +20,7 @@ from nbformat.v4 import new_code_cell, new_markdown_cell, new_notebook
 HERE = Path(__file__).resolve().parent
 
 SETUP = '''\
-import json, math, os, tempfile, time
+import math, os, tempfile, time
 from pathlib import Path
 
 import matplotlib
@@ -197,7 +197,7 @@ for lo, hi in feasible:
     ax.axvspan(math.degrees(lo), math.degrees(hi), color="tab:green", alpha=0.12,
                label=f"feasible: [{math.degrees(lo):.1f}, {math.degrees(hi):.1f}] deg")
 ax.set_xlim(-180, 180)
-ax.text(-60, 0.5, "infeasible locks:\na task point is outside\nthe locked workspace", ha="center",
+ax.text(-60, 0.5, "infeasible locks:\\na task point is outside\\nthe locked workspace", ha="center",
         fontsize=8, color="0.3")
 ax.legend(fontsize=8, loc="upper left")
 show(fig, "figure4.png")
@@ -256,8 +256,8 @@ def minors(q2, q3):
     cross = lambda a, b: a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
     return cross(r[0], r[1]), cross(r[0], r[2]), cross(r[1], r[2])
 
-def manip_closed_form(joint, q, n=20001):
-    t = -math.pi + 2 * math.pi * (np.arange(n) + 0.5) / n  # midpoints: periodic, skips t = 0
+def manip_closed_form(joint, q, n=20000):
+    t = -math.pi + 2 * math.pi * (np.arange(n) + 0.5) / n  # even n: midpoints skip t = 0
     m12, m13, m23 = minors(q + 0 * t, t) if joint == "joint2" else minors(t, q + 0 * t)
     w = np.sqrt(m12**2 + m13**2 + m23**2)
     wp = np.abs(m13 if joint == "joint2" else m12)
@@ -267,8 +267,8 @@ exact_j2, exact_j3 = manip_closed_form("joint2", 0.0), manip_closed_form("joint3
 fig = plots.plot_curves(curves, "manipulability", robot="planar3r", task="planar")
 ax = fig.axes[0]
 sub = grid[1:-1:2]
-ax.plot(np.degrees(sub), [manip_closed_form("joint2", q, 4001) for q in sub], "k.", ms=3, label="closed form, joint 2")
-ax.plot(np.degrees(sub), [manip_closed_form("joint3", q, 4001) for q in sub], "kx", ms=3, label="closed form, joint 3")
+ax.plot(np.degrees(sub), [manip_closed_form("joint2", q, 4000) for q in sub], "k.", ms=3, label="closed form, joint 2")
+ax.plot(np.degrees(sub), [manip_closed_form("joint3", q, 4000) for q in sub], "kx", ms=3, label="closed form, joint 3")
 ax.legend(fontsize=8)
 show(fig, "figure6.png")
 for j, b in best_m.items():
@@ -285,7 +285,9 @@ assert abs(exact_j2 - (1 - 2 / math.sqrt(6))) < 1e-4 and abs(exact_j3 - 0.1056) 
 Joint 1's manipulability loss is constant: rotating the whole arm does not change $w$ or $w_p$
 (Eq. 8, 10 depend on $q_2, q_3$ only), so any lock is as good and `best_lock` reports the curve as
 flat. Joints 2 and 3 are best locked at 0 (the arm stretched), with losses 18.4% and 10.6%,
-the paper's "about 19%" and "about 11%".
+the paper's "about 19%" and "about 11%". With joint 2 locked at 0 all three minors are
+proportional to $\sin q_3$, so $w_2/w = (l_1+l_2)/\sqrt{l_1^2+(l_1+l_2)^2+l_2^2} = 2/\sqrt 6$ at
+every configuration: the loss $1 - 2/\sqrt 6$ is exact and its standard error ~0.
 
 ## Summary: every number against the paper and the closed form
 """),
@@ -423,7 +425,9 @@ How to read it (numbers from the full run; the quick run is noisier):
   is locked near 0°; at ±90° it costs ~25%).
 - **Spatial manipulability.** Every single failure costs 50-76% of Yoshikawa's index: the Panda
   loses its redundancy, and the remaining 6×6 Jacobian is much closer to singular on average.
-  Joints 6 and 2 hurt most.
+  Joints 6 and 2 hurt most. The elbow's curve has a narrow dip at about −26° (loss 0.70 against
+  0.83-0.89 two degrees either side; checked on a 2° grid), narrower than the table's grid, so
+  its star sits below the drawn curve: the best-lock search (73 points, then refinement) found it.
 - **Translation manipulability** (the tool point's velocity ellipsoid only) loses much less:
   the shoulder (joint 2, ~42%) and the base (joint 1, ~36%) hurt most; the wrist joints 5 and 7
   cost almost nothing for positioning (joint 7 only turns the hand about the flange axis, which
@@ -475,8 +479,8 @@ print(f"pair heat maps in {time.time() - t0:.0f} s")
 Shoulder and elbow together (full run): the workspace loss is lowest with the shoulder near
 ±84° and the elbow near −76° (about 24% lost, hardly more than the elbow alone: the remaining
 joints 1, 3, 5, 6, 7 still reach most of the volume), and highest with the shoulder upright (0°),
-where the arm can no longer lean. Translation manipulability prefers a similar shoulder angle
-and a more bent elbow (about −104°). The heat maps are a coarse grid; `fta table --pairs` or
+where the arm can no longer lean. Translation manipulability (about 72% lost at
+best) prefers the shoulder at the other extreme (about −84°) and a more bent elbow (about −104°). The heat maps are a coarse grid; `fta table --pairs` or
 `fta best --passive panda_joint2 --passive panda_joint4` refine the optimum.
 """),
     ]
