@@ -71,7 +71,7 @@ number next to the paper's and to the closed form.
 **Settings.** The committed outputs were produced at FULL settings (`FTA_QUICK` unset): manipulability
 averaged over 200 000 samples of the active joints, 73 lock values per joint (every 5°), workspace
 areas exact (the *annulus* method, see below). With `FTA_QUICK=1` (what the test suite uses) the
-counts shrink (2 000 samples, 13 lock values) and the numbers move within their standard errors;
+counts shrink (2 000 samples, 13 lock values, which is also the best-lock search's grid) and the numbers move within their standard errors;
 the `assert` cells check the paper's values at either setting.
 """),
         code(SETUP + '''
@@ -129,10 +129,10 @@ lock only rotates the annulus.
         code('''
 curves, best_ws = [], {}
 for j, study in studies.items():
-    loss, err = study.losses(grid[:, None])
-    b = fta.best_lock(study.losses, arm.limits[[arm.index(j)]])
+    # the search's own grid is the curve (VALUES points), then local refinement
+    b = fta.best_lock(study.losses, arm.limits[[arm.index(j)]], points=VALUES)
     best_ws[j] = b
-    curves.append(plots.Curve(j, grid, loss, err, best=(b.lock[0], b.loss), flat=b.flat))
+    curves.append(plots.Curve(j, b.grid[:, 0], b.curve, b.curve_stderr, best=(b.lock[0], b.loss), flat=b.flat))
 fig = plots.plot_curves(curves, "workspace", robot="planar3r", task="planar")
 ax = fig.axes[0]
 ax.plot(np.degrees(grid), closed_form("joint2", grid), "k:", lw=1, label="closed form (joints 2, 3)")
@@ -177,6 +177,7 @@ not a boundary), so each point's distance to the boundary is $0.6 - \lVert X_i -
 X = np.array([[-0.3, 0.3], [-0.3, 0.6], [-0.6, 0.3], [-0.6, 0.6]])
 reach = fta.ReachabilityStudy(arm, ["joint1"], X)
 feasible = fta.feasible_intervals(reach)
+# the feasible interval is 56 deg wide: the search keeps its fine default grid (73 points)
 best_r = fta.best_lock(reach.losses, arm.limits[[0]])
 loss, err = reach.losses(grid[:, None])
 
@@ -242,10 +243,9 @@ one active angle that matters ($q_1$ only rotates the arm), computed below by qu
 mstudies = {j: fta.ManipulabilityStudy(arm, [j], samples=M_SAMPLES) for j in arm.joint_names}
 curves, best_m = [], {}
 for j, study in mstudies.items():
-    loss, err = study.losses(grid[:, None])
-    b = fta.best_lock(study.losses, arm.limits[[arm.index(j)]])
+    b = fta.best_lock(study.losses, arm.limits[[arm.index(j)]], points=VALUES)
     best_m[j] = b
-    curves.append(plots.Curve(j, grid, loss, err, best=(b.lock[0], b.loss), flat=b.flat))
+    curves.append(plots.Curve(j, b.grid[:, 0], b.curve, b.curve_stderr, best=(b.lock[0], b.loss), flat=b.flat))
 
 def minors(q2, q3):
     """The three 2x2 minors of planar3r's Jacobian at q1 = 0 (cross products of ee offsets)."""
