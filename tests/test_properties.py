@@ -13,6 +13,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import fta
+from fta.atomic import json_safe
 from fta.measures.manipulability import ratios
 from tests.randomarms import random_arm_urdf
 
@@ -51,7 +52,7 @@ def test_loss_in_unit_interval_and_reproducible(case, index: str, task: str) -> 
         assert "identically 0" in str(exc)
         return
     b = fta.manipulability_loss(locked, task=task, index=index, samples=200, seed=4)
-    assert a == b
+    assert json_safe(a.to_dict()) == json_safe(b.to_dict())  # NaN (undefined) != NaN
     assert np.isnan(a.loss) or 0.0 <= a.loss <= 1.0
     if np.isnan(a.loss):
         assert "undefined" in a.note
