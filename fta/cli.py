@@ -467,8 +467,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--values", metavar="N", type=_positive_int, default=73,
                    help="lock values per joint, over its limits (default 73)")
     p.add_argument("--points", metavar="FILE", help="task points CSV (reachability)")
-    p.add_argument("--workers", metavar="W", type=_positive_int, default=1,
-                   help="worker processes (default 1, 0 = every core); the table is the same")
+    p.add_argument("--workers", metavar="W", type=_positive_int, default=None,
+                   help="worker processes (default: every core; 1 = this process only); "
+                        "the table is the same")
     p.add_argument("--scheduler", metavar="tcp://HOST:PORT",
                    help="run the cells on this dask.distributed cluster (needs fta[dask]); "
                         "the table is the same")

@@ -535,7 +535,7 @@ def build_table(
     seed: int = 0,
     points: NDArray[np.float64] | None = None,
     out: str | Path,
-    workers: int | None = 1,
+    workers: int | None = None,
     scheduler: Any = None,
     force: bool = False,
     progress: bool = True,
@@ -575,14 +575,15 @@ def build_table(
     out = Path(out)
     opts, points = _options(arm, joints=joints, pairs=pairs, measures=measures, values=values,
                             task=task, index=index, samples=samples, seed=seed, points=points)
-    if workers is None:
-        workers = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (
-            os.cpu_count() or 1)
-    if isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) or workers < 1:
-        raise OptionError(f"workers must be a positive whole number; got {workers!r}")
-    if scheduler is not None and workers != 1:
+    if scheduler is not None and workers not in (None, 1):
         raise OptionError("workers and scheduler exclude each other: the cluster's workers "
                           "run the cells")
+    if workers is None:  # every core here; on a cluster its workers run the cells
+        workers = 1 if scheduler is not None else (
+            len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (
+                os.cpu_count() or 1))
+    if isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) or workers < 1:
+        raise OptionError(f"workers must be a positive whole number; got {workers!r}")
     folder, created = _prepare(out, opts, force)
     cells = _cells(arm, opts)
     todo = [c for c in cells if _read_cell(folder, c, opts) is None]

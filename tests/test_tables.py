@@ -26,7 +26,9 @@ from fta.tables import MEASURES, LockTable, TableInterrupted, build_table, cell_
 ROOT = Path(__file__).resolve().parents[1]
 SAMPLES = 1000
 VALUES = 9
-OPTS = dict(measures=["manipulability"], values=VALUES, samples=SAMPLES, progress=False)
+# in-process (workers=1): several tests patch a measure in this process
+OPTS = dict(measures=["manipulability"], values=VALUES, samples=SAMPLES, progress=False,
+            workers=1)
 
 
 @pytest.fixture(scope="module")
@@ -180,7 +182,7 @@ def test_load_validates(tmp_path, table_dir):
 
 
 def test_same_table_for_any_worker_count(tmp_path, planar3r, table_dir):
-    two = build_table(planar3r, out=tmp_path / "w2", workers=2, **OPTS)
+    two = build_table(planar3r, out=tmp_path / "w2", **{**OPTS, "workers": 2})
     assert (two.folder / "table.csv").read_bytes() == (table_dir / "table.csv").read_bytes()
     assert two.summary["best"] == LockTable.load(table_dir).summary["best"]
 
@@ -316,7 +318,7 @@ def test_nan_never_reaches_a_file(tmp_path, planar3r, monkeypatch):
     monkeypatch.setitem(MEASURES, "reachability",
                         lambda arm, passive, **kw: _Blind(arm, passive, **kw))
     tab = build_table(planar3r, measures=["reachability"], values=5, points=np.zeros((1, 2)),
-                      out=tmp_path / "nan", progress=False)
+                      out=tmp_path / "nan", progress=False, workers=1)
     text = (tab.folder / "table.csv").read_text()
     assert "nan" not in text.lower()
     assert text.splitlines()[1] == "joint1,-3.141592653589793,-180.0,,,false"
