@@ -1136,6 +1136,13 @@ class WorkspaceStudy:
         )
 
 
+def _parts(arm: Arm | LockedArm) -> tuple[Arm, tuple[int, ...], tuple[float, ...]]:
+    """The full arm, passive joints and lock values of an arm, locked or not."""
+    if isinstance(arm, LockedArm):
+        return arm.arm, arm.passive, arm.values
+    return arm, (), ()
+
+
 def workspace_size(
     arm: Arm | LockedArm,
     *,
@@ -1153,9 +1160,7 @@ def workspace_size(
         seed: random seed.
         resolution: grid cells along the longest side (default 512 in 2-D, 72 for voxels).
     """
-    full = arm.arm if isinstance(arm, LockedArm) else arm
-    passive = arm.passive if isinstance(arm, LockedArm) else ()
-    values = arm.values if isinstance(arm, LockedArm) else ()
+    full, passive, values = _parts(arm)
     t = full.check_task(task)
     return measure_region(full, passive, values, t, frame=_Frame.of(full, seed),
                           samples=check_samples(samples, "workspace"), seed=seed,
@@ -1190,9 +1195,7 @@ def measured_grid(
     resolution: int | None = None,
 ) -> tuple[WorkspaceSize, WorkspaceGrid]:
     """:func:`workspace_grid` and the size from the same measurement (figures show both)."""
-    full = arm.arm if isinstance(arm, LockedArm) else arm
-    passive = arm.passive if isinstance(arm, LockedArm) else ()
-    values = arm.values if isinstance(arm, LockedArm) else ()
+    full, passive, values = _parts(arm)
     t = full.check_task(task)
     frame = _Frame.of(full, seed)
     region = measure_region(full, passive, values, t, frame=frame,
