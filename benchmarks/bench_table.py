@@ -85,7 +85,8 @@ def main() -> None:
     fast_s = slice_time(panda, "panda_joint4", v, 20_000, 1_000_000)
     base_s = slice_time(slow, "panda_joint4", v, 20_000, 1_000_000)
     print(f"(c) slice: panda_joint4 x {v} lock values, manipulability (20k) + workspace (1M):")
-    print(f"    Pinocchio loop {base_s:7.2f} s   fta {fast_s:6.2f} s   ratio {base_s / fast_s:5.1f}x")
+    print(f"    Pinocchio loop {base_s:7.2f} s   fta {fast_s:6.2f} s   "
+          f"ratio {base_s / fast_s:5.1f}x")
     if not args.skip_table:
         wall = run_table(args.workers)
         print(f"(c) full Panda table, 7 joints x 73 values, workspace + manipulability, "

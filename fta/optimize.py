@@ -137,7 +137,8 @@ def best_lock(
             else:
                 res = optimize.minimize(
                     scalar, x0, method="Nelder-Mead", bounds=list(zip(lo, hi)),
-                    options={"xatol": xtol, "fatol": 1e-7, "initial_simplex": _simplex(x0, steps / 2, lo, hi)},
+                    options={"xatol": xtol, "fatol": 1e-7,
+                             "initial_simplex": _simplex(x0, steps / 2, lo, hi)},
                 )
                 x = res.x
         loss, err = objective(np.asarray(x).reshape(1, p))

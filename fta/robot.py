@@ -149,8 +149,8 @@ class Arm:
             raise OptionError(f"unknown task '{task}'; tasks are: {', '.join(TASKS)}")
         if task == "planar" and not self.is_planar:
             raise OptionError(
-                f"task 'planar' needs a planar arm (revolute axes along z, motion in the xy plane); "
-                f"'{self.name}' is not planar: use --task translation or --task spatial"
+                "task 'planar' needs a planar arm (revolute axes along z, motion in the xy "
+                f"plane); '{self.name}' is not planar: use --task translation or --task spatial"
             )
         return task  # type: ignore[return-value]
 
@@ -203,7 +203,8 @@ def _erd_robots_dir() -> Path:
     try:
         dist = importlib.metadata.distribution("example-robot-data")
     except importlib.metadata.PackageNotFoundError as exc:  # pragma: no cover - a dependency
-        raise RobotError("example-robot-data is not installed; pip install example-robot-data") from exc
+        raise RobotError(
+            "example-robot-data is not installed; pip install example-robot-data") from exc
     return Path(str(dist.locate_file("cmeel.prefix/share/example-robot-data/robots")))
 
 
@@ -267,7 +268,8 @@ def _check_urdf_xml(text: str, where: str) -> set[str]:
     """Parse the URDF safely (no DTD, no entities), check what Pinocchio will not, and return the
     names of its mimic joints (Pinocchio would treat them as independent)."""
     if re.search(r"<!DOCTYPE|<!ENTITY", text, re.IGNORECASE):
-        raise RobotError(f"{where}: DOCTYPE/ENTITY declarations are refused in a URDF (never expanded)")
+        raise RobotError(
+            f"{where}: DOCTYPE/ENTITY declarations are refused in a URDF (never expanded)")
     try:
         root = ET.fromstring(text)
     except ET.ParseError as exc:
@@ -281,7 +283,8 @@ def _check_urdf_xml(text: str, where: str) -> set[str]:
         jtype = joint.get("type")
         if jtype not in _URDF_JOINT_TYPES:
             raise RobotError(
-                f"{where}: joint '{joint.get('name')}' has unknown type '{jtype}'; URDF joint types "
+                f"{where}: joint '{joint.get('name')}' has unknown type '{jtype}'; "
+                "URDF joint types "
                 f"are: {', '.join(sorted(_URDF_JOINT_TYPES))}"
             )
         axis = joint.find("axis")
@@ -434,7 +437,8 @@ def load(robot: str | Path, ee: str | None = None) -> Arm:
             )
         kind = _joint_kind(model, jid)
         jm = model.joints[jid]
-        lo, hi = float(model.lowerPositionLimit[jm.idx_q]), float(model.upperPositionLimit[jm.idx_q])
+        lo = float(model.lowerPositionLimit[jm.idx_q])
+        hi = float(model.upperPositionLimit[jm.idx_q])
         if kind == "continuous":
             lo, hi = -math.pi, math.pi
         elif not (math.isfinite(lo) and math.isfinite(hi)) or hi <= lo:

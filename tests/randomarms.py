@@ -29,10 +29,12 @@ def random_arm_urdf(draw, min_joints: int = 2, max_joints: int = 6) -> str:
         limit = ""
         if kind == "revolute":
             lo = draw(st.floats(-3.1, 0.0))
-            limit = f'<limit lower="{lo}" upper="{lo + draw(st.floats(0.5, 6.0))}" effort="1" velocity="1"/>'
+            hi = lo + draw(st.floats(0.5, 6.0))
+            limit = f'<limit lower="{lo}" upper="{hi}" effort="1" velocity="1"/>'
         elif kind == "prismatic":
             lo = draw(st.floats(-0.3, 0.0))
-            limit = f'<limit lower="{lo}" upper="{lo + draw(st.floats(0.05, 0.5))}" effort="1" velocity="1"/>'
+            hi = lo + draw(st.floats(0.05, 0.5))
+            limit = f'<limit lower="{lo}" upper="{hi}" effort="1" velocity="1"/>'
         child = f"l{i}"
         links.append(f'<link name="{child}"/>')
         joints.append(

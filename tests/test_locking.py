@@ -46,7 +46,8 @@ def test_lock_errors(planar3r: fta.Arm) -> None:
     assert info.value.limits == (-math.pi, math.pi)
     with pytest.raises(LockError, match="all 3 joints of 'planar3r' are locked"):
         fta.lock(planar3r, {"joint1": 0, "joint2": 0, "joint3": 0})
-    with pytest.raises(RobotError, match="joint 'elbow' not found; joints are: joint1, joint2, joint3"):
+    with pytest.raises(RobotError,
+                       match="joint 'elbow' not found; joints are: joint1, joint2, joint3"):
         fta.lock(planar3r, {"elbow": 0})
 
 

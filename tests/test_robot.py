@@ -97,7 +97,8 @@ def test_ambiguous_tree_asks_for_ee(tmp_path) -> None:
          "joint 'slide' is of type Planar; fta supports revolute, continuous and prismatic"),
         (MIXED_URDF.replace('type="prismatic"', 'type="hinge"'),
          "joint 'slide' has unknown type 'hinge'"),
-        (MIXED_URDF.replace('<axis xyz="1 0 0"/><limit', '<mimic joint="pitch"/><axis xyz="1 0 0"/><limit'),
+        (MIXED_URDF.replace('<axis xyz="1 0 0"/><limit',
+                            '<mimic joint="pitch"/><axis xyz="1 0 0"/><limit'),
          "joint 'slide' in the chain to 'tool' is a mimic joint"),
     ],
 )
@@ -116,7 +117,8 @@ def test_unknown_robot_and_frame() -> None:
 
 def test_task_validation(panda: fta.Arm, planar3r: fta.Arm) -> None:
     assert planar3r.is_planar and not panda.is_planar
-    with pytest.raises(OptionError, match="unknown task 'joint'; tasks are: spatial, translation, planar"):
+    with pytest.raises(OptionError,
+                       match="unknown task 'joint'; tasks are: spatial, translation, planar"):
         panda.check_task("joint")
     with pytest.raises(OptionError, match="task 'planar' needs a planar arm"):
         panda.check_task("planar")

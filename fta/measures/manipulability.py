@@ -145,7 +145,8 @@ class ManipulabilityStudy:
         if len(set(self.passive)) != len(self.passive):
             raise OptionError("a passive joint is named twice")
         if len(self.passive) >= arm.n:
-            raise OptionError(f"all {arm.n} joints of '{arm.name}' are passive; one must stay active")
+            raise OptionError(
+                f"all {arm.n} joints of '{arm.name}' are passive; one must stay active")
         self.task: Task = arm.check_task(task)
         self.index: Index = check_index(index)
         self.samples = check_samples(samples, "manipulability")
@@ -242,7 +243,8 @@ def manipulability_loss(
 ) -> LossResult:
     r"""Relative manipulability loss of a locked arm averaged over its active joints.
 
-    .. math:: \bar J_w(q_p) = \frac{1}{|Q_a|}\int_{Q_a} \left(1 - \frac{w_{I_p}(q)}{w(q)}\right) dq_a
+    .. math::
+        \bar J_w(q_p) = \frac{1}{|Q_a|}\int_{Q_a} \left(1 - \frac{w_{I_p}(q)}{w(q)}\right) dq_a
 
     Eq. (3) with Eq. (11); the active joints are sampled uniformly within their limits.
     Configurations where the full arm is singular (measure zero) are left out and counted in
