@@ -16,38 +16,19 @@ from fta.cli import main
 from fta.errors import FtaError, LockError
 from fta.export import export_locked_urdf, joint_motion
 from fta.locking import lock
+from tests.conftest import MIXED_URDF as CONFTEST_MIXED
 
-#: Every supported joint type, a non-unit tilted axis, and an off-chain joint mimicking 'pitch'.
-MIXED_URDF = """<?xml version="1.0"?>
-<robot name="mixed">
-  <link name="base"/><link name="l1"/><link name="l2"/><link name="l3"/><link name="l4"/>
-  <link name="tool"/><link name="flap"/>
-  <joint name="yaw" type="continuous">
-    <parent link="base"/><child link="l1"/><origin xyz="0 0 0.1" rpy="0 0 0"/>
-    <axis xyz="0 0 1"/>
-  </joint>
-  <joint name="pitch" type="revolute">
-    <parent link="l1"/><child link="l2"/><origin xyz="0 0 0.2" rpy="0.1 0 0"/>
-    <axis xyz="0 1 0"/><limit lower="-1.5" upper="1.5" effort="1" velocity="1"/>
-  </joint>
-  <joint name="slide" type="prismatic">
-    <parent link="l2"/><child link="l3"/><origin xyz="0.3 0 0" rpy="0 0.2 0"/>
-    <axis xyz="1 0 0"/><limit lower="0.0" upper="0.25" effort="1" velocity="1"/>
-  </joint>
-  <joint name="wrist" type="revolute">
-    <parent link="l3"/><child link="l4"/><origin xyz="0.05 0.02 0" rpy="0 0 0.3"/>
-    <axis xyz="1.2 0 1.6"/><limit lower="-2" upper="2" effort="1" velocity="1"/>
-  </joint>
-  <joint name="tool_joint" type="fixed">
-    <parent link="l4"/><child link="tool"/><origin xyz="0.1 0 0.05" rpy="0 0 0"/>
-  </joint>
-  <joint name="flap_joint" type="revolute">
+#: conftest's mixed arm with a non-unit tilted axis and an off-chain joint mimicking 'pitch'.
+MIXED_URDF = (
+    CONFTEST_MIXED.replace('<axis xyz="0.6 0 0.8"/>', '<axis xyz="1.2 0 1.6"/>')
+    .replace('<link name="tool"/>', '<link name="tool"/><link name="flap"/>')
+    .replace("</robot>", """  <joint name="flap_joint" type="revolute">
     <parent link="l1"/><child link="flap"/><origin xyz="0 0.1 0" rpy="0 0 0"/>
     <axis xyz="1 0 0"/><limit lower="-3" upper="3" effort="1" velocity="1"/>
     <mimic joint="pitch" multiplier="2" offset="0.1"/>
   </joint>
-</robot>
-"""
+</robot>""")
+)
 
 CASES = [
     ("panda", {"panda_joint2": 0.7, "panda_joint5": -1.2}),
