@@ -48,6 +48,16 @@ class Curve:
     flat: bool = False
 
 
+def _workspace_axes(ax: plt.Axes, view: Sequence[float], ylabel: str) -> None:
+    """Workspace panel axes: the view (xmin, xmax, ymin, ymax) in metres, equal aspect."""
+    ax.set_xlim(view[0], view[1])
+    ax.set_ylim(view[2], view[3])
+    ax.set_aspect("equal")
+    ax.grid(alpha=0.25)
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel(ylabel)
+
+
 def save_png(fig: plt.Figure, path: Path) -> Path:
     """Save a figure atomically (no half-written PNG) and close it."""
     buf = io.BytesIO()
@@ -231,7 +241,7 @@ def workspace_pictures(arm: object, locks: Sequence[Mapping[str, float]], *,
     """
     from fta import kinematics
     from fta.locking import lock as make_lock
-    from fta.measures.workspace import DEFAULT_SAMPLES, measured_grid
+    from fta.measures.workspace import DEFAULT_SAMPLES, measured_grid, relative_loss
     from fta.sampling import uniform
 
     samples = samples or DEFAULT_SAMPLES
@@ -243,7 +253,7 @@ def workspace_pictures(arm: object, locks: Sequence[Mapping[str, float]], *,
         subject = arm if not lk else make_lock(arm, lk)  # type: ignore[arg-type]
         size, grid = measured_grid(subject, task=task, samples=samples, seed=seed)
         if lk is None:
-            base = size.value
+            base = size
             title = f"full arm: {size.value:.3g} {unit}"
             out.append(WorkspacePicture(title, {}, size, grid))
             continue
@@ -255,7 +265,8 @@ def workspace_pictures(arm: object, locks: Sequence[Mapping[str, float]], *,
             what = "a curve" if "curve" in (size.note or "") else "a surface"
             title = f"{label}\ncollapses to {what}: zero {'area' if unit == 'm²' else 'volume'}"
         else:
-            loss = f", workspace loss {1 - size.value / base:.3f}" if base else ""
+            loss = (f", workspace loss {relative_loss(size, base)[0]:.3f}"
+                    if base is not None and base.value else "")
             title = f"{label}\n{size.value:.3g} {unit}{loss}"
         out.append(WorkspacePicture(title, dict(lk), size, grid, trace))
     return out
@@ -334,12 +345,7 @@ def plot_planar_workspaces(pictures: Sequence[WorkspacePicture], *, robot: str =
             _points_overlay(ax, p3, ok, (0, 1))
         ax.plot([0], [0], "k+", ms=8)
         ax.set_title(pic.title, fontsize=9)
-        ax.set_xlim(view[0], view[1])
-        ax.set_ylim(view[2], view[3])
-        ax.set_aspect("equal")
-        ax.grid(alpha=0.25)
-        ax.set_xlabel("x (m)")
-        ax.set_ylabel("y (m)")
+        _workspace_axes(ax, view, "y (m)")
     for ax in list(axes.flat)[n:]:
         ax.set_visible(False)
     if points is not None:
@@ -419,14 +425,8 @@ def plot_spatial_workspaces(pictures: Sequence[WorkspacePicture], arm: object, *
         top.plot([base[0]], [base[2]], "k+", ms=8)
         bottom.plot([base[0]], [base[1]], "k+", ms=8)
         top.set_title(pic.title, fontsize=9)
-        for a, v in ((top, v_xz), (bottom, v_xy)):
-            a.set_xlim(v[0], v[1])
-            a.set_ylim(v[2], v[3])
-            a.set_aspect("equal")
-            a.grid(alpha=0.25)
-            a.set_xlabel("x (m)")
-        top.set_ylabel("z (m)")
-        bottom.set_ylabel("y (m)")
+        _workspace_axes(top, v_xz, "z (m)")
+        _workspace_axes(bottom, v_xy, "y (m)")
     axes[1, 0].annotate("top view (projection)", (0.02, 0.02), xycoords="axes fraction",
                         fontsize=7)
     if points is not None:

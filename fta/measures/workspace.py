@@ -1031,6 +1031,14 @@ def _check_cells(shape: tuple[int, ...], res: int, kind: str, free: int) -> None
 # --------------------------------------------------------------------------- public API
 
 
+def relative_loss(locked: WorkspaceSize, full: WorkspaceSize) -> tuple[float, float]:
+    """Eq. (4): ``1 - V_p / V`` clipped to [0, 1], and its standard error (both sizes' errors
+    propagated)."""
+    ratio = locked.value / full.value
+    err = math.hypot(locked.stderr / full.value, ratio * full.stderr / full.value)
+    return float(min(1.0, max(0.0, 1.0 - ratio))), err
+
+
 class WorkspaceStudy:
     """Workspace loss (Eq. 4-5) of one passive-joint set over many lock values.
 
@@ -1100,11 +1108,7 @@ class WorkspaceStudy:
                               cache=self._radii)
 
     def _loss(self, region: Region) -> tuple[float, float]:
-        V, sV = self.full.size.value, self.full.size.stderr
-        Vp, sVp = region.size.value, region.size.stderr
-        ratio = Vp / V
-        err = math.hypot(sVp / V, ratio * sV / V)
-        return float(min(1.0, max(0.0, 1.0 - ratio))), err
+        return relative_loss(region.size, self.full.size)
 
     def losses(self, locks: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Loss and error estimate at each lock: ``locks`` (G, n_passive) -> (G,), (G,)."""
