@@ -486,3 +486,66 @@ def test_cli_bad_input_is_one_line(tmp_path):
 def test_every_public_name_exists():
     assert all(hasattr(fta.gravity, name) for name in fta.gravity.__all__)
     assert {"settle", "gravity_reach", "gravity_best", "GravityBest"} <= set(fta.gravity.__all__)
+
+
+# --------------------------------------------------------------------------- fta best --reach-by
+
+
+def _main(capsys, *argv: str) -> tuple[int, str, str]:
+    from fta.cli import main
+    code = main([str(a) for a in argv])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_cli_best_reach_by_gravity_moves_the_lock_to_a_limit_gravity_reaches(capsys, panda):
+    # Panda's joint 2 hangs below its limits: gravity brings it only to +-1.7628 (a limit it
+    # falls against), so the achievable best lock is one of them, whatever the unrestricted is
+    code, out, _ = _main(capsys, "best", "panda", "--measure", "manipulability", "--passive",
+                         "panda_joint2", "--reach-by", "gravity", "--reach-samples", "2000",
+                         "--samples", "2000", "--json")
+    assert code == 0
+    got = json.loads(out)
+    lo, hi = panda.limits[panda.index("panda_joint2")]
+    lock = got["lock"]["panda_joint2"]
+    assert lock in (pytest.approx(lo, abs=1e-9), pytest.approx(hi, abs=1e-9))
+    g = got["gravity"]
+    assert g["achievable"]["lock"] == lock and g["best"] is not None
+    assert g["reachable"] == (abs(g["best"]["lock"] - lock) < 1e-6)
+    # the witness configuration lets the joint fall against that limit (Pinocchio's torque)
+    assert lock in settle(panda, "panda_joint2", g["achievable"]["witness"]).rest_limits
+    # the reported loss is the measure's at that lock, same samples and seed
+    code, out, _ = _main(capsys, "manipulability", "panda", "--lock", f"panda_joint2={lock!r}",
+                         "--samples", "2000", "--json")
+    assert json.loads(out)["loss"] == pytest.approx(got["loss"], abs=1e-12)
+
+
+def test_cli_best_reach_by_gravity_text(capsys, tmp_path):
+    path = tmp_path / "twolink.urdf"
+    path.write_text(TWO_LINK)
+    # j1's loss is flat (it turns the whole arm); gravity reaches only pi/2 +- amax (closed form)
+    args = ("best", path, "--measure", "manipulability", "--index", "constrained", "--passive",
+            "j1", "--reach-by", "gravity", "--reach-samples", "1000", "--samples", "2000")
+    code, out, _ = _main(capsys, *args)
+    assert code == 0
+    assert "free-swinging j1 under gravity (0, 0, -9.81)" in out and "brought there by: j2=" in out
+    code, out, _ = _main(capsys, *args, "--json")
+    amax = math.asin(M2 * L2 / ((M1 + M2) * L1))
+    lock = json.loads(out)["lock"]["j1"]
+    assert math.pi / 2 - amax - 1e-6 <= lock <= math.pi / 2 + amax + 1e-6
+
+
+def test_cli_best_reach_by_gravity_bad_input_is_one_line(capsys):
+    cases = [
+        (["panda", "--passive", "panda_joint2", "--passive", "panda_joint4"],
+         "--reach-by gravity takes one --passive joint; got 2"),
+        (["planar3r", "--passive", "joint1"], "lacks inertial data"),
+        (["panda", "--passive", "panda_joint2", "--gravity", "0,0,0"], "zero vector"),
+    ]
+    for argv, message in cases:
+        code, out, err = _main(capsys, "best", *argv[:1], "--measure", "manipulability",
+                               *argv[1:], "--reach-by", "gravity", "--samples", "1000")
+        assert code == 2 and out == "" and message in err and err.count("\n") == 1, err
+    code, _, err = _main(capsys, "best", "panda", "--measure", "manipulability", "--passive",
+                         "panda_joint2", "--reach-by", "wind")
+    assert code == 2 and "'wind'" in err and "gravity" in err and err.count("\n") == 1

@@ -7,15 +7,19 @@ import argparse
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
-from fta.best_lock import BestLock, best_lock
-from fta.cli.output import best_report, emit, loss_text
+import numpy as np
+
+from fta.best_lock import BestLock, Optimum, best_lock
+from fta.cli.output import best_report, emit, lock_text, loss_text, plus_minus
 from fta.cli.sources import load_arm
 from fta.errors import OptionError
+from fta.gravity import FreeJoint, GravityBest, gravity_best, parse_gravity
 from fta.locking import lock, parse_lock
 from fta.measures.base import Study
 from fta.measures.manipulability import check_index
 from fta.measures.reachability import ReachabilityStudy, feasible_intervals
 from fta.measures.registry import MeasureSpec, measure
+from fta.robot import Arm
 
 _INFEASIBLE = "not fault tolerant for these points: no lock reaches them all"
 
@@ -74,10 +78,23 @@ def best(args: argparse.Namespace) -> None:
     if spec.needs_points and not args.points:
         raise OptionError(f"--measure {spec.name} needs --points FILE (CSV of task points)",
                           option="--points")
+    gravity = None
+    if args.reach_by == "gravity":
+        if len(passive) != 1:
+            raise OptionError(f"--reach-by gravity takes one --passive joint; got {len(passive)}",
+                              option="--reach-by", value=passive)
+        gravity = parse_gravity(args.gravity)
+        FreeJoint(arm, passive[0], gravity)  # an arm without inertias is refused before sampling
     study = spec.create(arm, passive, task=args.task, index=args.index, samples=args.samples,
                         seed=args.seed, points=args.points, length_scale=args.length_scale)
-    found = best_lock(study.losses, limits)
     extra: dict[str, Any] = {}
+    if gravity is None:
+        found = best_lock(study.losses, limits)
+    else:
+        reached = gravity_best(study.losses, arm, passive[0], gravity=gravity,
+                               samples=args.reach_samples, seed=args.seed)
+        found = _achievable(reached)
+        extra.update(reach_by="gravity", gravity=reached.to_dict())
     if spec.has_index:
         extra["index"] = study.index
     if study.length_scale is not None:
@@ -85,4 +102,40 @@ def best(args: argparse.Namespace) -> None:
     extra.update(samples=study.samples, seed=args.seed)
     extra.update(_BEST_EXTRAS.get(spec.name, _note)(study, passive, found))
     payload, text = best_report(arm, passive, found, spec.name, study.task, extra)
+    if gravity is not None:
+        text += "\n" + _gravity_text(reached, arm)
     emit(payload, text, args.json)
+
+
+def _achievable(reached: GravityBest) -> BestLock | None:
+    """The best lock gravity can bring the joint to, in the shape ``best_report`` prints."""
+    if reached.lock is None or reached.loss is None or reached.stderr is None:
+        return None
+    b = reached.best
+    grid = b.grid if b is not None else np.empty((0, 1))
+    return BestLock(lock=(reached.lock,), loss=reached.loss, stderr=reached.stderr,
+                    optima=(Optimum((reached.lock,), reached.loss, reached.stderr),),
+                    flat=bool(b is not None and b.flat), grid=grid,
+                    curve=b.curve if b is not None else np.empty(0),
+                    curve_stderr=b.curve_stderr if b is not None else np.empty(0))
+
+
+def _gravity_text(reached: GravityBest, arm: Arm) -> str:
+    """The free-swinging part of ``fta best --reach-by gravity``: the unrestricted best lock,
+    whether gravity reaches it, and the healthy configuration that brings the joint there."""
+    j = reached.joint
+    g = ", ".join(f"{v:g}" for v in reached.reach.gravity)
+    lines = [f"  free-swinging {j} under gravity ({g}) m/s^2: the lock above is the best "
+             "gravity can bring it to"]
+    if reached.best is None:
+        lines.append("  unrestricted best: no feasible lock")
+    else:
+        lines.append(f"  unrestricted best: {lock_text({j: reached.best.lock[0]}, arm)}, loss "
+                     f"{plus_minus(reached.best.loss, reached.best.stderr)} "
+                     f"({'reachable' if reached.reachable else 'not reachable'} under gravity)")
+    if reached.witness:
+        at = ", ".join(f"{k}={v:.4g}" for k, v in reached.witness.items())
+        lines.append(f"  brought there by: {at}")
+    if reached.note:
+        lines.append(f"  gravity note: {reached.note}")
+    return "\n".join(lines)

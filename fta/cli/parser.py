@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING, NoReturn
 from fta._version import __version__
 from fta.cli import ftw, measures, robots, settle, sources, tables, tolerance, view
 from fta.errors import OptionError
+from fta.gravity import REACH_SAMPLES
 from fta.measures.manipulability import INDICES
 from fta.measures.registry import MEASURES, MeasureSpec
 from fta.robot import TASKS
@@ -136,6 +137,16 @@ def _add_best(sub: _Subparsers) -> None:
     p.add_argument("--passive", metavar="J", action="append", required=True,
                    help="a passive (failed) joint; repeat for several")
     _add_points(p, f"task points CSV ({', '.join(_points_measures())})")
+    p.add_argument("--reach-by", metavar="HOW", choices=("any", "gravity"), default="any",
+                   help="which locks can be reached: any (default; the joint is braked where "
+                        "chosen) or gravity (it swings free and the healthy joints steer it: "
+                        "the best lock among those gravity can bring it to, one passive joint)")
+    p.add_argument("--gravity", metavar="X,Y,Z", default="0,0,-9.81",
+                   help="gravity for --reach-by gravity, m/s^2 in the URDF's world frame "
+                        "(default 0,0,-9.81; write --gravity=-9.81,0,0 when it starts with -)")
+    p.add_argument("--reach-samples", metavar="N", type=_whole_number, default=REACH_SAMPLES,
+                   help=f"healthy configurations sampled for --reach-by gravity "
+                        f"(default {REACH_SAMPLES})")
     _add_common(p, index=True)
 
 
