@@ -4,6 +4,7 @@ and ``fta settle``, against closed forms, Pinocchio's own torque and centre of m
 from __future__ import annotations
 
 import argparse
+import csv
 import dataclasses
 import io
 import json
@@ -549,3 +550,38 @@ def test_cli_best_reach_by_gravity_bad_input_is_one_line(capsys):
     code, _, err = _main(capsys, "best", "panda", "--measure", "manipulability", "--passive",
                          "panda_joint2", "--reach-by", "wind")
     assert code == 2 and "'wind'" in err and "gravity" in err and err.count("\n") == 1
+
+
+def test_table_reach_by_gravity(capsys, tmp_path, panda):
+    out = tmp_path / "t"
+    code, text, _ = _main(capsys, "table", "panda", "--joints",
+                          "panda_joint1,panda_joint2,panda_joint4", "--measures", "manipulability",
+                          "--values", "9", "--samples", "1000", "--workers", "1", "--quiet",
+                          "--reach-by", "gravity", "--reach-samples", "2000", "--out", out)
+    assert code == 0 and "a free-swinging joint reaches" in text
+    summary = json.loads((out / "summary.json").read_text())
+    g = summary["gravity"]["joints"]
+    assert summary["options"]["gravity"] == [0.0, 0.0, -9.81]
+    assert "--reach-by gravity" in summary["command"]
+    rows = {j: [r for r in csv.DictReader((out / "table.csv").open()) if r["joint"] == j]
+            for j in g}
+    # joint 1 turns about a vertical axis: no gravity torque, nothing reachable
+    assert g["panda_joint1"]["manipulability"]["lock"] is None
+    assert "drifts" in g["panda_joint1"]["manipulability"]["note"]
+    # joint 2 only falls against a limit: the achievable lock is the better end of the grid
+    a = g["panda_joint2"]["manipulability"]
+    ends = [(float(rows["panda_joint2"][k]["value"]),
+             float(rows["panda_joint2"][k]["manipulability_loss"])) for k in (0, -1)]
+    assert not a["best_reachable"] and (a["lock"], a["loss"]) == min(ends, key=lambda t: t[1])
+    assert a["lock"] in settle(panda, "panda_joint2", a["witness"]).rest_limits
+    # joint 4 settles anywhere within its limits: the table's best lock is reachable
+    a = g["panda_joint4"]["manipulability"]
+    assert a["best_reachable"] and a["lock"] == summary["best"]["panda_joint4"][
+        "manipulability"]["value"]
+    assert settle(panda, "panda_joint4", a["witness"]).stable == pytest.approx([a["lock"]],
+                                                                               abs=1e-7)
+    # an arm without inertias is refused before anything is written
+    code, _, err = _main(capsys, "table", "planar3r", "--measures", "manipulability",
+                         "--reach-by", "gravity", "--out", tmp_path / "p")
+    assert code == 2 and "lacks inertial data" in err and err.count("\n") == 1
+    assert not (tmp_path / "p").exists()

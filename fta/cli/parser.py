@@ -137,17 +137,21 @@ def _add_best(sub: _Subparsers) -> None:
     p.add_argument("--passive", metavar="J", action="append", required=True,
                    help="a passive (failed) joint; repeat for several")
     _add_points(p, f"task points CSV ({', '.join(_points_measures())})")
+    _add_gravity(p, "the best lock among those gravity can bring it to, one passive joint")
+    _add_common(p, index=True)
+
+
+def _add_gravity(p: argparse.ArgumentParser, what: str) -> None:
     p.add_argument("--reach-by", metavar="HOW", choices=("any", "gravity"), default="any",
                    help="which locks can be reached: any (default; the joint is braked where "
                         "chosen) or gravity (it swings free and the healthy joints steer it: "
-                        "the best lock among those gravity can bring it to, one passive joint)")
+                        f"{what})")
     p.add_argument("--gravity", metavar="X,Y,Z", default="0,0,-9.81",
                    help="gravity for --reach-by gravity, m/s^2 in the URDF's world frame "
                         "(default 0,0,-9.81; write --gravity=-9.81,0,0 when it starts with -)")
     p.add_argument("--reach-samples", metavar="N", type=_whole_number, default=REACH_SAMPLES,
-                   help=f"healthy configurations sampled for --reach-by gravity "
+                   help=f"healthy configurations sampled per joint for --reach-by gravity "
                         f"(default {REACH_SAMPLES})")
-    _add_common(p, index=True)
 
 
 def _add_table(sub: _Subparsers) -> None:
@@ -169,6 +173,8 @@ def _add_table(sub: _Subparsers) -> None:
     p.add_argument("--scheduler", metavar="tcp://HOST:PORT",
                    help="run the cells on this dask.distributed cluster (needs fta[dask]); "
                         "the table is the same")
+    _add_gravity(p, "summary.json also says per joint whether the best lock is one gravity "
+                    "can bring it to, and the best among those")
     p.add_argument("--force", action="store_true", help="discard what --out holds and start over")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--plot", action="store_true", help="also write the figures (PNG) into DIR")

@@ -15,6 +15,7 @@ from numpy.typing import NDArray
 from fta.cli.output import emit, number, plus_minus
 from fta.cli.sources import load_arm
 from fta.errors import TableInterrupted
+from fta.gravity import parse_gravity
 from fta.locking import parse_value
 from fta.measures.points import load_points
 from fta.table import LockTable, build_table
@@ -44,6 +45,20 @@ def _table_text(table: LockTable, figures: list[str]) -> str:
                 lines.append(f"  {j:24s} {m:15s} best {b['value']:+.4f} rad "
                              f"({math.degrees(b['value']):+.1f} deg), loss {number(b['loss'])}"
                              f"{flat}")
+    g = s.get("gravity")
+    if g is not None:
+        lines.append("  under gravity (" + ", ".join(f"{v:g}" for v in g["vector"]) +
+                     ") m/s^2, a free-swinging joint reaches:")
+        for j, entry in g["joints"].items():
+            for m in table.measures:
+                a = entry[m]
+                if a["best_reachable"]:
+                    lines.append(f"  {j:24s} {m:15s} the best lock")
+                elif a["lock"] is None:
+                    lines.append(f"  {j:24s} {m:15s} no lock: {a['note']}")
+                else:
+                    lines.append(f"  {j:24s} {m:15s} best reachable {a['lock']:+.4f}, loss "
+                                 f"{number(a['loss'])}")
     lines += [f"  figure {f}" for f in figures]
     return "\n".join(lines)
 
@@ -62,6 +77,8 @@ def table(args: argparse.Namespace) -> int:
             arm, joints=args.joints, pairs=args.pairs, measures=args.measures, values=args.values,
             task=args.task, index=args.index, samples=args.samples, seed=args.seed, points=points,
             length_scale=args.length_scale, out=args.out, workers=args.workers,
+            gravity=parse_gravity(args.gravity) if args.reach_by == "gravity" else None,
+            reach_samples=args.reach_samples,
             scheduler=args.scheduler,
             force=args.force,
             progress=not (args.quiet or args.json),

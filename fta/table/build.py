@@ -14,6 +14,7 @@ from fta.robot import Arm
 from fta.table.cells import read_cell, table_cells
 from fta.table.dask import cluster
 from fta.table.formats import Record, prepare_checkpoint, write_table
+from fta.table.gravity import REACH_SAMPLES, gravity_summary
 from fta.table.lock_table import LockTable
 from fta.table.options import check_workers, table_options
 from fta.table.runners import Runner, process_pool, run_cells, run_serial
@@ -32,6 +33,8 @@ def build_table(
     seed: int = 0,
     points: NDArray[np.float64] | None = None,
     length_scale: float | None = None,
+    gravity: Any = None,
+    reach_samples: int = REACH_SAMPLES,
     out: str | Path,
     workers: int | None = None,
     scheduler: Any = None,
@@ -56,6 +59,10 @@ def build_table(
         points: (K, 2 or 3) task points, needed by ``reachability``.
         length_scale: the characteristic length (m) of the manipulability cells (default: the
             arm's :attr:`~fta.robot.Arm.characteristic_length`); ``summary.json`` states it.
+        gravity: a gravity vector (m/s^2) for ``--reach-by gravity``: ``summary.json`` then also
+            says, per joint and measure, whether the best lock is one gravity can bring the
+            free-swinging joint to, and the best lock among those (:mod:`fta.table.gravity`).
+        reach_samples: healthy configurations sampled per joint for ``gravity``.
         out: the output folder (created if needed).
         workers: processes (``None``: every available core; 1: this process). The table does
             not depend on it.
@@ -79,7 +86,8 @@ def build_table(
     out = Path(out)
     opts, points = table_options(arm, joints=joints, pairs=pairs, measures=measures,
                                  values=values, task=task, index=index, samples=samples,
-                                 seed=seed, points=points, length_scale=length_scale)
+                                 seed=seed, points=points, length_scale=length_scale,
+                                 gravity=gravity, reach_samples=reach_samples)
     workers = check_workers(workers, scheduler)
     folder, created = prepare_checkpoint(out, opts, force)
     cells = table_cells(arm, opts)
@@ -97,5 +105,14 @@ def build_table(
             raise TableError(f"a checkpoint file in '{folder}' disappeared during the run; "
                              "rerun", path=str(folder))
         groups.setdefault(c.joints, {})[c.measure] = rec
-    write_table(arm, opts, groups, out, created)
+    extra: dict[str, Any] = {}
+    if opts.gravity is not None:
+        singles = {c.joints[0]: groups[c.joints] for c in cells if len(c.joints) == 1}
+        extra["gravity"] = gravity_summary(
+            arm, opts.joints, opts.measures,
+            {j: {m: r["best"] for m, r in recs.items()} for j, recs in singles.items()},
+            {j: {m: (r["grid"], r["loss"], r["stderr"]) for m, r in recs.items()}
+             for j, recs in singles.items()},
+            opts.gravity, opts.seed, opts.reach_samples)
+    write_table(arm, opts, groups, out, created, extra)
     return LockTable.load(out)

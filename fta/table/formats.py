@@ -164,7 +164,7 @@ def _rows(arm: Arm, opts: TableOptions, groups: Mapping[tuple[str, ...], Mapping
 
 def write_table(arm: Arm, opts: TableOptions,
                 groups: Mapping[tuple[str, ...], Mapping[str, Record]], out: Path,
-                created: str) -> None:
+                created: str, extra: Mapping[str, Any] | None = None) -> None:
     """Write ``table.csv``, ``pairs.csv`` (with pairs) and ``summary.json`` into ``out``.
 
     Args:
@@ -173,6 +173,7 @@ def write_table(arm: Arm, opts: TableOptions,
         groups: joint or pair -> measure -> that cell's record, in table order.
         out: the table's folder.
         created: the table's creation time.
+        extra: more top-level entries of ``summary.json`` (``gravity``).
     """
     files: dict[str, str] = {}
     text = _csv(["joint", "value", "value_deg", *measure_columns(opts.measures)],
@@ -221,6 +222,7 @@ def write_table(arm: Arm, opts: TableOptions,
         best_key, cell_key = ("best", "cells") if len(joints) == 1 else ("best_pairs", "pair_cells")
         summary[best_key][name] = {m: recs[m]["best"] for m in opts.measures}
         summary[cell_key][name] = {m: _cell_info(recs[m]) for m in opts.measures}
+    summary.update(extra or {})
     summary = json_safe(summary)
     # CSVs first, summary last: a summary always describes complete CSVs (its sha256 says so)
     atomic_write(out / "table.csv", text)

@@ -18,6 +18,7 @@ from fta.measures.manipulability import check_index, check_length_scale
 from fta.measures.registry import MEASURES, slowest
 from fta.robot import Arm, builtin_robots, load
 from fta.sampling import generator
+from fta.table.gravity import REACH_SAMPLES, check_reach_samples, check_table_gravity
 
 MAX_VALUES = 10_001
 #: A pair grid is values^2 locks: 1001^2 is already a million Study evaluations per pair.
@@ -42,11 +43,19 @@ class TableOptions:
     points_sha256: str | None
     fta_version: str
     length_scale: float | None = None
+    #: ``--reach-by gravity``: the gravity vector (None: every lock can be reached)
+    gravity: tuple[float, float, float] | None = None
+    #: healthy configurations sampled per joint for ``gravity``
+    reach_samples: int = REACH_SAMPLES
 
     def fingerprint(self) -> dict[str, Any]:
         """The options as JSON-ready values (what ``options.json`` and ``summary.json`` store)."""
         d = asdict(self)
         d["measures"], d["joints"] = list(self.measures), list(self.joints)
+        if self.gravity is None:  # tables without it keep the fingerprint they always had
+            del d["gravity"], d["reach_samples"]
+        else:
+            d["gravity"] = list(self.gravity)
         return d
 
     def effective_length_scale(self, arm: Arm) -> float | None:
@@ -68,6 +77,9 @@ class TableOptions:
             parts += ["--length-scale", repr(self.length_scale)]
         if self.pairs:
             parts.append("--pairs")
+        if self.gravity is not None:
+            parts += ["--reach-by", "gravity", "--gravity=" + ",".join(map(repr, self.gravity)),
+                      "--reach-samples", str(self.reach_samples)]
         if self.points_sha256:
             parts += ["--points", f"<file sha256 {self.points_sha256[:12]}>"]
         return " ".join(parts + ["--out", str(out)])
@@ -138,6 +150,7 @@ def table_options(arm: Arm, *, joints: Sequence[str] | str | None, pairs: bool,
                   measures: Sequence[str] | str, values: int, task: str | None, index: str,
                   samples: int | None, seed: int, points: NDArray[np.float64] | None,
                   length_scale: float | None = None,
+                  gravity: Any = None, reach_samples: int = REACH_SAMPLES,
                   ) -> tuple[TableOptions, NDArray[np.float64] | None]:
     """Check every option of :func:`fta.table.build_table` that the numbers depend on.
 
@@ -182,6 +195,8 @@ def table_options(arm: Arm, *, joints: Sequence[str] | str | None, pairs: bool,
         task=arm.check_task(task), index=index, samples=samples, seed=int(seed),
         values=int(values), measures=measures, joints=tuple(chosen), pairs=bool(pairs),
         points_sha256=_points_sha(points), fta_version=__version__, length_scale=length_scale,
+        gravity=check_table_gravity(arm, tuple(chosen), gravity),
+        reach_samples=check_reach_samples(reach_samples),
     )
     return opts, points
 
