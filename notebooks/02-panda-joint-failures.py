@@ -191,3 +191,60 @@ print(f"pair heat maps in {time.time() - t0:.0f} s")
 # shoulder at the other extreme (about −84°) and a more bent elbow (about −104°). The heat maps are
 # a coarse grid; `fta table --pairs` or `fta best --passive panda_joint2 --passive panda_joint4`
 # refine the optimum.
+
+# %% [markdown]
+# ## Before any failure: which joint's failure costs most, locally
+#
+# The fault-tolerance literature asks the question before a failure: at a configuration, how much
+# manipulability survives if joint $i$ fails there? Roberts & Maciejewski's relative
+# manipulability $\rho_i = w(J \text{ without column } i) / w(J)$ answers it locally, and
+# $\sum_i \rho_i^2 = n - m$ = 1 for the Panda's spatial task. `fta.fault_tolerance` averages
+# $\rho_i$ over the joint limits (the same Eq. 3-style average as the manipulability loss, whose
+# $1 - \text{mean}$ is close but not equal: that loss is a ratio of means), with the fraction of
+# configurations where $\rho_i < 0.05$ (locally intolerant of that failure) and the worst joint.
+
+# %%
+t0 = time.time()
+tol = fta.fault_tolerance(arm, task="spatial", samples=M_SAMPLES, seed=0)
+rho = pd.DataFrame([{"joint": t.joint, "rho mean": t.rho_mean, "± stderr": t.rho_stderr,
+                     "rho 5th pct": t.rho_p05, "intolerant fraction": t.intolerant_fraction,
+                     "manip. loss at best lock": sp.best(t.joint, "manipulability")["loss"]}
+                    for t in tol.joints]).set_index("joint")
+display(rho)
+print(f"worst joint per configuration, min_i rho_i: {tol.worst_mean:.4f} ± {tol.worst_stderr:.4f}; "
+      f"Maciejewski's worst singular value {tol.sigma_worst_mean:.4f} ± "
+      f"{tol.sigma_worst_stderr:.4f} ({tol.samples} configurations, {time.time() - t0:.1f} s)")
+# sum_i rho_i^2 = n - m = 1 per configuration, so the means of rho_i^2 add up to 1: the mean of
+# rho_i is at most sqrt(mean rho_i^2), and the squares of the means add up to at most 1
+assert (rho["rho mean"] ** 2).sum() <= 1 + 1e-9
+
+# %% [markdown]
+# The joints whose failure costs most locally are the ones with the smallest mean $\rho_i$; they
+# are also the ones with the largest manipulability loss at their best lock, although the two
+# numbers answer different questions (a configuration-by-configuration share against a lock
+# chosen afterwards).
+#
+# ## Free-swinging failures: which best locks gravity can reach
+#
+# A joint that loses torque without a brake swings until gravity brings it to rest. The healthy
+# joints can steer it there by moving slowly, but only to the angles where its gravity torque
+# vanishes with positive stiffness (`fta settle`, docs/gravity.md). The spatial manipulability
+# table is computed again with `gravity=` into the same folder (its cells are reused): its
+# `summary.json` then says, per joint, whether the best lock is one gravity can reach, and the
+# best reachable one. Joint 1 turns about a vertical axis: no gravity torque, it drifts.
+
+# %%
+t0 = time.time()
+REACH = 2_000 if QUICK else 20_000
+spg = fta.build_table(arm, measures=["manipulability"], task="spatial", values=VALUES,
+                      samples=M_SAMPLES, out=OUT / "spatial", progress=False,
+                      gravity=(0, 0, -9.81), reach_samples=REACH)
+rows = []
+for j, entry in spg.summary["gravity"]["joints"].items():
+    a, b = entry["manipulability"], spg.best(j, "manipulability")
+    rows.append({"joint": j, "best lock (deg)": plots.deg_text(b["value"]), "loss": b["loss"],
+                 "gravity reaches it": a["best_reachable"],
+                 "best reachable (deg)": None if a["lock"] is None else plots.deg_text(a["lock"]),
+                 "its loss": a["loss"], "note": a["note"]})
+display(pd.DataFrame(rows).set_index("joint"))
+print(f"reachable locks of {len(rows)} joints in {time.time() - t0:.0f} s")

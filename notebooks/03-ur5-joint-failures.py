@@ -162,3 +162,45 @@ show(fig, "ur5-best-workspaces.png")
 # *position* its tool anywhere in the (reduced) workspace, with the manipulability losses above,
 # and the lock table says where to drive the failed joint first: for the shoulder lift and the elbow
 # the choice matters a lot; for the base joint and the last wrist joint it does not.
+
+# %% [markdown]
+# ## Before any failure: relative manipulability per joint
+#
+# `fta.fault_tolerance` averages Roberts & Maciejewski's relative manipulability
+# $\rho_i = w(J \text{ without column } i) / w(J)$ over the joint limits. With the spatial task
+# the UR5 has no redundancy (6 joints, 6 rows): every $\rho_i$ is 0, no configuration tolerates
+# a failure, and fta says so. With the translation task (3 rows) it has three joints to spare.
+
+# %%
+spatial = fta.fault_tolerance(arm, task="spatial", samples=2_000, seed=0)
+print("spatial:", spatial.note)
+assert all(t.rho_mean == 0 for t in spatial.joints) and "no redundancy" in spatial.note
+tol = fta.fault_tolerance(arm, task="translation", samples=M_SAMPLES, seed=0)
+display(pd.DataFrame([{"joint": t.joint, "rho mean": t.rho_mean, "± stderr": t.rho_stderr,
+                       "rho 5th pct": t.rho_p05, "intolerant fraction": t.intolerant_fraction}
+                      for t in tol.joints]).set_index("joint"))
+print(f"translation: worst joint per configuration {tol.worst_mean:.4f} ± {tol.worst_stderr:.4f}")
+
+# %% [markdown]
+# ## Free-swinging failures: which best locks gravity can reach
+#
+# A joint without a brake swings until gravity brings it to rest; the healthy joints steer it by
+# moving slowly (docs/gravity.md). The UR5's base joint is vertical: it feels no gravity torque
+# and drifts. The translation table, computed again with `gravity=` into the same folder (its
+# cells are reused), says per joint which best locks gravity can reach.
+
+# %%
+t0 = time.time()
+REACH = 2_000 if QUICK else 20_000
+trg = fta.build_table(arm, measures=["manipulability"], task="translation", values=VALUES,
+                      samples=M_SAMPLES, out=OUT / "translation", progress=False,
+                      gravity=(0, 0, -9.81), reach_samples=REACH)
+rows = []
+for j, entry in trg.summary["gravity"]["joints"].items():
+    a, b = entry["manipulability"], trg.best(j, "manipulability")
+    rows.append({"joint": j, "best lock (deg)": plots.deg_text(b["value"]), "loss": b["loss"],
+                 "gravity reaches it": a["best_reachable"],
+                 "best reachable (deg)": None if a["lock"] is None else plots.deg_text(a["lock"]),
+                 "its loss": a["loss"], "note": a["note"]})
+display(pd.DataFrame(rows).set_index("joint"))
+print(f"reachable locks of {len(rows)} joints in {time.time() - t0:.0f} s")

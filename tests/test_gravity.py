@@ -561,7 +561,8 @@ def test_table_reach_by_gravity(capsys, tmp_path, panda):
     assert code == 0 and "a free-swinging joint reaches" in text
     summary = json.loads((out / "summary.json").read_text())
     g = summary["gravity"]["joints"]
-    assert summary["options"]["gravity"] == [0.0, 0.0, -9.81]
+    assert summary["gravity"]["vector"] == [0.0, 0.0, -9.81]
+    assert "gravity" not in summary["options"]
     assert "--reach-by gravity" in summary["command"]
     rows = {j: [r for r in csv.DictReader((out / "table.csv").open()) if r["joint"] == j]
             for j in g}
@@ -580,6 +581,14 @@ def test_table_reach_by_gravity(capsys, tmp_path, panda):
         "manipulability"]["value"]
     assert settle(panda, "panda_joint4", a["witness"]).stable == pytest.approx([a["lock"]],
                                                                                abs=1e-7)
+    # the cells do not depend on gravity: the same table without it reuses them all
+    cells = {p.name: p.read_bytes() for p in (out / ".fta-checkpoint").glob("*.json")}
+    code, _, _ = _main(capsys, "table", "panda", "--joints",
+                       "panda_joint1,panda_joint2,panda_joint4",
+                       "--measures", "manipulability", "--values", "9", "--samples", "1000",
+                       "--workers", "1", "--quiet", "--out", out)
+    assert code == 0 and "gravity" not in json.loads((out / "summary.json").read_text())
+    assert {p.name: p.read_bytes() for p in (out / ".fta-checkpoint").glob("*.json")} == cells
     # an arm without inertias is refused before anything is written
     code, _, err = _main(capsys, "table", "planar3r", "--measures", "manipulability",
                          "--reach-by", "gravity", "--out", tmp_path / "p")

@@ -52,10 +52,9 @@ class TableOptions:
         """The options as JSON-ready values (what ``options.json`` and ``summary.json`` store)."""
         d = asdict(self)
         d["measures"], d["joints"] = list(self.measures), list(self.joints)
-        if self.gravity is None:  # tables without it keep the fingerprint they always had
-            del d["gravity"], d["reach_samples"]
-        else:
-            d["gravity"] = list(self.gravity)
+        # the cells do not depend on gravity (summary.json's own entry records it): adding
+        # --reach-by gravity to a finished table's command reuses every cell
+        del d["gravity"], d["reach_samples"]
         return d
 
     def effective_length_scale(self, arm: Arm) -> float | None:
