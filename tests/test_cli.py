@@ -9,6 +9,7 @@ import sys
 import pytest
 
 from fta.cli import main
+from fta.robot import builtin_robots
 
 
 def run(capsys, *argv: str) -> tuple[int, str, str]:
@@ -21,13 +22,46 @@ def test_robots_and_info(capsys) -> None:
     code, out, _ = run(capsys, "robots", "--json")
     assert code == 0
     names = [r["name"] for r in json.loads(out)["robots"]]
-    assert names == ["planar3r", "panda", "ur3", "ur5", "ur10"]
+    assert names == ["planar3r", "panda", "ur3", "ur5", "ur10", "xarm7", "kinova", "z1", "so101",
+                     "tiago", "tiago_pro", "baxter"]
     code, out, _ = run(capsys, "info", "ur5", "--json")
     info = json.loads(out)
     assert info["ee"] == "tool0" and info["default_task"] == "translation"
     assert [j["name"] for j in info["joints"]][2] == "elbow_joint"
     code, out, _ = run(capsys, "info", "planar3r")
     assert code == 0 and "joint2" in out and "default task planar" in out
+
+
+@pytest.mark.parametrize("name", ["xarm7", "kinova", "z1", "so101", "tiago", "tiago_pro",
+                                  "baxter"])
+def test_example_robot_data_arms_run(capsys, name: str) -> None:
+    """info, manipulability and workspace on each built-in arm of example-robot-data (small
+    samples: that they run and report on the chain; their numbers are tested elsewhere)."""
+    code, out, _ = run(capsys, "info", name, "--json")
+    info = json.loads(out)
+    assert code == 0 and info["note"] is None
+    second = info["joints"][1]
+    lock = f"{second['name']}={(second['lower'] + second['upper']) / 2!r}"
+    for argv in (["manipulability", "--samples", "300"], ["workspace", "--samples", "3000"]):
+        code, out, _ = run(capsys, argv[0], name, "--lock", lock, *argv[1:], "--json")
+        d = json.loads(out)
+        assert code == 0 and d["task"] == info["default_task"]
+        assert d["lock"] == {second["name"]: (second["lower"] + second["upper"]) / 2}
+        assert 0.0 <= d["loss"] <= 1.0 and d["stderr"] >= 0.0
+
+
+def test_info_notes_a_default_ee_on_a_gripper_joint(capsys) -> None:
+    z1 = str(builtin_robots()["z1"].urdf)
+    code, out, _ = run(capsys, "info", z1, "--json")
+    info = json.loads(out)
+    assert code == 0 and info["ee"] == "gripperMover"
+    assert info["joints"][-1]["name"] == "jointGripper"
+    assert info["note"].startswith("the end effector 'gripperMover' is moved by 'jointGripper', "
+                                   "which looks like a gripper joint")
+    code, out, _ = run(capsys, "info", z1)
+    assert code == 0 and f"  note: {info['note']}" in out.splitlines()
+    code, out, _ = run(capsys, "info", z1, "--ee", "gripperStator", "--json")
+    assert json.loads(out)["note"] is None and len(json.loads(out)["joints"]) == 6
 
 
 def test_manipulability_json_contract(capsys) -> None:

@@ -14,6 +14,23 @@ from fta.robot import BuiltinRobot, builtin_robots
 from fta.robot.registry import SOURCES
 from tests.conftest import MIXED_URDF, write_urdf
 
+#: The example-robot-data arms built in: chain joints, end effector and default task, as read
+#: off their URDF files (the tool flange or tool centre point; gripper joints left out).
+ERD_ARMS = {
+    "xarm7": ([f"joint{i}" for i in range(1, 8)], "link_eef", "spatial"),
+    "kinova": ([f"j2s6s200_joint_{i}" for i in range(1, 7)], "j2s6s200_end_effector",
+               "translation"),
+    "z1": ([f"joint{i}" for i in range(1, 7)], "gripperStator", "translation"),
+    "so101": (["shoulder_pan", "shoulder_lift", "elbow_flex", "wrist_flex", "wrist_roll"],
+              "gripper_frame_link", "translation"),
+    "tiago": (["torso_lift_joint"] + [f"arm_{i}_joint" for i in range(1, 8)],
+              "hand_grasping_frame", "spatial"),
+    "tiago_pro": (["torso_lift_joint"] + [f"arm_left_{i}_joint" for i in range(1, 8)],
+                  "arm_left_tool_link", "spatial"),
+    "baxter": (["left_s0", "left_s1", "left_e0", "left_e1", "left_w0", "left_w1", "left_w2"],
+               "left_gripper", "spatial"),
+}
+
 
 def test_public_names_exist() -> None:
     for name in fta.__all__:
@@ -35,12 +52,77 @@ def test_builtins_load(name: str, ee: str, n: int, task: str) -> None:
 def test_registry_walk() -> None:
     """Every built-in robot: a typed entry whose URDF exists and loads with its own ee."""
     robots = builtin_robots()
-    assert list(robots) == ["planar3r", "panda", "ur3", "ur5", "ur10"]
+    assert list(robots) == ["planar3r", "panda", "ur3", "ur5", "ur10", *ERD_ARMS]
     for name, entry in robots.items():
         assert isinstance(entry, BuiltinRobot) and entry.name == name
         assert entry.source in SOURCES and entry.urdf.is_file() and entry.description
         arm = fta.load(name)
         assert (arm.name, arm.ee, arm.urdf_path) == (name, entry.ee, entry.urdf.resolve())
+
+
+@pytest.mark.parametrize("name", ERD_ARMS)
+def test_example_robot_data_arms_match_pinocchio(name: str) -> None:
+    """Chain, limits, ee frame, positions and Jacobians against Pinocchio's own model of the
+    URDF file, at random configurations."""
+    joints, ee, task = ERD_ARMS[name]
+    arm = fta.load(name)
+    assert (arm.joint_names, arm.ee, arm.default_task) == (tuple(joints), ee, task)
+    assert arm.ee_note is None and arm.chain is not None  # the compiled engine takes it
+    model = pin.buildModelFromUrdf(str(builtin_robots()[name].urdf))
+    jms = [model.joints[model.getJointId(j)] for j in joints]
+    for j, jm in zip(arm.joints, jms, strict=True):
+        if jm.nq == 2:  # continuous: one turn
+            assert (j.kind, j.lower, j.upper) == ("continuous", -math.pi, math.pi)
+        else:
+            assert (j.lower, j.upper) == (model.lowerPositionLimit[jm.idx_q],
+                                          model.upperPositionLimit[jm.idx_q])
+    fid = model.getFrameId(ee, pin.FrameType.BODY)
+    assert model.names[model.frames[fid].parentJoint] == joints[-1]
+    theta = fta.sampling.uniform(arm.limits, 3, np.random.default_rng(7))
+    positions = fta.kinematics.positions(arm, theta)
+    jacobians = fta.kinematics.jacobians(arm, theta, range(6))
+    data = model.createData()
+    for row, x, jac in zip(theta, positions, jacobians, strict=True):
+        q = pin.neutral(model)
+        for jm, value in zip(jms, row, strict=True):
+            q[jm.idx_q:jm.idx_q + jm.nq] = [math.cos(value), math.sin(value)] if jm.nq == 2 \
+                else [value]
+        pin.framesForwardKinematics(model, data, q)
+        np.testing.assert_allclose(x, data.oMf[fid].translation, rtol=0, atol=1e-10)
+        full = pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL_WORLD_ALIGNED)
+        np.testing.assert_allclose(jac, full[:, [jm.idx_v for jm in jms]], rtol=0, atol=1e-10)
+
+
+@pytest.mark.parametrize(("urdf", "tip", "joint", "before", "frames"), [
+    ("z1_description/urdf/z1.urdf", "gripperMover", "jointGripper", "joint6",
+     "gripperStator, link06"),
+    ("so_arm_description/urdf/so101.urdf", "moving_jaw_so101_v1_link", "gripper", "wrist_roll",
+     "gripper_frame_link, gripper_link"),
+])
+def test_a_default_ee_on_a_gripper_joint_is_noted(urdf: str, tip: str, joint: str, before: str,
+                                                  frames: str) -> None:
+    path = builtin_robots()["panda"].urdf.parents[2] / urdf
+    arm = fta.load(path)
+    assert arm.ee == tip and arm.joint_names[-1] == joint
+    assert arm.ee_note == (
+        f"the end effector '{tip}' is moved by '{joint}', which looks like a gripper joint (it "
+        "counts as an arm joint here); for the arm alone pick its tool flange or tool centre "
+        f"point with --ee, a frame fixed to '{before}': {frames}")
+    chosen = fta.load(path, ee=frames.split(", ")[0])
+    assert chosen.ee_note is None and chosen.joint_names == arm.joint_names[:-1]
+
+
+def test_no_note_where_the_chain_ends_on_an_arm_joint(ur5: fta.Arm, tmp_path) -> None:
+    assert fta.load(ur5.urdf_path).ee_note is None
+    assert fta.load(write_urdf(tmp_path, MIXED_URDF)).ee_note is None
+
+
+def test_a_link_and_a_joint_of_one_name_is_the_link(tmp_path) -> None:
+    """Z1's URDF names a fixed joint and its child link ``gripperStator``: --ee means the link."""
+    text = MIXED_URDF.replace('name="tool_joint"', 'name="tool"')
+    arm = fta.load(write_urdf(tmp_path, text), ee="tool")
+    assert arm.model.frames[arm.ee_frame_id].type == pin.FrameType.BODY
+    assert arm.model.frames[arm.ee_frame_id].name == "tool"
 
 
 def test_robot_errors_name_the_robot_and_joint(planar3r: fta.Arm) -> None:
@@ -131,7 +213,7 @@ def test_bad_urdf(tmp_path, text: str, message: str) -> None:
 
 def test_unknown_robot_and_frame() -> None:
     with pytest.raises(RobotError, match=r"robot 'nope' not found: not a built-in name "
-                                         r"\(planar3r, panda, ur3, ur5, ur10\)"):
+                                         r"\(planar3r, panda, ur3, ur5, ur10, xarm7, "):
         fta.load("nope")
     with pytest.raises(RobotError, match=r"frame 'hand' not found in 'planar3r'; links are: "):
         fta.load("planar3r", ee="hand")

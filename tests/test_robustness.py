@@ -132,7 +132,8 @@ URDF_ERR = "not a valid URDF, Pinocchio cannot build a model: "
 BAD: list[tuple[str, list[str], str]] = [
     # --- the robot: files that are not (usable) URDFs
     ("missing file", ["info", "{d}/nope.urdf"], "robot '{d}/nope.urdf' not found: not a built-in "
-     "name (planar3r, panda, ur3, ur5, ur10) nor an existing URDF file"),
+     "name (planar3r, panda, ur3, ur5, ur10, xarm7, kinova, z1, so101, tiago, tiago_pro, baxter) "
+     "nor an existing URDF file"),
     ("directory", ["info", "{d}/folder.urdf"], "'{d}/folder.urdf' is a directory, not a URDF file"),
     ("not XML", ["info", "{d}/notxml.urdf"], "not a well-formed URDF (XML error: syntax error"),
     ("truncated", ["info", "{d}/truncated.urdf"], "not a well-formed URDF (XML error: "),

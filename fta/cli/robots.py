@@ -17,7 +17,8 @@ def robots(args: argparse.Namespace) -> None:
     arms = builtin_robots().values()
     payload = {"robots": [{"name": r.name, "ee": r.ee, "description": r.description}
                           for r in arms]}
-    text = "\n".join(f"{r.name:10s} ee {r.ee:16s} {r.description}" for r in arms)
+    wn, we = max(len(r.name) for r in arms), max(len(r.ee) for r in arms)
+    text = "\n".join(f"{r.name:{wn}s}  ee {r.ee:{we}s}  {r.description}" for r in arms)
     emit(payload, text, args.json)
 
 
@@ -31,6 +32,7 @@ def info(args: argparse.Namespace) -> None:
     payload = {
         "robot": arm.name, "urdf": str(arm.urdf_path), "urdf_sha256": arm.urdf_sha256,
         "ee": arm.ee, "joints": joints, "default_task": arm.default_task, "planar": arm.is_planar,
+        "note": arm.ee_note,
     }
     lines = [f"{arm.name}: {arm.n} joints from the root to '{arm.ee}', default task "
              f"{arm.default_task}", f"  urdf {arm.urdf_path}"]
@@ -38,6 +40,8 @@ def info(args: argparse.Namespace) -> None:
         deg = "" if j.kind == "prismatic" else (
             f"  [{math.degrees(j.lower):.1f}, {math.degrees(j.upper):.1f}] deg")
         lines.append(f"  {j.name:24s} {j.kind:10s} [{j.lower:+.4f}, {j.upper:+.4f}] {j.unit}{deg}")
+    if arm.ee_note:
+        lines.append(f"  note: {arm.ee_note}")
     emit(payload, "\n".join(lines), args.json)
 
 

@@ -81,6 +81,8 @@ class Arm:
     urdf_sha256: str
     urdf_path: Path | None = None
     source: sources.Provenance | None = None
+    #: Why the inferred end effector may not be the one meant (a gripper's jaw), or None.
+    ee_note: str | None = None
 
     @property
     def n(self) -> int:

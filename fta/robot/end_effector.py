@@ -2,10 +2,15 @@
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pinocchio as pin
 
 from fta.errors import RobotError
+
+#: Names of gripper joints and their links (Z1's ``jointGripper``, SO-101's ``gripper``).
+_GRIPPER = re.compile(r"grip|finger|jaw|claw|thumb", re.IGNORECASE)
 
 
 def _tips(model: pin.Model) -> list[int]:
@@ -47,3 +52,30 @@ def default_ee(model: pin.Model, where: str) -> str:
             f"{names}; choose one with --ee", robot=where,
         )
     return model.frames[best[0]].name
+
+
+def frame_id(model: pin.Model, name: str) -> int:
+    """The id of frame ``name``: its body frame when a link and a joint share the name (Z1's
+    ``gripperStator``), else the first frame of that name."""
+    if model.existFrame(name, pin.FrameType.BODY):
+        return int(model.getFrameId(name, pin.FrameType.BODY))
+    return next(i for i, f in enumerate(model.frames) if f.name == name)
+
+
+def gripper_note(model: pin.Model, fid: int) -> str | None:
+    """A note when frame ``fid`` is moved by a joint that looks like a gripper's (its name or
+    its link's names a gripper, finger, jaw, claw or thumb): the default end effector is then a
+    jaw, and the gripper joint counts as an arm joint. It names the frames fixed to the joint
+    before, farthest from that joint first, for ``--ee``; ``None`` for any other frame."""
+    jid = model.frames[fid].parentJoint
+    names = [model.names[jid]] + [f.name for f in model.frames
+                                  if f.parentJoint == jid and f.type == pin.FrameType.BODY]
+    parent = model.parents[jid]
+    if jid == 0 or parent == 0 or not any(_GRIPPER.search(n) for n in names):
+        return None
+    fixed = [f for f in model.frames if f.parentJoint == parent and f.type == pin.FrameType.BODY]
+    fixed.sort(key=lambda f: (-round(float(np.linalg.norm(f.placement.translation)), 9), f.name))
+    return (f"the end effector '{model.frames[fid].name}' is moved by '{model.names[jid]}', "
+            "which looks like a gripper joint (it counts as an arm joint here); for the arm "
+            f"alone pick its tool flange or tool centre point with --ee, a frame fixed to "
+            f"'{model.names[parent]}': {', '.join(dict.fromkeys(f.name for f in fixed))}")

@@ -13,7 +13,7 @@ import pinocchio as pin
 from fta.errors import RobotError
 from fta.robot import sources
 from fta.robot.arm import Arm, Joint, JointKind
-from fta.robot.end_effector import default_ee
+from fta.robot.end_effector import default_ee, frame_id, gripper_note
 from fta.robot.registry import builtin_robots
 from fta.robot.urdf import build_model, check_urdf_xml, read_urdf
 
@@ -77,7 +77,7 @@ def load(robot: str | Path, ee: str | None = None, *,
         frames = [f.name for f in model.frames if f.type == pin.FrameType.BODY]
         raise RobotError(f"frame '{ee_name}' not found in '{name}'; links are: {', '.join(frames)}",
                          robot=name)
-    fid = model.getFrameId(ee_name)
+    fid = frame_id(model, ee_name)
     support = [j for j in model.supports[model.frames[fid].parentJoint] if j > 0]
     if not support:
         raise RobotError(f"frame '{ee_name}' is not moved by any joint of '{name}'", robot=name)
@@ -110,4 +110,5 @@ def load(robot: str | Path, ee: str | None = None, *,
         urdf_sha256=hashlib.sha256(text.encode()).hexdigest(),
         urdf_path=path.resolve() if src is None else None,
         source=None if src is None else src.provenance,
+        ee_note=None if ee or default else gripper_note(model, fid),
     )
