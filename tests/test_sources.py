@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import hashlib
+import json
 import math
 import shutil
 from pathlib import Path
@@ -15,9 +16,11 @@ import pytest
 from sources_fixtures import ARM3_MJCF, ARM3_URDF, UR5_MACRO, write_ur5_package
 
 import fta
+from fta.cli import main
 from fta.cli.sources import add_source_arguments, parse_pairs, source_options
-from fta.errors import OptionError, RobotError
+from fta.errors import OptionError, RobotError, TableMismatchError
 from fta.kinematics import pinocchio_jacobians, pinocchio_positions
+from fta.plots import table_arm
 from fta.robot import sources
 from fta.sampling import uniform
 
@@ -327,3 +330,99 @@ def test_a_xacro_arm_exports_the_locked_urdf_of_its_expansion(ur5_pair, tmp_path
     theta = uniform(ref.limits[free], 50, seed=2)
     full = np.insert(theta, ref.index("elbow_joint"), 0.5, axis=1)
     np.testing.assert_allclose(_placements(again, theta), _placements(ref, full), atol=1e-9)
+
+
+# --------------------------------------------------------------------------- tables
+
+
+@pytest.fixture(scope="module")
+def xacro_table(tmp_path_factory):
+    """A small table of the UR5 xacro with a prefix: only its own arguments load its arm."""
+    root = tmp_path_factory.mktemp("xacro-table")
+    top = write_ur5_package(root / "ws")
+    arm = fta.load(top, xacro_args={"name": "ur5", "prefix": "left_"})
+    fta.build_table(arm, joints=["left_elbow_joint"], measures=["manipulability"], values=3,
+                    samples=300, progress=False, workers=1, out=root / "table")
+    return top, arm, root / "table"
+
+
+def _sha(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def test_a_xacro_table_records_its_source(xacro_table):
+    top, arm, folder = xacro_table
+    s = fta.LockTable.load(folder).summary
+    package = top.parent.parent
+    assert s["options"]["robot"] == str(top.resolve()) and s["urdf"] is None
+    assert s["source"] == {
+        "kind": "xacro", "path": str(top.resolve()), "sha256": _sha(top),
+        "xacro_args": {"name": "ur5", "prefix": "left_"},
+        "package_dirs": {"ur5_description": str(package)},
+        "files": [{"path": str(p), "sha256": _sha(p)} for p in (
+            top, top.parent / "ur5.macro.xacro", top.parent / "ur.transmission.xacro")]}
+    assert s["command"].startswith(
+        f"fta table {top.resolve()} --xacro-arg name=ur5 --xacro-arg prefix=left_ "
+        f"--package-dir ur5_description={package} --ee left_tool0 ")
+
+
+def test_a_xacro_table_loads_its_arm_again_with_its_arguments(xacro_table, capsys):
+    top, arm, folder = xacro_table
+    again = fta.LockTable.load(folder).arm()
+    assert again.source == arm.source and again.ee == "left_tool0"
+    assert (again.joint_names, again.urdf_sha256) == (arm.joint_names, arm.urdf_sha256)
+    assert fta.load(top, xacro_args={"name": "ur5"}).ee == "tool0"  # without prefix: another
+    assert main(["lookup", str(folder), "--joint", "left_elbow_joint", "--value", "0.5",
+                 "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["losses"]["manipulability"]["loss"] > 0
+    drawn = table_arm(fta.LockTable.load(folder))  # the arm fta plot draws the workspace of
+    assert (drawn.joint_names, drawn.urdf_sha256) == (arm.joint_names, arm.urdf_sha256)
+
+
+def test_a_table_whose_xacro_changed_is_refused(tmp_path):
+    top = write_ur5_package(tmp_path / "ws")
+    arm = fta.load(top, xacro_args={"name": "ur5"})
+    fta.build_table(arm, joints=["elbow_joint"], measures=["manipulability"], values=3,
+                    samples=300, progress=False, workers=1, out=tmp_path / "table")
+    macro = top.parent / "ur5.macro.xacro"
+    macro.write_text(macro.read_text().replace('value="0.39225"', 'value="0.4"'))
+    with pytest.raises(TableMismatchError) as err:
+        fta.LockTable.load(tmp_path / "table").arm()
+    assert str(err.value) == (
+        f"'{top.resolve()}' is not the description the table in '{tmp_path / 'table'}' was "
+        "computed for (urdf_sha256 differs): it changed since")
+
+
+def test_an_mjcf_table_records_its_hash_and_loads_its_arm_again(arm3_pair, tmp_path):
+    mjcf = arm3_pair[0]
+    path = Path(mjcf.source.path)
+    table = fta.build_table(mjcf, joints=["j2"], measures=["manipulability"], values=3,
+                            samples=300, progress=False, workers=1, out=tmp_path / "table")
+    s = table.summary
+    assert (s["options"]["robot"], s["source"]["kind"]) == (str(path), "mjcf")
+    assert s["source"]["sha256"] == _sha(path) and s["source"]["xacro_args"] == {}
+    again = fta.LockTable.load(tmp_path / "table").arm()
+    assert (again.joint_names, again.urdf_sha256) == (mjcf.joint_names, mjcf.urdf_sha256)
+
+
+def test_a_urdf_table_records_the_files_hash(tmp_path):
+    path = tmp_path / "arm3.urdf"
+    path.write_text(ARM3_URDF)
+    table = fta.build_table(fta.load(path), joints=["j2"], measures=["manipulability"],
+                            values=3, samples=300, progress=False, workers=1,
+                            out=tmp_path / "table")
+    assert table.summary["source"] == {
+        "kind": "urdf", "path": str(path.resolve()), "sha256": _sha(path), "xacro_args": {},
+        "package_dirs": {}, "files": [{"path": str(path.resolve()), "sha256": _sha(path)}]}
+
+
+def test_the_view_of_a_xacro_table(xacro_table, capsys):
+    pytest.importorskip("viser", reason="the [view] extra (viser) is not installed")
+    top, arm, folder = xacro_table
+    argv = ["view", str(top), "--xacro-arg", "name=ur5", "--xacro-arg", "prefix=left_",
+            "--table", str(folder), "--port", "0", "--samples", "200", "--timeout", "0.5",
+            "--json"]
+    assert main(argv) == 0
+    d = json.loads(capsys.readouterr().out.splitlines()[0])
+    best = fta.LockTable.load(folder).best("left_elbow_joint", "manipulability")["value"]
+    assert d["table"] == str(folder) and d["lock"] == {"left_elbow_joint": best}

@@ -18,7 +18,7 @@ from fta.plots.workspace import (
     plot_spatial_workspaces,
     workspace_pictures,
 )
-from fta.robot import Arm, builtin_robots, load
+from fta.robot import Arm
 from fta.table import LockTable
 
 #: Locked workspaces drawn for a 3-D arm's table (the most harmful failures).
@@ -63,10 +63,8 @@ def table_figures(table: LockTable, out: Path | str) -> list[Path]:
 
 
 def table_arm(table: LockTable) -> Arm:
-    """The arm a lock table was computed for (built-in name, else its URDF path)."""
-    s = table.summary
-    spec = s["robot"] if s["robot"] in builtin_robots() else (s.get("urdf") or s["robot"])
-    return load(spec, s.get("ee"))
+    """The arm a lock table was computed for (:meth:`LockTable.arm`)."""
+    return table.arm()
 
 
 def best_locks(table: LockTable) -> list[tuple[str, str, float, float]]:

@@ -20,7 +20,7 @@ from fta.errors import FileError, TableError, TableMismatchError
 from fta.files import atomic_write, ensure_dir, json_safe, remove_stale
 from fta.measures.registry import MEASURES
 from fta.robot import Arm
-from fta.table.options import TableOptions
+from fta.table.options import TableOptions, source_json
 
 FORMAT = "fta-lock-table/1"
 #: The checkpoint folder inside a table's folder.
@@ -185,6 +185,7 @@ def write_table(arm: Arm, opts: TableOptions,
                          _rows(arm, opts, groups, 2))
         files["pairs.csv"] = hashlib.sha256(pair_text.encode()).hexdigest()
 
+    source = source_json(arm)
     joint_info = []
     for name in opts.joints:
         j = arm.joints[arm.index(name)]
@@ -195,6 +196,7 @@ def write_table(arm: Arm, opts: TableOptions,
         "robot": arm.name,
         "urdf": str(arm.urdf_path) if arm.urdf_path else None,
         "urdf_sha256": opts.urdf_sha256,
+        "source": source,
         "ee": opts.ee,
         "task": opts.task,
         "index": opts.index,
@@ -208,7 +210,7 @@ def write_table(arm: Arm, opts: TableOptions,
         "length_scale": opts.effective_length_scale(arm),
         "fta_version": opts.fta_version,
         "created": created,
-        "command": opts.command(out),
+        "command": opts.command(out, source),
         "options": opts.fingerprint(),
         "files": files,
         "best": {},

@@ -9,7 +9,7 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from fta.errors import LockError, OptionError, RobotError, TableError
+from fta.errors import LockError, OptionError, RobotError, TableError, TableMismatchError
 from fta.robot import Arm
 from fta.table.formats import read_table
 from fta.table.options import robot_from_spec
@@ -71,8 +71,23 @@ class LockTable:
         return cls(folder, *read_table(folder))
 
     def arm(self) -> Arm:
-        """The arm the table was computed for, loaded again (built-in name or URDF path)."""
-        return robot_from_spec(self.summary["options"]["robot"], self.summary.get("ee"))
+        """The arm the table was computed for, loaded again: a built-in by name, a URDF or MJCF
+        file by path, a xacro expanded again with the arguments and package folders of
+        ``summary.json``'s ``source``.
+
+        Raises:
+            TableMismatchError: the description loaded is not the one the table was computed
+                for (its ``urdf_sha256`` differs: the file or an include changed).
+            RobotError: the description can no longer be loaded.
+        """
+        spec = self.summary["options"]["robot"]
+        arm = robot_from_spec(spec, self.summary.get("ee"), self.summary.get("source"))
+        if arm.urdf_sha256 != self.summary.get("urdf_sha256"):
+            raise TableMismatchError(
+                f"'{spec}' is not the description the table in '{self.folder}' was computed "
+                "for (urdf_sha256 differs): it changed since", path=str(self.folder),
+                differences=["urdf_sha256"])
+        return arm
 
     def _joint(self, joint: str) -> tuple[float, float, str]:
         if joint not in self._limits:

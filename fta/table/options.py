@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import hashlib
 import os
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
@@ -56,9 +56,14 @@ class TableOptions:
             return None
         return self.length_scale or arm.characteristic_length
 
-    def command(self, out: Path) -> str:
-        """The ``fta table`` command line that computes this table into ``out``."""
-        parts = ["fta table", self.robot, "--ee", self.ee, "--joints", ",".join(self.joints),
+    def command(self, out: Path, source: Mapping[str, Any] | None = None) -> str:
+        """The ``fta table`` command line that computes this table into ``out`` (with the
+        ``--xacro-arg`` and ``--package-dir`` options of a xacro ``source``)."""
+        parts = ["fta table", self.robot]
+        if source and source.get("kind") == "xacro":
+            parts += [f"--xacro-arg {k}={v}" for k, v in source["xacro_args"].items()]
+            parts += [f"--package-dir {k}={v}" for k, v in source["package_dirs"].items()]
+        parts += ["--ee", self.ee, "--joints", ",".join(self.joints),
                  "--measures", ",".join(self.measures), "--values", str(self.values),
                  "--task", self.task, "--index", self.index]
         if self.samples is not None:
@@ -78,16 +83,34 @@ class TableOptions:
 
 def robot_spec(arm: Arm) -> str:
     """What a table stores to load ``arm`` again (:func:`robot_from_spec`): the built-in
-    robot's name when ``arm`` is that robot's URDF, else the URDF's path."""
+    robot's name when ``arm`` is that robot's URDF, else the description file's path (URDF,
+    xacro or MJCF)."""
     b = builtin_robots().get(arm.name)
     if b is not None and arm.urdf_path is not None and Path(b.urdf).resolve() == arm.urdf_path:
         return arm.name
+    if arm.source is not None:
+        return arm.source.path
     return str(arm.urdf_path) if arm.urdf_path else arm.name
 
 
-def robot_from_spec(spec: str, ee: str | None) -> Arm:
-    """The arm a table was computed for, from its :func:`robot_spec` and end effector."""
-    return load(spec, ee)
+def source_json(arm: Arm) -> dict[str, Any]:
+    """The ``source`` of ``summary.json``: the description file's kind, path and SHA-256, the
+    xacro arguments and package folders of its expansion, every file read."""
+    if arm.source is not None:
+        return arm.source.to_json()
+    path = str(arm.urdf_path) if arm.urdf_path else None
+    return {"kind": "urdf", "path": path, "sha256": arm.urdf_sha256, "xacro_args": {},
+            "package_dirs": {}, "files": [{"path": path, "sha256": arm.urdf_sha256}]}
+
+
+def robot_from_spec(spec: str, ee: str | None, source: Mapping[str, Any] | None = None) -> Arm:
+    """The arm a table was computed for, from its :func:`robot_spec`, end effector and
+    :func:`source_json` (a xacro is expanded again with its arguments and package folders)."""
+    source = source or {}
+    if source.get("kind") != "xacro":
+        return load(spec, ee)
+    return load(spec, ee, xacro_args=source.get("xacro_args") or None,
+                package_dirs=source.get("package_dirs") or None)
 
 
 # --------------------------------------------------------------------------- option checks
