@@ -18,6 +18,7 @@ from scipy import optimize
 import fta
 from fta.best_lock import best_lock
 from fta.cli import main
+from fta.measures.points import MAX_POINTS_BYTES
 from fta.measures.reachability import ReachabilityStudy, feasible_intervals, load_points
 
 X = np.array([(-0.3, 0.3), (-0.3, 0.6), (-0.6, 0.3), (-0.6, 0.6)])
@@ -148,6 +149,16 @@ def test_bad_points_file(tmp_path, text, message):
 def test_missing_points_file(tmp_path):
     with pytest.raises(fta.PointsError, match=r"^points file '.*nope.csv' not found$"):
         load_points(tmp_path / "nope.csv", 2)
+
+
+def test_an_oversized_points_file_is_refused(tmp_path):
+    path = tmp_path / "big.csv"
+    with open(path, "wb") as f:
+        f.truncate(MAX_POINTS_BYTES + 1)  # sparse: no disk, and refused by its size
+    with pytest.raises(fta.PointsError) as exc:
+        load_points(path, 2)
+    assert str(exc.value) == (f"points file '{path}' holds more than 64 MiB; a points file that "
+                              "large is refused")
 
 
 def test_header_optional(points_csv, tmp_path):

@@ -16,7 +16,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from fta.errors import InternalError, OptionError
-from fta.kinematics import engine, jacobians, unit_free
+from fta.kinematics import engine, generic_rank, jacobians, unit_free
 from fta.locking import LockedArm
 from fta.measures.base import Evaluation, LossResult, Study
 from fta.robot import TASK_ROWS, Arm
@@ -73,14 +73,6 @@ def yoshikawa(J: NDArray[np.float64]) -> NDArray[np.float64]:
     """
     G = J @ np.swapaxes(J, -1, -2)
     return np.sqrt(np.clip(np.linalg.det(G), 0.0, None))
-
-
-def generic_rank(J: NDArray[np.float64], rtol: float = 1e-9) -> int:
-    """The rank a stack of Jacobians has almost everywhere (max numerical rank over the stack)."""
-    s = np.linalg.svd(J, compute_uv=False)  # (N, min(m, n))
-    if s.shape[-1] == 0:
-        return 0
-    return int((s > rtol * s[:, :1]).sum(axis=1).max())
 
 
 def ratios(

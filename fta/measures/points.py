@@ -12,7 +12,8 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from fta.errors import PointsError
+from fta.errors import FileTooLargeError, PointsError
+from fta.files import read_capped
 
 #: Where points can come from: a CSV path or an array-like (P, dim).
 PointsSource = str | Path | NDArray[np.float64] | Sequence[Sequence[float]]
@@ -66,19 +67,16 @@ def _from_csv(path: Path, dim: int) -> NDArray[np.float64]:
         return PointsError(f"{where}{message}", path=str(path))
 
     try:
-        with open(path, "rb") as f:  # bounded: a device or pipe cannot exhaust memory
-            raw = f.read(MAX_POINTS_BYTES + 1)
+        text = read_capped(path, MAX_POINTS_BYTES)
     except FileNotFoundError:
         raise error(" not found") from None
     except IsADirectoryError:
         raise error(" is a directory, not a CSV file") from None
     except OSError as exc:
         raise error(f" cannot be read: {exc.strerror}") from None
-    if len(raw) > MAX_POINTS_BYTES:
+    except FileTooLargeError:
         raise error(f" holds more than {MAX_POINTS_BYTES // 2**20} MiB; a points file that large "
-                    "is refused")
-    try:
-        text = raw.decode("utf-8")
+                    "is refused") from None
     except UnicodeDecodeError as exc:
         raise error(f" is not CSV text (byte {exc.start} is not UTF-8)") from None
     rows: list[list[float]] = []

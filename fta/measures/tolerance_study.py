@@ -12,9 +12,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from fta.errors import OptionError, RobotError
-from fta.kinematics import jacobians
+from fta.kinematics import generic_rank, jacobians
 from fta.locking import lock
-from fta.measures.manipulability import generic_rank
 from fta.measures.tolerance import rho_factors, worst_singular_value
 from fta.robot import TASK_ROWS, Arm, Task
 from fta.sampling import Mean, SampleStream, check_samples, generator, uniform
