@@ -103,6 +103,22 @@ class FileTooLargeError(FileError):
         self.limit = limit
 
 
+class CollisionError(FtaError):
+    """Self-collision checking cannot be set up: a missing or malformed SRDF, a link it names
+    that the robot lacks, a robot without collision geometry, a missing mesh.
+
+    Attributes:
+        path: the SRDF or mesh file at fault, if any.
+        link: the unknown link, if that is the problem.
+    """
+
+    def __init__(self, message: str, *, path: str | None = None,
+                 link: str | None = None) -> None:
+        super().__init__(message)
+        self.path = path
+        self.link = link
+
+
 class TableError(FtaError):
     """A lock-table folder is unusable: not a table, corrupt, or not the one this run asked for.
 

@@ -1,0 +1,28 @@
+"""Self-collision of an arm: its collision geometry, the link pairs checked (an SRDF's disabled
+pairs removed, or an automatic list) and a batched check (docs/collisions.md)."""
+
+from fta.collision.geometry import collision_geometry
+from fta.collision.self_collision import (
+    COLLISIONS,
+    Collisions,
+    DisabledPair,
+    SelfCollision,
+    check_collisions,
+    resolve,
+    self_collision,
+)
+from fta.collision.srdf import disabled_pairs, read_srdf, shipped_srdf
+
+__all__ = [
+    "COLLISIONS",
+    "Collisions",
+    "DisabledPair",
+    "SelfCollision",
+    "check_collisions",
+    "collision_geometry",
+    "disabled_pairs",
+    "read_srdf",
+    "resolve",
+    "self_collision",
+    "shipped_srdf",
+]

@@ -1,0 +1,272 @@
+"""Self-collision of an arm's chain configurations: which link pairs are checked (an SRDF's
+disabled pairs removed, or an automatic list), and a batched check (docs/collisions.md)."""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass
+from functools import cached_property
+from pathlib import Path
+from typing import Any, Literal, get_args
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import NDArray
+
+from fta.collision.geometry import collision_geometry
+from fta.collision.srdf import disabled_pairs, read_srdf, shipped_srdf
+from fta.errors import CollisionError, OptionError
+from fta.robot import Arm
+from fta.sampling import uniform
+
+Collisions = Literal["off", "self"]
+COLLISIONS: tuple[Collisions, ...] = get_args(Collisions)
+#: Configurations per batched call: bounded memory.
+CHUNK = 4096
+#: Automatic list: configurations sampled, and the share of them in collision above which a
+#: pair counts as always colliding (MoveIt's setup assistant: 95%).
+AUTO_SAMPLES = 1000
+ALWAYS = 0.95
+
+Reason = str  # "adjacent", "default", "always" or an SRDF's own reason
+
+
+@dataclass(frozen=True)
+class DisabledPair:
+    """A link pair that is not checked, and why (an SRDF's reason, or ``adjacent``: one joint
+    apart; ``default``: in collision at the neutral pose; ``always``: in collision in at least
+    95% of random configurations)."""
+
+    link1: str
+    link2: str
+    reason: Reason
+
+
+@dataclass(frozen=True, eq=False)
+class SelfCollision:
+    """The self-collision test of an arm's chain configurations.
+
+    Attributes:
+        arm: the arm.
+        geometry: Pinocchio's collision geometry with the checked pairs.
+        pairs: the link pairs checked (each a geometry pair whose relative pose the chain
+            changes), sorted.
+        disabled: the link pairs left out and why.
+        srdf: the SRDF whose disabled pairs were removed, or ``None`` (automatic list).
+        workers: threads of the batched check (``None``: every core); answers do not depend
+            on it.
+    """
+
+    arm: Arm
+    geometry: pin.GeometryModel
+    pairs: tuple[tuple[str, str], ...]
+    disabled: tuple[DisabledPair, ...]
+    srdf: Path | None
+    workers: int | None = None
+
+    @property
+    def source(self) -> str:
+        """``srdf <path>`` or ``automatic``: where the disabled pairs came from."""
+        return f"srdf {self.srdf}" if self.srdf is not None else "automatic"
+
+    @cached_property
+    def _pool(self) -> tuple[int, Any]:
+        threads = max(1, self.workers or os.cpu_count() or 1)
+        return threads, pin.GeometryPool(self.arm.model, self.geometry, threads)
+
+    def in_collision(self, theta: NDArray[np.float64]) -> NDArray[np.bool_]:
+        """Whether each chain configuration ``theta`` (N, n) is in self-collision: (N,)."""
+        theta = np.atleast_2d(np.asarray(theta, dtype=float))
+        out = np.zeros(len(theta), bool)
+        if not self.geometry.collisionPairs.tolist():
+            return out
+        threads, pool = self._pool
+        for s in range(0, len(theta), CHUNK):
+            q = np.asfortranarray(self.arm.configuration(theta[s:s + CHUNK]).T)  # (nq, m)
+            out[s:s + CHUNK] = pin.computeCollisionsInParallel(threads, pool, q, True)
+        return out
+
+    def fraction(self, theta: NDArray[np.float64]) -> tuple[float, float]:
+        """The share of configurations ``theta`` (N, n) in collision, and its standard error
+        (binomial)."""
+        p = float(self.in_collision(theta).mean())
+        return p, float(np.sqrt(p * (1.0 - p) / max(len(theta), 1)))
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready: the mode, where the disabled pairs came from, the pairs checked and
+        the pairs left out with their reasons."""
+        return {"collisions": "self", "srdf": None if self.srdf is None else str(self.srdf),
+                "pairs": [list(p) for p in self.pairs],
+                "disabled": [[d.link1, d.link2, d.reason] for d in self.disabled]}
+
+    def summary(self) -> str:
+        """One line: how many link pairs are checked and where the disabled ones came from."""
+        reasons: dict[str, int] = {}
+        for d in self.disabled:
+            reasons[d.reason] = reasons.get(d.reason, 0) + 1
+        why = ", ".join(f"{k} {v}" for k, v in sorted(reasons.items()))
+        return (f"self-collision: {len(self.pairs)} link pairs checked, {len(self.disabled)} "
+                f"disabled ({self.source}{': ' + why if why else ''})")
+
+
+def _link(model: pin.Model, g: pin.GeometryObject) -> str:
+    return str(model.frames[g.parentFrame].name)
+
+
+def _movers(arm: Arm, g: pin.GeometryObject) -> frozenset[int]:
+    """The chain joints that move geometry ``g``."""
+    chain = {j.id for j in arm.joints}
+    return frozenset(j for j in arm.model.supports[g.parentJoint] if j in chain)
+
+
+def _candidates(arm: Arm, geom: pin.GeometryModel) -> list[tuple[int, int]]:
+    """Geometry pairs on different links whose relative pose some chain joint changes (a pair
+    the chain never moves apart gives one answer everywhere, so it is no test of a pose)."""
+    objs = geom.geometryObjects
+    movers = [_movers(arm, g) for g in objs]
+    links = [_link(arm.model, g) for g in objs]
+    return [(i, j) for i in range(len(objs)) for j in range(i + 1, len(objs))
+            if links[i] != links[j] and movers[i] != movers[j]]
+
+
+def _neutral(arm: Arm) -> NDArray[np.float64]:
+    """The neutral pose: every chain joint at 0, clipped into its limits; (1, n)."""
+    return np.clip(np.zeros(arm.n), arm.limits[:, 0], arm.limits[:, 1])[None, :]
+
+
+def _pair_hits(arm: Arm, geom: pin.GeometryModel, theta: NDArray[np.float64]) -> NDArray:
+    """(N, P) whether each of ``geom``'s pairs collides at each configuration."""
+    data, gdata = arm.model.createData(), geom.createData()
+    P = len(geom.collisionPairs)
+    hits = np.zeros((len(theta), P), bool)
+    for s, q in enumerate(arm.configuration(theta)):
+        pin.computeCollisions(arm.model, data, geom, gdata, q, False)
+        hits[s] = [gdata.collisionResults[k].isCollision() for k in range(P)]
+    return hits
+
+
+def _adjacent(arm: Arm, a: pin.GeometryObject, b: pin.GeometryObject) -> bool:
+    """The links of ``a`` and ``b`` are one joint apart."""
+    parents = arm.model.parents
+    ja, jb = a.parentJoint, b.parentJoint
+    return bool(parents[ja] == jb or parents[jb] == ja)
+
+
+def _automatic(arm: Arm, geom: pin.GeometryModel,
+               pairs: list[tuple[int, int]]) -> dict[tuple[int, int], Reason]:
+    """Pairs to disable, MoveIt-style: adjacent links, in collision at the neutral pose, in
+    collision in nearly every sample (fixed seed: the list is reproducible)."""
+    objs = geom.geometryObjects
+    out: dict[tuple[int, int], Reason] = {}
+    for i, j in pairs:
+        if _adjacent(arm, objs[i], objs[j]):
+            out[(i, j)] = "adjacent"
+    rest = [p for p in pairs if p not in out]
+    if not rest:
+        return out
+    probe = pin.GeometryModel()
+    for g in objs:
+        probe.addGeometryObject(g.copy())
+    for i, j in rest:
+        probe.addCollisionPair(pin.CollisionPair(i, j))
+    default = _pair_hits(arm, probe, _neutral(arm))[0]
+    share = _pair_hits(arm, probe, uniform(arm.limits, AUTO_SAMPLES, seed=0)).mean(axis=0)
+    for k, p in enumerate(rest):
+        if default[k]:
+            out[p] = "default"
+        elif share[k] >= ALWAYS:
+            out[p] = "always"
+    return out
+
+
+def self_collision(arm: Arm, *, srdf: str | Path | None = None,
+                   package_dirs: Mapping[str, str | Path] | None = None,
+                   workers: int | None = None) -> SelfCollision:
+    """The self-collision test of ``arm``.
+
+    The pairs checked are every pair of collision geometries on two links that the chain moves
+    relative to each other, minus the SRDF's ``<disable_collisions>`` pairs (``srdf``, or the
+    one the arm's description package ships: ``<pkg>/srdf/<name>.srdf``), or without an SRDF
+    an automatic list: adjacent links, pairs in collision at the neutral pose, pairs in
+    collision in at least 95% of 1000 random configurations.
+
+    Raises:
+        CollisionError: a missing or malformed SRDF, a link it names that the robot lacks, a
+            missing mesh, a robot without collision geometry on the links its chain moves.
+    """
+    geom = collision_geometry(arm, package_dirs)
+    candidates = _candidates(arm, geom)
+    if not geom.ngeoms or not candidates:
+        raise CollisionError(
+            f"'{arm.name}' has no collision geometry on links its chain moves relative to each "
+            "other (URDF <collision> elements), so --collisions self has nothing to check")
+    model, objs = arm.model, geom.geometryObjects
+    path = Path(srdf) if srdf is not None else shipped_srdf(arm.urdf_path)
+    links = [f.name for f in model.frames if f.type == pin.FrameType.BODY]
+    reasons: dict[tuple[int, int], Reason] = {}
+    if path is not None:
+        entries = disabled_pairs(read_srdf(path), str(path), links)
+        by_link = {frozenset((a, b)): why for a, b, why in entries}
+        for i, j in candidates:
+            why = by_link.get(frozenset((_link(model, objs[i]), _link(model, objs[j]))))
+            if why is not None:
+                reasons[(i, j)] = why
+    else:
+        reasons = _automatic(arm, geom, candidates)
+    kept = [p for p in candidates if p not in reasons]
+    for i, j in kept:
+        geom.addCollisionPair(pin.CollisionPair(i, j))
+    return SelfCollision(
+        arm=arm, geometry=geom,
+        pairs=_link_pairs(model, objs, kept),
+        disabled=_disabled(model, objs, reasons),
+        srdf=None if path is None else path.resolve(),
+        workers=workers,
+    )
+
+
+def _disabled(model: pin.Model, objs: Sequence[pin.GeometryObject],
+              reasons: Mapping[tuple[int, int], Reason]) -> tuple[DisabledPair, ...]:
+    out = set()
+    for (i, j), why in reasons.items():
+        a, b = sorted((_link(model, objs[i]), _link(model, objs[j])))
+        out.add(DisabledPair(a, b, why))
+    return tuple(sorted(out, key=lambda d: (d.link1, d.link2, d.reason)))
+
+
+def _link_pairs(model: pin.Model, objs: Sequence[pin.GeometryObject],
+                pairs: Iterable[tuple[int, int]]) -> tuple[tuple[str, str], ...]:
+    names = {tuple(sorted((_link(model, objs[i]), _link(model, objs[j])))) for i, j in pairs}
+    return tuple(sorted((a, b) for a, b in names))
+
+
+def check_collisions(collisions: str) -> Collisions:
+    """``collisions`` if it is a collision mode, else an :class:`OptionError` naming them."""
+    if collisions not in COLLISIONS:
+        raise OptionError(f"unknown collision mode '{collisions}'; modes are: "
+                          f"{', '.join(COLLISIONS)}", option="collisions", value=collisions,
+                          choices=COLLISIONS)
+    return collisions
+
+
+def resolve(arm: Arm, collisions: str | SelfCollision = "off", *,
+            srdf: str | Path | None = None,
+            workers: int | None = None) -> SelfCollision | None:
+    """The test a study uses: ``None`` for ``off``, the arm's :func:`self_collision` for
+    ``self``, or a :class:`SelfCollision` given (built once, shared by several studies).
+
+    Raises:
+        OptionError: an unknown mode, or ``srdf`` with ``off``.
+    """
+    if isinstance(collisions, SelfCollision):
+        if collisions.arm is not arm:
+            raise OptionError("the self-collision test given belongs to another arm",
+                              option="collisions")
+        return collisions
+    mode = check_collisions(collisions)
+    if mode == "off":
+        if srdf is not None:
+            raise OptionError("--srdf needs --collisions self", option="srdf", value=str(srdf))
+        return None
+    return self_collision(arm, srdf=srdf, workers=workers)

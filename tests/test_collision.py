@@ -1,0 +1,125 @@
+"""Self-collision: the pairs checked, the batched check against geometry and against Pinocchio's
+own per-configuration loop, and bad input."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import fta
+from fta.collision import collision_geometry, self_collision, shipped_srdf
+from fta.errors import CollisionError, OptionError
+from fta.sampling import uniform
+from tests.collision_arms import Q_STAR, sphere_cylinder_distance, write_folding
+
+
+@pytest.fixture(scope="module")
+def folding(tmp_path_factory: pytest.TempPathFactory) -> fta.Arm:
+    return fta.load(write_folding(tmp_path_factory.mktemp("folding")), ee="ee")
+
+
+@pytest.mark.parametrize("offset", [0.0, 0.12])
+def test_answers_agree_with_the_sphere_cylinder_distance(tmp_path: Path, offset: float) -> None:
+    arm = fta.load(write_folding(tmp_path, offset), ee="ee")
+    test = self_collision(arm, workers=1)
+    assert test.pairs == (("link1", "link3"),) and test.srdf is None
+    theta = uniform(arm.limits, 4000, seed=1)
+    d = sphere_cylinder_distance(theta, offset)
+    clear = np.abs(d) > 1e-6  # coal's own tolerance decides exact contact
+    hit = test.in_collision(theta)
+    assert 0.05 < hit.mean() < 0.5
+    np.testing.assert_array_equal(hit[clear], d[clear] < 0)
+
+
+def test_folding_arm_collides_exactly_beyond_the_known_angle(folding: fta.Arm) -> None:
+    q2 = np.array([Q_STAR - 1e-4, Q_STAR + 1e-4, -Q_STAR + 1e-4, -Q_STAR - 1e-4, 0.0, 3.1])
+    theta = np.column_stack([np.full(6, 0.7), q2, np.full(6, -2.0)])
+    np.testing.assert_array_equal(self_collision(folding, workers=1).in_collision(theta),
+                                  [False, True, False, True, False, True])
+
+
+@pytest.mark.parametrize("name", ["panda", "ur5"])
+def test_fraction_matches_a_plain_pinocchio_loop_with_the_srdf(name: str) -> None:
+    arm = fta.load(name)
+    test = self_collision(arm)
+    assert test.srdf is not None and test.srdf.name == f"{name}.srdf"
+    ref = collision_geometry(arm)
+    ref.addAllCollisionPairs()
+    pin.removeCollisionPairs(arm.model, ref, str(test.srdf))
+    theta = uniform(arm.limits, 300, seed=4)
+    data, gdata = arm.model.createData(), ref.createData()
+    loop = np.array([pin.computeCollisions(arm.model, data, ref, gdata, q, True)
+                     for q in arm.configuration(theta)])
+    np.testing.assert_array_equal(test.in_collision(theta), loop)
+    assert 0.0 < loop.mean() < 0.3  # some, but not most, random configurations collide
+
+
+def test_automatic_list_disables_adjacent_and_default_pairs(tmp_path: Path) -> None:
+    # link 2's box is adjacent to link 1 and link 3; the ee's big sphere (fixed to link 3)
+    # overlaps link 1's cylinder at the neutral pose; link 1 and link 3 stay checked
+    text = write_folding(tmp_path).read_text().replace(
+        '<link name="link2"/>',
+        '<link name="link2"><collision><geometry><box size="0.06 0.06 0.06"/></geometry>'
+        '</collision></link>').replace(
+        '<link name="ee"/>',
+        '<link name="ee"><collision><geometry><sphere radius="0.9"/></geometry></collision>'
+        '</link>')
+    path = tmp_path / "three.urdf"
+    path.write_text(text)
+    test = self_collision(fta.load(path, ee="ee"), workers=1)
+    assert test.pairs == (("link1", "link3"),)
+    reasons = {(d.link1, d.link2): d.reason for d in test.disabled}
+    assert reasons == {("link1", "link2"): "adjacent", ("link2", "link3"): "adjacent",
+                       ("ee", "link2"): "adjacent", ("ee", "link1"): "default"}
+    assert "automatic: adjacent 3, default 1" in test.summary()
+
+
+def test_srdf_removes_its_pairs(folding: fta.Arm, tmp_path: Path) -> None:
+    srdf = tmp_path / "f.srdf"
+    srdf.write_text('<robot name="folding"><disable_collisions link1="link3" link2="link1" '
+                    'reason="User"/></robot>')
+    test = self_collision(folding, srdf=srdf)
+    assert test.pairs == () and test.disabled[0].reason == "User"
+    assert not test.in_collision(np.array([[0.0, 3.1, 0.0]])).any()
+
+
+def test_builtin_srdfs_are_found_by_the_package_convention() -> None:
+    ur5 = fta.load("ur5")
+    assert ur5.urdf_path is not None and shipped_srdf(ur5.urdf_path).name == "ur5.srdf"
+    assert shipped_srdf(Path("/nowhere/urdf/x.urdf")) is None
+
+
+@pytest.mark.parametrize("body, message", [
+    (None, "SRDF '{p}' not found"),
+    ("<robot><disable", "SRDF '{p}' is not well-formed XML (unclosed token: line 1, column 7)"),
+    ("<srdf/>", "SRDF '{p}': the root element is <srdf>, an SRDF needs <robot>"),
+    ('<robot><disable_collisions link1="link1" link2="elbow"/></robot>',
+     "SRDF '{p}' disables link 'elbow', which the robot does not have; its links are: base, "
+     "ee, link1, link2, link3"),
+    ('<robot><disable_collisions link1="link1"/></robot>',
+     "SRDF '{p}': a <disable_collisions> entry lacks link1 or link2"),
+])
+def test_bad_srdf_is_one_clear_error(folding: fta.Arm, tmp_path: Path, body: str | None,
+                                     message: str) -> None:
+    path = tmp_path / "bad.srdf"
+    if body is not None:
+        path.write_text(body)
+    with pytest.raises(CollisionError) as err:
+        self_collision(folding, srdf=path)
+    assert str(err.value) == message.format(p=path)
+
+
+def test_robot_without_collision_geometry_is_refused(planar3r: fta.Arm) -> None:
+    with pytest.raises(CollisionError, match=r"^'planar3r' has no collision geometry on links"):
+        self_collision(planar3r)
+
+
+def test_unknown_mode_and_srdf_without_self_are_refused(folding: fta.Arm) -> None:
+    with pytest.raises(OptionError,
+                       match=r"^unknown collision mode 'scene'; modes are: off, self$"):
+        fta.collision.resolve(folding, "scene")
+    with pytest.raises(OptionError, match=r"^--srdf needs --collisions self$"):
+        fta.collision.resolve(folding, "off", srdf="x.srdf")
