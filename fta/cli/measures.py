@@ -32,7 +32,9 @@ def loss(args: argparse.Namespace) -> None:
     study = spec.create(arm, [arm.joint_names[i] for i in locked.passive], task=args.task,
                         index=getattr(args, "index", "yoshikawa"), samples=args.samples,
                         seed=args.seed, points=getattr(args, "points", None),
-                        length_scale=getattr(args, "length_scale", None))
+                        length_scale=getattr(args, "length_scale", None),
+                        collisions=getattr(args, "collisions", "off"),
+                        srdf=getattr(args, "srdf", None))
     result = study.result(locked.values)
     emit(result.to_dict(), loss_text(result, arm), args.json)
 
@@ -63,6 +65,18 @@ _BEST_EXTRAS: Mapping[str, Callable[[Any, Sequence[str], BestLock | None], dict[
 }
 
 
+def _collision_extras(study: Study, best: BestLock | None) -> dict[str, Any]:
+    """With ``--collisions self``: the test's pairs and the shares in collision of the full
+    arm and of the arm locked at the best lock."""
+    filt = getattr(study, "collisions", None)
+    if filt is None or not filt.on:
+        return {}
+    if best is None:
+        return {"collisions": "self", "collision_source": filt.test.source,
+                "collision_pairs": len(filt.test.pairs)}
+    return filt.details(best.lock)
+
+
 def best(args: argparse.Namespace) -> None:
     """The best lock values of ``--passive`` joints for ``--measure`` (Eq. 2)."""
     spec = measure(args.measure)
@@ -86,7 +100,8 @@ def best(args: argparse.Namespace) -> None:
         gravity = parse_gravity(args.gravity)
         FreeJoint(arm, passive[0], gravity)  # an arm without inertias is refused before sampling
     study = spec.create(arm, passive, task=args.task, index=args.index, samples=args.samples,
-                        seed=args.seed, points=args.points, length_scale=args.length_scale)
+                        seed=args.seed, points=args.points, length_scale=args.length_scale,
+                        collisions=args.collisions, srdf=args.srdf)
     extra: dict[str, Any] = {}
     if gravity is None:
         found = best_lock(study.losses, limits)
@@ -101,6 +116,7 @@ def best(args: argparse.Namespace) -> None:
         extra["length_scale"] = study.length_scale
     extra.update(samples=study.samples, seed=args.seed)
     extra.update(_BEST_EXTRAS.get(spec.name, _note)(study, passive, found))
+    extra.update(_collision_extras(study, found))
     payload, text = best_report(arm, passive, found, spec.name, study.task, extra)
     if gravity is not None:
         text += "\n" + _gravity_text(reached, arm)

@@ -54,6 +54,20 @@ def lock_text(lock: Mapping[str, float], arm: Arm | None = None) -> str:
                      f"{k} = {v:.4f} ({math.degrees(v):.1f} deg)" for k, v in lock.items())
 
 
+def collision_lines(d: Mapping[str, Any]) -> str:
+    """The self-collision line of a result (empty without ``--collisions self``)."""
+    if d.get("collisions") != "self":
+        return ""
+    text = (f"\n  collisions: self, {d['collision_pairs']} link pairs checked "
+            f"({d['collision_source']})")
+    if "collision_fraction" in d:
+        text += (f"; in collision: locked arm {100 * d['collision_fraction']:.1f}% +- "
+                 f"{100 * d['collision_fraction_stderr']:.1f}%, full arm "
+                 f"{100 * d['full_collision_fraction']:.1f}% +- "
+                 f"{100 * d['full_collision_fraction_stderr']:.1f}%")
+    return text
+
+
 def _workspace_lines(d: Mapping[str, Any]) -> str:
     return (f"\n  size:   {number(d['size'], '.6g')} +- {number(d['size_stderr'], '.2g')} "
             f"{d['unit']} ({d['method']}), full arm {number(d['full_size'], '.6g')} +- "
@@ -92,7 +106,8 @@ def loss_text(result: LossResult, arm: Arm) -> str:
     if d.get("note"):
         lines.append(f"  note:   {d['note']}")
     details = DETAIL_LINES.get(result.measure)
-    return "\n".join(lines) + (details(d) if details is not None else "")
+    return ("\n".join(lines) + (details(d) if details is not None else "")
+            + collision_lines(d))
 
 
 def best_report(arm: Arm, passive: Sequence[str], best: BestLock | None, measure: str,
@@ -134,4 +149,4 @@ def best_report(arm: Arm, passive: Sequence[str], best: BestLock | None, measure
         text += f"\n  length: L = {extra['length_scale']:.6g} m (characteristic length)"
     if extra.get("note"):
         text += f"\n  note:   {extra['note']}"
-    return payload, text
+    return payload, text + collision_lines(extra)

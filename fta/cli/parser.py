@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING, NoReturn
 
 from fta._version import __version__
 from fta.cli import ftw, measures, robots, settle, sources, tables, tolerance, view
+from fta.collision import COLLISIONS
 from fta.errors import OptionError
 from fta.gravity import REACH_SAMPLES
 from fta.measures.manipulability import INDICES
@@ -104,6 +105,16 @@ def _add_common(p: argparse.ArgumentParser, *, index: bool = False) -> None:
     _add_json(p)
 
 
+def _add_collisions(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--collisions", metavar="C", default="off",
+                   help=f"{_either(COLLISIONS)}: 'self' leaves configurations in self-collision "
+                        "out of the workspace and the averages, for the full and the locked arm "
+                        "(default off)")
+    p.add_argument("--srdf", metavar="FILE",
+                   help="SRDF whose disabled pairs are not checked (default: the one the arm's "
+                        "package ships, else an automatic list); needs --collisions self")
+
+
 def _add_lock(p: argparse.ArgumentParser) -> None:
     p.add_argument("--lock", metavar="J=V", action="append", required=True,
                    help="lock joint J at value V (rad, m for prismatic; '45deg' accepted); repeat")
@@ -127,6 +138,8 @@ def _add_loss(sub: _Subparsers, spec: MeasureSpec) -> None:
         p.add_argument("--points", metavar="FILE", required=True,
                        help="task points CSV: 2 (planar) or 3 numeric columns, header optional")
     _add_lock(p)
+    if spec.has_collisions:
+        _add_collisions(p)
     _add_common(p, index=spec.has_index)
 
 
@@ -138,6 +151,7 @@ def _add_best(sub: _Subparsers) -> None:
                    help="a passive (failed) joint; repeat for several")
     _add_points(p, f"task points CSV ({', '.join(_points_measures())})")
     _add_gravity(p, "the best lock among those gravity can bring it to, one passive joint")
+    _add_collisions(p)
     _add_common(p, index=True)
 
 

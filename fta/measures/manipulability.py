@@ -10,15 +10,18 @@ References:
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Literal, get_args
+from pathlib import Path
+from typing import Any, Literal, get_args
 
 import numpy as np
 from numpy.typing import NDArray
 
+from fta.collision import SelfCollision
 from fta.errors import InternalError, OptionError
 from fta.kinematics import engine, generic_rank, jacobians, unit_free
 from fta.locking import LockedArm
 from fta.measures.base import Evaluation, LossResult, Study
+from fta.measures.collisions import CollisionFilter
 from fta.robot import TASK_ROWS, Arm
 from fta.sampling import Mean, SampleStream, uniform
 
@@ -142,6 +145,11 @@ class ManipulabilityStudy(Study):
             (linear rows over ``L``, prismatic columns times ``L``); default the arm's own,
             :attr:`~fta.robot.Arm.characteristic_length`. Without prismatic joints and angular
             task rows it cancels in every ratio and is not applied.
+        collisions: ``off`` (default) or ``self``: configurations in self-collision are left
+            out of the average (the full arm's index is taken at the same configuration, so it
+            is judged the same way), or a :class:`~fta.collision.SelfCollision` built once;
+            results add the shares in collision of the locked and the full arm.
+        srdf: the SRDF of ``self`` (default: the one the arm's package ships, else automatic).
 
     Attributes:
         length_scale: the ``L`` used (m).
@@ -166,9 +174,12 @@ class ManipulabilityStudy(Study):
         seed: int = 0,
         workers: int | None = None,
         length_scale: float | None = None,
+        collisions: str | SelfCollision = "off",
+        srdf: str | Path | None = None,
     ) -> None:
         super().__init__(arm, passive, task=task, samples=samples, seed=seed)
         self.workers = workers
+        self.collisions = CollisionFilter(arm, self.passive, collisions, srdf, self.seed)
         self.index = check_index(index)
         self.length_scale = check_length_scale(length_scale) or arm.characteristic_length
         self.stream = SampleStream(arm.limits[self.active], self.samples, seed)
@@ -184,15 +195,21 @@ class ManipulabilityStudy(Study):
             self._chain = self._chain.scaled(self.length_scale)
         self._check_ranks()
 
-    def _mean(self, values: NDArray[np.float64]) -> Mean:
-        """The loss averaged over the sample stream at one lock (blocks: bounded memory)."""
-        acc = Mean()
+    def _mean(self, values: NDArray[np.float64]) -> tuple[Mean, int]:
+        """The loss averaged over the sample stream at one lock (blocks: bounded memory), and
+        the samples left out in self-collision."""
+        acc, hits = Mean(), 0
         for theta_active in self.stream:
             theta = np.empty((len(theta_active), self.arm.n))
             theta[:, self.active] = theta_active
             theta[:, list(self.passive)] = values
-            acc.push(1.0 - self.ratios(theta))
-        return acc
+            loss = 1.0 - self.ratios(theta)
+            if self.collisions.on:
+                hit = self.collisions.in_collision(theta)
+                hits += int(hit.sum())
+                loss[hit] = np.nan  # left out, as singular configurations are
+            acc.push(loss)
+        return acc, hits
 
     def jacobians(self, theta: NDArray[np.float64]) -> NDArray[np.float64]:
         """Unit-free task-row Jacobians (N, m, n) at full configurations ``theta`` (N, n)."""
@@ -251,13 +268,21 @@ class ManipulabilityStudy(Study):
             )
 
     def _evaluate(self, values: NDArray[np.float64]) -> Evaluation:
-        acc = self._mean(values)
+        acc, hits = self._mean(values)
         note = self.note
-        if acc.count == 0:
+        if acc.count == 0 and hits == self.samples:
+            note = ("every sampled configuration is in self-collision with this lock, so the "
+                    "loss is undefined; choose another lock value")
+        elif acc.count == 0:
             note = ("the full arm is singular at every sampled configuration with this lock, so "
                     "the relative loss is undefined (0/0); choose another lock value")
-        return Evaluation(acc.mean, acc.stderr, self.samples, note,
-                          {"singular_samples": self.samples - acc.count})
+        details: dict[str, Any] = {"singular_samples": self.samples - acc.count - hits}
+        if self.collisions.on:
+            p = hits / self.samples
+            details["collision_samples"] = hits
+            details.update(self.collisions.details(
+                values, locked=(p, float(np.sqrt(p * (1 - p) / self.samples)))))
+        return Evaluation(acc.mean, acc.stderr, self.samples, note, details)
 
 
 def manipulability_loss(
@@ -269,6 +294,7 @@ def manipulability_loss(
     seed: int = 0,
     workers: int | None = None,
     length_scale: float | None = None,
+    collisions: str | SelfCollision = "off",
 ) -> LossResult:
     r"""Relative manipulability loss of a locked arm averaged over its active joints.
 
@@ -288,10 +314,11 @@ def manipulability_loss(
         workers: threads for the kinematics (``None``: every core); results do not depend on it.
         length_scale: the characteristic length (m) that makes the index unit-free (default:
             the arm's :attr:`~fta.robot.Arm.characteristic_length`); stated in the result.
+        collisions: ``off`` or ``self`` (configurations in self-collision left out).
     """
     names = [locked.arm.joint_names[i] for i in locked.passive]
     study = ManipulabilityStudy(
         locked.arm, names, task=task, index=index, samples=samples, seed=seed, workers=workers,
-        length_scale=length_scale,
+        length_scale=length_scale, collisions=collisions,
     )
     return study.result(locked.values)

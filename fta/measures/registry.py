@@ -36,6 +36,7 @@ class MeasureSpec:
         uses_workspace: the study measures the full arm's workspace and can share one
             (``full=``, :func:`~fta.measures.workspace.measure_full`).
         rate: rough samples per second per core of one estimate, for cost estimates.
+        has_collisions: the study takes ``collisions`` (``--collisions off|self``) and ``srdf``.
     """
 
     name: str
@@ -46,6 +47,7 @@ class MeasureSpec:
     has_index: bool
     rate: float
     uses_workspace: bool = False
+    has_collisions: bool = False
 
     def create(
         self,
@@ -59,16 +61,20 @@ class MeasureSpec:
         points: PointsSource | None = None,
         length_scale: float | None = None,
         full: FullWorkspace | None = None,
+        collisions: str = "off",
+        srdf: str | None = None,
     ) -> Study:
         """The measure's study of ``passive`` on ``arm``, given only the options it takes.
 
         ``samples=None`` is the study's default; ``index`` and ``length_scale`` go only to a
         measure with an index, ``points`` only to one that needs them, ``full`` (a shared
-        full-arm workspace) only to one that uses the workspace.
+        full-arm workspace) only to one that uses the workspace, ``collisions`` and ``srdf``
+        only to one that takes them.
 
         Raises:
-            OptionError: the measure needs points and none were given (and whatever the study
-                raises for its options).
+            OptionError: the measure needs points and none were given, or collisions were asked
+                of a measure that does not take them yet (and whatever the study raises for its
+                options).
         """
         kwargs: dict[str, Any] = {"task": task, "seed": seed}
         if samples is not None:
@@ -78,6 +84,12 @@ class MeasureSpec:
             kwargs["length_scale"] = length_scale
         if self.uses_workspace:
             kwargs["full"] = full
+        if self.has_collisions:
+            kwargs.update(collisions=collisions, srdf=srdf)
+        elif collisions != "off" or srdf is not None:
+            raise OptionError(f"measure '{self.name}' does not take --collisions or --srdf yet "
+                              "(manipulability and workspace do)", option="collisions",
+                              value=collisions)
         if not self.needs_points:
             return self.study(arm, list(passive), **kwargs)
         if points is None:
@@ -91,18 +103,21 @@ class MeasureSpec:
 
 
 def _spec(study: type[Study], *, title: str, summary: str, needs_points: bool = False,
-          has_index: bool = False, uses_workspace: bool = False) -> MeasureSpec:
+          has_index: bool = False, uses_workspace: bool = False,
+          has_collisions: bool = False) -> MeasureSpec:
     """A spec whose name and rate are the study's own (one source for each)."""
     return MeasureSpec(study.measure, study, title, summary, needs_points, has_index, study.rate,
-                       uses_workspace)
+                       uses_workspace, has_collisions)
 
 
 #: The registered measures, in their fixed order (CLI, table columns, figures).
 MEASURES: Mapping[str, MeasureSpec] = MappingProxyType({s.name: s for s in (
     _spec(ManipulabilityStudy, title="manipulability loss",
-          summary="averaged manipulability loss for a lock (Eq. 3, 11)", has_index=True),
+          summary="averaged manipulability loss for a lock (Eq. 3, 11)", has_index=True,
+          has_collisions=True),
     _spec(WorkspaceStudy, title="workspace loss",
-          summary="workspace area/volume loss for a lock (Eq. 4)", uses_workspace=True),
+          summary="workspace area/volume loss for a lock (Eq. 4)", uses_workspace=True,
+          has_collisions=True),
     _spec(ReachabilityStudy, title="reachability loss",
           summary="reachability loss of task points for a lock (Eq. 7)", needs_points=True,
           uses_workspace=True),

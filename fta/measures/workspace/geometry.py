@@ -4,7 +4,7 @@ axes, the free joints of a locked chain, and the bounding box shared by every gr
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -59,10 +59,16 @@ class FreeJoints:
         fixed: chain index -> value of every other joint.
         periodic: which free joints turn a full revolution (wrapped, not clipped).
         revolute: which free joints are not prismatic.
+        exclude: configurations left out of the workspace (self-collision): a map from full
+            chain coordinates (N, n) to (N,) booleans; their positions are NaN, which every
+            grid counts as outside.
     """
 
-    def __init__(self, arm: Arm, free: Sequence[int], fixed: dict[int, float]) -> None:
+    def __init__(self, arm: Arm, free: Sequence[int], fixed: dict[int, float],
+                 exclude: Callable[[NDArray[np.float64]], NDArray[np.bool_]] | None = None
+                 ) -> None:
         self.arm = arm
+        self.exclude = exclude
         self.free = list(free)
         self.fixed = fixed
         self.limits = arm.limits[self.free]
@@ -80,8 +86,13 @@ class FreeJoints:
         return th
 
     def positions(self, x: NDArray[np.float64]) -> NDArray[np.float64]:
-        """End-effector positions (N, 3) at free-joint values ``x`` (N, k)."""
-        return kinematics.positions(self.arm, self.theta(x))
+        """End-effector positions (N, 3) at free-joint values ``x`` (N, k); NaN where
+        :attr:`exclude` leaves the configuration out."""
+        theta = self.theta(x)
+        p = kinematics.positions(self.arm, theta)
+        if self.exclude is not None:
+            p[self.exclude(theta)] = np.nan
+        return p
 
     def project(self, x: NDArray[np.float64]) -> NDArray[np.float64]:
         """Wrap full-turn joints and clip the others into their limits."""

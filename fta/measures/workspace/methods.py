@@ -4,7 +4,7 @@ sector) or falls back to an occupancy grid (plane, voxel); see docs/workspace-me
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any, Literal
 
 import numpy as np
@@ -64,6 +64,7 @@ def measure_region(
     seed: int,
     resolution: int | None = None,
     cache: dict[Any, tuple[float, float, int]] | None = None,
+    exclude: Callable[[NDArray[np.float64]], NDArray[np.bool_]] | None = None,
 ) -> Region:
     """The workspace of ``arm`` with joints ``passive`` locked at ``values``, measured.
 
@@ -77,6 +78,9 @@ def measure_region(
         resolution: grid cells along the longest side (default: :data:`DEFAULT_RESOLUTION`).
         cache: a dict owned by the caller (one arm, task, sample count and seed) that keeps the
             annulus radii, which do not depend on the locks of joints before the symmetry axis.
+        exclude: configurations left out (self-collision; full chain coordinates (N, n) in,
+            (N,) booleans out). A collision test is not invariant under the first joint's
+            rotation in general, so the symmetric methods are off: ``plane`` or ``voxel``.
     """
     dim = task_dim(task)
     passive = list(passive)
@@ -94,9 +98,11 @@ def measure_region(
     rng = generator(seed)
     a0 = active[0]
     method = choose_method(arm, a0, dim)
+    if exclude is not None:
+        method = "plane" if dim == 2 else "voxel"
     if method == "plane" or method == "voxel":
-        return _cartesian(FreeJoints(arm, active, fixed), method, dim, box, samples, rng,
-                          resolution)
+        return _cartesian(FreeJoints(arm, active, fixed, exclude), method, dim, box, samples,
+                          rng, resolution)
     # the symmetry axis: joint a0's, fixed in the world; the grids start at its lower limit
     fixed0 = {**fixed, a0: float(arm.joints[a0].lower)}
     theta0 = np.zeros(arm.n)

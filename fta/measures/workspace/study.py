@@ -11,14 +11,17 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
+from fta.collision import SelfCollision
 from fta.errors import OptionError
 from fta.locking import LockedArm
 from fta.measures.base import Evaluation, LossResult, Study
+from fta.measures.collisions import CollisionFilter
 from fta.measures.workspace.geometry import BoundingBox, task_dim
 from fta.measures.workspace.methods import DEFAULT_RESOLUTION, measure_region
 from fta.measures.workspace.sizes import GridKind, Region, WorkspaceGrid, WorkspaceSize
@@ -30,6 +33,11 @@ from fta.sampling import check_samples
 DEFAULT_SAMPLES = 1_000_000
 #: Lock values whose measured region a study keeps (loss, reachability, feasibility share one).
 REGION_CACHE = 8
+#: The note of a workspace measured without the configurations in self-collision.
+COLLISION_NOTE = ("configurations in self-collision are left out of both workspaces; the "
+                  "symmetric methods (annulus, meridian, sector) are off, since a collision "
+                  "test is not invariant under the first joint's rotation in general, so both "
+                  "are measured on the plane/voxel grid")
 
 
 def relative_loss(locked: WorkspaceSize, full: WorkspaceSize) -> tuple[float, float]:
@@ -57,17 +65,22 @@ class FullWorkspace:
     samples: int
     seed: int
     resolution: int | None
+    collisions: str = "off"
 
 
 def measure_full(arm: Arm, *, task: str | None = None, samples: int = DEFAULT_SAMPLES,
-                 seed: int = 0, resolution: int | None = None) -> FullWorkspace:
+                 seed: int = 0, resolution: int | None = None,
+                 collisions: str | SelfCollision = "off") -> FullWorkspace:
     """The full arm's workspace as a :class:`WorkspaceStudy` of these options measures it."""
     t = arm.check_task(task)
     samples = _check_samples(samples)
     box = BoundingBox.of(arm, seed)
+    test = CollisionFilter(arm, (), collisions, None, int(seed))
     region = measure_region(arm, (), (), t, box=box, samples=samples, seed=seed,
-                            resolution=resolution)
-    return FullWorkspace(box, region, t, samples, int(seed), resolution)
+                            resolution=resolution,
+                            exclude=test.in_collision if test.on else None)
+    return FullWorkspace(box, region, t, samples, int(seed), resolution,
+                         "self" if test.on else "off")
 
 
 class WorkspaceStudy(Study):
@@ -86,6 +99,11 @@ class WorkspaceStudy(Study):
         full: the full arm's workspace measured beforehand (:func:`measure_full`, same task,
             samples and resolution; any seed), shared instead of measured here: a lock table
             divides every joint's locked sizes by one estimate of the same volume.
+        collisions: ``off`` (default) or ``self``: configurations in self-collision are left
+            out of the full and every locked workspace (or a :class:`~fta.collision.SelfCollision`
+            built once); results add the shares in collision of the full and the locked arm.
+        srdf: the SRDF of ``self`` (default: the one the arm's package ships, else an automatic
+            list of disabled pairs).
 
     Attributes:
         full: the full arm's measured :class:`Region`.
@@ -108,8 +126,12 @@ class WorkspaceStudy(Study):
         seed: int = 0,
         resolution: int | None = None,
         full: FullWorkspace | None = None,
+        collisions: str | SelfCollision = "off",
+        srdf: str | Path | None = None,
     ) -> None:
         super().__init__(arm, passive, task=task, samples=samples, seed=seed)
+        self.collisions = CollisionFilter(arm, self.passive, collisions, srdf, self.seed)
+        self._exclude = self.collisions.in_collision if self.collisions.on else None
         if resolution is not None and (isinstance(resolution, bool) or not isinstance(
                 resolution, (int, np.integer)) or not 8 <= resolution <= 4096):
             raise OptionError(f"resolution must be a whole number of cells in [8, 4096]; "
@@ -122,11 +144,11 @@ class WorkspaceStudy(Study):
             self.box = BoundingBox.of(arm, self.seed)
             self.full = self.region_full()
         else:
-            got = (full.task, full.samples, full.resolution)
-            if got != (self.task, self.samples, resolution):
+            got = (full.task, full.samples, full.resolution, full.collisions)
+            want = (self.task, self.samples, resolution, "self" if self.collisions.on else "off")
+            if got != want:
                 raise OptionError(f"the shared full workspace was measured with (task, samples, "
-                                  f"resolution) = {got}, this study needs "
-                                  f"{(self.task, self.samples, resolution)}")
+                                  f"resolution, collisions) = {got}, this study needs {want}")
             self.box, self.full = full.box, full.region
         if self.full.size.value <= 0:
             raise OptionError(
@@ -137,7 +159,8 @@ class WorkspaceStudy(Study):
     def region_full(self) -> Region:
         """The full arm's workspace, measured (on the study's grid bounds and seed)."""
         return measure_region(self.arm, (), (), self.task, box=self.box,
-                              samples=self.samples, seed=self.seed, resolution=self.resolution)
+                              samples=self.samples, seed=self.seed, resolution=self.resolution,
+                              exclude=self._exclude)
 
     def region(self, values: Sequence[float] | NDArray[np.float64]) -> Region:
         """The locked arm's workspace at lock ``values`` (one per passive joint); the last few
@@ -147,7 +170,8 @@ class WorkspaceStudy(Study):
             return self._regions[key]
         region = measure_region(self.arm, self.passive, key, self.task, box=self.box,
                                 samples=self.samples, seed=self.seed,
-                                resolution=self.resolution, cache=self._radii)
+                                resolution=self.resolution, cache=self._radii,
+                                exclude=self._exclude)
         if len(self._regions) >= REGION_CACHE:
             self._regions.pop(next(iter(self._regions)))
         self._regions[key] = region
@@ -156,11 +180,15 @@ class WorkspaceStudy(Study):
     def _evaluate(self, values: NDArray[np.float64]) -> Evaluation:
         s, f = self.region(values).size, self.full.size
         loss, err = relative_loss(s, f)
-        return Evaluation(loss, err, s.samples, s.note, {
+        note = s.note
+        if self.collisions.on:
+            note = COLLISION_NOTE if note is None else f"{note}; {COLLISION_NOTE}"
+        return Evaluation(loss, err, s.samples, note, {
             "size": s.value, "size_stderr": s.stderr, "method": s.method,
             "resolution": s.resolution, "full_size": f.value, "full_stderr": f.stderr,
             "full_method": f.method, "full_resolution": f.resolution,
             "unit": "m^2" if self.dim == 2 else "m^3",
+            **self.collisions.details(values),
         })
 
 
@@ -253,6 +281,7 @@ def workspace_loss(
     samples: int = DEFAULT_SAMPLES,
     seed: int = 0,
     resolution: int | None = None,
+    collisions: str | SelfCollision = "off",
 ) -> LossResult:
     r"""Relative workspace loss of a locked arm, Eq. (4).
 
@@ -267,8 +296,9 @@ def workspace_loss(
         samples: configurations per size estimate (grid methods).
         seed: random seed (the same for the full and the locked arm).
         resolution: grid cells along the longest side.
+        collisions: ``off`` or ``self`` (configurations in self-collision left out).
     """
     names = [locked.arm.joint_names[i] for i in locked.passive]
     study = WorkspaceStudy(locked.arm, names, task=task, samples=samples, seed=seed,
-                           resolution=resolution)
+                           resolution=resolution, collisions=collisions)
     return study.result(locked.values)

@@ -1,0 +1,149 @@
+"""Collision-aware measures (``collisions="self"``): the workspace and the averaged
+manipulability of an arm whose collision-free region has a closed form, and the command line."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import fta
+from fta.cli import main
+from fta.measures.manipulability import ManipulabilityStudy
+from fta.measures.workspace import WorkspaceStudy
+from tests.collision_arms import L1, L2, L3, Q_STAR, write_folding
+
+LOCK = 0.5  # joint 3
+
+
+@pytest.fixture(scope="module")
+def folding_path(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return write_folding(tmp_path_factory.mktemp("folding"))
+
+
+@pytest.fixture(scope="module")
+def folding(folding_path: Path) -> fta.Arm:
+    return fta.load(folding_path, ee="ee")
+
+
+def exact_areas() -> tuple[float, float]:
+    """Collision-free workspace areas, full arm and joint 3 locked at LOCK: annuli about joint 1
+    (a full turn) whose radii come from |q2| <= Q_STAR (see tests/collision_arms.py)."""
+    r_in = math.sqrt(L1**2 + L2**2 + 2 * L1 * L2 * math.cos(Q_STAR)) - L3  # >= 0: L3 is short
+    full = math.pi * ((L1 + L2 + L3) ** 2 - r_in**2)
+    b = L2 + L3 * np.exp(1j * LOCK)  # joint 2 to the ee, joint 3 locked
+    m, phi = abs(b), abs(float(np.angle(b)))
+    locked = math.pi * ((L1 + m) ** 2 - (L1**2 + m**2 + 2 * L1 * m * math.cos(Q_STAR + phi)))
+    return full, locked
+
+
+def exact_manipulability_loss(q_max: float) -> float:
+    """1 - w_p / w averaged over q2 in [-q_max, q_max] (q1 does not matter), joint 3 locked
+    at LOCK, by a fine midpoint rule on the planar Jacobian's 2x2 minors (Cauchy-Binet)."""
+    n = 400_000
+    q2 = -q_max + (np.arange(n) + 0.5) * (2 * q_max / n)
+    p2 = np.array([L1, 0.0])
+    p3 = p2[:, None] + L2 * np.array([np.cos(q2), np.sin(q2)])
+    pe = p3 + L3 * np.array([np.cos(q2 + LOCK), np.sin(q2 + LOCK)])
+    arms = [pe, pe - p2[:, None], pe - p3]  # joint i's column is z x (pe - p_i)
+
+    def minor(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        return a[0] * b[1] - a[1] * b[0]
+
+    w = np.sqrt(minor(arms[0], arms[1]) ** 2 + minor(arms[0], arms[2]) ** 2
+                + minor(arms[1], arms[2]) ** 2)
+    return float(np.mean(1.0 - np.abs(minor(arms[0], arms[1])) / w))
+
+
+def test_workspace_areas_match_the_collision_free_closed_form(folding: fta.Arm) -> None:
+    full, locked = exact_areas()
+    study = WorkspaceStudy(folding, ["joint3"], collisions="self", samples=200_000,
+                           resolution=128, seed=0)
+    r = study.result([LOCK])
+    assert r.details["method"] == "plane" and r.details["full_method"] == "plane"
+    assert "symmetric methods (annulus, meridian, sector) are off" in r.note
+    assert abs(r.details["full_size"] - full) <= 3 * r.details["full_stderr"] + 1e-3
+    assert abs(r.details["size"] - locked) <= 3 * r.details["size_stderr"] + 1e-3
+    assert abs(r.loss - (1 - locked / full)) <= 3 * r.stderr
+    assert r.stderr < 0.01
+    # the collision-free answer differs: the fold-back beyond Q_STAR is gone
+    off = WorkspaceStudy(folding, ["joint3"], samples=200_000, resolution=128, seed=0)
+    assert off.result([LOCK]).details["full_size"] > full + 0.1
+    share = (math.pi - Q_STAR) / math.pi
+    assert abs(r.details["collision_fraction"] - share) <= 4 * r.details[
+        "collision_fraction_stderr"]
+    assert abs(r.details["full_collision_fraction"] - share) <= 4 * r.details[
+        "full_collision_fraction_stderr"]
+
+
+def test_manipulability_loss_matches_a_quadrature_of_the_collision_free_region(
+        folding: fta.Arm) -> None:
+    n = 80_000
+    study = ManipulabilityStudy(folding, ["joint3"], collisions="self", samples=n, seed=1)
+    r = study.result([LOCK])
+    exact, plain = exact_manipulability_loss(Q_STAR), exact_manipulability_loss(math.pi)
+    assert abs(r.loss - exact) <= 3 * r.stderr
+    assert abs(plain - exact) > 6 * r.stderr  # the folds beyond Q_STAR weigh on the plain mean
+    off = ManipulabilityStudy(folding, ["joint3"], samples=n, seed=1).result([LOCK])
+    assert abs(off.loss - plain) <= 3 * off.stderr
+    hits = r.details["collision_samples"]
+    assert hits == round(r.details["collision_fraction"] * n)
+    assert abs(hits / n - (math.pi - Q_STAR) / math.pi) < 0.01
+    assert r.details["singular_samples"] == 0
+
+
+def test_no_pair_checked_leaves_manipulability_unchanged_bit_for_bit(
+        folding: fta.Arm, tmp_path: Path) -> None:
+    srdf = tmp_path / "none.srdf"
+    srdf.write_text('<robot name="f"><disable_collisions link1="link1" link2="link3"/></robot>')
+    on = ManipulabilityStudy(folding, ["joint3"], collisions="self", srdf=srdf, samples=5000)
+    off = ManipulabilityStudy(folding, ["joint3"], samples=5000)
+    locks = np.array([[0.5], [-2.0]])
+    np.testing.assert_array_equal(on.losses(locks)[0], off.losses(locks)[0])
+    assert "collisions" not in off.result([0.5]).to_dict()
+
+
+def run(capsys: pytest.CaptureFixture[str], *argv: str) -> tuple[int, str, str]:
+    code = main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_cli_reports_the_shares_in_collision(capsys: pytest.CaptureFixture[str],
+                                             folding_path: Path) -> None:
+    code, out, _ = run(capsys, "manipulability", str(folding_path), "--ee", "ee", "--lock",
+                       "joint3=0.5", "--collisions", "self", "--samples", "4000", "--json")
+    d = json.loads(out)
+    assert code == 0 and d["collisions"] == "self" and d["collision_source"] == "automatic"
+    assert d["collision_pairs"] == 1 and 0.15 < d["collision_fraction"] < 0.3
+    code, out, _ = run(capsys, "best", str(folding_path), "--ee", "ee", "--measure",
+                       "manipulability", "--passive", "joint3", "--collisions", "self",
+                       "--samples", "2000")
+    assert code == 0 and "collisions: self, 1 link pairs checked (automatic); in collision:" in out
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--collisions", "self", "--srdf", "/nonexistent.srdf"],
+     "fta: error: SRDF '/nonexistent.srdf' not found\n"),
+    (["--collisions", "scene"], "fta: error: unknown collision mode 'scene'; modes are: off, "
+                                "self\n"),
+])
+def test_cli_bad_collision_input_is_one_line(capsys: pytest.CaptureFixture[str],
+                                             folding_path: Path, argv: list[str],
+                                             message: str) -> None:
+    code, out, err = run(capsys, "workspace", str(folding_path), "--ee", "ee", "--lock",
+                         "joint3=0.5", *argv)
+    assert (code, out, err) == (2, "", message)
+
+
+def test_cli_refuses_collisions_where_not_supported(capsys: pytest.CaptureFixture[str]) -> None:
+    code, _, err = run(capsys, "workspace", "planar3r", "--lock", "joint1=0", "--collisions",
+                       "self")
+    assert code == 2 and err.startswith("fta: error: 'planar3r' has no collision geometry")
+    code, _, err = run(capsys, "best", "planar3r", "--measure", "reachability", "--passive",
+                       "joint1", "--points", "x.csv", "--collisions", "self")
+    assert code == 2 and err == ("fta: error: measure 'reachability' does not take --collisions "
+                                 "or --srdf yet (manipulability and workspace do)\n")
