@@ -3,7 +3,8 @@ manipulators"), on Pinocchio."""
 
 from fta._version import __version__
 from fta.best_lock import BestLock, Optimum, best_lock
-from fta.errors import FtaError, LockError, OptionError, PointsError, RobotError
+from fta.collision import SelfCollision, self_collision
+from fta.errors import CollisionError, FtaError, LockError, OptionError, PointsError, RobotError
 from fta.export import export_locked_urdf
 from fta.gravity import GravityBest, GravityReach, gravity_best, gravity_reach, settle
 from fta.locking import LockedArm, lock, parse_lock
@@ -35,6 +36,7 @@ __all__ = [
     "TASKS",
     "Arm",
     "BestLock",
+    "CollisionError",
     "FtaError",
     "GravityBest",
     "GravityReach",
@@ -50,6 +52,7 @@ __all__ = [
     "PointsError",
     "ReachabilityStudy",
     "RobotError",
+    "SelfCollision",
     "TableInterrupted",
     "ToleranceResult",
     "TolerantWorkspace",
@@ -72,6 +75,7 @@ __all__ = [
     "manipulability_loss",
     "parse_lock",
     "reachability_loss",
+    "self_collision",
     "settle",
     "workspace_grid",
     "workspace_loss",
