@@ -3,7 +3,7 @@ manipulators"), on Pinocchio."""
 
 from fta._version import __version__
 from fta.best_lock import BestLock, Optimum, best_lock
-from fta.errors import FtaError, LockError, OptionError, PointsError, RobotError
+from fta.errors import FtaError, FtaWarning, LockError, OptionError, PointsError, RobotError
 from fta.export import export_locked_urdf
 from fta.gravity import GravityBest, GravityReach, gravity_best, gravity_reach, settle
 from fta.locking import LockedArm, lock, parse_lock
@@ -36,6 +36,7 @@ __all__ = [
     "Arm",
     "BestLock",
     "FtaError",
+    "FtaWarning",
     "GravityBest",
     "GravityReach",
     "Joint",

@@ -152,6 +152,11 @@ class InternalError(FtaError):
         self.context = context
 
 
+class FtaWarning(UserWarning):
+    """Something the user should know about a run that still succeeded (an input's parser
+    warned, a numerical step lost accuracy). The CLI prints it as one ``fta: note:`` line."""
+
+
 class Interrupted(KeyboardInterrupt):
     """A long run was interrupted (Ctrl-C); what was finished is kept (exit status 130).
 

@@ -150,8 +150,8 @@ BAD: list[tuple[str, list[str], str]] = [
      "ambiguous end effector, 2 chains of 1 joints end at: b, c; choose one with --ee"),
     ("no limits", ["info", "{d}/nolimit.urdf"],
      URDF_ERR + "Joint [j2] is of type REVOLUTE but it does not specify limits"),
-    ("NaN limit", ["info", "{d}/nanlimit.urdf"],
-     URDF_ERR + "joint [j2]: lower value (nan) is not a valid float"),
+    ("NaN limit", ["info", "{d}/nanlimit.urdf"], "nanlimit.urdf: joint 'j2' has limit lower "
+     "'nan'; it must be finite"),
     ("lower > upper", ["info", "{d}/inverted.urdf"], "joint 'j2' has limits [1.0, -1.0]; a "
      "revolute joint needs finite limits with lower < upper"),
     ("floating joint", ["info", "{d}/floating.urdf"], "joint 'j2' is of type FreeFlyer; fta "

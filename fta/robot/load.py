@@ -13,6 +13,7 @@ import pinocchio as pin
 from fta.errors import RobotError
 from fta.robot import sources
 from fta.robot.arm import Arm, Joint, JointKind
+from fta.robot.bounds import MIN_ARM_LENGTH, check_model
 from fta.robot.end_effector import default_ee
 from fta.robot.registry import builtin_robots
 from fta.robot.urdf import build_model, check_urdf_xml, read_urdf
@@ -72,6 +73,7 @@ def load(robot: str | Path, ee: str | None = None, *,
         model = build_model(text, where)
     if model.nq == 0:
         raise RobotError(f"{where}: the URDF has no movable joints", robot=where)
+    check_model(model, where)
     ee_name = ee or default or default_ee(model, where)
     if not model.existFrame(ee_name):
         frames = [f.name for f in model.frames if f.type == pin.FrameType.BODY]
@@ -101,7 +103,7 @@ def load(robot: str | Path, ee: str | None = None, *,
                 "limits with lower < upper", robot=name, joint=model.names[jid],
             )
         joints.append(Joint(model.names[jid], kind, lo, hi, jid, jm.idx_q, jm.idx_v))
-    return Arm(
+    arm = Arm(
         name=name,
         model=model,
         ee=ee_name,
@@ -111,3 +113,10 @@ def load(robot: str | Path, ee: str | None = None, *,
         urdf_path=path.resolve() if src is None else None,
         source=None if src is None else src.provenance,
     )
+    if arm.characteristic_length < MIN_ARM_LENGTH:
+        raise RobotError(
+            f"{where}: the arm's characteristic length (the distances between its joints and "
+            f"the end effector, plus prismatic travel) is {arm.characteristic_length:g} m; fta "
+            f"needs at least {MIN_ARM_LENGTH:g} m (is the URDF's length unit metres?)",
+            robot=where)
+    return arm

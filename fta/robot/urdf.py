@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
-import math
 import os
 import re
 import sys
 import tempfile
+import warnings
 import xml.etree.ElementTree as ET
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -14,8 +14,9 @@ from pathlib import Path
 
 import pinocchio as pin
 
-from fta.errors import FileTooLargeError, RobotError
+from fta.errors import FileTooLargeError, FtaWarning, RobotError
 from fta.files import read_capped
+from fta.robot.bounds import check_axis, check_size, check_tags, check_urdf_numbers
 from fta.robot.registry import builtin_robots
 
 MAX_URDF_BYTES = 50 * 2**20
@@ -59,6 +60,7 @@ def check_urdf_xml(text: str, where: str) -> set[str]:
         raise RobotError(
             f"{where}: DOCTYPE/ENTITY declarations are refused in a URDF (never expanded)",
             robot=where)
+    check_tags(text, where)
     try:
         root = ET.fromstring(text)
     except ET.ParseError as exc:
@@ -67,6 +69,7 @@ def check_urdf_xml(text: str, where: str) -> set[str]:
     if root.tag != "robot":
         raise RobotError(f"{where}: the root element is <{root.tag}>, a URDF needs <robot>",
                          robot=where)
+    check_size(root, where)
     mimic = set()
     for joint in root.findall("joint"):
         name = str(joint.get("name"))
@@ -79,23 +82,10 @@ def check_urdf_xml(text: str, where: str) -> set[str]:
                 "URDF joint types "
                 f"are: {', '.join(sorted(_URDF_JOINT_TYPES))}", robot=where, joint=name,
             )
-        axis = joint.find("axis")
-        if jtype in ("revolute", "continuous", "prismatic") and axis is not None:
-            _check_axis(axis.get("xyz", "1 0 0"), name, jtype, where)
+        for axis in joint.findall("axis"):  # a zero or denormal axis: Pinocchio accepts it
+            check_axis(axis.get("xyz", "1 0 0"), name, jtype, where)
+    check_urdf_numbers(root, where)
     return mimic
-
-
-def _check_axis(text: str, joint: str, jtype: str, where: str) -> None:
-    """A zero axis would make a joint that moves nothing (Pinocchio accepts it silently)."""
-    try:
-        xyz = [float(v) for v in text.split()]
-    except ValueError:
-        xyz = []
-    if len(xyz) != 3 or not all(map(math.isfinite, xyz)) or not any(xyz):
-        raise RobotError(
-            f"{where}: joint '{joint}' has axis '{text}'; a {jtype} joint needs three finite "
-            "numbers, not all zero", robot=where, joint=joint,
-        )
 
 
 @contextmanager
@@ -127,12 +117,22 @@ def build_model(text: str, where: str) -> pin.Model:
             model = pin.buildModelFromXML(text)
     except (RuntimeError, ValueError) as exc:
         # urdfdom's own first error says what is wrong; Pinocchio's exception only that it failed
-        reasons = [ln.split(":", 1)[1].strip() for ln in "".join(captured).splitlines()
-                   if ln.startswith("Error:")]
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        why = (reasons[0] if reasons else first).split(".  ")[0]  # urdfdom appends advice
-        raise RobotError(f"{where}: not a valid URDF, Pinocchio cannot build a model: {why}",
+        why = _reports(captured, "Error:")[:1] or [first]
+        raise RobotError(f"{where}: not a valid URDF, Pinocchio cannot build a model: {why[0]}",
                          robot=where) from None
-    if "".join(captured).strip():  # warnings of a model that did build: still the user's to see
-        sys.stderr.write("".join(captured))
+    dropped = _reports(captured, "Error:")
+    if dropped:  # urdfdom skipped an element it could not parse: the model is not the file's
+        raise RobotError(f"{where}: not a valid URDF: {dropped[0]}", robot=where)
+    for said in _reports(captured, ""):  # a model that built: urdfdom's warnings as warnings
+        warnings.warn(f"{where}: urdfdom: {said}", FtaWarning, stacklevel=2)
     return model
+
+
+def _reports(captured: list[str], kind: str) -> list[str]:
+    """urdfdom's messages of ``kind`` (``Error:``, ``Warning:``; "" for every one), one line
+    each: its console reports are a ``Kind: message`` line then an ``at line N in ...`` line."""
+    lines = [ln.strip() for ln in "".join(captured).splitlines() if ln.strip()]
+    said = [ln.split(":", 1)[1].strip() if ":" in ln.split()[0] else ln for ln in lines
+            if ln.startswith(kind) and not ln.startswith("at line ")]
+    return [s.split(".  ")[0] for s in said]  # urdfdom appends advice after two spaces

@@ -11,7 +11,15 @@ from pathlib import Path
 import pinocchio as pin
 
 from fta.errors import RobotError
-from fta.robot.sources.common import Description, Provenance, provenance, read_text, sha
+from fta.robot.bounds import check_mjcf_size, check_tags
+from fta.robot.sources.common import (
+    MAX_BYTES,
+    Description,
+    Provenance,
+    provenance,
+    read_text,
+    sha,
+)
 
 
 def model_from_mjcf(path: str | Path, ee: str | None = None) -> tuple[pin.Model, Provenance]:
@@ -41,8 +49,10 @@ def describe_mjcf(path: Path, ee: str | None) -> Description:
     except OSError as exc:
         raise RobotError(f"cannot read '{path}': {exc.strerror}", robot=str(path)) from None
     hashes = {str(path.resolve()): sha(raw)}
+    check_tags(text, where)
     root = _parse_xml(text, where)
-    inlined = _inline_includes(root, path.parent, hashes, where, depth=0)
+    inlined = _inline_includes(root, path.parent, hashes, where, read=[len(raw)])
+    check_mjcf_size(root, where)
     _check_mjcf_tree(root, where)
     coupled = frozenset(str(j.get("joint1")) for j in root.iter("joint")
                         if j.get("joint1") and j.get("joint2"))
@@ -62,29 +72,40 @@ def _parse_xml(text: str, where: str) -> ET.Element:
     return root
 
 
-def _inline_includes(el: ET.Element, folder: Path, hashes: dict[str, str], where: str,
-                     depth: int) -> bool:
-    """Replace each ``<include file=.../>`` by the children of the file's ``<mujoco>``."""
+def _inline_includes(root: ET.Element, folder: Path, hashes: dict[str, str], where: str,
+                     read: list[int]) -> bool:
+    """Replace each ``<include file=.../>`` by the children of the file's ``<mujoco>``, at most
+    17 files deep; ``read[0]`` counts the bytes read, capped at MAX_BYTES for the whole tree (a
+    file included twice at each of 16 levels would otherwise be read 65536 times)."""
     found = False
-    for i, child in enumerate(list(el)):
-        if child.tag != "include":
-            found |= _inline_includes(child, folder, hashes, where, depth)
-            continue
-        if depth > 16:
-            raise RobotError(f"{where}: includes nested deeper than 16 files")
-        file = folder / str(child.get("file", ""))
-        try:
-            text, raw = read_text(file)
-        except OSError as exc:
-            raise RobotError(f"{where}: <include file=\"{child.get('file')}\">: "
-                             f"{exc.strerror}") from None
-        hashes[str(file.resolve())] = sha(raw)
-        sub = _parse_xml(text, f"MJCF '{file}'")
-        _inline_includes(sub, folder, hashes, where, depth + 1)
-        el.remove(child)
-        for k, grandchild in enumerate(list(sub)):
-            el.insert(i + k, grandchild)
-        found = True
+    stack = [(root, 0)]  # iterative: nesting depth is bounded later, after inlining
+    while stack:
+        el, depth = stack.pop()
+        for child in list(el):
+            if child.tag != "include":
+                stack.append((child, depth))
+                continue
+            if depth > 16:
+                raise RobotError(f"{where}: includes nested deeper than 16 files")
+            file = folder / str(child.get("file", ""))
+            try:
+                text, raw = read_text(file)
+            except OSError as exc:
+                raise RobotError(f"{where}: <include file=\"{child.get('file')}\">: "
+                                 f"{exc.strerror}") from None
+            read[0] += len(raw)
+            if read[0] > MAX_BYTES:
+                raise RobotError(f"{where}: it and its includes hold more than "
+                                 f"{MAX_BYTES // 2**20} MiB; larger descriptions are refused")
+            hashes[str(file.resolve())] = sha(raw)
+            check_tags(text, f"MJCF '{file}'")
+            sub = _parse_xml(text, f"MJCF '{file}'")
+            at = list(el).index(child)
+            el.remove(child)
+            for k, grandchild in enumerate(list(sub)):
+                el.insert(at + k, grandchild)
+                stack.append((grandchild, depth + 1))
+            found = True
     return found
 
 
