@@ -103,6 +103,18 @@ class FileTooLargeError(FileError):
         self.limit = limit
 
 
+class FolderBusyError(FileError):
+    """An output folder is being written by another run (its lock is held).
+
+    Attributes:
+        pid: the process holding the lock, when it could be read.
+    """
+
+    def __init__(self, message: str, *, path: str, pid: int | None) -> None:
+        super().__init__(message, path=path)
+        self.pid = pid
+
+
 class TableError(FtaError):
     """A lock-table folder is unusable: not a table, corrupt, or not the one this run asked for.
 

@@ -7,19 +7,23 @@ interruption leaves at most a ``*.tmp`` file, which :func:`remove_stale` cleans 
 from __future__ import annotations
 
 import errno
+import fcntl
 import json
 import math
 import os
 import tempfile
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from fta.errors import FileError, FileTooLargeError
+from fta.errors import FileError, FileTooLargeError, FolderBusyError
 
 TMP_SUFFIX = ".tmp"
+LOCK_FILE = ".fta-lock"
+"""The file in an output folder that :func:`writer_lock` locks."""
 
 
 def _umask() -> int:
@@ -102,6 +106,40 @@ def ensure_dir(path: str | Path) -> Path:
     if not os.access(path, os.W_OK | os.X_OK):
         raise FileError(f"cannot write into '{path}': permission denied", path=str(path))
     return path
+
+
+@contextmanager
+def writer_lock(folder: str | Path) -> Iterator[Path]:
+    """Be the only writer of ``folder`` (created if needed) while the block runs.
+
+    An exclusive ``flock`` on ``folder/.fta-lock``, which also records the holder's process id.
+    The kernel releases it when the holder closes it or dies in any way (``kill -9`` too), so a
+    crash never leaves the folder locked; the file itself stays, empty of meaning once unlocked.
+
+    Raises:
+        FolderBusyError: another process (or another block of this one) holds the lock.
+        FileError: the folder cannot be created or written.
+    """
+    path = ensure_dir(folder) / LOCK_FILE
+    try:
+        fd = os.open(path, os.O_RDWR | os.O_CREAT | os.O_CLOEXEC, _MODE)
+    except OSError as exc:
+        raise FileError(f"cannot write '{path}': {exc.strerror}", path=str(path)) from None
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            holder = os.pread(fd, 32, 0).decode("ascii", "replace").strip()
+            pid = int(holder) if holder.isdigit() else None
+            by = f" (process {pid})" if pid is not None else ""
+            raise FolderBusyError(
+                f"'{folder}' is being written by another fta run{by}; wait for it to finish or "
+                "write elsewhere", path=str(folder), pid=pid) from None
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
+        yield Path(folder)
+    finally:
+        os.close(fd)  # releases the lock
 
 
 def remove_stale(folder: str | Path) -> None:

@@ -7,11 +7,12 @@ is one line on stderr and exit status 2; an interruption is status 130.
 from __future__ import annotations
 
 import sys
+import warnings
 from collections.abc import Sequence
 
 from fta.cli.output import emit
 from fta.cli.parser import Command, build_parser, command_names
-from fta.errors import FtaError, OptionError
+from fta.errors import FtaError, FtaWarning, OptionError
 
 #: Exit status of bad input (argparse's own).
 EXIT_USAGE = 2
@@ -20,7 +21,31 @@ EXIT_INTERRUPTED = 130
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the CLI; returns the exit status (0 ok, 2 bad input, 130 interrupted)."""
+    """Run the CLI; returns the exit status (0 ok, 2 bad input, 130 interrupted).
+
+    No Python warning reaches the terminal as a warning report: a run that succeeds turns the
+    first into one ``fta: note:`` line on stderr; a failed run prints only its error line.
+    """
+    with warnings.catch_warnings(record=True) as caught:  # the filters stay the process's own
+        status = _run(argv)
+    if caught and status == 0:
+        sys.stderr.write(f"fta: note: {_note(caught)}\n")
+    return status
+
+
+def _note(caught: list[warnings.WarningMessage]) -> str:
+    """One line for the warnings of a run: fta's own as they are, any other (numpy, scipy) with
+    where it arose, since it means a numerical step lost accuracy."""
+    w = caught[0]
+    text = " ".join(str(w.message).split())
+    if not issubclass(w.category, FtaWarning):
+        text = (f"{w.category.__name__} in {w.filename.rsplit('/', 1)[-1]}:{w.lineno}: {text}; "
+                "the result may be inaccurate")
+    more = f" (and {len(caught) - 1} more)" if len(caught) > 1 else ""
+    return text[:300] + more
+
+
+def _run(argv: Sequence[str] | None) -> int:
     try:
         parser = build_parser()
         args = parser.parse_args(argv)

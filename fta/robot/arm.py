@@ -26,6 +26,7 @@ from fta.kinematics import (
     jacobians,
     moves_in_a_plane,
     parse_task,
+    unit_free,
 )
 from fta.robot import sources
 from fta.sampling import uniform
@@ -143,7 +144,10 @@ class Arm:
         """True when every revolute axis is parallel to world z and every prismatic axis lies in
         the xy plane, so the end effector moves in a plane parallel to xy."""
         theta = uniform(self.limits, 8, seed=0)
-        return moves_in_a_plane(jacobians(self, theta, TASK_ROWS["spatial"]))  # (8, 6, n)
+        rows = TASK_ROWS["spatial"]  # unit-free, so the tolerance holds for an arm of any size
+        J = unit_free(jacobians(self, theta, rows), rows, self.prismatic,
+                      self.characteristic_length)
+        return moves_in_a_plane(J)  # (8, 6, n)
 
     def check_task(self, task: str | None) -> Task:
         """Validate a task name (``None`` -> the default task)."""

@@ -10,12 +10,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from fta.errors import TableError
+from fta.files import writer_lock
 from fta.robot import Arm
 from fta.table.cells import read_cell, table_cells
 from fta.table.dask import cluster
 from fta.table.formats import Record, prepare_checkpoint, write_table
 from fta.table.lock_table import LockTable
-from fta.table.options import check_workers, table_options
+from fta.table.options import TableOptions, check_workers, table_options
 from fta.table.runners import Runner, process_pool, run_cells, run_serial
 
 
@@ -81,6 +82,12 @@ def build_table(
                                  values=values, task=task, index=index, samples=samples,
                                  seed=seed, points=points, length_scale=length_scale)
     workers = check_workers(workers, scheduler)
+    with writer_lock(out):  # two runs on one folder would interleave their cells and files
+        return _compute(arm, opts, points, out, workers, scheduler, force, progress)
+
+
+def _compute(arm: Arm, opts: TableOptions, points: NDArray[np.float64] | None, out: Path,
+             workers: int, scheduler: Any, force: bool, progress: bool) -> LockTable:
     folder, created = prepare_checkpoint(out, opts, force)
     cells = table_cells(arm, opts)
     todo = [c for c in cells if read_cell(folder, c, opts) is None]

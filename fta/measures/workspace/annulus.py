@@ -31,13 +31,14 @@ def annulus_radii(chain: FreeJoints, c: NDArray[np.float64], u: NDArray[np.float
     x = chain.limits[:, 0] + rng.random((n, len(chain.free))) * np.ptp(chain.limits, axis=1)
     lo, hi = chain.limits[:, 0], chain.limits[:, 1]
     P = np.eye(3) - np.outer(u, u)
+    scale = arm.characteristic_length  # residuals in the arm's own unit: tolerances are relative
 
     def perp(xv: NDArray) -> NDArray:
-        return P @ (chain.positions(xv[None])[0] - c)
+        return P @ (chain.positions(xv[None])[0] - c) / scale
 
     def perp_jac(xv: NDArray) -> NDArray:
         J = kinematics.jacobians(arm, chain.theta(xv[None]), (0, 1, 2))[0][:, chain.free]
-        return P @ J
+        return P @ J / scale
 
     d = (kinematics.positions(arm, chain.theta(x)) - c) @ P
     rho = np.linalg.norm(d, axis=1)
@@ -52,7 +53,7 @@ def annulus_radii(chain: FreeJoints, c: NDArray[np.float64], u: NDArray[np.float
             options={"ftol": 1e-13, "gtol": 1e-10},
         )
         evals += int(res.nfev)
-        rmax = max(rmax, math.sqrt(max(-float(res.fun), 0.0)))
+        rmax = max(rmax, scale * math.sqrt(max(-float(res.fun), 0.0)))
     rmin = float(rho[order[0]])
     span = hi - lo
     for x0 in x[order[:RESTARTS]]:
@@ -60,5 +61,5 @@ def annulus_radii(chain: FreeJoints, c: NDArray[np.float64], u: NDArray[np.float
         res = optimize.least_squares(perp, x0, jac=perp_jac, bounds=(lo, hi),
                                      xtol=1e-15, ftol=1e-15, gtol=1e-15)
         evals += int(res.nfev)
-        rmin = min(rmin, float(np.linalg.norm(res.fun)))
+        rmin = min(rmin, scale * float(np.linalg.norm(res.fun)))
     return rmin, rmax, evals

@@ -32,8 +32,10 @@ def position_rank(arm: Arm, passive: Sequence[int], values: Sequence[float], dim
     theta = np.empty((64, arm.n))
     theta[:, active] = uniform(arm.limits[active], 64, seed=seed)
     theta[:, list(passive)] = values
-    J = kinematics.jacobians(arm, theta, tuple(range(dim)))[:, :, active]
-    return generic_rank(J)
+    J = kinematics.jacobians(arm, theta, tuple(range(dim)))
+    # unit-free (lengths in L): revolute and prismatic columns compare for an arm of any size
+    J = kinematics.unit_free(J, tuple(range(dim)), arm.prismatic, arm.characteristic_length)
+    return generic_rank(J[:, :, active])
 
 
 def full_turn(arm: Arm, i: int) -> bool:
@@ -106,7 +108,7 @@ class BoundingBox:
         """The box of ``arm``'s reach (its own samples, from ``seed``), widened by MARGIN."""
         p = kinematics.positions(arm, uniform(arm.limits, 16_384, seed=seed + 7919))
         lo, hi = p.min(axis=0), p.max(axis=0)
-        ext = max(float((hi - lo).max()), 1e-9)
+        ext = max(float((hi - lo).max()), 1e-9 * arm.characteristic_length)
         return cls(lo - MARGIN * ext, hi + MARGIN * ext)
 
     def reach(self, c: NDArray[np.float64]) -> float:
