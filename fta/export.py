@@ -73,6 +73,10 @@ def export_locked_urdf(arm: Arm, lock_values: Mapping[str, float], out: str | Pa
         raise RobotError(f"arm '{arm.name}' was not loaded from a URDF file; nothing to export",
                          robot=arm.name)
     where = str(arm.urdf_path or (arm.source.path if arm.source else arm.name))
+    try:  # the parser of _copy_extras, first: yourdfpy falls back to another one when it fails
+        source = etree.fromstring(source_text, _PARSER)
+    except etree.XMLSyntaxError as exc:
+        raise RobotError(f"{where}: lxml cannot read it to export it: {exc}", robot=where) from None
     try:
         # the identity filename handler keeps mesh references exactly as written (package://...)
         urdf = yourdfpy.URDF.load(io.BytesIO(source_text), build_scene_graph=False,
@@ -95,16 +99,17 @@ def export_locked_urdf(arm: Arm, lock_values: Mapping[str, float], out: str | Pa
     urdf.robot.transmission = []  # copied from the source below (yourdfpy drops most)
     urdf.robot.name = f"{urdf.robot.name}_locked"
     tree = urdf.write_xml()
-    _copy_extras(source_text, tree.getroot(), set(values))
+    _copy_extras(source, tree.getroot(), set(values))
     text = etree.tostring(tree, xml_declaration=True, encoding="utf-8", pretty_print=True)
     return atomic_write(Path(out), text)
 
 
-def _copy_extras(source: bytes, root: etree._Element, locked: set[str]) -> None:
+_PARSER = etree.XMLParser(resolve_entities=False, no_network=True, remove_comments=True)
+
+
+def _copy_extras(src: etree._Element, root: etree._Element, locked: set[str]) -> None:
     """Append the source's top-level elements yourdfpy does not model (``transmission``,
     ``gazebo``, ...), minus what refers to a locked joint."""
-    parser = etree.XMLParser(resolve_entities=False, no_network=True, remove_comments=True)
-    src = etree.fromstring(source, parser)
     for el in src:
         if not isinstance(el.tag, str) or el.tag in ("link", "joint", "material"):
             continue

@@ -21,8 +21,10 @@ from lxml import etree
 import fta
 import fta.table.formats as formats
 from fta.cli import emit, main
+from fta.files import writer_lock
 from fta.plots import save_png
 from tests.conftest import MIXED_URDF
+from tests.test_fuzz import long_chain
 
 LIMIT = '<limit lower="-3.14159" upper="3.14159" effort="1" velocity="1"/>'
 
@@ -83,6 +85,23 @@ FILES = {
     "planarjoint.urdf": _chain(_second("planar", limit="")),
     "zeroaxis.urdf": _chain(_second(axis="0 0 0")),
     "mixed.urdf": MIXED_URDF,
+    # issue 18: hostile numbers and sizes
+    "denormal.urdf": _chain(_second(axis="0 0 1e-320")),
+    "hugeaxis.urdf": _chain(_second(axis="1e300 0 0")),
+    "far.urdf": TWO_R.replace('<origin xyz="0.3 0 0"/>', '<origin xyz="1e308 0 0"/>'),
+    "nanorigin.urdf": TWO_R.replace('<origin xyz="0.3 0 0"/>', '<origin xyz="nan 0 0"/>'),
+    "chain3000.urdf": long_chain(3000),
+    "negmass.urdf": TWO_R.replace('<link name="l1"/>', '<link name="l1"><inertial><mass '
+                                  'value="-1"/><inertia ixx="1" iyy="1" izz="1" ixy="0" ixz="0" '
+                                  'iyz="0"/></inertial></link>'),
+    "noinertia.urdf": TWO_R.replace('<link name="l1"/>', '<link name="l1"><inertial><mass '
+                                    'value="1"/></inertial></link>'),
+    "wideturn.urdf": _chain(_second(limit='<limit lower="-1e17" upper="1" effort="1" '
+                                    'velocity="1"/>')),
+    "deep.urdf": TWO_R.replace('<link name="l1"/>', '<link name="l1">' + "<a>" * 400
+                               + "</a>" * 400 + "</link>"),
+    "tags.urdf": TWO_R.replace("</robot>", "<a/>" * 200_000 + "</robot>"),
+    "pico.urdf": TWO_R.replace("0.3 0 0", "3e-10 0 0").replace("0.2 0 0", "2e-10 0 0"),
     "pts_ok.csv": "x,y\n-0.3,0.3\n-0.3,0.6\n-0.6,0.3\n-0.6,0.6\n",
     "pts_bad.csv": "x,y\n0.1,abc\n",
     "pts_empty.csv": "",
@@ -159,6 +178,34 @@ BAD: list[tuple[str, list[str], str]] = [
     ("planar joint", ["info", "{d}/planarjoint.urdf"], "joint 'j2' is of type Planar"),
     ("zero axis", ["info", "{d}/zeroaxis.urdf"],
      "joint 'j2' has axis '0 0 0'; a revolute joint needs three finite numbers, not all zero"),
+    # --- hostile numbers and sizes (issue 18): refused where they enter, never a traceback
+    ("denormal axis, workspace", ["workspace", "{d}/denormal.urdf", "--lock", "j1=0"],
+     "joint 'j2' has axis '0 0 1e-320'; its length cannot be normalised in double precision: "
+     "write it with its largest component within [1e-150, 1e150] (a unit vector is best)"),
+    ("denormal axis, manipulability", ["manipulability", "{d}/denormal.urdf", "--lock", "j1=0"],
+     "joint 'j2' has axis '0 0 1e-320'; its length cannot be normalised"),
+    ("huge axis", ["workspace", "{d}/hugeaxis.urdf", "--lock", "j1=0"],
+     "joint 'j2' has axis '1e300 0 0'; its length cannot be normalised in double precision"),
+    ("origin 1e308", ["manipulability", "{d}/far.urdf", "--lock", "j1=0"],
+     "far.urdf: joint 'j2' has origin xyz '1e308 0 0'; a length must be within +-1e6 m"),
+    ("NaN origin", ["workspace", "{d}/nanorigin.urdf", "--lock", "j1=0"],
+     "joint 'j2' has origin xyz 'nan 0 0'; it must be finite"),
+    ("3000-joint chain", ["workspace", "{d}/chain3000.urdf", "--lock", "j1=0"],
+     "chain3000.urdf has 3,000 degrees of freedom; fta handles descriptions of at most 150 "
+     "degrees of freedom (and chains of at most 150 joints)"),
+    ("negative mass", ["info", "{d}/negmass.urdf"],
+     "link 'l1' has inertial/mass value '-1'; a mass must be within [0, 1e6] kg"),
+    ("element urdfdom drops", ["info", "{d}/noinertia.urdf"],
+     "noinertia.urdf: not a valid URDF: Inertial element must have inertia element"),
+    ("revolute limit 1e17", ["info", "{d}/wideturn.urdf"], "joint 'j2' has limit lower '-1e17'; "
+     "a revolute limit must be within +-1e16 rad (an unlimited joint is continuous)"),
+    ("nesting 400 deep", ["info", "{d}/deep.urdf"],
+     "deep.urdf nests XML elements more than 300 deep"),
+    ("200k tags", ["info", "{d}/tags.urdf"], f"tags.urdf holds {TWO_R.count('<') + 200_000:,} "
+     "XML tags; fta reads descriptions of at most 200,000"),
+    ("arm of 5e-10 m", ["info", "{d}/pico.urdf"], "the arm's characteristic length (the "
+     "distances between its joints and the end effector, plus prismatic travel) is 5e-10 m; fta "
+     "needs at least 1e-09 m (is the URDF's length unit metres?)"),
     # --- names
     ("unknown robot", ["info", "nope"], "robot 'nope' not found: not a built-in name"),
     ("unknown frame", ["info", "planar3r", "--ee", "hand"],
@@ -628,3 +675,74 @@ def test_table_lookup_of_a_continuous_joint_takes_any_angle(mixed, tmp_path) -> 
     assert table.lookup("yaw", 4.0) == table.lookup("yaw", 4.0 - 2 * math.pi)
     with pytest.raises(fta.LockError, match="for joint 'pitch' is outside its limits"):
         fta.lock(mixed, {"pitch": 4.0})  # a revolute joint keeps its limits
+
+
+# --------------------------------------------------------------------------- one writer per table
+
+TINY = ["table", "planar3r", "--measures", "manipulability", "--values", "3", "--samples", "200",
+        "--workers", "1", "--quiet"]
+
+
+def test_second_table_writer_is_refused_in_one_line(capsys, tmp_path) -> None:
+    with writer_lock(tmp_path):  # what a running 'fta table' holds (flock: per open file)
+        code, out, err = run(capsys, [*TINY, "--out", str(tmp_path)])
+        assert code == 2 and out == ""
+        assert err == (f"fta: error: '{tmp_path}' is being written by another fta run (process "
+                       f"{os.getpid()}); wait for it to finish or write elsewhere\n")
+        assert sorted(p.name for p in tmp_path.iterdir()) == [".fta-lock"]  # nothing written
+    assert run(capsys, [*TINY, "--out", str(tmp_path)])[0] == 0  # released at the block's end
+
+
+def test_killed_table_run_releases_its_folder(capsys, tmp_path) -> None:
+    """A real run holds the folder; kill -9 (no clean-up at all) frees it for the next run."""
+    argv = ["table", "planar3r", "--measures", "workspace", "--values", "40", "--samples",
+            "400000", "--workers", "1", "--quiet", "--out", str(tmp_path)]
+    env = dict(os.environ)
+    if env.get("PYTHONPATH"):
+        env["PYTHONPATH"] = os.pathsep.join(os.path.abspath(p) if p else p
+                                            for p in env["PYTHONPATH"].split(os.pathsep))
+    proc = subprocess.Popen([sys.executable, "-m", "fta.cli", *argv], env=env,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    try:
+        lock, start = tmp_path / ".fta-lock", time.monotonic()
+        while not (lock.exists() and lock.read_text().strip() == str(proc.pid)):
+            assert proc.poll() is None, proc.stderr.read() if proc.stderr else ""
+            assert time.monotonic() - start < 120, "the run never took its folder"
+            time.sleep(0.1)
+        code, _, err = run(capsys, [*TINY, "--out", str(tmp_path)])
+        assert code == 2 and err == (f"fta: error: '{tmp_path}' is being written by another fta "
+                                     f"run (process {proc.pid}); wait for it to finish or write "
+                                     "elsewhere\n")
+    finally:
+        proc.kill()
+        proc.wait(timeout=60)
+    code, _, err = run(capsys, [*TINY, "--force", "--out", str(tmp_path)])
+    assert code == 0, err
+
+
+# --------------------------------------------------------------------------- no leaked warnings
+
+
+def test_warnings_and_log_records_become_one_note(capsys, monkeypatch) -> None:
+    """A run that succeeds says what warned in one line; one that fails prints only its error."""
+    import logging
+
+    def noisy(args) -> int:
+        np.float64(1e308) * np.float64(10.0)  # numpy: RuntimeWarning, overflow
+        logging.getLogger("somelib").warning("a library's complaint")
+        return 0
+
+    monkeypatch.setattr("fta.cli.robots.robots", noisy)
+    code, out, err = run(capsys, ["robots"])
+    assert code == 0 and err.count("\n") == 1
+    assert err.startswith("fta: note: RuntimeWarning in test_robustness.py:")
+    assert err.endswith("overflow encountered in scalar multiply; the result may be inaccurate "
+                        "(and 1 more)\n")
+
+    def noisy_then_bad(args) -> int:
+        noisy(args)
+        raise fta.OptionError("bad option")
+
+    monkeypatch.setattr("fta.cli.robots.robots", noisy_then_bad)
+    assert run(capsys, ["robots"])[1:] == ("", "fta: error: bad option\n")
+

@@ -6,6 +6,7 @@ is one line on stderr and exit status 2; an interruption is status 130.
 
 from __future__ import annotations
 
+import logging
 import sys
 import warnings
 from collections.abc import Sequence
@@ -23,26 +24,41 @@ EXIT_INTERRUPTED = 130
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the CLI; returns the exit status (0 ok, 2 bad input, 130 interrupted).
 
-    No Python warning reaches the terminal as a warning report: a run that succeeds turns the
-    first into one ``fta: note:`` line on stderr; a failed run prints only its error line.
+    No Python warning or library log record reaches the terminal as it is: a run that succeeds
+    turns the first into one ``fta: note:`` line on stderr; a failed run prints only its error
+    line.
     """
-    with warnings.catch_warnings(record=True) as caught:  # the filters stay the process's own
-        status = _run(argv)
-    if caught and status == 0:
-        sys.stderr.write(f"fta: note: {_note(caught)}\n")
+    logged = _Records(logging.WARNING)  # a library's log records, which would print as they are
+    root = logging.getLogger()
+    root.addHandler(logged)
+    try:
+        with warnings.catch_warnings(record=True) as caught:  # the filters stay the process's
+            status = _run(argv)
+    finally:
+        root.removeHandler(logged)
+    notes = [_note(w) for w in caught] + [f"{r.name}: {r.getMessage()}" for r in logged.records]
+    if notes and status == 0:
+        more = f" (and {len(notes) - 1} more)" if len(notes) > 1 else ""
+        sys.stderr.write(f"fta: note: {' '.join(notes[0].split())[:300]}{more}\n")
     return status
 
 
-def _note(caught: list[warnings.WarningMessage]) -> str:
-    """One line for the warnings of a run: fta's own as they are, any other (numpy, scipy) with
-    where it arose, since it means a numerical step lost accuracy."""
-    w = caught[0]
-    text = " ".join(str(w.message).split())
-    if not issubclass(w.category, FtaWarning):
-        text = (f"{w.category.__name__} in {w.filename.rsplit('/', 1)[-1]}:{w.lineno}: {text}; "
-                "the result may be inaccurate")
-    more = f" (and {len(caught) - 1} more)" if len(caught) > 1 else ""
-    return text[:300] + more
+class _Records(logging.Handler):
+    def __init__(self, level: int) -> None:
+        super().__init__(level)
+        self.records: list[logging.LogRecord] = []
+
+    def emit(self, record: logging.LogRecord) -> None:
+        self.records.append(record)
+
+
+def _note(w: warnings.WarningMessage) -> str:
+    """A warning as a note: fta's own as it is, any other (numpy, scipy) with where it arose,
+    since it means a numerical step lost accuracy."""
+    if issubclass(w.category, FtaWarning):
+        return str(w.message)
+    return (f"{w.category.__name__} in {w.filename.rsplit('/', 1)[-1]}:{w.lineno}: {w.message}; "
+            "the result may be inaccurate")
 
 
 def _run(argv: Sequence[str] | None) -> int:
