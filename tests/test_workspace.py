@@ -124,6 +124,20 @@ def test_planar_unequal_links_inner_radius(tmp_path):
         assert loss == pytest.approx(1 - annulus(r_in, r_out) / V, abs=1e-6)
 
 
+@pytest.mark.parametrize("unit", [1e-8, 1e5])
+def test_tolerances_follow_the_arms_size(tmp_path, unit):
+    """The paper's arm in a tiny or a huge unit loses what it loses in metres: the closed forms
+    1 - 0.72/0.81 (workspace, joint 2 at 0) and 1 - 2/sqrt(6) (manipulability). The annulus
+    refinement's tolerances were absolute once: at 1e-8 its loss was 0.1108."""
+    arm = fta.load(str(write(tmp_path, planar_urdf([0.3 * unit] * 3), "scaled")))
+    locked = fta.lock(arm, {"j2": 0.0})
+    assert arm.is_planar and arm.characteristic_length == pytest.approx(0.9 * unit)
+    assert fta.workspace_loss(locked, samples=20_000).loss == pytest.approx(1 - 0.72 / 0.81,
+                                                                             abs=1e-6)
+    assert fta.manipulability_loss(locked, samples=2000).loss == pytest.approx(
+        1 - 2 / math.sqrt(6), abs=0.02)
+
+
 def test_planar_two_passive_joints(tmp_path):
     links = [0.3, 0.25, 0.2, 0.15]
     arm = fta.load(str(write(tmp_path, planar_urdf(links), "p4")))
