@@ -31,7 +31,9 @@ def annulus_radii(chain: FreeJoints, c: NDArray[np.float64], u: NDArray[np.float
     x = chain.limits[:, 0] + rng.random((n, len(chain.free))) * np.ptp(chain.limits, axis=1)
     lo, hi = chain.limits[:, 0], chain.limits[:, 1]
     P = np.eye(3) - np.outer(u, u)
-    scale = arm.characteristic_length  # residuals in the arm's own unit: tolerances are relative
+    # residuals in the arm's own unit, so the optimizers' tolerances are relative; a power of
+    # two scales exactly (an arm of about a metre computes exactly as unscaled)
+    scale = 2.0 ** round(math.log2(arm.characteristic_length))
 
     def perp(xv: NDArray) -> NDArray:
         return P @ (chain.positions(xv[None])[0] - c) / scale
