@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 import re
 import xml.etree.ElementTree as ET
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 
 import numpy as np
 import pinocchio as pin
@@ -111,7 +111,8 @@ _ROLES: dict[tuple[str, str], tuple[int, Check]] = {
 
 
 def check_size(root: ET.Element, where: str) -> None:
-    """Refuse a URDF with more tags, links, joints or degrees of freedom than fta handles."""
+    """Refuse a URDF nested deeper, or with more links, joints or degrees of freedom, than fta
+    handles (before Pinocchio builds a model of it)."""
     check_depth(root, where)
     joints = root.findall("joint")
     dof = sum(_MOVABLE_DOF.get(str(j.get("type")), 0) for j in joints)
@@ -184,7 +185,7 @@ def check_urdf_numbers(root: ET.Element, where: str) -> None:
                                  joint=name if jtype else None)
 
 
-def _elements(el: ET.Element, path: str):  # type: ignore[no-untyped-def]
+def _elements(el: ET.Element, path: str) -> Iterator[tuple[str, ET.Element]]:
     """(path, element) of every element below ``el``, iteratively (no recursion limit)."""
     stack = [(f"{path}{c.tag}", c) for c in reversed(el)]
     while stack:
