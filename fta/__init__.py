@@ -4,7 +4,15 @@ manipulators"), on Pinocchio."""
 from fta._version import __version__
 from fta.best_lock import BestLock, Optimum, best_lock
 from fta.collision import SelfCollision, self_collision
-from fta.errors import CollisionError, FtaError, LockError, OptionError, PointsError, RobotError
+from fta.errors import (
+    CollisionError,
+    FtaError,
+    FtaWarning,
+    LockError,
+    OptionError,
+    PointsError,
+    RobotError,
+)
 from fta.export import export_locked_urdf
 from fta.gravity import GravityBest, GravityReach, gravity_best, gravity_reach, settle
 from fta.locking import LockedArm, lock, parse_lock
@@ -38,6 +46,7 @@ __all__ = [
     "BestLock",
     "CollisionError",
     "FtaError",
+    "FtaWarning",
     "GravityBest",
     "GravityReach",
     "Joint",

@@ -119,6 +119,18 @@ class CollisionError(FtaError):
         self.link = link
 
 
+class FolderBusyError(FileError):
+    """An output folder is being written by another run (its lock is held).
+
+    Attributes:
+        pid: the process holding the lock, when it could be read.
+    """
+
+    def __init__(self, message: str, *, path: str, pid: int | None) -> None:
+        super().__init__(message, path=path)
+        self.pid = pid
+
+
 class TableError(FtaError):
     """A lock-table folder is unusable: not a table, corrupt, or not the one this run asked for.
 
@@ -166,6 +178,11 @@ class InternalError(FtaError):
     def __init__(self, message: str, *, context: str | None = None) -> None:
         super().__init__(message)
         self.context = context
+
+
+class FtaWarning(UserWarning):
+    """Something the user should know about a run that still succeeded (an input's parser
+    warned, a numerical step lost accuracy). The CLI prints it as one ``fta: note:`` line."""
 
 
 class Interrupted(KeyboardInterrupt):
