@@ -65,3 +65,21 @@ def planar_radii(links: list[float]) -> tuple[float, float]:
 def chord(a: float, b: float, q: float) -> float:
     """Length of two links a, b joined at relative angle q."""
     return math.sqrt(a * a + b * b + 2 * a * b * math.cos(q))
+
+
+def chain_urdf(joints: list[tuple[str, str, str, str, float, float]], tip: str,
+               name: str = "chain") -> str:
+    """A serial chain: ``joints`` are (name, type, origin xyz, axis xyz, lower, upper), each
+    joint's origin relative to the previous joint's frame (no rotations); the ee frame ``tip``
+    sits at ``tip`` (xyz) in the last joint's frame."""
+    n = len(joints)
+    body = "".join(f'  <link name="l{i}"/>\n' for i in range(n + 1)) + '  <link name="tip"/>\n'
+    for i, (jname, kind, xyz, axis, lo, hi) in enumerate(joints):
+        body += (f'  <joint name="{jname}" type="{kind}">\n'
+                 f'    <parent link="l{i}"/><child link="l{i + 1}"/>\n'
+                 f'    <origin xyz="{xyz}" rpy="0 0 0"/><axis xyz="{axis}"/>\n'
+                 f'    <limit lower="{lo:.17g}" upper="{hi:.17g}" effort="1" velocity="1"/>\n'
+                 f"  </joint>\n")
+    body += (f'  <joint name="tip_joint" type="fixed"><parent link="l{n}"/><child link="tip"/>'
+             f'<origin xyz="{tip}" rpy="0 0 0"/></joint>\n')
+    return f'<?xml version="1.0"?>\n<robot name="{name}">\n{body}</robot>\n'

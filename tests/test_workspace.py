@@ -287,7 +287,8 @@ def test_narrow_first_joint_falls_back_to_voxels(tmp_path):
     size = workspace_size(fta.lock(arm, {"tilt": 0.2}))
     V = shell(0.0, 0.9) * wedges(0.25)
     assert size.method == "voxel"
-    assert abs(size.value - V) <= 2 * size.stderr and size.value == pytest.approx(V, rel=0.1)
+    # 48^3 voxels undercount such a thin wedge by a few percent (see docs/workspace-methods.md)
+    assert abs(size.value - V) <= 3 * size.stderr and size.value == pytest.approx(V, rel=0.05)
 
 
 def scara_urdf(l1: float, l2: float, yaw: tuple[float, float], elbow: tuple[float, float],

@@ -10,6 +10,7 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import NDArray
 
+from fta import kinematics
 from fta.errors import OptionError
 from fta.kinematics import joint_axis
 from fta.measures.workspace.annulus import annulus_radii
@@ -39,17 +40,43 @@ MAX_ARCS = 8
 MAX_CELLS = 2**22
 
 
-def choose_method(arm: Arm, a0: int,
+def symmetry_joint(arm: Arm, active: Sequence[int], fixed: dict[int, float],
+                   dim: int) -> int | None:
+    """The active joint whose axis is fixed in the world, if any: the first active joint when
+    it is revolute, or (3-D) the first revolute one after active prismatic joints that all slide
+    along its axis (the line itself then only slides along itself)."""
+    first = next((k for k, i in enumerate(active) if arm.joints[i].kind != "prismatic"), None)
+    if first is None or (first > 0 and dim == 2):
+        return None
+    s = active[first]
+    if first == 0:
+        return s
+    theta = np.zeros(arm.n)
+    for i, v in fixed.items():
+        theta[i] = v
+    for i in active:
+        theta[i] = float(np.mean(arm.limits[i]))
+    J = kinematics.jacobians(arm, theta[None], (0, 1, 2, 3, 4, 5))[0]  # (6, n)
+    u = J[3:, s] / np.linalg.norm(J[3:, s])
+    for i in active[:first]:  # a prismatic column is its world axis
+        v = J[:3, i] / np.linalg.norm(J[:3, i])
+        if abs(abs(float(u @ v)) - 1.0) > 1e-9:
+            return None
+    return s
+
+
+def choose_method(arm: Arm, s: int | None,
                   dim: int) -> Literal["annulus", "meridian", "sector", "plane", "voxel"]:
-    """The method for a locked arm whose first active joint is ``a0``: ``annulus``/``meridian``
-    when it turns a full revolution, ``sector`` (3-D) when it is revolute with a range above
-    40 deg, else ``plane``/``voxel``."""
-    if full_turn(arm, a0):
+    """The method for a locked arm whose joint ``s`` turns about an axis fixed in the world
+    (:func:`symmetry_joint`; None: no such joint): ``annulus``/``meridian`` when it turns a full
+    revolution, ``sector`` (3-D) when it is revolute with a range above 40 deg, else
+    ``plane``/``voxel``."""
+    if s is not None and full_turn(arm, s):
         return "annulus" if dim == 2 else "meridian"
-    j0 = arm.joints[a0]
-    sweep = float(j0.upper - j0.lower)
-    if dim == 3 and j0.kind == "revolute" and sweep > 0 and max_arcs(sweep) <= MAX_ARCS:
-        return "sector"
+    if s is not None and dim == 3 and arm.joints[s].kind == "revolute":
+        sweep = float(arm.joints[s].upper - arm.joints[s].lower)
+        if sweep > 0 and max_arcs(sweep) <= MAX_ARCS:
+            return "sector"
     return "plane" if dim == 2 else "voxel"
 
 
@@ -92,18 +119,19 @@ def measure_region(
                 f"rank {rank} < {dim} everywhere, so the loss is 1")
         return Region(WorkspaceSize(0.0, 0.0, 64, 0.0, "degenerate", dim, note))
     rng = generator(seed)
-    a0 = active[0]
+    a0 = symmetry_joint(arm, active, fixed, dim)
     method = choose_method(arm, a0, dim)
     if method == "plane" or method == "voxel":
         return _cartesian(FreeJoints(arm, active, fixed), method, dim, box, samples, rng,
                           resolution)
+    assert a0 is not None, "a symmetric method has its axis joint"
     # the symmetry axis: joint a0's, fixed in the world; the grids start at its lower limit
     fixed0 = {**fixed, a0: float(arm.joints[a0].lower)}
     theta0 = np.zeros(arm.n)
     for i, v in fixed0.items():
         theta0[i] = v
     c, u = joint_axis(arm, theta0, a0)
-    chain = FreeJoints(arm, active[1:], fixed0)
+    chain = FreeJoints(arm, [i for i in active if i != a0], fixed0)
     if method == "annulus":
         # the radii depend only on the joints after a0 (the axis carries the rest)
         key = (a0, tuple(sorted((i, v) for i, v in fixed.items() if i > a0)))
@@ -154,7 +182,7 @@ def _section(chain: FreeJoints, kind: GridKind, c: NDArray[np.float64], u: NDArr
                              ref=ref, sweep=sweep, arcs=arcs.reshape(*shape, *arcs.shape[1:]),
                              narcs=narcs.reshape(shape), coverage=frac)
         return Region(WorkspaceSize(size, err, occ.samples, cell, kind, 3), grid=grid)
-    occ = occupy(chain, to_grid, shape, cell, R, samples, rng)
+    occ = occupy(chain, to_grid, shape, cell, R, samples, rng, mirror_axis=True)
     size, err, mask = grid_size(occ, cell, kind)
     grid = WorkspaceGrid(kind, mask, occ.counts.sum(0), origin, cell, center=c, axis=u)
     return Region(WorkspaceSize(size, err, occ.samples, cell, kind, 3), grid=grid)

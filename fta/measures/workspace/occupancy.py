@@ -12,6 +12,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy import ndimage
 
+from fta.measures.workspace.boundary import PUSH_REACH, outward_normals, push
 from fta.measures.workspace.geometry import FreeJoints
 from fta.measures.workspace.kernels import bin_cells, bin_sector, max_arcs
 
@@ -81,7 +82,7 @@ class Occupancy:
 
 def occupy(chain: FreeJoints, to_grid: Callable[[NDArray], NDArray], shape: tuple[int, ...],
            cell: float, lever: float, samples: int, rng: np.random.Generator,
-           sweep: float | None = None) -> Occupancy:
+           sweep: float | None = None, mirror_axis: bool = False) -> Occupancy:
     """Sample the free joints (uniform, then perturbations of boundary cells) into a grid.
 
     ``to_grid`` maps ee positions (N, 3) to continuous cell coordinates (N, d); with ``sweep``
@@ -110,12 +111,27 @@ def occupy(chain: FreeJoints, to_grid: Callable[[NDArray], NDArray], shape: tupl
                                            narcs, reps, sweep)
         state["n"] += len(x)
 
+    def push_out(mirror0: bool) -> int:
+        # every boundary cell's configuration pushed toward a point just outside its cell
+        mask = (counts.sum(0) > 0).reshape(shape)
+        cells = np.flatnonzero(boundary_cells(mask, mirror0))
+        n = outward_normals(mask, cells, mirror0)
+        keep = np.any(n != 0, axis=1)
+        cells, n = cells[keep], n[keep]
+        centre = np.column_stack(np.unravel_index(cells, shape)) + 0.5
+        xs = push(chain, to_grid, len(shape), rep[cells], centre + PUSH_REACH * n)
+        for s in range(0, len(xs), CHUNK):
+            add(xs[s : s + CHUNK])
+        return len(xs)
+
+    mirror = sweep is not None or mirror_axis
     n_uniform = max(1, int(samples * UNIFORM_FRACTION))
     for x in uniform_chunks(chain.limits, n_uniform, rng):
         add(x)
+    pushed = push_out(mirror)
     # image-space step of ~1 cell per unit of the scale factor
     scale = np.where(chain.revolute, cell / lever, cell)
-    remaining = samples - n_uniform
+    remaining = samples - n_uniform - pushed
     for r in range(BOUNDARY_ROUNDS):
         budget = remaining // (BOUNDARY_ROUNDS - r)
         mask = (counts.sum(0) > 0).reshape(shape)
@@ -141,18 +157,8 @@ def occupy(chain: FreeJoints, to_grid: Callable[[NDArray], NDArray], shape: tupl
             step *= 10.0 ** rng.uniform(0.0, 1.5, (b.size, 1))
             add(chain.project(seeds[b] + step))
         remaining -= ids.size
+    push_out(mirror)
     return Occupancy(counts.reshape((2, *shape)), state["n"], state["outside"], arcs, narcs)
-
-
-def coarsen(mask: NDArray[np.bool_]) -> NDArray[np.bool_]:
-    """2x coarser grid: a coarse cell is occupied when any of its fine cells is."""
-    pad = [(0, s % 2) for s in mask.shape]
-    m = np.pad(mask, pad)
-    for ax in range(m.ndim):
-        shp = list(m.shape)
-        shp[ax : ax + 1] = [shp[ax] // 2, 2]
-        m = m.reshape(shp).any(axis=ax + 1)
-    return m
 
 
 def cell_measures(shape: tuple[int, ...], cell: float, kind: str) -> NDArray[np.float64]:
@@ -163,37 +169,65 @@ def cell_measures(shape: tuple[int, ...], cell: float, kind: str) -> NDArray[np.
     return np.full(shape, cell ** len(shape))
 
 
+def exposed_faces(mask: NDArray[np.bool_], mirror0: bool) -> list[NDArray[np.bool_]]:
+    """For each grid axis and side (-, +), the occupied cells whose face neighbour on that side
+    is empty or off the grid (mirror0: no face at the symmetry axis, at the start of axis 0)."""
+    out = []
+    for a in range(mask.ndim):
+        for side in (-1, 1):
+            nb = np.roll(mask, -side, axis=a)
+            edge = [slice(None)] * mask.ndim
+            edge[a] = slice(-1, None) if side > 0 else slice(0, 1)
+            nb[tuple(edge)] = mirror0 and a == 0 and side < 0
+            out.append(mask & ~nb)
+    return out
+
+
+def flat_patches(face: NDArray[np.bool_], axis: int) -> NDArray[np.bool_]:
+    """Exposed faces of one side whose in-plane neighbours are exposed on the same side and
+    layer: a flat boundary along grid cells (a joint-limit face), whose cut fractions are all
+    the same rather than spread over [0, 1]."""
+    flat = face.copy()
+    for b in range(face.ndim):
+        if b != axis:
+            flat &= np.roll(face, 1, axis=b) & np.roll(face, -1, axis=b)
+    return flat
+
+
 def mask_size(mask: NDArray[np.bool_], cell: float, kind: str,
               frac: NDArray[np.float64] | None = None) -> tuple[float, float]:
-    """Size of an occupancy mask, interior cells whole and boundary cells half; and the
-    standard deviation of the half rule (each cut cell's inside fraction is ~U(0, 1)).
-    ``frac``: the fraction of each (filled) cell's ring that is covered (sector)."""
+    """Size of an occupancy mask, and the standard deviation of its boundary error.
+
+    The occupied cells are the cells the region meets (the boundary rounds hit even thin cut
+    cells), so they overshoot it by the outside part of every cut cell; on a locally flat
+    boundary of any orientation that part is, on average over the grid's offset, half a cell
+    per exposed face (a face between an occupied and an empty cell): each is subtracted. The
+    error: each cut cell's outside part is spread over [0, 1] (variance 1/12 of a cell each,
+    independent), except on flat patches along grid cells, where it is one number for the whole
+    patch (the grid offset is random, so it is uniform: variance 1/12 of the patch, per patch
+    layer). ``frac``: the fraction of each cell's ring that is covered (sector)."""
     mirror = kind in ("meridian", "sector")
     mask = fill_pinholes(mask, mirror)
-    bnd = boundary_cells(mask, mirror)
     w = cell_measures(mask.shape, cell, kind)
     if frac is not None:
         w = w * frac
-    size = float((w * mask).sum() - 0.5 * (w * bnd).sum())
-    return size, float(np.sqrt((w[bnd] ** 2).sum() / 12.0))
+    faces = exposed_faces(mask, mirror)
+    nface = np.sum(faces, axis=0)
+    size = float((w * mask).sum() - 0.5 * (w * nface).sum())
+    flat_var = 0.0
+    loose = nface.astype(np.float64)
+    for k, face in enumerate(faces):
+        axis = k // 2
+        flat = flat_patches(face, axis)
+        loose -= flat
+        layers = (w * flat).sum(axis=tuple(b for b in range(mask.ndim) if b != axis))
+        flat_var += float((layers**2).sum()) / 12.0
+    lattice_var = float((w**2 * np.minimum(loose, 1.0)).sum()) / 12.0
+    return size, math.sqrt(lattice_var + flat_var)
 
 
 def grid_size(occ: Occupancy, cell: float, kind: str) -> tuple[float, float, NDArray]:
-    """Size, error estimate, filled mask.
-
-    The error adds in quadrature: the change when the cells double (discretization), the
-    spread of the half rule over the cut cells (lattice), and the size of the cells sampling
-    missed (Chao1's estimate from the cells hit once and twice).
-    """
-    counts = occ.counts
-    mask = counts.sum(0) > 0
-    fine, lattice = mask_size(mask, cell, kind)
-    coarse, _ = mask_size(coarsen(mask), 2 * cell, kind)
-    disc = abs(fine - coarse)
-    # cells sampling missed: Chao1's unseen estimate from cells hit once (f1) and twice (f2)
-    total = counts.sum(0)
-    w = cell_measures(mask.shape, cell, kind)
-    f1, f2 = float(w[total == 1].sum()), float(w[total == 2].sum())
-    stat = f1 * f1 / (2 * f2) if f2 > 0 else f1
-    return fine, math.sqrt(disc**2 + lattice**2 + stat**2), fill_pinholes(mask, kind == "meridian")
-
+    """Size, error estimate (:func:`mask_size`), filled mask."""
+    mask = occ.counts.sum(0) > 0
+    size, err = mask_size(mask, cell, kind)
+    return size, err, fill_pinholes(mask, kind == "meridian")

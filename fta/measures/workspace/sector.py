@@ -13,7 +13,6 @@ from fta.measures.workspace.kernels import arc_union, ring_coverage
 from fta.measures.workspace.occupancy import (
     Occupancy,
     cell_measures,
-    coarsen,
     fill_pinholes,
     mask_size,
 )
@@ -41,23 +40,6 @@ def fill_hole_arcs(arcs: NDArray, narcs: NDArray, mask: NDArray[np.bool_],
     return a, n
 
 
-def coarsen_arcs(arcs: NDArray, narcs: NDArray, shape: tuple[int, int],
-                 sweep: float) -> tuple[NDArray, NDArray]:
-    """Arcs of the 2x coarser grid (as :func:`coarsen`): the union of the 2x2 fine cells'."""
-    nr, nz = shape
-    cr, cz = (nr + 1) // 2, (nz + 1) // 2
-    ci, cj = np.divmod(np.arange(cr * cz), cz)
-    groups = np.full((cr * cz, 4), -1, np.int64)
-    for k, (di, dj) in enumerate(((0, 0), (0, 1), (1, 0), (1, 1))):
-        ii, jj = 2 * ci + di, 2 * cj + dj
-        ok = (ii < nr) & (jj < nz)
-        groups[ok, k] = ii[ok] * nz + jj[ok]
-    a = np.zeros((cr * cz, *arcs.shape[1:]))
-    n = np.zeros(cr * cz, np.int64)
-    arc_union(arcs, narcs, groups, a, n, sweep)
-    return a, n
-
-
 def coverage_fractions(arcs: NDArray, narcs: NDArray, shape: tuple[int, ...],
                        sweep: float) -> NDArray[np.float64]:
     """The covered fraction of each cell's ring, as an array of the grid's ``shape``."""
@@ -70,42 +52,25 @@ def sector_size(occ: Occupancy, cell: float, sweep: float) -> tuple[float, float
                                                                       NDArray, NDArray, NDArray]:
     """Size and error estimate of a sector occupancy; filled mask, arcs, coverage fractions.
 
-    As :func:`~fta.measures.workspace.occupancy.grid_size` with each cell weighted by the
-    covered fraction of its ring: the change when the cells double (their arcs joined), the
-    spread of the half rule, and Chao1's unseen term, here over the arcs of partly covered cells
-    (each weighted by the part of the ring it sweeps: a missed arc loses that) and the fully
-    covered cells. Added in quadrature: the shortfall of the sampled arcs, each of whose ends
-    lies inside the true one (m samples uniform on an arc span (m - 1)/(m + 1) of it: the
-    missing part is ~2 L/(m - 1); an arc seen once is given three times the mean length of the
-    arcs seen twice)."""
-    kind = "sector"
+    As :func:`~fta.measures.workspace.occupancy.mask_size` with each cell weighted by the
+    covered fraction of its ring. Added in quadrature: the shortfall of the sampled arcs, each
+    of whose ends lies inside the true one (m samples uniform on an arc span (m - 1)/(m + 1) of
+    it: the missing part is ~2 L/(m - 1); an arc seen once is given three times the mean length
+    of the arcs seen twice)."""
     twopi = 2 * math.pi
     counts = occ.counts
     shape = counts.shape[1:]
-    total = counts.sum(0).ravel()
-    mask = fill_pinholes(total.reshape(shape) > 0, True)
+    mask = fill_pinholes(counts.sum(0).reshape(shape) > 0, True)
     arcs, narcs = fill_hole_arcs(occ.arcs, occ.narcs, mask, sweep)
     frac = coverage_fractions(arcs, narcs, shape, sweep)
-    fine, lattice = mask_size(mask, cell, kind, frac)
-    coarse_mask = coarsen(mask)
-    ca, cn = coarsen_arcs(arcs, narcs, shape, sweep)
-    coarse, _ = mask_size(coarse_mask, 2 * cell, kind,
-                          coverage_fractions(ca, cn, coarse_mask.shape, sweep))
-    disc = abs(fine - coarse)
-    w = cell_measures(shape, cell, kind).ravel()
+    size, lattice = mask_size(mask, cell, "sector", frac)
+    w = cell_measures(shape, cell, "sector").ravel()
     live = np.arange(arcs.shape[1])[None, :] < narcs[:, None]
     L, m = arcs[:, :, 1], arcs[:, :, 2]
-    arc_w = w[:, None] * np.minimum(1.0, (L + sweep) / twopi)
-    full = narcs < 0
-    f1 = float(arc_w[live & (m == 1)].sum() + w[full & (total == 1)].sum())
-    f2 = float(arc_w[live & (m == 2)].sum() + w[full & (total == 2)].sum())
-    stat = f1 * f1 / (2 * f2) if f2 > 0 else f1
     twice = L[live & (m == 2)]
     once = 3.0 * float(twice.mean()) if twice.size else 0.0
     short = np.where(m >= 2, 2.0 * L / np.maximum(m - 1.0, 1.0), once)
     short = np.where(live & (m >= 1), short, 0.0).sum(1)
     gap = twopi * (1.0 - frac.ravel())
     ang = float((w * np.minimum(short, gap)).sum()) / twopi
-    err = math.sqrt(disc**2 + lattice**2 + stat**2 + ang**2)
-    return fine, err, mask, arcs, narcs, frac
-
+    return size, math.hypot(lattice, ang), mask, arcs, narcs, frac
