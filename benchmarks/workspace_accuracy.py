@@ -1,6 +1,8 @@
 """Workspace loss at default settings: accuracy against closed forms and time per estimate.
 
-    PYTHONPATH=. python benchmarks/workspace_accuracy.py
+    PYTHONPATH=. python benchmarks/workspace_accuracy.py [--battery]
+
+``--battery``: the 20 closed-form arms of tests/battery.py (every method) over three seeds.
 
 planar3r (Table 1) and a yaw + 3 pitch arm (ball / spherical shell) have closed forms, and so has
 the same arm with its yaw limited to [-a, a] (sector method: two wedges of the ball or shell,
@@ -21,6 +23,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
 from arms import chord, write, yaw_pitch_urdf  # noqa: E402
+from battery import cases  # noqa: E402
 
 import fta  # noqa: E402
 import fta.measures.workspace.methods as ws  # noqa: E402
@@ -42,7 +45,30 @@ def row(name, joint, q, study, exact=None):
           f"{r.stderr:.5f} {err:>9s} {dt:7.2f}s")
 
 
+def battery(seeds: tuple[int, ...] = (0, 1, 2)) -> None:
+    """The closed-form battery of tests/battery.py over several seeds: error, stderr, z."""
+    import numpy as np
+
+    tmp = Path(tempfile.mkdtemp())
+    z = []
+    print(f"{'case':34s} {'seed':>4s} {'method':9s} {'error':>9s} {'stderr':>8s} {'z':>6s}")
+    for k, case in enumerate(cases()):
+        arm = fta.load(str(write(tmp, case.urdf, f"case{k}")))
+        for seed in seeds:
+            r = WorkspaceStudy(arm, list(case.lock), seed=seed).result(list(case.lock.values()))
+            e = r.loss - case.loss
+            z.append(e / r.stderr if r.details["method"] != "annulus" else 0.0)
+            print(f"{case.name:34s} {seed:4d} {r.details['method']:9s} {e:+.6f} {r.stderr:.6f} "
+                  f"{z[-1]:+6.2f}", flush=True)
+    za = np.array(z)
+    print(f"battery: {len(za)} estimates, rms z = {math.sqrt(float(np.mean(za**2))):.2f}, "
+          f"max |z| = {float(np.abs(za).max()):.2f}")
+
+
 def main() -> None:
+    if "--battery" in sys.argv:
+        battery()
+        return
     print(f"{'arm':10s} {'joint':14s} {'lock':>5s} {'method':9s} {'loss':7s} {'stderr':7s} "
           f"{'error':>9s} {'time':>8s}")
     arm = fta.load("planar3r")
