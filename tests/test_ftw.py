@@ -167,10 +167,11 @@ def test_collapse_names_the_joint(planar3r: fta.Arm) -> None:
                            "joint1 have no common point")
 
 
-def test_membership_matches_the_half_rule(planar3r: fta.Arm) -> None:
+def test_membership_matches_the_size_rule(planar3r: fta.Arm) -> None:
     """An occupancy-grid workspace, tested at the centres of a finer common grid by the eroded
-    membership, has the size the workspace measure gives it (its cut cells count half); the
-    occupied cells themselves are larger. An annulus is tested exactly."""
+    membership, has the size the workspace measure gives it (half a cell less per exposed face;
+    a Euclidean erosion would be ~7e-4 larger here); the occupied cells themselves are larger.
+    An annulus is tested exactly."""
     arm = ranged_arm(planar3r, check_ranges(planar3r, {"joint1": (-ALPHA, ALPHA)}))
     frame = BoundingBox.of(arm, 0)
     region = measure_region(arm, (), (), "planar", box=frame, samples=1_000_000, seed=0)
@@ -178,7 +179,7 @@ def test_membership_matches_the_half_rule(planar3r: fta.Arm) -> None:
     inside = region_inside(region, grid.points)
     occupied = region.distances(grid.points[:, :2])[0]
     assert not np.any(inside & ~occupied)
-    assert grid.size(inside) == pytest.approx(region.size.value, rel=2e-3)
+    assert grid.size(inside) == pytest.approx(region.size.value, rel=6e-4)
     assert grid.size(occupied) > region.size.value * 1.004
     disk = measure_region(planar3r, (0,), (0.4,), "planar", box=BoundingBox.of(planar3r, 0),
                           samples=1000, seed=0)

@@ -60,8 +60,9 @@ class TolerantWorkspace:
     Attributes:
         size: its area (planar task, m^2) or volume (m^3); ``stderr`` its error estimate, the
             quadrature sum of ``errors`` (``grid``: change when the common cells double;
-            ``locks``: change when the lock spacing doubles; ``regions``: the largest relative
-            error of a locked workspace, carried over).
+            ``locks``: a third of the change when the lock spacing doubles (the overshoot of
+            an intersection over discrete locks grows as the spacing squared); ``regions``:
+            the largest relative error of a locked workspace, carried over).
         full_size, full_stderr: the full arm's workspace (with the ranges).
         fraction, fraction_stderr: ``size / full_size``.
         method: the common grid, ``plane`` or ``voxel``; ``region_methods`` how the locked
@@ -319,7 +320,9 @@ def failure_tolerant_workspace(
     size = fine.size(mask)
     errors = {
         "grid": abs(size - coarse.size(np.logical_and.reduce(list(coarses.values())))),
-        "locks": abs(fine.size(np.logical_and.reduce(list(halves.values()))) - size),
+        # the intersection over discrete locks overshoots by ~ the squared lock spacing, so
+        # doubling the spacing overshoots four times as much: the error is a third of the change
+        "locks": abs(fine.size(np.logical_and.reduce(list(halves.values()))) - size) / 3,
         "regions": size * rel,
     }
     err = math.sqrt(sum(e * e for e in errors.values()))

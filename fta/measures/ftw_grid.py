@@ -1,8 +1,10 @@
 """Membership of measured workspaces at the cell centres of a common grid, for intersections.
 
 A workspace measured on a grid (:func:`fta.measures.workspace.measure_region`) is its occupied
-cells; its size counts the cells a boundary cuts as half. The membership here matches that: the
-occupied cells eroded by half a cell, so a cut cell keeps its inner half. An annulus is exact.
+cells less half a cell per exposed face. The membership here matches that: the occupied cells
+eroded by a square (cube) of half-width half a cell, which removes exactly half a cell per
+exposed face on a plane grid (up to a cell per boundary curve) and, on voxels, also puts back
+the convex edges the face rule over-subtracts. An annulus is exact.
 """
 
 from __future__ import annotations
@@ -41,8 +43,8 @@ def _eroded2(x, mask, mirror, out):  # pragma: no cover - compiled
             a, b = x[p, 0] - i, x[p, 1] - j
             for di in (-1, 0, 1):
                 for dj in (-1, 0, 1):
-                    g = _gap(di, a) ** 2 + _gap(dj, b) ** 2
-                    if (di or dj) and g < 0.25 and not _occupied2(mask, i + di, j + dj, mirror):
+                    g = max(_gap(di, a), _gap(dj, b))
+                    if (di or dj) and g < 0.5 and not _occupied2(mask, i + di, j + dj, mirror):
                         ok = False
         out[p] = ok
 
@@ -58,8 +60,8 @@ def _eroded3(x, mask, out):  # pragma: no cover - compiled
             for di in (-1, 0, 1):
                 for dj in (-1, 0, 1):
                     for dk in (-1, 0, 1):
-                        g = _gap(di, a) ** 2 + _gap(dj, b) ** 2 + _gap(dk, c) ** 2
-                        if not (di or dj or dk) or g >= 0.25:
+                        g = max(_gap(di, a), _gap(dj, b), _gap(dk, c))
+                        if not (di or dj or dk) or g >= 0.5:
                             continue
                         ii, jj, kk = i + di, j + dj, k + dk
                         if not (0 <= ii < nx and 0 <= jj < ny and 0 <= kk < nz
@@ -71,9 +73,10 @@ def _eroded3(x, mask, out):  # pragma: no cover - compiled
 def eroded(mask: NDArray[np.bool_], x: NDArray[np.float64], mirror0: bool = False
            ) -> NDArray[np.bool_]:
     """Whether points at grid coordinates ``x`` (P, d; in cells from the origin) lie in the
-    occupied cells of ``mask`` eroded by half a cell: at least 0.5 cell from every empty cell
-    (outside the grid is empty; ``mirror0``: axis 0 starts at an axis the region is symmetric
-    about, as the meridian plane's rho = 0)."""
+    occupied cells of ``mask`` eroded by half a cell: at least 0.5 cell from every empty cell in
+    the max-norm (a Euclidean 0.5 keeps the corners of a staircase: +0.05 cell per step at
+    45 deg). Outside the grid is empty; ``mirror0``: axis 0 starts at an axis the region is
+    symmetric about, as the meridian plane's rho = 0."""
     x = np.ascontiguousarray(x, dtype=np.float64)
     out = np.empty(len(x), bool)
     if mask.ndim == 2:
@@ -87,7 +90,7 @@ def region_inside(region: Region, points: NDArray[np.float64]) -> NDArray[np.boo
     """Whether world points (P, 3) lie in a measured workspace: exact radii for an annulus;
     otherwise :func:`eroded` on its grid, and for a sector an azimuth its arcs sweep. The
     membership of :meth:`Region.distances` without its distance search, and with the half cell
-    its size leaves out."""
+    per exposed face its size leaves out."""
     method = region.size.method
     if method == "degenerate":
         return np.zeros(len(points), bool)

@@ -32,6 +32,11 @@ from fta.sampling import generator
 #: Grid cells along the longest side, by grid kind (meridian: along z; rho gets half).
 DEFAULT_RESOLUTION: dict[GridKind, int] = {"plane": 512, "meridian": 512, "sector": 512,
                                            "voxel": 48}
+#: The sample budget DEFAULT_RESOLUTION is sized for: with fewer samples the default grid is
+#: coarsened so each cell keeps as many samples (else cells inside the region go unvisited, and
+#: each such hole costs its cell and half a cell per exposed face: at 512 pixels, 250,000
+#: samples made an area 8 % small).
+RESOLUTION_SAMPLES = 1_000_000
 #: The sector method keeps at most this many azimuth arcs per meridian cell, so it serves a
 #: first joint with a range above 2 pi / (MAX_ARCS + 1) (40 deg); narrower ones use voxels.
 #: 0 turns the sector method off (benchmarks compare it with voxels that way).
@@ -156,7 +161,7 @@ def _section(chain: FreeJoints, kind: GridKind, c: NDArray[np.float64], u: NDArr
     """A ``meridian`` or ``sector`` measurement: a (rho, z) grid about the axis (c, u)."""
     # the same grid (axis through c, reach of the full arm) for the full and locked arms
     R = box.reach(c)
-    res = resolution or DEFAULT_RESOLUTION[kind]
+    res = grid_resolution(kind, samples, resolution)
     cell = 2 * R / res
     shape = (res // 2, res)
     origin = np.array([0.0, -R])
@@ -191,7 +196,7 @@ def _section(chain: FreeJoints, kind: GridKind, c: NDArray[np.float64], u: NDArr
 def _cartesian(chain: FreeJoints, kind: GridKind, dim: int, box: BoundingBox, samples: int,
                rng: np.random.Generator, resolution: int | None) -> Region:
     """A ``plane`` or ``voxel`` measurement: an occupancy grid over the box."""
-    res = resolution or DEFAULT_RESOLUTION[kind]
+    res = grid_resolution(kind, samples, resolution)
     lo, hi = box.lo[:dim], box.hi[:dim]
     cell = float((hi - lo).max()) / res
     shape = tuple(int(s) for s in np.ceil((hi - lo) / cell).astype(int))
@@ -206,6 +211,16 @@ def _cartesian(chain: FreeJoints, kind: GridKind, dim: int, box: BoundingBox, sa
     size, err, mask = grid_size(occ, cell, kind)
     grid = WorkspaceGrid(kind, mask, occ.counts.sum(0), origin, cell)
     return Region(WorkspaceSize(size, err, occ.samples, cell, kind, dim), grid=grid)
+
+
+def grid_resolution(kind: GridKind, samples: int, resolution: int | None) -> int:
+    """Cells along the longest side: ``resolution`` if given, else :data:`DEFAULT_RESOLUTION`,
+    coarsened below :data:`RESOLUTION_SAMPLES` samples to keep the samples per cell."""
+    if resolution:
+        return resolution
+    d = 3 if kind == "voxel" else 2
+    scale = min(1.0, samples / RESOLUTION_SAMPLES) ** (1.0 / d)
+    return max(8, int(DEFAULT_RESOLUTION[kind] * scale))
 
 
 def check_cells(shape: tuple[int, ...], res: int, kind: str, free: int) -> None:
