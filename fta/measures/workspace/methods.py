@@ -13,6 +13,7 @@ from numpy.typing import NDArray
 from fta.errors import OptionError
 from fta.kinematics import joint_axis
 from fta.measures.workspace.annulus import annulus_radii
+from fta.measures.workspace.fused import CARTESIAN, MERIDIAN, SECTOR, GridMap
 from fta.measures.workspace.geometry import (
     BoundingBox,
     FreeJoints,
@@ -21,7 +22,7 @@ from fta.measures.workspace.geometry import (
     reference_direction,
     task_dim,
 )
-from fta.measures.workspace.kernels import cylindrical, max_arcs
+from fta.measures.workspace.kernels import max_arcs
 from fta.measures.workspace.occupancy import grid_size, occupy
 from fta.measures.workspace.sector import sector_size
 from fta.measures.workspace.sizes import GridKind, Region, WorkspaceGrid, WorkspaceSize
@@ -136,15 +137,8 @@ def _section(chain: FreeJoints, kind: GridKind, c: NDArray[np.float64], u: NDArr
     side = np.cross(u, ref)
     sector = kind == "sector"
 
-    def to_grid(p: NDArray) -> NDArray:
-        if sector:  # and the azimuth about u: joint a0 at lower + t turns it by +t
-            out = np.empty((len(p), 3))
-            cylindrical(np.ascontiguousarray(p), c, u, ref, side, cell, R, out)
-            return out
-        d = p - c
-        z = d @ u
-        rho = np.linalg.norm(d - z[:, None] * u, axis=1)
-        return np.column_stack([rho / cell, (z + R) / cell])
+    # rho, z (and for a sector the azimuth about u: joint a0 at lower + t turns it by +t)
+    to_grid = GridMap(SECTOR if sector else MERIDIAN, cell, 3, c=c, u=u, ref=ref, side=side, R=R)
 
     check_cells(shape, res, kind, len(chain.free))
     if sector:
@@ -169,9 +163,7 @@ def _cartesian(chain: FreeJoints, kind: GridKind, dim: int, box: BoundingBox, sa
     shape = tuple(int(s) for s in np.ceil((hi - lo) / cell).astype(int))
     origin = lo.copy()
 
-    def to_grid(p: NDArray) -> NDArray:
-        return (p[:, :dim] - origin) / cell
-
+    to_grid = GridMap(CARTESIAN, cell, dim, origin=origin)
     lever = float(np.linalg.norm(hi - lo)) / 2
     check_cells(shape, res, kind, len(chain.free))
     occ = occupy(chain, to_grid, shape, cell, lever, samples, rng)

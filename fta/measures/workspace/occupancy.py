@@ -12,6 +12,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy import ndimage
 
+from fta.measures.workspace.fused import FusedDraw, GridMap, supports
 from fta.measures.workspace.geometry import FreeJoints
 from fta.measures.workspace.kernels import bin_cells, bin_sector, max_arcs
 
@@ -100,8 +101,12 @@ def occupy(chain: FreeJoints, to_grid: Callable[[NDArray], NDArray], shape: tupl
         narcs = np.zeros(ncell, np.int64)
         reps = np.zeros((ncell, K, 2, len(chain.free)))  # configurations at the arc ends
 
-    def add(x: NDArray) -> None:
-        coords = np.ascontiguousarray(to_grid(chain.positions(x)), dtype=np.float64)
+    fused = FusedDraw(chain, to_grid, CHUNK) if isinstance(to_grid, GridMap) and supports(
+        chain) else None
+
+    def add(x: NDArray, coords: NDArray | None = None) -> None:
+        if coords is None:
+            coords = np.ascontiguousarray(to_grid(chain.positions(x)), dtype=np.float64)
         xc = np.ascontiguousarray(x, dtype=np.float64)
         if sweep is None:
             state["outside"] += bin_cells(coords, dims, xc, state["n"], counts, rep)
@@ -111,8 +116,12 @@ def occupy(chain: FreeJoints, to_grid: Callable[[NDArray], NDArray], shape: tupl
         state["n"] += len(x)
 
     n_uniform = max(1, int(samples * UNIFORM_FRACTION))
-    for x in uniform_chunks(chain.limits, n_uniform, rng):
-        add(x)
+    if fused is not None:  # one compiled loop per chunk (fused.py)
+        for xs, coords in fused.chunks(_key(rng), n_uniform):
+            add(xs, coords)
+    else:
+        for x in uniform_chunks(chain.limits, n_uniform, rng):
+            add(x)
     # image-space step of ~1 cell per unit of the scale factor
     scale = np.where(chain.revolute, cell / lever, cell)
     remaining = samples - n_uniform
@@ -135,6 +144,11 @@ def occupy(chain: FreeJoints, to_grid: Callable[[NDArray], NDArray], shape: tupl
         per = max(1, budget // len(seeds))
         ids = np.repeat(np.arange(len(seeds)), per)[:budget]
         rng.shuffle(ids)
+        if fused is not None:
+            for xs, coords in fused.chunks(_key(rng), ids.size, seeds, ids, scale):
+                add(xs, coords)
+            remaining -= ids.size
+            continue
         for s in range(0, ids.size, CHUNK):
             b = ids[s : s + CHUNK]
             step = rng.standard_normal((b.size, len(chain.free))) * scale
@@ -142,6 +156,11 @@ def occupy(chain: FreeJoints, to_grid: Callable[[NDArray], NDArray], shape: tupl
             add(chain.project(seeds[b] + step))
         remaining -= ids.size
     return Occupancy(counts.reshape((2, *shape)), state["n"], state["outside"], arcs, narcs)
+
+
+def _key(rng: np.random.Generator) -> int:
+    """A fused draw's key, from the measurement's generator."""
+    return int(rng.integers(0, 2**63))
 
 
 def coarsen(mask: NDArray[np.bool_]) -> NDArray[np.bool_]:

@@ -1,0 +1,213 @@
+"""Fused workspace sampling: random free-joint values, forward kinematics and grid coordinates in
+one compiled loop, the samples then binned in their order (docs/workspace-methods.md).
+
+Sample ``s`` of a draw is a pure function of the draw's key and ``s`` (a counter-based generator,
+SplitMix64), so the numbers do not depend on the thread count or on how the draw is chunked.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+
+import numpy as np
+from numba import njit, prange
+from numpy.typing import NDArray
+
+from fta.kinematics.fk import forward_kinematics
+from fta.kinematics.layout import FASTMATH, KERNEL_BLOCK
+from fta.kinematics.trig import block_trig, sincos
+from fta.measures.workspace.geometry import FreeJoints
+
+#: Grid maps: world positions to cell coordinates (plane/voxel, meridian, sector).
+CARTESIAN, MERIDIAN, SECTOR = 0, 1, 2
+#: Random numbers one sample may draw (its free joints' steps, pairs for Box-Muller, one scale).
+STRIDE = 64
+#: Most free joints a fused draw takes (beyond, the numpy path samples).
+MAX_FREE = (STRIDE - 2) // 2
+_GAMMA = np.uint64(0x9E3779B97F4A7C15)
+_M1 = np.uint64(0xBF58476D1CE4E5B9)
+_M2 = np.uint64(0x94D049BB133111EB)
+_TWO_PI = 2 * np.pi
+
+
+@dataclass(frozen=True, eq=False)
+class GridMap:
+    """How ee positions (N, 3) map to continuous cell coordinates, as one of three maps.
+
+    ``CARTESIAN``: ``(p[:dim] - origin) / cell``. ``MERIDIAN``: ``(rho / cell, (z + R) / cell)``
+    about the axis through ``c`` along ``u``. ``SECTOR``: the same and the azimuth about ``u``
+    from ``ref`` (``side = u x ref``) as a third column.
+    """
+
+    kind: int
+    cell: float
+    dim: int = 3
+    origin: NDArray[np.float64] = field(default_factory=lambda: np.zeros(3))
+    c: NDArray[np.float64] = field(default_factory=lambda: np.zeros(3))
+    u: NDArray[np.float64] = field(default_factory=lambda: np.zeros(3))
+    ref: NDArray[np.float64] = field(default_factory=lambda: np.zeros(3))
+    side: NDArray[np.float64] = field(default_factory=lambda: np.zeros(3))
+    R: float = 0.0
+
+    @property
+    def columns(self) -> int:
+        """Columns of the coordinates: the grid's axes (and the azimuth, for a sector)."""
+        return self.dim if self.kind == CARTESIAN else (3 if self.kind == SECTOR else 2)
+
+    def params(self) -> NDArray[np.float64]:
+        """The map as the kernel takes it: origin, c, u, ref, side (3 each), cell, R."""
+        o = np.zeros(3)
+        o[: len(self.origin)] = self.origin
+        return np.concatenate([o, self.c, self.u, self.ref, self.side, [self.cell, self.R]])
+
+    def __call__(self, p: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Cell coordinates of positions ``p`` (N, 3) (the numpy path)."""
+        out = np.empty((len(p), self.columns))
+        grid_coords(np.ascontiguousarray(p, dtype=np.float64).T.copy(), self.kind, self.dim,
+                    self.params(), out, 0, len(p))
+        return out
+
+
+@njit(cache=True, inline="always")
+def _uniform(key, counter):  # pragma: no cover - compiled
+    """A uniform double in (0, 1]: SplitMix64 of the counter (53 bits)."""
+    z = key + (counter + np.uint64(1)) * _GAMMA
+    z = (z ^ (z >> np.uint64(30))) * _M1
+    z = (z ^ (z >> np.uint64(27))) * _M2
+    z = z ^ (z >> np.uint64(31))
+    return (np.float64(z >> np.uint64(11)) + 1.0) * (1.0 / 9007199254740992.0)
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def grid_coords(ee, kind, dim, prm, out, s0, cnt):  # pragma: no cover - compiled
+    """out[s0 + b] = the grid map of ee[:, b] (3, B) for b < cnt."""
+    cell, R = prm[15], prm[16]
+    for b in range(cnt):
+        if kind == CARTESIAN:
+            for a in range(dim):
+                out[s0 + b, a] = (ee[a, b] - prm[a]) / cell
+            continue
+        d0, d1, d2 = ee[0, b] - prm[3], ee[1, b] - prm[4], ee[2, b] - prm[5]
+        z = d0 * prm[6] + d1 * prm[7] + d2 * prm[8]
+        x = d0 * prm[9] + d1 * prm[10] + d2 * prm[11]
+        y = d0 * prm[12] + d1 * prm[13] + d2 * prm[14]
+        out[s0 + b, 0] = np.sqrt(x * x + y * y) / cell
+        out[s0 + b, 1] = (z + R) / cell
+        if kind == SECTOR:
+            out[s0 + b, 2] = np.arctan2(y, x)
+
+
+@njit(cache=True, parallel=True, fastmath=FASTMATH)
+def draw(key, first, count, lo, hi, periodic, seeds, ids, scale, free, fixed_idx, fixed_val,
+         n, kinds, rot, trans, ee_t, kind, dim, prm, xs, coords):  # pragma: no cover - compiled
+    """Samples first..first+count-1 of the draw ``key``: free-joint values into xs (count, k)
+    and their grid coordinates into coords (count, columns).
+
+    Without seeds (``seeds.shape[0] == 0``) uniform in [lo, hi]; otherwise sample s perturbs
+    seeds[ids[s]] by a normal step times ``scale`` times 10^U(0, 1.5), full-turn joints wrapped
+    into [lo, hi), the others clipped.
+    """
+    k = free.shape[0]
+    perturb = seeds.shape[0] > 0
+    nblocks = (count + KERNEL_BLOCK - 1) // KERNEL_BLOCK
+    nchunks = min(nblocks, 64)
+    for chunk in prange(nchunks):
+        th = np.empty((n, KERNEL_BLOCK))
+        sn = np.empty((n, KERNEL_BLOCK))
+        cs = np.empty((n, KERNEL_BLOCK))
+        st = np.empty((12, KERNEL_BLOCK))
+        ee = np.empty((3, KERNEL_BLOCK))
+        jac = np.empty((6, 1, KERNEL_BLOCK))
+        amp = np.empty(KERNEL_BLOCK)
+        g = np.empty(KERNEL_BLOCK)
+        g2 = np.empty(KERNEL_BLOCK)
+        for blk in range(chunk * nblocks // nchunks, (chunk + 1) * nblocks // nchunks):
+            s0 = blk * KERNEL_BLOCK
+            cnt = min(KERNEL_BLOCK, count - s0)
+            c0 = np.uint64(first + s0) * np.uint64(STRIDE)  # counter of the block's sample 0
+            if perturb:
+                for b in range(KERNEL_BLOCK):
+                    t = np.uint64(b * STRIDE + STRIDE - 1)
+                    amp[b] = 10.0 ** (1.5 * _uniform(key, c0 + t))
+            for a in range(k):
+                fa, la, wa = free[a], lo[a], hi[a] - lo[a]
+                if not perturb:
+                    for b in range(KERNEL_BLOCK):
+                        th[fa, b] = la + _uniform(key, c0 + np.uint64(b * STRIDE + a)) * wa
+                else:
+                    if a % 2 == 0:  # Box-Muller: two normals from two uniforms
+                        for b in range(KERNEL_BLOCK):
+                            t = c0 + np.uint64(b * STRIDE + a)
+                            r = np.sqrt(-2.0 * np.log(_uniform(key, t)))
+                            sv, cv = sincos(_TWO_PI * _uniform(key, t + np.uint64(1)))
+                            g[b] = r * cv
+                            g2[b] = r * sv
+                    else:
+                        for b in range(KERNEL_BLOCK):
+                            g[b] = g2[b]
+                    sa = scale[a]
+                    for b in range(KERNEL_BLOCK):
+                        th[fa, b] = seeds[ids[min(s0 + b, count - 1)], a] + g[b] * sa * amp[b]
+                    if periodic[a]:
+                        for b in range(KERNEL_BLOCK):
+                            v = th[fa, b] - la
+                            th[fa, b] = la + v - wa * np.floor(v / wa)
+                    else:
+                        for b in range(KERNEL_BLOCK):
+                            th[fa, b] = min(max(th[fa, b], la), la + wa)
+                for b in range(cnt):
+                    xs[s0 + b, a] = th[fa, b]
+            for a in range(fixed_idx.shape[0]):
+                fa, va = fixed_idx[a], fixed_val[a]
+                for b in range(KERNEL_BLOCK):
+                    th[fa, b] = va
+            block_trig(th, kinds, sn, cs)
+            forward_kinematics(th, sn, cs, kinds, rot, trans, ee_t, st, ee, jac, False)
+            grid_coords(ee, kind, dim, prm, coords, s0, cnt)
+
+
+class FusedDraw:
+    """Draws of one free-joint chain into one grid map, in chunks of bounded memory.
+
+    Args:
+        chain: the free joints (their arm must have a compiled chain: :func:`supports`).
+        grid: the grid map.
+        chunk: samples per kernel call.
+    """
+
+    def __init__(self, chain: FreeJoints, grid: GridMap, chunk: int) -> None:
+        self.chain, self.grid, self.chunk = chain, grid, chunk
+        self.kin = chain.arm.chain.z_aligned  # type: ignore[union-attr]  # see supports()
+        self.lo = np.ascontiguousarray(chain.limits[:, 0])
+        self.hi = np.ascontiguousarray(chain.limits[:, 1])
+        self.prm = grid.params()
+        k = len(chain.free)
+        self.xs = np.empty((chunk, k))
+        self.coords = np.empty((chunk, grid.columns))
+        self._none = np.empty((0, k))
+        self._ids = np.empty(0, np.int64)
+
+    def chunks(self, key: int, count: int, seeds: NDArray[np.float64] | None = None,
+               ids: NDArray[np.int64] | None = None,
+               scale: NDArray[np.float64] | None = None,
+               ) -> Iterator[tuple[NDArray[np.float64], NDArray[np.float64]]]:
+        """Yield ``(xs, coords)`` views for samples 0..count-1 of draw ``key``, chunk by chunk
+        (each view is overwritten by the next chunk)."""
+        c = self.chain
+        sd = self._none if seeds is None else np.ascontiguousarray(seeds, dtype=np.float64)
+        sc = np.zeros(len(c.free)) if scale is None else np.asarray(scale, dtype=np.float64)
+        kinds, rot, trans, ee_t = self.kin
+        for start in range(0, count, self.chunk):
+            m = min(self.chunk, count - start)
+            i = self._ids if ids is None else np.ascontiguousarray(ids[start:start + m])
+            xs, coords = self.xs[:m], self.coords[:m]
+            draw(np.uint64(key), start, m, self.lo, self.hi, c.periodic, sd, i, sc, c._free,
+                 c._fixed_idx, c._fixed_val, c.arm.n, kinds, rot, trans, ee_t, self.grid.kind,
+                 self.grid.dim, self.prm, xs, coords)
+            yield xs, coords
+
+
+def supports(chain: FreeJoints) -> bool:
+    """Whether the fused kernel can sample ``chain`` (compiled kinematics, few free joints)."""
+    return chain.arm.chain is not None and 0 < len(chain.free) <= MAX_FREE
