@@ -50,6 +50,21 @@ def check_samples(samples: int, *, rate: float = GENERIC_RATE, what: str = "fta"
     return int(samples)
 
 
+def check_tolerance(tolerance: float | None) -> float | None:
+    """A target standard error: ``None`` (a fixed sample count) or a number in (0, 1).
+
+    Raises:
+        OptionError: anything else, naming the value.
+    """
+    if tolerance is None:
+        return None
+    ok = not isinstance(tolerance, bool) and isinstance(tolerance, (int, float, np.floating))
+    if not ok or not (0.0 < float(tolerance) < 1.0):
+        raise OptionError(f"tolerance must be a standard error in (0, 1), e.g. 0.0015; got "
+                          f"{tolerance!r}", option="tolerance", value=tolerance)
+    return float(tolerance)
+
+
 def generator(seed: int | np.random.Generator | None) -> np.random.Generator:
     """A numpy Generator from a seed (same seed, same numbers)."""
     if isinstance(seed, np.random.Generator):
@@ -81,7 +96,8 @@ class SampleStream:
 
     Block ``b`` is drawn from ``default_rng([seed, b])``, so every pass yields the same samples
     (common random numbers across lock values) for any worker count, while memory stays bounded:
-    a large stream is regenerated on each pass instead of being held.
+    a large stream is regenerated on each pass instead of being held. A small one keeps the
+    blocks a pass has drawn, so a pass that stops early (a tolerance run) draws no more.
     """
 
     def __init__(self, limits: NDArray[np.float64], samples: int, seed: int,
@@ -93,17 +109,21 @@ class SampleStream:
         self.block = block
         self._cache: list[NDArray[np.float64]] | None = None
         if self.samples * max(1, len(self.limits)) * 8 <= CACHE_BYTES:
-            self._cache = list(self._generate())
+            self._cache = []
 
-    def _generate(self) -> Iterator[NDArray[np.float64]]:
+    def _block(self, b: int) -> NDArray[np.float64]:
         lo, span = self.limits[:, 0], self.limits[:, 1] - self.limits[:, 0]
-        for b, start in enumerate(range(0, self.samples, self.block)):
-            size = min(self.block, self.samples - start)
-            u = np.random.default_rng([self.seed, b]).random((size, len(self.limits)))
-            yield lo + u * span
+        size = min(self.block, self.samples - b * self.block)
+        return lo + np.random.default_rng([self.seed, b]).random((size, len(self.limits))) * span
 
     def __iter__(self) -> Iterator[NDArray[np.float64]]:
-        return iter(self._cache) if self._cache is not None else self._generate()
+        for b in range(-(-self.samples // self.block)):
+            if self._cache is None:
+                yield self._block(b)
+                continue
+            if b == len(self._cache):
+                self._cache.append(self._block(b))
+            yield self._cache[b]
 
 
 class Mean:

@@ -134,3 +134,36 @@ def test_bad_options(planar3r: fta.Arm) -> None:
         fta.manipulability_loss(locked, samples=0)
     with pytest.raises(OptionError, match="has rank 3 on the 6 'spatial' rows"):
         fta.manipulability_loss(locked, task="spatial")
+
+
+def test_tolerance_run_reaches_its_tolerance_with_calibrated_errors(planar3r: fta.Arm) -> None:
+    """Joint 3 locked at q: the loss is a mean over q2 alone, by a fine periodic quadrature of
+    the closed form. A tolerance run meets its target at every lock; its errors are within 3
+    stderr and their root-mean-square ratio is about 1 (over locks and seeds)."""
+    g = np.linspace(-np.pi, np.pi, 20_001)[:-1]
+    tol, z = 0.004, []
+    for v in (0.4, 1.0, 1.6, 2.2, 2.8):
+        q = np.stack([np.zeros(g.size), g, np.full(g.size, v)], axis=1)
+        w, _, _, w3 = closed_forms(q)
+        ok = w > 1e-12
+        exact = float(np.mean(1 - w3[ok] / w[ok]))
+        for seed in range(4):
+            study = ManipulabilityStudy(planar3r, ["joint3"], tolerance=tol, seed=seed)
+            r = study.result([v])
+            assert r.stderr <= tol and r.samples < 1_000_000
+            assert r.samples % 4096 == 0 and r.samples >= 8192  # whole batches, at least two
+            z.append((r.loss - exact) / r.stderr)
+    assert max(abs(x) for x in z) <= 3
+    assert 0.3 <= float(np.sqrt(np.mean(np.square(z)))) <= 1.5
+
+
+def test_tolerance_shares_its_batches_across_locks(planar3r: fta.Arm) -> None:
+    """Common random numbers: a tolerance study's lock is the fixed-budget mean of the first
+    batches it drew (the same stream for every lock), and the same seed repeats it."""
+    tol = ManipulabilityStudy(planar3r, ["joint3"], tolerance=0.004, seed=5)
+    r = tol.result([1.0])
+    again = ManipulabilityStudy(planar3r, ["joint3"], tolerance=0.004, seed=5).result([1.0])
+    assert (again.loss, again.stderr, again.samples) == (r.loss, r.stderr, r.samples)
+    theta = np.concatenate(list(tol.stream))[: r.samples]
+    full = np.column_stack([theta, np.full(len(theta), 1.0)])
+    assert r.loss == pytest.approx(float(np.nanmean(1 - tol.ratios(full))), abs=1e-12)

@@ -211,3 +211,12 @@ def test_cell_numbers_do_not_depend_on_blas_threads():
         assert run.returncode == 0, run.stderr
         outs.append(run.stdout)
     assert outs[0] == outs[1]
+
+
+def test_tolerance_table_on_the_cluster_is_the_local_one(tmp_path, panda, cluster):
+    """A tolerance run stops each lock after a number of batches fixed by its seed, wherever it
+    runs: the cluster writes the local bytes."""
+    opts = {**OPTS, "samples": None, "tolerance": 0.01, "joints": "panda_joint2,panda_joint4"}
+    here = build_table(panda, out=tmp_path / "local", workers=1, **opts)
+    there = build_table(panda, out=tmp_path / "cluster", scheduler=cluster[1], **opts)
+    _same_table(here.folder, there.folder)

@@ -30,6 +30,7 @@ from fta.errors import (
 from fta.measures import registry
 from fta.measures.manipulability import ManipulabilityStudy
 from fta.table import LockTable, TableInterrupted, build_table, cell_seed
+from fta.table.options import DEFAULT_TOLERANCE, table_options
 
 ROOT = Path(__file__).resolve().parents[1]
 SAMPLES = 1000
@@ -431,3 +432,57 @@ def test_reachability_table_example2(tmp_path, planar3r):
     assert math.degrees(b["value"]) == pytest.approx(135, abs=1.0)
     assert b["loss"] == pytest.approx(0.0545, abs=0.005)
     assert math.isnan(tab.lookup("joint1", 0.0)["reachability"].loss)  # infeasible there
+
+
+# --------------------------------------------------------------------------- tolerance tables
+
+TOL_OPTS = dict(measures=["manipulability"], values=5, tolerance=0.004, progress=False)
+
+
+@pytest.fixture(scope="module")
+def tolerance_dir(tmp_path_factory, planar3r) -> Path:
+    out = tmp_path_factory.mktemp("tolerance") / "planar3r"
+    build_table(planar3r, out=out, workers=1, **TOL_OPTS)
+    return out
+
+
+def test_tolerance_table_records_its_target_and_meets_it(tolerance_dir):
+    s = LockTable.load(tolerance_dir).summary
+    assert (s["tolerance"], s["samples"], s["options"]["tolerance"]) == (0.004, None, 0.004)
+    assert "--tolerance 0.004" in s["command"]
+    for joint in ("joint1", "joint2", "joint3"):
+        info = s["cells"][joint]["manipulability"]
+        assert (info["tolerance"], info["above_tolerance"]) == (0.004, [])
+    frame = LockTable.load(tolerance_dir).frame
+    assert (frame["manipulability_stderr"] <= 0.004).all()
+
+
+def test_tolerance_workspace_table_reproduces_table1(tmp_path, planar3r):
+    tab = build_table(planar3r, joints=["joint3"], measures=["workspace"], values=3,
+                      tolerance=0.002, out=tmp_path / "ws", progress=False, workers=1)
+    best = tab.best("joint3", "workspace")
+    assert best["loss"] == pytest.approx(1 - 0.72 / 0.81, abs=0.002)
+    assert tab.summary["cells"]["joint3"]["workspace"]["above_tolerance"] == []
+
+
+def test_tolerance_table_same_for_any_worker_count_and_resume(tmp_path, planar3r, tolerance_dir):
+    two = build_table(planar3r, out=tmp_path / "w2", workers=2, **TOL_OPTS)
+    assert (two.folder / "table.csv").read_bytes() == (tolerance_dir / "table.csv").read_bytes()
+    d = _copy(tolerance_dir, tmp_path / "resume")
+    (d / ".fta-checkpoint" / "j01__manipulability.json").unlink()
+    build_table(planar3r, out=d, workers=1, **TOL_OPTS)
+    for name in ("table.csv", "summary.json"):
+        assert (d / name).read_bytes() == (tolerance_dir / name).read_bytes().replace(
+            str(tolerance_dir).encode(), str(d).encode())
+
+
+def test_default_is_a_tolerance_and_samples_a_fixed_budget(planar3r):
+    common = dict(joints=None, pairs=False, measures="manipulability", values=5, task=None,
+                  index="yoshikawa", seed=0, points=None)
+    assert table_options(planar3r, samples=None, **common)[0].tolerance == DEFAULT_TOLERANCE
+    fixed = table_options(planar3r, samples=20_000, **common)[0]
+    assert (fixed.tolerance, fixed.samples) == (None, 20_000)
+    off = table_options(planar3r, samples=None, tolerance="off", **common)[0]
+    assert (off.tolerance, off.samples) == (None, None)  # each measure's default budget
+    with pytest.raises(OptionError, match=r"tolerance must be a standard error in \(0, 1\)"):
+        table_options(planar3r, samples=None, tolerance=0.0, **common)

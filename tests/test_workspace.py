@@ -468,3 +468,61 @@ def test_error_estimate_covers_true_error(yawpitch_study, q):
     expect = 1 - shell(abs(l12 - 0.2), l12 + 0.2) / shell(0.0, 0.9)
     r = yawpitch_study.result([q])
     assert abs(r.loss - expect) <= 2 * r.stderr + 1e-4
+
+
+# --------------------------------------------------------------------------- tolerance runs
+
+
+@pytest.fixture(scope="module")
+def half_ball(tmp_path_factory):
+    """Yaw in [-pi/4, pi/4] + pitch links 0.4, 0.3, 0.2 (the sector method): half a ball."""
+    d = tmp_path_factory.mktemp("halfball")
+    return fta.load(str(write(d, yaw_limited([0.4, 0.3, 0.2], math.pi / 4), "halfball")))
+
+
+def test_tolerance_run_reaches_its_tolerance_with_calibrated_errors(half_ball):
+    """p2 locked at q: the shell between |l12 - 0.2| and l12 + 0.2 (l12 the chord of the first
+    two links) over half the ball; every lock's stderr meets the target, the errors are within
+    3 stderr and their root-mean-square ratio is neither much below nor above 1."""
+    tol, cap = 0.004, 400_000
+    study = WorkspaceStudy(half_ball, ["p2"], samples=cap, tolerance=tol, seed=3)
+    V = 2 / 3 * math.pi * 0.9**3
+    z, budgets = [], set()
+    for q in (0.3, 0.7, 1.1, 1.5, 1.9, 2.3, 2.7, 3.0):
+        l12 = chord(0.4, 0.3, q)
+        expect = 1 - shell(abs(l12 - 0.2), l12 + 0.2) / (2 * V)
+        r = study.result([q])
+        assert r.stderr <= tol
+        budgets.add(r.samples)
+        z.append((r.loss - expect) / r.stderr)
+    assert max(abs(v) for v in z) <= 3
+    assert 0.3 <= math.sqrt(np.mean(np.square(z))) <= 1.5
+    assert max(budgets) <= cap
+
+
+def test_tolerance_stops_early_and_a_fixed_budget_is_unchanged(half_ball):
+    """A loose tolerance stops at the first budget, cap / 4; without one every lock gets the
+    cap, the same numbers as a study that never heard of tolerances."""
+    loose = WorkspaceStudy(half_ball, ["p2"], samples=200_000, tolerance=0.5, seed=3)
+    fixed = WorkspaceStudy(half_ball, ["p2"], samples=200_000, seed=3)
+    r, f = loose.result([1.0]), fixed.result([1.0])
+    assert r.samples <= 50_000 < f.samples
+    assert f.loss == WorkspaceStudy(half_ball, ["p2"], samples=200_000, seed=3).result(
+        [1.0]).loss
+
+
+def test_locks_before_the_symmetry_axis_share_one_measurement(tmp_path):
+    """A tilt joint before the yaw moves the workspace rigidly: every tilt lock gets the size
+    measured once, at the middle of its limits, which agrees with measuring that lock itself."""
+    arm = fta.load(str(write(tmp_path, tilted(yaw_limited([0.4, 0.3, 0.2], 1.0)), "tilt")))
+    study = WorkspaceStudy(arm, ["tilt"], samples=200_000, seed=1)
+    sizes = [study.size([v]) for v in (-0.8, 0.1, 0.9)]
+    assert sizes[0] is sizes[1] is sizes[2] is study.size([0.0])
+    own = study.region([0.9]).size
+    assert abs(own.value - sizes[0].value) <= 2 * math.hypot(own.stderr, sizes[0].stderr)
+
+
+def test_bad_tolerance_is_one_line(half_ball):
+    with pytest.raises(fta.FtaError, match=r"tolerance must be a standard error in \(0, 1\), "
+                                           r"e.g. 0.0015; got 1.5"):
+        WorkspaceStudy(half_ball, ["p2"], tolerance=1.5)

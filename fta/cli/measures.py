@@ -28,7 +28,8 @@ def loss(args: argparse.Namespace) -> None:
     study = spec.create(arm, [arm.joint_names[i] for i in locked.passive], task=args.task,
                         index=getattr(args, "index", "yoshikawa"), samples=args.samples,
                         seed=args.seed, points=getattr(args, "points", None),
-                        length_scale=getattr(args, "length_scale", None))
+                        length_scale=getattr(args, "length_scale", None),
+                        tolerance=getattr(args, "tolerance", None))
     result = study.result(locked.values)
     emit(result.to_dict(), loss_text(result, arm), args.json)
 
@@ -74,8 +75,12 @@ def best(args: argparse.Namespace) -> None:
     if spec.needs_points and not args.points:
         raise OptionError(f"--measure {spec.name} needs --points FILE (CSV of task points)",
                           option="--points")
+    if args.tolerance is not None and not spec.has_tolerance:
+        raise OptionError(f"--measure {spec.name} takes no --tolerance (it has a fixed sample "
+                          "count); use --samples", option="--tolerance", value=args.tolerance)
     study = spec.create(arm, passive, task=args.task, index=args.index, samples=args.samples,
-                        seed=args.seed, points=args.points, length_scale=args.length_scale)
+                        seed=args.seed, points=args.points, length_scale=args.length_scale,
+                        tolerance=args.tolerance)
     found = best_lock(study.losses, limits)
     extra: dict[str, Any] = {}
     if spec.has_index:
@@ -83,6 +88,8 @@ def best(args: argparse.Namespace) -> None:
     if study.length_scale is not None:
         extra["length_scale"] = study.length_scale
     extra.update(samples=study.samples, seed=args.seed)
+    if study.tolerance is not None:
+        extra["tolerance"] = study.tolerance
     extra.update(_BEST_EXTRAS.get(spec.name, _note)(study, passive, found))
     payload, text = best_report(arm, passive, found, spec.name, study.task, extra)
     emit(payload, text, args.json)

@@ -18,6 +18,7 @@ from fta.errors import OptionError
 from fta.measures.manipulability import INDICES
 from fta.measures.registry import MEASURES, MeasureSpec
 from fta.robot import TASKS
+from fta.table.options import DEFAULT_TOLERANCE
 
 #: A command: the parsed arguments in, the exit status out (None = 0).
 Command = Callable[[argparse.Namespace], int | None]
@@ -72,6 +73,15 @@ def _either(names: Sequence[str]) -> str:
     return names[0] if len(names) == 1 else f"{', '.join(names[:-1])} or {names[-1]}"
 
 
+#: What ``--tolerance E`` means wherever a loss takes it.
+_TOLERANCE = ("target standard error of each loss: sample each lock in seeded batches until "
+              "it is reached (or the budget is spent)")
+
+
+def _tolerance_measures() -> list[str]:
+    return [m for m, spec in MEASURES.items() if spec.has_tolerance]
+
+
 def _points_measures() -> list[str]:
     return [m for m, spec in MEASURES.items() if spec.needs_points]
 
@@ -86,7 +96,24 @@ def _add_json(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
 
-def _add_common(p: argparse.ArgumentParser, *, index: bool = False) -> None:
+def _table_tolerance(text: str) -> float | str:
+    """A table's target standard error, or ``off`` (each measure's default sample count)."""
+    return "off" if text == "off" else _standard_error(text)
+
+
+def _standard_error(text: str) -> float:
+    """A target standard error in (0, 1)."""
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if not 0.0 < value < 1.0:
+        raise argparse.ArgumentTypeError(f"'{text}' is not a standard error in (0, 1)")
+    return value
+
+
+def _add_common(p: argparse.ArgumentParser, *, index: bool = False,
+                tolerance: str | None = None, table: bool = False) -> None:
     p.add_argument("--task", metavar="T",
                    help=f"task space: {_either(TASKS)} (default: per arm)")
     if index:
@@ -96,8 +123,12 @@ def _add_common(p: argparse.ArgumentParser, *, index: bool = False) -> None:
         p.add_argument("--length-scale", metavar="L", type=_length, default=None,
                        help="characteristic length in metres that makes manipulability "
                             "unit-free (default: the arm's, see README)")
-    p.add_argument("--samples", metavar="N", type=_whole_number,
-                   help="Monte-Carlo samples of the active joints")
+    size = p.add_mutually_exclusive_group() if tolerance else p
+    size.add_argument("--samples", metavar="N", type=_whole_number,
+                      help="Monte-Carlo samples of the active joints (a fixed budget)")
+    if tolerance:
+        size.add_argument("--tolerance", metavar="E", help=tolerance,
+                          type=_table_tolerance if table else _standard_error)
     p.add_argument("--seed", metavar="S", type=_whole_number, default=0,
                    help="random seed (default 0)")
     _add_json(p)
@@ -126,7 +157,7 @@ def _add_loss(sub: _Subparsers, spec: MeasureSpec) -> None:
         p.add_argument("--points", metavar="FILE", required=True,
                        help="task points CSV: 2 (planar) or 3 numeric columns, header optional")
     _add_lock(p)
-    _add_common(p, index=spec.has_index)
+    _add_common(p, index=spec.has_index, tolerance=_TOLERANCE if spec.has_tolerance else None)
 
 
 def _add_best(sub: _Subparsers) -> None:
@@ -136,7 +167,7 @@ def _add_best(sub: _Subparsers) -> None:
     p.add_argument("--passive", metavar="J", action="append", required=True,
                    help="a passive (failed) joint; repeat for several")
     _add_points(p, f"task points CSV ({', '.join(_points_measures())})")
-    _add_common(p, index=True)
+    _add_common(p, index=True, tolerance=f"{_TOLERANCE} ({_either(_tolerance_measures())})")
 
 
 def _add_table(sub: _Subparsers) -> None:
@@ -162,7 +193,10 @@ def _add_table(sub: _Subparsers) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--plot", action="store_true", help="also write the figures (PNG) into DIR")
     p.add_argument("--out", metavar="DIR", required=True, help="output folder")
-    _add_common(p, index=True)
+    _add_common(p, index=True, tolerance=(
+        f"{_TOLERANCE} ({_either(_tolerance_measures())}; the others use their default "
+        f"samples); default {DEFAULT_TOLERANCE} unless --samples is given; 'off': each "
+        "measure's default sample count"), table=True)
 
 
 def _add_plot(sub: _Subparsers) -> None:

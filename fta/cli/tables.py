@@ -61,7 +61,8 @@ def table(args: argparse.Namespace) -> int:
         result = build_table(
             arm, joints=args.joints, pairs=args.pairs, measures=args.measures, values=args.values,
             task=args.task, index=args.index, samples=args.samples, seed=args.seed, points=points,
-            length_scale=args.length_scale, out=args.out, workers=args.workers,
+            length_scale=args.length_scale, tolerance=args.tolerance, out=args.out,
+            workers=args.workers,
             scheduler=args.scheduler,
             force=args.force,
             progress=not (args.quiet or args.json),

@@ -129,6 +129,8 @@ class Study(ABC):
         index: the manipulability index, for a measure that has one.
         length_scale: the characteristic length (m), for a measure that uses one.
         note: a remark that holds for every lock (e.g. a loss identically 1), or ``None``.
+        tolerance: the target standard error of each loss, for a measure that samples until
+            it reaches one (``samples`` is then the most it draws per lock), or ``None``.
     """
 
     #: The measure's registry name, as in :attr:`LossResult.measure`.
@@ -141,6 +143,7 @@ class Study(ABC):
 
     index: str | None = None
     length_scale: float | None = None
+    tolerance: float | None = None
 
     def __init__(self, arm: Arm, passive: Sequence[str], *, task: str | None, samples: int,
                  seed: int) -> None:

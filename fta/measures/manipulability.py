@@ -20,13 +20,17 @@ from fta.kinematics import engine, jacobians, unit_free
 from fta.locking import LockedArm
 from fta.measures.base import Evaluation, LossResult, Study
 from fta.robot import TASK_ROWS, Arm
-from fta.sampling import Mean, SampleStream, uniform
+from fta.sampling import Mean, SampleStream, check_tolerance, uniform
 
 Index = Literal["yoshikawa", "constrained", "min_singular"]
 INDICES: tuple[Index, ...] = get_args(Index)
 
 #: Default sample count: the standard error stays <= 0.003 on the built-in arms.
 DEFAULT_SAMPLES = 20_000
+#: Most samples per lock of a ``tolerance`` run, and its batch: a lock's loss is the mean of the
+#: first whole batches whose standard error is within the tolerance (at least two batches).
+TOLERANCE_SAMPLES = 1_000_000
+TOLERANCE_BATCH = 4096
 #: A configuration counts as singular (and is left out: a set of measure zero) when its smallest
 #: task singular value is below SINGULAR_RTOL times its largest, or, for the determinant path,
 #: when det(J J^T) is below DET_RTOL times the Hadamard bound prod(diag(J J^T)). Both sit well
@@ -143,13 +147,16 @@ class ManipulabilityStudy(Study):
         passive: names of the passive joints.
         task: ``spatial``, ``translation`` or ``planar`` (default: the arm's default task).
         index: ``yoshikawa``, ``constrained`` or ``min_singular``.
-        samples: Monte-Carlo samples of the active joints.
+        samples: Monte-Carlo samples of the active joints (with ``tolerance``: the most per
+            lock, default :data:`TOLERANCE_SAMPLES`).
         seed: random seed.
         workers: threads for the kinematics (``None``: every core); results do not depend on it.
         length_scale: the characteristic length ``L`` (m) that makes the Jacobian unit-free
             (linear rows over ``L``, prismatic columns times ``L``); default the arm's own,
             :attr:`~fta.robot.Arm.characteristic_length`. Without prismatic joints and angular
             task rows it cancels in every ratio and is not applied.
+        tolerance: sample each lock in batches of :data:`TOLERANCE_BATCH` (the same batches
+            for every lock: common random numbers) until its standard error is at most this.
 
     Attributes:
         length_scale: the ``L`` used (m).
@@ -170,16 +177,22 @@ class ManipulabilityStudy(Study):
         *,
         task: str | None = None,
         index: str = "yoshikawa",
-        samples: int = DEFAULT_SAMPLES,
+        samples: int | None = None,
         seed: int = 0,
         workers: int | None = None,
         length_scale: float | None = None,
+        tolerance: float | None = None,
     ) -> None:
+        self.tolerance = check_tolerance(tolerance)
+        if samples is None:
+            samples = DEFAULT_SAMPLES if self.tolerance is None else TOLERANCE_SAMPLES
         super().__init__(arm, passive, task=task, samples=samples, seed=seed)
         self.workers = workers
         self.index = check_index(index)
         self.length_scale = check_length_scale(length_scale) or arm.characteristic_length
-        self.stream = SampleStream(arm.limits[self.active], self.samples, seed)
+        block = TOLERANCE_BATCH if self.tolerance is not None else None
+        self.stream = (SampleStream(arm.limits[self.active], self.samples, seed) if block is None
+                       else SampleStream(arm.limits[self.active], self.samples, seed, block))
         self.rows = TASK_ROWS[self.task]
         self._prismatic = list(arm.prismatic)
         # Without prismatic columns and angular rows, every entry is a length: the uniform
@@ -194,12 +207,17 @@ class ManipulabilityStudy(Study):
 
     def _mean(self, values: NDArray[np.float64]) -> Mean:
         """The loss averaged over the sample stream at one lock (blocks: bounded memory)."""
-        acc = Mean()
+        acc, drawn = Mean(), 0
         for theta_active in self.stream:
             theta = np.empty((len(theta_active), self.arm.n))
             theta[:, self.active] = theta_active
             theta[:, list(self.passive)] = values
             acc.push(1.0 - self.ratios(theta))
+            drawn += len(theta)
+            if (self.tolerance is not None and drawn >= 2 * TOLERANCE_BATCH
+                    and acc.count >= 2 and acc.stderr <= self.tolerance):
+                break
+        self._drawn = drawn
         return acc
 
     def jacobians(self, theta: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -264,8 +282,8 @@ class ManipulabilityStudy(Study):
         if acc.count == 0:
             note = ("the full arm is singular at every sampled configuration with this lock, so "
                     "the relative loss is undefined (0/0); choose another lock value")
-        return Evaluation(acc.mean, acc.stderr, self.samples, note,
-                          {"singular_samples": self.samples - acc.count})
+        return Evaluation(acc.mean, acc.stderr, self._drawn, note,
+                          {"singular_samples": self._drawn - acc.count})
 
 
 def manipulability_loss(
@@ -273,10 +291,11 @@ def manipulability_loss(
     *,
     task: str | None = None,
     index: str = "yoshikawa",
-    samples: int = DEFAULT_SAMPLES,
+    samples: int | None = None,
     seed: int = 0,
     workers: int | None = None,
     length_scale: float | None = None,
+    tolerance: float | None = None,
 ) -> LossResult:
     r"""Relative manipulability loss of a locked arm averaged over its active joints.
 
@@ -291,15 +310,17 @@ def manipulability_loss(
         locked: the arm with its passive joints and lock values.
         task: ``spatial``, ``translation`` or ``planar`` (default: the arm's default task).
         index: ``yoshikawa``, ``constrained`` or ``min_singular``.
-        samples: Monte-Carlo samples of the active joints.
+        samples: Monte-Carlo samples of the active joints (default :data:`DEFAULT_SAMPLES`;
+            with ``tolerance`` the most drawn, default :data:`TOLERANCE_SAMPLES`).
         seed: random seed.
         workers: threads for the kinematics (``None``: every core); results do not depend on it.
         length_scale: the characteristic length (m) that makes the index unit-free (default:
             the arm's :attr:`~fta.robot.Arm.characteristic_length`); stated in the result.
+        tolerance: sample in batches until the standard error is at most this.
     """
     names = [locked.arm.joint_names[i] for i in locked.passive]
     study = ManipulabilityStudy(
         locked.arm, names, task=task, index=index, samples=samples, seed=seed, workers=workers,
-        length_scale=length_scale,
+        length_scale=length_scale, tolerance=tolerance,
     )
     return study.result(locked.values)

@@ -36,6 +36,8 @@ class MeasureSpec:
         uses_workspace: the study measures the full arm's workspace and can share one
             (``full=``, :func:`~fta.measures.workspace.measure_full`).
         rate: rough samples per second per core of one estimate, for cost estimates.
+        has_tolerance: the study can sample each lock until its loss reaches a target
+            standard error (``tolerance=``).
     """
 
     name: str
@@ -46,6 +48,7 @@ class MeasureSpec:
     has_index: bool
     rate: float
     uses_workspace: bool = False
+    has_tolerance: bool = False
 
     def create(
         self,
@@ -59,12 +62,14 @@ class MeasureSpec:
         points: PointsSource | None = None,
         length_scale: float | None = None,
         full: FullWorkspace | None = None,
+        tolerance: float | None = None,
     ) -> Study:
         """The measure's study of ``passive`` on ``arm``, given only the options it takes.
 
         ``samples=None`` is the study's default; ``index`` and ``length_scale`` go only to a
         measure with an index, ``points`` only to one that needs them, ``full`` (a shared
-        full-arm workspace) only to one that uses the workspace.
+        full-arm workspace) only to one that uses the workspace, ``tolerance`` only to one
+        that takes it (the others use their fixed ``samples``).
 
         Raises:
             OptionError: the measure needs points and none were given (and whatever the study
@@ -78,6 +83,8 @@ class MeasureSpec:
             kwargs["length_scale"] = length_scale
         if self.uses_workspace:
             kwargs["full"] = full
+        if self.has_tolerance and tolerance is not None:
+            kwargs["tolerance"] = tolerance
         if not self.needs_points:
             return self.study(arm, list(passive), **kwargs)
         if points is None:
@@ -91,18 +98,21 @@ class MeasureSpec:
 
 
 def _spec(study: type[Study], *, title: str, summary: str, needs_points: bool = False,
-          has_index: bool = False, uses_workspace: bool = False) -> MeasureSpec:
+          has_index: bool = False, uses_workspace: bool = False,
+          has_tolerance: bool = False) -> MeasureSpec:
     """A spec whose name and rate are the study's own (one source for each)."""
     return MeasureSpec(study.measure, study, title, summary, needs_points, has_index, study.rate,
-                       uses_workspace)
+                       uses_workspace, has_tolerance)
 
 
 #: The registered measures, in their fixed order (CLI, table columns, figures).
 MEASURES: Mapping[str, MeasureSpec] = MappingProxyType({s.name: s for s in (
     _spec(ManipulabilityStudy, title="manipulability loss",
-          summary="averaged manipulability loss for a lock (Eq. 3, 11)", has_index=True),
+          summary="averaged manipulability loss for a lock (Eq. 3, 11)", has_index=True,
+          has_tolerance=True),
     _spec(WorkspaceStudy, title="workspace loss",
-          summary="workspace area/volume loss for a lock (Eq. 4)", uses_workspace=True),
+          summary="workspace area/volume loss for a lock (Eq. 4)", uses_workspace=True,
+          has_tolerance=True),
     _spec(ReachabilityStudy, title="reachability loss",
           summary="reachability loss of task points for a lock (Eq. 7)", needs_points=True,
           uses_workspace=True),

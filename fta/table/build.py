@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import NDArray
@@ -32,6 +32,7 @@ def build_table(
     seed: int = 0,
     points: NDArray[np.float64] | None = None,
     length_scale: float | None = None,
+    tolerance: float | Literal["off"] | None = None,
     out: str | Path,
     workers: int | None = None,
     scheduler: Any = None,
@@ -53,6 +54,10 @@ def build_table(
         measures: measure names (see :data:`fta.measures.registry.MEASURES`), in column order.
         values: grid values per joint (endpoints included).
         task, index, samples, seed: as for the measures (``samples=None``: each measure's default).
+        tolerance: the target standard error of each loss, for the measures that sample until
+            they reach one (manipulability, workspace; ``samples`` is then the most per lock).
+            Default: :data:`~fta.table.options.DEFAULT_TOLERANCE` unless ``samples`` is given
+            (a fixed budget); ``"off"``: each measure's default fixed sample count.
         points: (K, 2 or 3) task points, needed by ``reachability``.
         length_scale: the characteristic length (m) of the manipulability cells (default: the
             arm's :attr:`~fta.robot.Arm.characteristic_length`); ``summary.json`` states it.
@@ -79,7 +84,8 @@ def build_table(
     out = Path(out)
     opts, points = table_options(arm, joints=joints, pairs=pairs, measures=measures,
                                  values=values, task=task, index=index, samples=samples,
-                                 seed=seed, points=points, length_scale=length_scale)
+                                 seed=seed, points=points, length_scale=length_scale,
+                                 tolerance=tolerance)
     workers = check_workers(workers, scheduler)
     folder, created = prepare_checkpoint(out, opts, force)
     cells = table_cells(arm, opts)

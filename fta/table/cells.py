@@ -163,7 +163,8 @@ def compute_cell(arm: Arm, cell: Cell, opts: TableOptions,
     """
     study = registry.measure(cell.measure).create(
         arm, list(cell.joints), task=opts.task, index=opts.index, samples=opts.samples,
-        seed=cell.seed, points=points, length_scale=opts.length_scale, full=full)
+        seed=cell.seed, points=points, length_scale=opts.length_scale, full=full,
+        tolerance=opts.tolerance)
     limits = arm.limits[list(cell.indices)]
     header = {"format": FORMAT, "cell": cell.key, "joints": list(cell.joints),
               "measure": cell.measure, "seed": cell.seed}
@@ -179,6 +180,7 @@ def compute_cell(arm: Arm, cell: Cell, opts: TableOptions,
     record = json_safe({
         **header,
         "samples": int(study.samples) if getattr(study, "samples", None) else None,
+        "tolerance": study.tolerance,
         "task": str(study.task),
         "note": getattr(study, "note", None),
         "grid": grid.tolist(),

@@ -139,6 +139,11 @@ def _measure_cells(opts: TableOptions, recs: Mapping[str, Record], g: int) -> li
 def _cell_info(rec: Record) -> dict[str, Any]:
     undefined = [g for g, v in zip(rec["grid"], rec["loss"], strict=True) if v is None]
     info: dict[str, Any] = {"seed": rec["seed"], "samples": rec["samples"], "note": rec["note"]}
+    tolerance = rec.get("tolerance")
+    if tolerance is not None:  # the grid values whose loss did not reach it within the budget
+        info["tolerance"] = tolerance
+        info["above_tolerance"] = [g[0] if len(g) == 1 else g for g, e in zip(
+            rec["grid"], rec["stderr"], strict=True) if e is not None and e > tolerance]
     if undefined:
         info["undefined"] = [g[0] if len(g) == 1 else g for g in undefined]
         info["reason"] = ("infeasible: a task point is outside the locked arm's workspace"
@@ -199,6 +204,7 @@ def write_table(arm: Arm, opts: TableOptions,
         "task": opts.task,
         "index": opts.index,
         "samples": opts.samples,
+        "tolerance": opts.tolerance,
         "seed": opts.seed,
         "values": opts.values,
         "measures": list(opts.measures),

@@ -7,7 +7,7 @@ import os
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import NDArray
@@ -17,11 +17,15 @@ from fta.errors import OptionError
 from fta.measures.manipulability import check_index, check_length_scale
 from fta.measures.registry import MEASURES, slowest
 from fta.robot import Arm, builtin_robots, load
-from fta.sampling import generator
+from fta.sampling import check_tolerance, generator
 
 MAX_VALUES = 10_001
 #: A pair grid is values^2 locks: 1001^2 is already a million Study evaluations per pair.
 MAX_PAIR_VALUES = 1_001
+#: The target standard error of each loss when neither samples nor a tolerance is given: the
+#: measures that take one sample each lock until they reach it (at most their tolerance
+#: budget), the others use their default sample count.
+DEFAULT_TOLERANCE = 0.0015
 
 
 @dataclass(frozen=True)
@@ -42,6 +46,7 @@ class TableOptions:
     points_sha256: str | None
     fta_version: str
     length_scale: float | None = None
+    tolerance: float | None = None
 
     def fingerprint(self) -> dict[str, Any]:
         """The options as JSON-ready values (what ``options.json`` and ``summary.json`` store)."""
@@ -63,6 +68,8 @@ class TableOptions:
                  "--task", self.task, "--index", self.index]
         if self.samples is not None:
             parts += ["--samples", str(self.samples)]
+        if self.tolerance is not None:
+            parts += ["--tolerance", repr(self.tolerance)]
         parts += ["--seed", str(self.seed)]
         if self.length_scale is not None:
             parts += ["--length-scale", repr(self.length_scale)]
@@ -138,6 +145,7 @@ def table_options(arm: Arm, *, joints: Sequence[str] | str | None, pairs: bool,
                   measures: Sequence[str] | str, values: int, task: str | None, index: str,
                   samples: int | None, seed: int, points: NDArray[np.float64] | None,
                   length_scale: float | None = None,
+                  tolerance: float | Literal["off"] | None = None,
                   ) -> tuple[TableOptions, NDArray[np.float64] | None]:
     """Check every option of :func:`fta.table.build_table` that the numbers depend on.
 
@@ -155,6 +163,11 @@ def table_options(arm: Arm, *, joints: Sequence[str] | str | None, pairs: bool,
                           option="values", value=values)
     if samples is not None:  # the slowest measure of the table names the cost
         samples = slowest(measures).check_samples(samples)
+    if tolerance == "off":  # each measure's default fixed budget
+        tolerance = None
+    elif tolerance is None and samples is None:
+        tolerance = DEFAULT_TOLERANCE
+    tolerance = check_tolerance(tolerance)
     generator(seed)  # validates the seed
     chosen = _check_joints(arm, joints)
     if arm.n < 2:
@@ -182,6 +195,7 @@ def table_options(arm: Arm, *, joints: Sequence[str] | str | None, pairs: bool,
         task=arm.check_task(task), index=index, samples=samples, seed=int(seed),
         values=int(values), measures=measures, joints=tuple(chosen), pairs=bool(pairs),
         points_sha256=_points_sha(points), fta_version=__version__, length_scale=length_scale,
+        tolerance=tolerance,
     )
     return opts, points
 

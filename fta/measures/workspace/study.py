@@ -17,19 +17,26 @@ import numpy as np
 from numpy.typing import NDArray
 
 from fta.errors import OptionError
+from fta.kinematics import joint_axis
 from fta.locking import LockedArm
 from fta.measures.base import Evaluation, LossResult, Study
 from fta.measures.workspace.geometry import BoundingBox, task_dim
-from fta.measures.workspace.methods import DEFAULT_RESOLUTION, measure_region
+from fta.measures.workspace.methods import DEFAULT_RESOLUTION, choose_method, measure_region
 from fta.measures.workspace.sizes import GridKind, Region, WorkspaceGrid, WorkspaceSize
 from fta.robot import Arm
-from fta.sampling import check_samples
+from fta.sampling import check_samples, check_tolerance
 
 #: Configurations per lock value for the grid methods (the annulus method uses at most
 #: ``ANNULUS_SEEDS`` of them). Chosen by measurement (benchmarks/workspace_accuracy.py).
 DEFAULT_SAMPLES = 1_000_000
 #: Lock values whose measured region a study keeps (loss, reachability, feasibility share one).
 REGION_CACHE = 8
+#: A ``tolerance`` study measures a lock at samples / 4, samples / 2, then samples, stopping at
+#: the first whose loss stderr is within the tolerance, or whose stderr fell by less than this
+#: factor from the previous one (discretization, not sampling, dominates it: more samples
+#: would not help).
+TOLERANCE_RUNGS = 3
+STALLED = 0.85
 
 
 def relative_loss(locked: WorkspaceSize, full: WorkspaceSize) -> tuple[float, float]:
@@ -86,6 +93,9 @@ class WorkspaceStudy(Study):
         full: the full arm's workspace measured beforehand (:func:`measure_full`, same task,
             samples and resolution; any seed), shared instead of measured here: a lock table
             divides every joint's locked sizes by one estimate of the same volume.
+        tolerance: the target standard error of each loss: a lock is measured with
+            :data:`TOLERANCE_RUNGS` growing budgets up to ``samples``, stopping at the first that
+            reaches it (or stalls, see :data:`STALLED`); the full arm gets ``samples``.
 
     Attributes:
         full: the full arm's measured :class:`Region`.
@@ -108,8 +118,11 @@ class WorkspaceStudy(Study):
         seed: int = 0,
         resolution: int | None = None,
         full: FullWorkspace | None = None,
+        tolerance: float | None = None,
     ) -> None:
         super().__init__(arm, passive, task=task, samples=samples, seed=seed)
+        self.tolerance = check_tolerance(tolerance)
+        self._orbit: dict[float, WorkspaceSize] = {}
         if resolution is not None and (isinstance(resolution, bool) or not isinstance(
                 resolution, (int, np.integer)) or not 8 <= resolution <= 4096):
             raise OptionError(f"resolution must be a whole number of cells in [8, 4096]; "
@@ -145,16 +158,60 @@ class WorkspaceStudy(Study):
         key = tuple(float(v) for v in np.ravel(values))
         if key in self._regions:
             return self._regions[key]
-        region = measure_region(self.arm, self.passive, key, self.task, box=self.box,
-                                samples=self.samples, seed=self.seed,
-                                resolution=self.resolution, cache=self._radii)
+        budgets = [self.samples]
+        if self.tolerance is not None:
+            budgets = [max(1, self.samples >> k) for k in range(TOLERANCE_RUNGS - 1, -1, -1)]
+        previous = math.inf
+        for n in budgets:
+            region = measure_region(self.arm, self.passive, key, self.task, box=self.box,
+                                    samples=n, seed=self.seed, resolution=self.resolution,
+                                    cache=self._radii)
+            err = relative_loss(region.size, self.full.size)[1]
+            if self.tolerance is None or err <= self.tolerance or err > STALLED * previous:
+                break
+            previous = err
         if len(self._regions) >= REGION_CACHE:
             self._regions.pop(next(iter(self._regions)))
         self._regions[key] = region
         return region
 
+    def size(self, values: Sequence[float] | NDArray[np.float64]) -> WorkspaceSize:
+        """The locked arm's size at lock ``values``.
+
+        When every passive joint comes before the first active one and that joint's axis makes
+        the method a symmetric one (annulus, meridian, sector), a lock only moves the workspace
+        rigidly: locks that put the symmetry axis at the same distance from the full arm's
+        grid (the same grid about the axis) share the size measured at the middle of the
+        passive joints' limits, measured once."""
+        values = np.ravel(np.asarray(values, dtype=float))
+        key = self._orbit_key(values)
+        if key is None:
+            return self.region(values).size
+        for reach, size in self._orbit.items():
+            if abs(reach - key) <= 1e-9 * max(reach, 1e-12):
+                return size
+        middle = self.arm.limits[list(self.passive)].mean(axis=1)
+        if self._orbit_key(middle) != key:  # another grid: measure this lock itself
+            return self.region(values).size
+        size = self.region(middle).size
+        self._orbit[key] = size
+        return size
+
+    def _orbit_key(self, values: NDArray[np.float64]) -> float | None:
+        """The reach of the grid about the first active joint's axis, if the locks move the
+        workspace rigidly (see :meth:`size`), else ``None``."""
+        a0 = self.active[0]
+        if self.passive[-1] > a0 or choose_method(self.arm, a0, self.dim) not in (
+                "annulus", "meridian", "sector"):
+            return None
+        theta = np.zeros(self.arm.n)
+        theta[list(self.passive)] = values
+        theta[a0] = self.arm.joints[a0].lower
+        c, _ = joint_axis(self.arm, theta, a0)
+        return self.box.reach(c)
+
     def _evaluate(self, values: NDArray[np.float64]) -> Evaluation:
-        s, f = self.region(values).size, self.full.size
+        s, f = self.size(values), self.full.size
         loss, err = relative_loss(s, f)
         return Evaluation(loss, err, s.samples, s.note, {
             "size": s.value, "size_stderr": s.stderr, "method": s.method,
