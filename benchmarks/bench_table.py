@@ -1,17 +1,23 @@
 """End-to-end lock tables and CLI per-sample cost, fta's engine against the Pinocchio loop.
 
 (c) The Panda single-failure lock table: 7 joints x 73 lock values, workspace + manipulability,
-    default accuracy, ``--workers`` processes (default 2). The same table with every kinematics
-    call going through Pinocchio in a Python loop would take hours, so the baseline is measured
-    in the same run on a slice (``--baseline-values`` lock values of one joint, both measures,
-    best-lock refinement off) and the engine on the same slice; their ratio is printed next to
-    the full table's wall time.
+    ``--workers`` processes (default 2), with the default settings (a target standard error,
+    ``--tolerance 0.0015``) and with the fixed budget tables used before (``--tolerance off``:
+    1 000 000 workspace and 20 000 manipulability samples per lock): wall time, and the median
+    and maximum standard error of each measure over the table. With ``--pairs``, the same for
+    the UR5 and Panda pair tables (``--pairs --values 13``). The same table with every
+    kinematics call going through Pinocchio in a Python loop would take hours, so that baseline
+    is measured in the same run on a slice (``--baseline-values`` lock values of one joint, both
+    measures, best-lock refinement off) and the engine on the same slice.
+(e) The workspace measure's cost per sample against the position kernel's (both on every
+    core): one Panda lock measured at 2M and at 500k samples, the difference over the extra
+    samples (the per-lock grid work cancels), against ``positions`` of 1M configurations.
 (d) CLI per-sample cost: ``fta manipulability`` and ``fta workspace`` run at a small and a large
     ``--samples``; the difference divided by the extra samples is the per-sample cost (start-up
     and JIT-cache loading cancel), for the engine and for the Pinocchio loop
     (``FTA_KINEMATICS=pinocchio``).
 
-Run: ``python benchmarks/bench_table.py [--workers 2] [--skip-table]``.
+Run: ``python benchmarks/bench_table.py [--workers 2] [--skip-table] [--pairs] [--skip-cli]``.
 """
 
 from __future__ import annotations
@@ -26,10 +32,13 @@ import time
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 
 import fta
+import fta.kinematics
+import fta.sampling
 from fta.measures.manipulability import ManipulabilityStudy
-from fta.measures.workspace import WorkspaceStudy
+from fta.measures.workspace import WorkspaceStudy, measure_full
 
 
 def _pinocchio_only(arm: fta.Arm) -> fta.Arm:
@@ -47,15 +56,49 @@ def slice_time(arm: fta.Arm, joint: str, values: int, samples_m: int, samples_w:
     return time.perf_counter() - t
 
 
-def run_table(workers: int) -> float:
+def run_table(robot: str, workers: int, extra: list[str], values: int = 73) -> tuple[float, str]:
+    """Wall time of one ``fta table`` run, and the median/max stderr of each measure."""
     out = Path(tempfile.mkdtemp(prefix="fta-bench-table-"))
-    cmd = ["fta", "table", "panda", "--measures", "workspace,manipulability", "--values", "73",
-           "--workers", str(workers), "--quiet", "--out", str(out / "t")]
+    cmd = ["fta", "table", robot, "--measures", "workspace,manipulability", "--values",
+           str(values), "--workers", str(workers), "--quiet", "--out", str(out / "t"), *extra]
     t = time.perf_counter()
     subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
     elapsed = time.perf_counter() - t
+    stats = []
+    for name in ("table.csv", "pairs.csv"):
+        if not (out / "t" / name).exists():
+            continue
+        frame = pd.read_csv(out / "t" / name)
+        for m in ("workspace", "manipulability"):
+            e = frame[f"{m}_stderr"].dropna()
+            stats.append(f"{name[:-4]} {m} stderr median {e.median():.4f} max {e.max():.4f}")
     shutil.rmtree(out)
-    return elapsed
+    return elapsed, "; ".join(stats)
+
+
+def workspace_per_sample(arm: fta.Arm, joint: str, value: float) -> tuple[float, float]:
+    """Marginal workspace cost per sample and the position kernel's (s), best of 3."""
+    theta = fta.sampling.uniform(arm.limits, 1_000_000, seed=0)
+    fta.kinematics.positions(arm, theta[:1000])
+    full = measure_full(arm, samples=500_000, seed=1)
+    small = WorkspaceStudy(arm, [joint], samples=500_000, seed=2, full=full)
+    big_full = measure_full(arm, samples=2_000_000, seed=1)
+    big = WorkspaceStudy(arm, [joint], samples=2_000_000, seed=2, full=big_full)
+    ws, pos = [], []
+    for _ in range(3):
+        t = time.perf_counter()
+        fta.kinematics.positions(arm, theta)
+        pos.append((time.perf_counter() - t) / len(theta))
+        t = time.perf_counter()
+        small.region([value])
+        a = time.perf_counter() - t
+        t = time.perf_counter()
+        big.region([value])
+        b = time.perf_counter() - t
+        small._regions.clear()
+        big._regions.clear()
+        ws.append((b - a) / 1_500_000)
+    return min(ws), min(pos)
 
 
 def cli_per_sample(command: list[str], small: int, large: int, env: dict[str, str]) -> float:
@@ -76,23 +119,36 @@ def main() -> None:
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--baseline-values", type=int, default=3)
     ap.add_argument("--skip-table", action="store_true")
+    ap.add_argument("--skip-slice", action="store_true", help="no Pinocchio-loop slice")
+    ap.add_argument("--skip-cli", action="store_true", help="no CLI per-sample costs (d)")
+    ap.add_argument("--pairs", action="store_true", help="also the UR5 and Panda pair tables")
     args = ap.parse_args()
-    print(f"load average at start: {os.getloadavg()[0]:.2f} (2-core machine)")
+    print(f"load average at start: {_load()} (2-core machine)")
 
     panda = fta.load("panda")
-    slow = _pinocchio_only(panda)
-    v = args.baseline_values
-    fast_s = slice_time(panda, "panda_joint4", v, 20_000, 1_000_000)
-    base_s = slice_time(slow, "panda_joint4", v, 20_000, 1_000_000)
-    print(f"(c) slice: panda_joint4 x {v} lock values, manipulability (20k) + workspace (1M):")
-    print(f"    Pinocchio loop {base_s:7.2f} s   fta {fast_s:6.2f} s   "
-          f"ratio {base_s / fast_s:5.1f}x")
-    if not args.skip_table:
-        wall = run_table(args.workers)
-        print(f"(c) full Panda table, 7 joints x 73 values, workspace + manipulability, "
-              f"{args.workers} workers: {wall:.1f} s wall (target < 120 s)")
-        print(f"    Pinocchio loop, extrapolated from the slice: "
-              f"~{wall * base_s / fast_s / 60:.0f} min")
+    per, pos = workspace_per_sample(panda, "panda_joint4", -1.5)
+    print(f"(e) workspace per sample {per * 1e9:5.0f} ns, position kernel {pos * 1e9:5.0f} ns: "
+          f"ratio {per / pos:4.2f} (target <= 2); load {_load()}")
+    if not args.skip_slice:
+        slow = _pinocchio_only(panda)
+        v = args.baseline_values
+        fast_s = slice_time(panda, "panda_joint4", v, 20_000, 1_000_000)
+        base_s = slice_time(slow, "panda_joint4", v, 20_000, 1_000_000)
+        print(f"(c) slice: panda_joint4 x {v} lock values, manipulability (20k) + workspace (1M):")
+        print(f"    Pinocchio loop {base_s:7.2f} s   fta {fast_s:6.2f} s   "
+              f"ratio {base_s / fast_s:5.1f}x")
+    runs = [] if args.skip_table else [("panda", 73, [])]
+    if args.pairs:
+        runs += [("ur5", 13, ["--pairs"]), ("panda", 13, ["--pairs"])]
+    for robot, values, extra in runs:
+        for label, opt in (("default (--tolerance 0.0015)", []),
+                           ("fixed budget (--tolerance off)", ["--tolerance", "off"])):
+            wall, stats = run_table(robot, args.workers, [*extra, *opt], values)
+            what = "pair table" if extra else "single-failure table"
+            print(f"(c) {robot} {what}, {values} values, {args.workers} workers, {label}: "
+                  f"{wall:.1f} s wall (load {_load()})\n    {stats}")
+    if args.skip_cli:
+        return
 
     env_fast = dict(os.environ)
     env_slow = dict(os.environ, FTA_KINEMATICS="pinocchio")
@@ -105,6 +161,10 @@ def main() -> None:
         base = cli_per_sample(cmd, small // 10, large // 10, env_slow)
         print(f"(d) fta {name:15s} per sample: engine {fast * 1e9:6.0f} ns, Pinocchio loop "
               f"{base * 1e9:6.0f} ns, ratio {base / fast:5.1f}x")
+
+
+def _load() -> str:
+    return " ".join(f"{x:.2f}" for x in os.getloadavg())
 
 
 if __name__ == "__main__":

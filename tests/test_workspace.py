@@ -26,6 +26,7 @@ from fta.measures.workspace import (
     workspace_grid,
     workspace_size,
 )
+from fta.measures.workspace.fused import atan2_array
 
 L = 0.3  # planar3r links
 V_FULL = math.pi * (3 * L) ** 2  # 0.81 pi
@@ -526,3 +527,16 @@ def test_bad_tolerance_is_one_line(half_ball):
     with pytest.raises(fta.FtaError, match=r"tolerance must be a standard error in \(0, 1\), "
                                            r"e.g. 0.0015; got 1.5"):
         WorkspaceStudy(half_ball, ["p2"], tolerance=1.5)
+
+
+def test_fused_atan2_matches_numpy_to_a_few_ulp():
+    """The branch-free atan2 of the fused sampler (the sector azimuth) against libm's."""
+    rng = np.random.default_rng(0)
+    y = rng.standard_normal(200_000) * 10.0 ** rng.uniform(-8, 3, 200_000)
+    x = rng.standard_normal(200_000) * 10.0 ** rng.uniform(-8, 3, 200_000)
+    y = np.concatenate([y, [0.0, 0.0, 1.0, -1.0, 0.0, 1e-300, 3.0]])
+    x = np.concatenate([x, [1.0, -1.0, 0.0, 0.0, 0.0, 1e-300, 3.0]])
+    out = np.empty_like(y)
+    atan2_array(y, x, out)
+    ref = np.arctan2(y, x)
+    assert np.all(np.abs(out - ref) <= 2 * np.spacing(np.abs(ref)) + 1e-300)

@@ -79,6 +79,44 @@ def _uniform(key, counter):  # pragma: no cover - compiled
     return (np.float64(z >> np.uint64(11)) + 1.0) * (1.0 / 9007199254740992.0)
 
 
+# fdlibm's atan: minimax odd polynomial on |t| < 7/16 after reduction by atan(1/2), atan(1)
+_AT = (3.33333333333329318027e-01, -1.99999999998764832476e-01, 1.42857142725034663711e-01,
+       -1.11111104054623557880e-01, 9.09088713343650656196e-02, -7.69187620504482999495e-02,
+       6.66107313738753120669e-02, -5.83357013379057348645e-02, 4.97687799461593236017e-02,
+       -3.65315727442169155270e-02, 1.62858201153657823623e-02)
+_ATAN_HALF, _ATAN_HALF_LO = 4.63647609000806093515e-01, 2.26987774529616870924e-17
+_ATAN_ONE, _ATAN_ONE_LO = 7.85398163397448278999e-01, 3.06161699786838301793e-17
+_PI_2, _PI = 1.57079632679489655800e00, 3.14159265358979311600e00
+
+
+@njit(cache=True, fastmath=FASTMATH, inline="always")
+def atan2(y, x):  # pragma: no cover - compiled
+    """atan2 to a few ulp, branch-free so that a loop over samples vectorizes (0 at 0, 0)."""
+    ax, ay = abs(x), abs(y)
+    hi, lo = max(ax, ay), min(ax, ay)
+    a = lo / hi if hi > 0.0 else 0.0  # in [0, 1]
+    mid = a >= 0.4375
+    top = a >= 0.6875
+    t = (a - 1.0) / (a + 1.0) if top else ((2.0 * a - 1.0) / (2.0 + a) if mid else a)
+    z = t * t
+    w = z * z
+    s1 = z * (_AT[0] + w * (_AT[2] + w * (_AT[4] + w * (_AT[6] + w * (_AT[8] + w * _AT[10])))))
+    s2 = w * (_AT[1] + w * (_AT[3] + w * (_AT[5] + w * (_AT[7] + w * _AT[9]))))
+    base = _ATAN_ONE if top else _ATAN_HALF
+    base_lo = _ATAN_ONE_LO if top else _ATAN_HALF_LO
+    r = base - ((t * (s1 + s2) - base_lo) - t) if mid else t - t * (s1 + s2)
+    r = _PI_2 - r if ay > ax else r
+    r = _PI - r if x < 0.0 else r
+    return -r if y < 0.0 else r
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def atan2_array(y, x, out):  # pragma: no cover - compiled
+    """Elementwise :func:`atan2` of 1-D arrays (exposed for tests)."""
+    for i in range(y.shape[0]):
+        out[i] = atan2(y[i], x[i])
+
+
 @njit(cache=True, fastmath=FASTMATH)
 def grid_coords(ee, kind, dim, prm, out, s0, cnt):  # pragma: no cover - compiled
     """out[s0 + b] = the grid map of ee[:, b] (3, B) for b < cnt."""
@@ -95,7 +133,7 @@ def grid_coords(ee, kind, dim, prm, out, s0, cnt):  # pragma: no cover - compile
         out[s0 + b, 0] = np.sqrt(x * x + y * y) / cell
         out[s0 + b, 1] = (z + R) / cell
         if kind == SECTOR:
-            out[s0 + b, 2] = np.arctan2(y, x)
+            out[s0 + b, 2] = atan2(y, x)
 
 
 @njit(cache=True, parallel=True, fastmath=FASTMATH)
