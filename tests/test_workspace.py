@@ -22,11 +22,13 @@ from fta.best_lock import best_lock
 from fta.measures.workspace import (
     BoundingBox,
     WorkspaceStudy,
+    measure_full,
     measure_region,
     workspace_grid,
     workspace_size,
 )
-from fta.measures.workspace.fused import atan2_array
+from fta.measures.workspace.fused import atan2_array, bin_parallel
+from fta.measures.workspace.kernels import bin_cells, bin_sector
 
 L = 0.3  # planar3r links
 V_FULL = math.pi * (3 * L) ** 2  # 0.81 pi
@@ -504,12 +506,13 @@ def test_tolerance_run_reaches_its_tolerance_with_calibrated_errors(half_ball):
 def test_tolerance_stops_early_and_a_fixed_budget_is_unchanged(half_ball):
     """A loose tolerance stops at the first budget, cap / 4; without one every lock gets the
     cap, the same numbers as a study that never heard of tolerances."""
-    loose = WorkspaceStudy(half_ball, ["p2"], samples=200_000, tolerance=0.5, seed=3)
-    fixed = WorkspaceStudy(half_ball, ["p2"], samples=200_000, seed=3)
+    full = measure_full(half_ball, samples=200_000, seed=3)
+    loose = WorkspaceStudy(half_ball, ["p2"], samples=200_000, tolerance=0.5, seed=3, full=full)
+    fixed = WorkspaceStudy(half_ball, ["p2"], samples=200_000, seed=3, full=full)
     r, f = loose.result([1.0]), fixed.result([1.0])
     assert r.samples <= 50_000 < f.samples
-    assert f.loss == WorkspaceStudy(half_ball, ["p2"], samples=200_000, seed=3).result(
-        [1.0]).loss
+    assert f.loss == WorkspaceStudy(half_ball, ["p2"], samples=200_000, seed=3,
+                                    full=full).result([1.0]).loss
 
 
 def test_locks_before_the_symmetry_axis_share_one_measurement(tmp_path):
@@ -540,3 +543,36 @@ def test_fused_atan2_matches_numpy_to_a_few_ulp():
     atan2_array(y, x, out)
     ref = np.arctan2(y, x)
     assert np.all(np.abs(out - ref) <= 2 * np.spacing(np.abs(ref)) + 1e-300)
+
+
+@pytest.mark.parametrize("sector", [False, True])
+@pytest.mark.parametrize("nparts", [1, 3, 8])
+def test_parallel_binning_is_the_sequential_one(sector, nparts):
+    """Binning split by cell ranges over threads equals the one-thread kernels bit for bit."""
+    rng = np.random.default_rng(1)
+    dims = np.array([40, 30], np.int64)
+    coords = np.column_stack([rng.uniform(-2, 42, 20_000), rng.uniform(-2, 32, 20_000),
+                              rng.uniform(-np.pi, np.pi, 20_000)])
+    x = rng.standard_normal((20_000, 3))
+    ncell, K = 1200, 3
+
+    def run(fn, *extra):
+        counts, rep = np.zeros((2, ncell), np.int64), np.zeros((ncell, 3))
+        arcs, narcs, reps = np.zeros((ncell, K, 3)), np.zeros(ncell, np.int64), np.zeros(
+            (ncell, K, 2, 3))
+        if sector:
+            out = fn(coords, dims, x, 5, counts, rep, arcs, narcs, reps, 1.6, *extra)
+        else:
+            out = fn(coords[:, :2].copy(), dims, x, 5, counts, rep, *extra)
+        return out, counts, rep, arcs, narcs, reps
+
+    if sector:
+        want = run(bin_sector)
+        got = run(bin_parallel, True, nparts)
+    else:
+        want = run(bin_cells)
+        got = run(lambda c, d, xx, n0, cnt, rp: bin_parallel(
+            c, d, xx, n0, cnt, rp, np.zeros((1, 1, 3)), np.zeros(1, np.int64),
+            np.zeros((1, 1, 2, 1)), 0.0, False, nparts))
+    for a, b in zip(want, got, strict=True):
+        assert np.array_equal(a, b)

@@ -18,6 +18,7 @@ from fta.kinematics.fk import forward_kinematics
 from fta.kinematics.layout import FASTMATH, KERNEL_BLOCK
 from fta.kinematics.trig import block_trig, sincos
 from fta.measures.workspace.geometry import FreeJoints
+from fta.measures.workspace.kernels import arc_insert, wrap_angle
 
 #: Grid maps: world positions to cell coordinates (plane/voxel, meridian, sector).
 CARTESIAN, MERIDIAN, SECTOR = 0, 1, 2
@@ -203,6 +204,61 @@ def draw(key, first, count, lo, hi, periodic, seeds, ids, scale, free, fixed_idx
             block_trig(th, kinds, sn, cs)
             forward_kinematics(th, sn, cs, kinds, rot, trans, ee_t, st, ee, jac, False)
             grid_coords(ee, kind, dim, prm, coords, s0, cnt)
+
+
+@njit(cache=True, parallel=True)
+def bin_parallel(coords, dims, x, n0, counts, rep, arcs, narcs, reps, delta, sector,
+                 nparts):  # pragma: no cover - compiled
+    """:func:`~fta.measures.workspace.kernels.bin_cells` (``sector`` False) or ``bin_sector``,
+    the grid split into ``nparts`` contiguous ranges of cells run in parallel: a cell's state
+    depends only on the samples that land in it, in their order, so the result is the
+    sequential one for any ``nparts`` and thread count. Returns the samples outside the grid."""
+    d = dims.size if not sector else 2
+    ncell = 1
+    for a in range(d):
+        ncell *= dims[a]
+    outside = np.zeros(nparts, np.int64)
+    for part in prange(nparts):
+        first, last = part * ncell // nparts, (part + 1) * ncell // nparts
+        lo = np.empty(x.shape[1])
+        hi = np.empty(x.shape[1])
+        for s in range(coords.shape[0]):
+            flat = 0
+            ok = True
+            for a in range(d):
+                c = np.floor(coords[s, a])
+                if not (c >= 0 and c < dims[a]):  # NaN-safe
+                    ok = False
+                    break
+                flat = flat * dims[a] + int(c)
+            if not ok:
+                if part == 0:
+                    outside[0] += 1
+                continue
+            if flat < first or flat >= last:
+                continue
+            counts[(n0 + s) & 1, flat] += 1
+            for k in range(x.shape[1]):
+                rep[flat, k] = x[s, k]
+            if not sector:
+                continue
+            n = narcs[flat]
+            if n < 0:  # the whole ring is covered already
+                continue
+            psi = wrap_angle(coords[s, 2])
+            inside = False
+            for i in range(n):  # the common case: inside an arc seen before
+                if wrap_angle(psi - arcs[flat, i, 0]) <= arcs[flat, i, 1]:
+                    arcs[flat, i, 2] += 1.0
+                    inside = True
+                    break
+            if inside:
+                continue
+            for k in range(x.shape[1]):
+                lo[k] = x[s, k]
+                hi[k] = x[s, k]
+            arc_insert(arcs, narcs, flat, psi, 0.0, 1.0, delta, reps, lo, hi, True)
+    return outside.sum()
 
 
 class FusedDraw:

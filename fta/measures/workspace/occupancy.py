@@ -8,11 +8,12 @@ import math
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 from numpy.typing import NDArray
 from scipy import ndimage
 
-from fta.measures.workspace.fused import FusedDraw, GridMap, supports
+from fta.measures.workspace.fused import FusedDraw, GridMap, bin_parallel, supports
 from fta.measures.workspace.geometry import FreeJoints
 from fta.measures.workspace.kernels import bin_cells, bin_sector, max_arcs
 
@@ -105,8 +106,15 @@ def occupy(chain: FreeJoints, to_grid: Callable[[NDArray], NDArray], shape: tupl
         chain) else None
 
     def add(x: NDArray, coords: NDArray | None = None) -> None:
-        if coords is None:
-            coords = np.ascontiguousarray(to_grid(chain.positions(x)), dtype=np.float64)
+        if coords is not None:  # fused: bin in parallel by cell ranges (the same result)
+            no = np.zeros((1, 1, 3)), np.zeros(1, np.int64), np.zeros((1, 1, 2, 1))
+            a, na, r = (arcs, narcs, reps) if sweep is not None else no
+            state["outside"] += bin_parallel(coords, dims, x, state["n"], counts, rep, a, na, r,
+                                             sweep or 0.0, sweep is not None,
+                                             numba.get_num_threads())
+            state["n"] += len(x)
+            return
+        coords = np.ascontiguousarray(to_grid(chain.positions(x)), dtype=np.float64)
         xc = np.ascontiguousarray(x, dtype=np.float64)
         if sweep is None:
             state["outside"] += bin_cells(coords, dims, xc, state["n"], counts, rep)

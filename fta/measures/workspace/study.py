@@ -37,6 +37,9 @@ REGION_CACHE = 8
 #: would not help).
 TOLERANCE_RUNGS = 3
 STALLED = 0.85
+#: A size that a whole family of locks shares (see :meth:`WorkspaceStudy.size`) is measured
+#: once, so a tolerance study may go on to 2 and 4 times ``samples`` for it.
+ORBIT_RUNGS = 5
 
 
 def relative_loss(locked: WorkspaceSize, full: WorkspaceSize) -> tuple[float, float]:
@@ -152,15 +155,19 @@ class WorkspaceStudy(Study):
         return measure_region(self.arm, (), (), self.task, box=self.box,
                               samples=self.samples, seed=self.seed, resolution=self.resolution)
 
-    def region(self, values: Sequence[float] | NDArray[np.float64]) -> Region:
+    def region(self, values: Sequence[float] | NDArray[np.float64], *,
+               longest: int = TOLERANCE_RUNGS) -> Region:
         """The locked arm's workspace at lock ``values`` (one per passive joint); the last few
-        are cached, so the loss, reachability and feasibility at one lock share one measurement."""
+        are cached, so the loss, reachability and feasibility at one lock share one measurement.
+        A tolerance study measures up to ``longest`` growing budgets, the third being
+        ``samples`` (see :data:`TOLERANCE_RUNGS`)."""
         key = tuple(float(v) for v in np.ravel(values))
         if key in self._regions:
             return self._regions[key]
         budgets = [self.samples]
         if self.tolerance is not None:
-            budgets = [max(1, self.samples >> k) for k in range(TOLERANCE_RUNGS - 1, -1, -1)]
+            budgets = [max(1, (self.samples << k) >> (TOLERANCE_RUNGS - 1))
+                       for k in range(longest)]
         previous = math.inf
         for n in budgets:
             region = measure_region(self.arm, self.passive, key, self.task, box=self.box,
@@ -182,7 +189,8 @@ class WorkspaceStudy(Study):
         the method a symmetric one (annulus, meridian, sector), a lock only moves the workspace
         rigidly: locks that put the symmetry axis at the same distance from the full arm's
         grid (the same grid about the axis) share the size measured at the middle of the
-        passive joints' limits, measured once."""
+        passive joints' limits, measured once (a tolerance study may spend up to four times
+        ``samples`` on it, see :data:`ORBIT_RUNGS`)."""
         values = np.ravel(np.asarray(values, dtype=float))
         key = self._orbit_key(values)
         if key is None:
@@ -193,7 +201,7 @@ class WorkspaceStudy(Study):
         middle = self.arm.limits[list(self.passive)].mean(axis=1)
         if self._orbit_key(middle) != key:  # another grid: measure this lock itself
             return self.region(values).size
-        size = self.region(middle).size
+        size = self.region(middle, longest=ORBIT_RUNGS).size
         self._orbit[key] = size
         return size
 
