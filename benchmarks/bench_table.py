@@ -122,6 +122,8 @@ def main() -> None:
     ap.add_argument("--skip-slice", action="store_true", help="no Pinocchio-loop slice")
     ap.add_argument("--skip-cli", action="store_true", help="no CLI per-sample costs (d)")
     ap.add_argument("--pairs", action="store_true", help="also the UR5 and Panda pair tables")
+    ap.add_argument("--skip-fixed", action="store_true",
+                    help="only the default tables, not the fixed-budget ones")
     args = ap.parse_args()
     print(f"load average at start: {_load()} (2-core machine)")
 
@@ -141,8 +143,10 @@ def main() -> None:
     if args.pairs:
         runs += [("ur5", 13, ["--pairs"]), ("panda", 13, ["--pairs"])]
     for robot, values, extra in runs:
-        for label, opt in (("default (--tolerance 0.0015)", []),
-                           ("fixed budget (--tolerance off)", ["--tolerance", "off"])):
+        settings = [("default (--tolerance 0.0015)", [])]
+        if not args.skip_fixed:
+            settings.append(("fixed budget (--tolerance off)", ["--tolerance", "off"]))
+        for label, opt in settings:
             wall, stats = run_table(robot, args.workers, [*extra, *opt], values)
             what = "pair table" if extra else "single-failure table"
             print(f"(c) {robot} {what}, {values} values, {args.workers} workers, {label}: "

@@ -32,11 +32,13 @@ DEFAULT_SAMPLES = 1_000_000
 #: Lock values whose measured region a study keeps (loss, reachability, feasibility share one).
 REGION_CACHE = 8
 #: A ``tolerance`` study measures a lock at samples / 4, samples / 2, then samples, stopping at
-#: the first whose loss stderr is within the tolerance, or whose stderr fell by less than this
-#: factor from the previous one (discretization, not sampling, dominates it: more samples
-#: would not help).
+#: the first whose loss stderr is within the tolerance, or within STALL_LIMIT times it while
+#: having fallen by less than the factor STALLED from the previous budget's (discretization,
+#: not sampling, dominates it: more samples would not help). A lock further off gets
+#: ``samples``: the fixed budget's number, never a worse one.
 TOLERANCE_RUNGS = 3
 STALLED = 0.85
+STALL_LIMIT = 2.0
 #: A size that a whole family of locks shares (see :meth:`WorkspaceStudy.size`) is measured
 #: once, so a tolerance study may go on to 2 and 4 times ``samples`` for it.
 ORBIT_RUNGS = 5
@@ -98,7 +100,7 @@ class WorkspaceStudy(Study):
             divides every joint's locked sizes by one estimate of the same volume.
         tolerance: the target standard error of each loss: a lock is measured with
             :data:`TOLERANCE_RUNGS` growing budgets up to ``samples``, stopping at the first that
-            reaches it (or stalls, see :data:`STALLED`); the full arm gets ``samples``.
+            reaches it (or stalls near it, see :data:`STALLED`); the full arm gets ``samples``.
 
     Attributes:
         full: the full arm's measured :class:`Region`.
@@ -174,7 +176,8 @@ class WorkspaceStudy(Study):
                                     samples=n, seed=self.seed, resolution=self.resolution,
                                     cache=self._radii)
             err = relative_loss(region.size, self.full.size)[1]
-            if self.tolerance is None or err <= self.tolerance or err > STALLED * previous:
+            if self.tolerance is None or err <= self.tolerance or (
+                    err > STALLED * previous and err <= STALL_LIMIT * self.tolerance):
                 break
             previous = err
         if len(self._regions) >= REGION_CACHE:
