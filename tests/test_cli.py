@@ -59,6 +59,13 @@ def test_best_manipulability(capsys) -> None:
     assert "does not depend on the lock value" in out
 
 
+def test_manipulability_tolerance_json(capsys) -> None:
+    code, out, _ = run(capsys, "manipulability", "planar3r", "--lock", "joint3=1.0",
+                       "--tolerance", "0.004", "--json")
+    data = json.loads(out)
+    assert code == 0 and data["stderr"] <= 0.004 and data["samples"] % 4096 == 0
+
+
 @pytest.mark.parametrize(
     ("argv", "message"),
     [
@@ -90,6 +97,14 @@ def test_best_manipulability(capsys) -> None:
         (["best", "planar3r", "--measure", "speed", "--passive", "joint2"],
          "unknown measure 'speed'; measures are: manipulability"),
         (["frobnicate"], "argument COMMAND: invalid choice: 'frobnicate'"),
+        (["manipulability", "planar3r", "--lock", "joint2=0", "--tolerance", "2"],
+         "argument --tolerance: '2' is not a standard error in (0, 1)"),
+        (["workspace", "planar3r", "--lock", "joint2=0", "--tolerance", "0.01", "--samples",
+          "100"], "argument --samples: not allowed with argument --tolerance"),
+        (["best", "planar3r", "--measure", "reachability", "--passive", "joint1", "--points",
+          "README.md", "--tolerance", "0.01"], "--measure reachability takes no --tolerance"),
+        (["table", "planar3r", "--tolerance", "of", "--out", "x"],
+         "argument --tolerance: 'of' is not a standard error in (0, 1)"),
     ],
 )
 def test_bad_input_one_line_status_2(capsys, argv: list[str], message: str) -> None:
