@@ -7,6 +7,7 @@ Ctrl-C stops it with the finished cells saved (:class:`~fta.errors.TableInterrup
 from __future__ import annotations
 
 import multiprocessing
+import os
 import signal
 import sys
 import threading
@@ -15,6 +16,7 @@ from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from pathlib import Path
 from typing import Any, Protocol
 
+import numba
 import numpy as np
 from numpy.typing import NDArray
 from tqdm.auto import tqdm
@@ -56,9 +58,12 @@ def run_serial(todo: Sequence[Cell], arm: Arm, opts: TableOptions,
 _WORKER: dict[str, Any] = {}
 
 
-def _worker_init(arm: Arm, points: NDArray[np.float64] | None,
-                 full: FullWorkspace | None) -> None:
+def _worker_init(arm: Arm, points: NDArray[np.float64] | None, full: FullWorkspace | None,
+                 threads: int) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C and stops us
+    # the processes share the cores: more kernel threads would only wait at their barriers
+    available = numba.config.NUMBA_NUM_THREADS  # type: ignore[attr-defined]  # set at runtime
+    numba.set_num_threads(max(1, min(threads, available)))
     _WORKER["arm"], _WORKER["points"], _WORKER["full"] = arm, points, full
 
 
@@ -75,8 +80,9 @@ def process_pool(workers: int) -> Runner:
             points: NDArray[np.float64] | None, full: FullWorkspace | None, folder: Path,
             progress: Progress) -> None:
         ctx = multiprocessing.get_context("spawn")  # no fork of a process holding threads
+        threads = max(1, (os.cpu_count() or 1) // workers)
         pool = ProcessPoolExecutor(workers, mp_context=ctx, initializer=_worker_init,
-                                   initargs=(arm, points, full))
+                                   initargs=(arm, points, full, threads))
         clean = False
         try:
             pending = {pool.submit(_worker_cell, c, opts, str(folder)) for c in todo}
