@@ -34,7 +34,8 @@ def loss(args: argparse.Namespace) -> None:
                         seed=args.seed, points=getattr(args, "points", None),
                         length_scale=getattr(args, "length_scale", None),
                         collisions=getattr(args, "collisions", "off"),
-                        srdf=getattr(args, "srdf", None))
+                        srdf=getattr(args, "srdf", None),
+                        tolerance=getattr(args, "tolerance", None))
     result = study.result(locked.values)
     emit(result.to_dict(), loss_text(result, arm), args.json)
 
@@ -99,9 +100,12 @@ def best(args: argparse.Namespace) -> None:
                               option="--reach-by", value=passive)
         gravity = parse_gravity(args.gravity)
         FreeJoint(arm, passive[0], gravity)  # an arm without inertias is refused before sampling
+    if args.tolerance is not None and not spec.has_tolerance:
+        raise OptionError(f"--measure {spec.name} takes no --tolerance (it has a fixed sample "
+                          "count); use --samples", option="--tolerance", value=args.tolerance)
     study = spec.create(arm, passive, task=args.task, index=args.index, samples=args.samples,
                         seed=args.seed, points=args.points, length_scale=args.length_scale,
-                        collisions=args.collisions, srdf=args.srdf)
+                        collisions=args.collisions, srdf=args.srdf, tolerance=args.tolerance)
     extra: dict[str, Any] = {}
     if gravity is None:
         found = best_lock(study.losses, limits)
@@ -115,6 +119,8 @@ def best(args: argparse.Namespace) -> None:
     if study.length_scale is not None:
         extra["length_scale"] = study.length_scale
     extra.update(samples=study.samples, seed=args.seed)
+    if study.tolerance is not None:
+        extra["tolerance"] = study.tolerance
     extra.update(_BEST_EXTRAS.get(spec.name, _note)(study, passive, found))
     extra.update(_collision_extras(study, found))
     payload, text = best_report(arm, passive, found, spec.name, study.task, extra)

@@ -76,7 +76,8 @@ def table(args: argparse.Namespace) -> int:
         result = build_table(
             arm, joints=args.joints, pairs=args.pairs, measures=args.measures, values=args.values,
             task=args.task, index=args.index, samples=args.samples, seed=args.seed, points=points,
-            length_scale=args.length_scale, out=args.out, workers=args.workers,
+            length_scale=args.length_scale, tolerance=args.tolerance, out=args.out,
+            workers=args.workers,
             gravity=parse_gravity(args.gravity) if args.reach_by == "gravity" else None,
             reach_samples=args.reach_samples,
             scheduler=args.scheduler,

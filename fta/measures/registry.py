@@ -37,6 +37,8 @@ class MeasureSpec:
             (``full=``, :func:`~fta.measures.workspace.measure_full`).
         rate: rough samples per second per core of one estimate, for cost estimates.
         has_collisions: the study takes ``collisions`` (``--collisions off|self``) and ``srdf``.
+        has_tolerance: the study can sample each lock until its loss reaches a target
+            standard error (``tolerance=``).
     """
 
     name: str
@@ -48,6 +50,7 @@ class MeasureSpec:
     rate: float
     uses_workspace: bool = False
     has_collisions: bool = False
+    has_tolerance: bool = False
 
     def create(
         self,
@@ -63,13 +66,15 @@ class MeasureSpec:
         full: FullWorkspace | None = None,
         collisions: str = "off",
         srdf: str | None = None,
+        tolerance: float | None = None,
     ) -> Study:
         """The measure's study of ``passive`` on ``arm``, given only the options it takes.
 
         ``samples=None`` is the study's default; ``index`` and ``length_scale`` go only to a
         measure with an index, ``points`` only to one that needs them, ``full`` (a shared
         full-arm workspace) only to one that uses the workspace, ``collisions`` and ``srdf``
-        only to one that takes them.
+        only to one that takes them, ``tolerance`` only to one that takes it (the others use
+        their fixed ``samples``).
 
         Raises:
             OptionError: the measure needs points and none were given, or collisions were asked
@@ -90,6 +95,8 @@ class MeasureSpec:
             raise OptionError(f"measure '{self.name}' does not take --collisions or --srdf yet "
                               "(manipulability and workspace do)", option="collisions",
                               value=collisions)
+        if self.has_tolerance and tolerance is not None:
+            kwargs["tolerance"] = tolerance
         if not self.needs_points:
             return self.study(arm, list(passive), **kwargs)
         if points is None:
@@ -104,20 +111,20 @@ class MeasureSpec:
 
 def _spec(study: type[Study], *, title: str, summary: str, needs_points: bool = False,
           has_index: bool = False, uses_workspace: bool = False,
-          has_collisions: bool = False) -> MeasureSpec:
+          has_collisions: bool = False, has_tolerance: bool = False) -> MeasureSpec:
     """A spec whose name and rate are the study's own (one source for each)."""
     return MeasureSpec(study.measure, study, title, summary, needs_points, has_index, study.rate,
-                       uses_workspace, has_collisions)
+                       uses_workspace, has_collisions, has_tolerance)
 
 
 #: The registered measures, in their fixed order (CLI, table columns, figures).
 MEASURES: Mapping[str, MeasureSpec] = MappingProxyType({s.name: s for s in (
     _spec(ManipulabilityStudy, title="manipulability loss",
           summary="averaged manipulability loss for a lock (Eq. 3, 11)", has_index=True,
-          has_collisions=True),
+          has_collisions=True, has_tolerance=True),
     _spec(WorkspaceStudy, title="workspace loss",
           summary="workspace area/volume loss for a lock (Eq. 4)", uses_workspace=True,
-          has_collisions=True),
+          has_collisions=True, has_tolerance=True),
     _spec(ReachabilityStudy, title="reachability loss",
           summary="reachability loss of task points for a lock (Eq. 7)", needs_points=True,
           uses_workspace=True),

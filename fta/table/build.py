@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import NDArray
@@ -34,6 +34,7 @@ def build_table(
     seed: int = 0,
     points: NDArray[np.float64] | None = None,
     length_scale: float | None = None,
+    tolerance: float | Literal["off"] | None = None,
     gravity: Any = None,
     reach_samples: int = REACH_SAMPLES,
     out: str | Path,
@@ -57,6 +58,10 @@ def build_table(
         measures: measure names (see :data:`fta.measures.registry.MEASURES`), in column order.
         values: grid values per joint (endpoints included).
         task, index, samples, seed: as for the measures (``samples=None``: each measure's default).
+        tolerance: the target standard error of each loss, for the measures that sample until
+            they reach one (manipulability, workspace; ``samples`` is then the most per lock).
+            Default: :data:`~fta.table.options.DEFAULT_TOLERANCE` unless ``samples`` is given
+            (a fixed budget); ``"off"``: each measure's default fixed sample count.
         points: (K, 2 or 3) task points, needed by ``reachability``.
         length_scale: the characteristic length (m) of the manipulability cells (default: the
             arm's :attr:`~fta.robot.Arm.characteristic_length`); ``summary.json`` states it.
@@ -88,7 +93,8 @@ def build_table(
     opts, points = table_options(arm, joints=joints, pairs=pairs, measures=measures,
                                  values=values, task=task, index=index, samples=samples,
                                  seed=seed, points=points, length_scale=length_scale,
-                                 gravity=gravity, reach_samples=reach_samples)
+                                 tolerance=tolerance, gravity=gravity,
+                                 reach_samples=reach_samples)
     workers = check_workers(workers, scheduler)
     with writer_lock(out):  # two runs on one folder would interleave their cells and files
         return _compute(arm, opts, points, out, workers, scheduler, force, progress)

@@ -8,11 +8,13 @@ import math
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 from numpy.typing import NDArray
 from scipy import ndimage
 
 from fta.measures.workspace.boundary import PUSH_REACH, outward_normals, push
+from fta.measures.workspace.fused import FusedDraw, GridMap, bin_parallel, supports
 from fta.measures.workspace.geometry import FreeJoints
 from fta.measures.workspace.kernels import bin_cells, bin_sector, max_arcs
 
@@ -101,7 +103,18 @@ def occupy(chain: FreeJoints, to_grid: Callable[[NDArray], NDArray], shape: tupl
         narcs = np.zeros(ncell, np.int64)
         reps = np.zeros((ncell, K, 2, len(chain.free)))  # configurations at the arc ends
 
-    def add(x: NDArray) -> None:
+    fused = FusedDraw(chain, to_grid, CHUNK) if isinstance(to_grid, GridMap) and supports(
+        chain) else None
+
+    def add(x: NDArray, coords: NDArray | None = None) -> None:
+        if coords is not None:  # fused: bin in parallel by cell ranges (the same result)
+            no = np.zeros((1, 1, 3)), np.zeros(1, np.int64), np.zeros((1, 1, 2, 1))
+            a, na, r = (arcs, narcs, reps) if sweep is not None else no
+            state["outside"] += bin_parallel(coords, dims, x, state["n"], counts, rep, a, na, r,
+                                             sweep or 0.0, sweep is not None,
+                                             numba.get_num_threads())
+            state["n"] += len(x)
+            return
         coords = np.ascontiguousarray(to_grid(chain.positions(x)), dtype=np.float64)
         xc = np.ascontiguousarray(x, dtype=np.float64)
         if sweep is None:
@@ -126,8 +139,12 @@ def occupy(chain: FreeJoints, to_grid: Callable[[NDArray], NDArray], shape: tupl
 
     mirror = sweep is not None or mirror_axis
     n_uniform = max(1, int(samples * UNIFORM_FRACTION))
-    for x in uniform_chunks(chain.limits, n_uniform, rng):
-        add(x)
+    if fused is not None:  # one compiled loop per chunk (fused.py)
+        for xs, coords in fused.chunks(_key(rng), n_uniform):
+            add(xs, coords)
+    else:
+        for x in uniform_chunks(chain.limits, n_uniform, rng):
+            add(x)
     pushed = push_out(mirror)
     # image-space step of ~1 cell per unit of the scale factor
     scale = np.where(chain.revolute, cell / lever, cell)
@@ -151,6 +168,11 @@ def occupy(chain: FreeJoints, to_grid: Callable[[NDArray], NDArray], shape: tupl
         per = max(1, budget // len(seeds))
         ids = np.repeat(np.arange(len(seeds)), per)[:budget]
         rng.shuffle(ids)
+        if fused is not None:
+            for xs, coords in fused.chunks(_key(rng), ids.size, seeds, ids, scale):
+                add(xs, coords)
+            remaining -= ids.size
+            continue
         for s in range(0, ids.size, CHUNK):
             b = ids[s : s + CHUNK]
             step = rng.standard_normal((b.size, len(chain.free))) * scale
@@ -159,6 +181,11 @@ def occupy(chain: FreeJoints, to_grid: Callable[[NDArray], NDArray], shape: tupl
         remaining -= ids.size
     push_out(mirror)
     return Occupancy(counts.reshape((2, *shape)), state["n"], state["outside"], arcs, narcs)
+
+
+def _key(rng: np.random.Generator) -> int:
+    """A fused draw's key, from the measurement's generator."""
+    return int(rng.integers(0, 2**63))
 
 
 def cell_measures(shape: tuple[int, ...], cell: float, kind: str) -> NDArray[np.float64]:

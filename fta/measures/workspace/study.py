@@ -19,14 +19,15 @@ from numpy.typing import NDArray
 
 from fta.collision import SelfCollision
 from fta.errors import OptionError
+from fta.kinematics import joint_axis
 from fta.locking import LockedArm
 from fta.measures.base import Evaluation, LossResult, Study
 from fta.measures.collisions import CollisionFilter
 from fta.measures.workspace.geometry import BoundingBox, task_dim
-from fta.measures.workspace.methods import DEFAULT_RESOLUTION, measure_region
+from fta.measures.workspace.methods import DEFAULT_RESOLUTION, choose_method, measure_region
 from fta.measures.workspace.sizes import GridKind, Region, WorkspaceGrid, WorkspaceSize
 from fta.robot import Arm
-from fta.sampling import check_samples
+from fta.sampling import check_samples, check_tolerance
 
 #: Configurations per lock value for the grid methods (the annulus method uses at most
 #: ``ANNULUS_SEEDS`` of them). Chosen by measurement (benchmarks/workspace_accuracy.py).
@@ -38,6 +39,17 @@ COLLISION_NOTE = ("configurations in self-collision are left out of both workspa
                   "symmetric methods (annulus, meridian, sector) are off, since a collision "
                   "test is not invariant under the first joint's rotation in general, so both "
                   "are measured on the plane/voxel grid")
+#: A ``tolerance`` study measures a lock at samples / 4, samples / 2, then samples, stopping at
+#: the first whose loss stderr is within the tolerance, or within STALL_LIMIT times it while
+#: having fallen by less than the factor STALLED from the previous budget's (discretization,
+#: not sampling, dominates it: more samples would not help). A lock further off gets
+#: ``samples``: the fixed budget's number, never a worse one.
+TOLERANCE_RUNGS = 3
+STALLED = 0.85
+STALL_LIMIT = 2.0
+#: A size that a whole family of locks shares (see :meth:`WorkspaceStudy.size`) is measured
+#: once, so a tolerance study may go on to 2 and 4 times ``samples`` for it.
+ORBIT_RUNGS = 5
 
 
 def relative_loss(locked: WorkspaceSize, full: WorkspaceSize) -> tuple[float, float]:
@@ -104,6 +116,9 @@ class WorkspaceStudy(Study):
             built once); results add the shares in collision of the full and the locked arm.
         srdf: the SRDF of ``self`` (default: the one the arm's package ships, else an automatic
             list of disabled pairs).
+        tolerance: the target standard error of each loss: a lock is measured with
+            :data:`TOLERANCE_RUNGS` growing budgets up to ``samples``, stopping at the first that
+            reaches it (or stalls near it, see :data:`STALLED`); the full arm gets ``samples``.
 
     Attributes:
         full: the full arm's measured :class:`Region`.
@@ -128,10 +143,13 @@ class WorkspaceStudy(Study):
         full: FullWorkspace | None = None,
         collisions: str | SelfCollision = "off",
         srdf: str | Path | None = None,
+        tolerance: float | None = None,
     ) -> None:
         super().__init__(arm, passive, task=task, samples=samples, seed=seed)
         self.collisions = CollisionFilter(arm, self.passive, collisions, srdf, self.seed)
         self._exclude = self.collisions.in_collision if self.collisions.on else None
+        self.tolerance = check_tolerance(tolerance)
+        self._orbit: dict[float, WorkspaceSize] = {}
         if resolution is not None and (isinstance(resolution, bool) or not isinstance(
                 resolution, (int, np.integer)) or not 8 <= resolution <= 4096):
             raise OptionError(f"resolution must be a whole number of cells in [8, 4096]; "
@@ -162,23 +180,74 @@ class WorkspaceStudy(Study):
                               samples=self.samples, seed=self.seed, resolution=self.resolution,
                               exclude=self._exclude)
 
-    def region(self, values: Sequence[float] | NDArray[np.float64]) -> Region:
+    def region(self, values: Sequence[float] | NDArray[np.float64], *,
+               longest: int = TOLERANCE_RUNGS) -> Region:
         """The locked arm's workspace at lock ``values`` (one per passive joint); the last few
-        are cached, so the loss, reachability and feasibility at one lock share one measurement."""
+        are cached, so the loss, reachability and feasibility at one lock share one measurement.
+        A tolerance study measures up to ``longest`` growing budgets, the third being
+        ``samples`` (see :data:`TOLERANCE_RUNGS`)."""
         key = tuple(float(v) for v in np.ravel(values))
         if key in self._regions:
             return self._regions[key]
-        region = measure_region(self.arm, self.passive, key, self.task, box=self.box,
-                                samples=self.samples, seed=self.seed,
-                                resolution=self.resolution, cache=self._radii,
-                                exclude=self._exclude)
+        budgets = [self.samples]
+        if self.tolerance is not None:
+            budgets = [max(1, (self.samples << k) >> (TOLERANCE_RUNGS - 1))
+                       for k in range(longest)]
+        previous = math.inf
+        for n in budgets:
+            region = measure_region(self.arm, self.passive, key, self.task, box=self.box,
+                                    samples=n, seed=self.seed, resolution=self.resolution,
+                                    cache=self._radii, exclude=self._exclude)
+            err = relative_loss(region.size, self.full.size)[1]
+            if self.tolerance is None or err <= self.tolerance or (
+                    err > STALLED * previous and err <= STALL_LIMIT * self.tolerance):
+                break
+            previous = err
         if len(self._regions) >= REGION_CACHE:
             self._regions.pop(next(iter(self._regions)))
         self._regions[key] = region
         return region
 
+    def size(self, values: Sequence[float] | NDArray[np.float64]) -> WorkspaceSize:
+        """The locked arm's size at lock ``values``.
+
+        When every passive joint comes before the first active one and that joint's axis makes
+        the method a symmetric one (annulus, meridian, sector), a lock only moves the workspace
+        rigidly: locks that put the symmetry axis at the same distance from the full arm's
+        grid (the same grid about the axis) share the size measured at the middle of the
+        passive joints' limits, measured once (a tolerance study may spend up to four times
+        ``samples`` on it, see :data:`ORBIT_RUNGS`)."""
+        values = np.ravel(np.asarray(values, dtype=float))
+        key = self._orbit_key(values)
+        if key is None:
+            return self.region(values).size
+        for reach, size in self._orbit.items():
+            if abs(reach - key) <= 1e-9 * max(reach, 1e-12):
+                return size
+        middle = self.arm.limits[list(self.passive)].mean(axis=1)
+        if self._orbit_key(middle) != key:  # another grid: measure this lock itself
+            return self.region(values).size
+        size = self.region(middle, longest=ORBIT_RUNGS).size
+        self._orbit[key] = size
+        return size
+
+    def _orbit_key(self, values: NDArray[np.float64]) -> float | None:
+        """The reach of the grid about the first active joint's axis, if the locks move the
+        workspace rigidly (see :meth:`size`), else ``None``."""
+        a0 = self.active[0]
+        if self.collisions.on:  # a lock before the axis changes what collides with the base
+            return None
+        if self.passive[-1] > a0 or choose_method(self.arm, a0, self.dim) not in (
+                "annulus", "meridian", "sector"):
+            return None
+        theta = np.zeros(self.arm.n)
+        theta[list(self.passive)] = values
+        theta[a0] = self.arm.joints[a0].lower
+        c, _ = joint_axis(self.arm, theta, a0)
+        return self.box.reach(c)
+
     def _evaluate(self, values: NDArray[np.float64]) -> Evaluation:
-        s, f = self.region(values).size, self.full.size
+        s, f = self.size(values), self.full.size
         loss, err = relative_loss(s, f)
         note = s.note
         if self.collisions.on:
