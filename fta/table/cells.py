@@ -180,7 +180,7 @@ def compute_cell(arm: Arm, cell: Cell, opts: TableOptions,
     record = json_safe({
         **header,
         "samples": int(study.samples) if getattr(study, "samples", None) else None,
-        "tolerance": study.tolerance,
+        "tolerance": getattr(study, "tolerance", None),
         "task": str(study.task),
         "note": getattr(study, "note", None),
         "grid": grid.tolist(),
