@@ -8,7 +8,6 @@ import math
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 
-import numba
 import numpy as np
 from numpy.typing import NDArray
 from scipy import ndimage
@@ -19,6 +18,9 @@ from fta.measures.workspace.kernels import bin_cells, bin_sector, max_arcs
 
 #: Configurations per kinematics call: peak memory does not grow with the sample count.
 CHUNK = 2**16
+#: Cell ranges the fused path bins in parallel (any count gives the same result). Each range
+#: scans every sample, so on a shared machine more than one was measured slower (benchmarks/).
+BIN_PARTS = 1
 #: Fraction of the budget spent on uniform samples; the rest perturbs boundary cells.
 UNIFORM_FRACTION = 0.5
 BOUNDARY_ROUNDS = 3
@@ -106,12 +108,11 @@ def occupy(chain: FreeJoints, to_grid: Callable[[NDArray], NDArray], shape: tupl
         chain) else None
 
     def add(x: NDArray, coords: NDArray | None = None) -> None:
-        if coords is not None:  # fused: bin in parallel by cell ranges (the same result)
+        if coords is not None:  # fused: bin by cell ranges (the sequential result)
             no = np.zeros((1, 1, 3)), np.zeros(1, np.int64), np.zeros((1, 1, 2, 1))
             a, na, r = (arcs, narcs, reps) if sweep is not None else no
             state["outside"] += bin_parallel(coords, dims, x, state["n"], counts, rep, a, na, r,
-                                             sweep or 0.0, sweep is not None,
-                                             numba.get_num_threads())
+                                             sweep or 0.0, sweep is not None, BIN_PARTS)
             state["n"] += len(x)
             return
         coords = np.ascontiguousarray(to_grid(chain.positions(x)), dtype=np.float64)
