@@ -525,7 +525,9 @@ def test_tolerance_stops_early_and_a_fixed_budget_is_unchanged(half_ball):
     loose = WorkspaceStudy(half_ball, ["p2"], samples=200_000, tolerance=0.5, seed=3, full=full)
     fixed = WorkspaceStudy(half_ball, ["p2"], samples=200_000, seed=3, full=full)
     r, f = loose.result([1.0]), fixed.result([1.0])
-    assert r.samples <= 50_000 < f.samples
+    # the counts include the boundary push beyond the nominal budget: the loose run stopped at
+    # the first budget (cap / 4), well below the second (cap / 2)
+    assert r.samples < 100_000 and f.samples >= 200_000
     assert f.loss == WorkspaceStudy(half_ball, ["p2"], samples=200_000, seed=3,
                                     full=full).result([1.0]).loss
 
