@@ -123,7 +123,7 @@ assert ((best.filter(like="loss") >= 0) & (best.filter(like="loss") <= 1)).all()
 # How to read it (numbers from the full run; the quick run is noisier):
 #
 # - **Workspace.** The **elbow (joint 4)** is the failure that costs the most workspace even at its
-#   best lock (about 23% lost, locked near −55°): the elbow sets the distance from shoulder to
+#   best lock (about 22% lost, locked near −47°): the elbow sets the distance from shoulder to
 #   wrist, and no other joint can change it. The **base (joint 1)** costs a constant ~18% at any
 #   angle (the other joints cannot sweep the arm around the base over the full 332°). The
 #   **shoulder (joint 2)** is best locked near ±90° (~10% lost) and **joint 6** near 173° (~5%).
@@ -219,10 +219,11 @@ print(f"worst joint per configuration, min_i rho_i: {tol.worst_mean:.4f} ± {tol
 assert (rho["rho mean"] ** 2).sum() <= 1 + 1e-9
 
 # %% [markdown]
-# The joints whose failure costs most locally are the ones with the smallest mean $\rho_i$; they
-# are also the ones with the largest manipulability loss at their best lock, although the two
-# numbers answer different questions (a configuration-by-configuration share against a lock
-# chosen afterwards).
+# The two numbers answer different questions. $\rho_i$ is the share of manipulability kept at the
+# configuration where joint $i$ fails; the table's loss is what is lost after the joint has been
+# driven to its best lock. Joint 4 (the elbow) has by far the smallest mean $\rho_i$ (about 0.06:
+# in half the configurations the arm is locally intolerant of its failure), yet locked at its best
+# angle it costs no more than the others (full run: 0.70). Joints 6 and 2 are weak on both counts.
 #
 # ## Free-swinging failures: which best locks gravity can reach
 #

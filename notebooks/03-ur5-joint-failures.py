@@ -204,3 +204,8 @@ for j, entry in trg.summary["gravity"]["joints"].items():
                  "its loss": a["loss"], "note": a["note"]})
 display(pd.DataFrame(rows).set_index("joint"))
 print(f"reachable locks of {len(rows)} joints in {time.time() - t0:.0f} s")
+
+# %% [markdown]
+# (Full run.) Wrist 2 and wrist 3 drift too: fta finds no gravity torque on them in any sampled
+# configuration, so in this URDF the masses they carry lie on their axes. The shoulder lift's best
+# lock is out of gravity's reach; the best it can be brought to costs about one point more.
