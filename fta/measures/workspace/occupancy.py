@@ -251,7 +251,11 @@ def mask_size(mask: NDArray[np.bool_], cell: float, kind: str,
         layers = (w * flat).sum(axis=tuple(b for b in range(mask.ndim) if b != axis))
         flat_var += float((layers**2).sum()) / 12.0
     lattice_var = float((w**2 * np.minimum(loose, 1.0)).sum()) / 12.0
-    return size, math.sqrt(lattice_var + flat_var)
+    # a cell with three or more exposed faces sits on a feature a cell or two thin (a tip, a
+    # wire, a thin tube), where the half-per-face rule can over-subtract by up to a cell: its
+    # part is only known to lie in [0, 1] (variance 1/12 of a cell); and a size is never below 0
+    thin_var = float((w**2 * mask * (nface >= 3)).sum()) / 12.0
+    return max(size, 0.0), math.sqrt(lattice_var + flat_var + thin_var)
 
 
 def grid_size(occ: Occupancy, cell: float, kind: str) -> tuple[float, float, NDArray]:
