@@ -18,7 +18,7 @@ from fta.kinematics.fk import forward_kinematics
 from fta.kinematics.layout import FASTMATH, KERNEL_BLOCK
 from fta.kinematics.trig import block_trig, sincos
 from fta.measures.workspace.geometry import FreeJoints
-from fta.measures.workspace.kernels import arc_insert, wrap_angle
+from fta.measures.workspace.kernels import add_azimuth
 
 #: Grid maps: world positions to cell coordinates (plane/voxel, meridian, sector).
 CARTESIAN, MERIDIAN, SECTOR = 0, 1, 2
@@ -240,24 +240,8 @@ def bin_parallel(coords, dims, x, n0, counts, rep, arcs, narcs, reps, delta, sec
             counts[(n0 + s) & 1, flat] += 1
             for k in range(x.shape[1]):
                 rep[flat, k] = x[s, k]
-            if not sector:
-                continue
-            n = narcs[flat]
-            if n < 0:  # the whole ring is covered already
-                continue
-            psi = wrap_angle(coords[s, 2])
-            inside = False
-            for i in range(n):  # the common case: inside an arc seen before
-                if wrap_angle(psi - arcs[flat, i, 0]) <= arcs[flat, i, 1]:
-                    arcs[flat, i, 2] += 1.0
-                    inside = True
-                    break
-            if inside:
-                continue
-            for k in range(x.shape[1]):
-                lo[k] = x[s, k]
-                hi[k] = x[s, k]
-            arc_insert(arcs, narcs, flat, psi, 0.0, 1.0, delta, reps, lo, hi, True)
+            if sector:
+                add_azimuth(arcs, narcs, reps, flat, coords[s, 2], x, s, lo, hi, delta)
     return outside.sum()
 
 

@@ -171,23 +171,27 @@ def bin_sector(coords, dims, x, n0, counts, rep, arcs, narcs, reps,
         counts[(n0 + s) & 1, flat] += 1
         for k in range(x.shape[1]):
             rep[flat, k] = x[s, k]
-        n = narcs[flat]
-        if n < 0:  # the whole ring is covered already
-            continue
-        psi = wrap_angle(coords[s, 2])
-        inside = False
-        for i in range(n):  # the common case: inside an arc seen before
-            if wrap_angle(psi - arcs[flat, i, 0]) <= arcs[flat, i, 1]:
-                arcs[flat, i, 2] += 1.0
-                inside = True
-                break
-        if inside:
-            continue
-        for k in range(x.shape[1]):
-            lo[k] = x[s, k]
-            hi[k] = x[s, k]
-        arc_insert(arcs, narcs, flat, psi, 0.0, 1.0, delta, reps, lo, hi, True)
+        add_azimuth(arcs, narcs, reps, flat, coords[s, 2], x, s, lo, hi, delta)
     return outside
+
+
+@njit(cache=True)
+def add_azimuth(arcs, narcs, reps, flat, azimuth, x, s, lo, hi,
+                delta):  # pragma: no cover - compiled
+    """Sample ``s`` (configuration ``x[s]``) at ``azimuth`` into cell ``flat``'s arcs: counted
+    in the arc it falls in, else a new arc (``lo``, ``hi``: scratch of one configuration)."""
+    n = narcs[flat]
+    if n < 0:  # the whole ring is covered already
+        return
+    psi = wrap_angle(azimuth)
+    for i in range(n):  # the common case: inside an arc seen before
+        if wrap_angle(psi - arcs[flat, i, 0]) <= arcs[flat, i, 1]:
+            arcs[flat, i, 2] += 1.0
+            return
+    for k in range(x.shape[1]):
+        lo[k] = x[s, k]
+        hi[k] = x[s, k]
+    arc_insert(arcs, narcs, flat, psi, 0.0, 1.0, delta, reps, lo, hi, True)
 
 
 @njit(cache=True)
