@@ -89,7 +89,8 @@ def _points_measures() -> list[str]:
 
 
 def _add_robot(p: argparse.ArgumentParser) -> None:
-    p.add_argument("robot", metavar="ROBOT", help="built-in name (see 'fta robots') or URDF path")
+    p.add_argument("robot", metavar="ROBOT",
+                   help="built-in name (see 'fta robots'), or a .urdf, .xacro or MJCF .xml path")
     p.add_argument("--ee", metavar="FRAME", help="end-effector frame (default: inferred)")
     sources.add_source_arguments(p)
 

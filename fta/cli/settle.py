@@ -36,7 +36,8 @@ MAX_SETTLE_SAMPLES = 100_000
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """ROBOT, --ee, --passive, --at | --samples, --gravity, --seed, --reach, --json."""
     parser.add_argument("robot", metavar="ROBOT",
-                        help="built-in name (see 'fta robots') or URDF path")
+                        help="built-in name (see 'fta robots'), or a .urdf, .xacro or MJCF .xml "
+                             "path")
     parser.add_argument("--ee", metavar="FRAME", help="end-effector frame (default: inferred)")
     add_source_arguments(parser)
     parser.add_argument("--passive", metavar="J", required=True,
