@@ -92,7 +92,7 @@ def gravity_best(objective: Objective, arm: Arm, joint: str, *,
     if best is not None:
         for o in best.optima:
             if reach.contains(o.lock[0], tol):
-                value = _clamp(reach, o.lock[0], tol)
+                value = reach.clamp(o.lock[0], tol)
                 return GravityBest(joint, best, reach, True, o.lock[0], o.loss, o.stderr,
                                    reach.witness(value), _side_note(reach, value))
     width = float(limits[0, 1] - limits[0, 0])
@@ -116,14 +116,6 @@ def gravity_best(objective: Objective, arm: Arm, joint: str, *,
         notes.append("the achievable lock's loss is within the noise of the unrestricted best")
     note = "; ".join(n for n in notes if n) or None
     return GravityBest(joint, best, reach, False, lock, loss, err, reach.witness(lock), note)
-
-
-def _clamp(reach: GravityReach, value: float, tol: float) -> float:
-    """``value`` moved into the reachable interval it is within ``tol`` of."""
-    for iv in reach.intervals:
-        if iv.lower - tol <= value <= iv.upper + tol:
-            return min(max(value, iv.lower), iv.upper)
-    return value
 
 
 def _side_note(reach: GravityReach, value: float) -> str | None:

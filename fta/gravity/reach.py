@@ -89,6 +89,13 @@ class GravityReach:
         v = self._search.value(value)
         return any(iv.lower - tol <= v <= iv.upper + tol for iv in self.intervals)
 
+    def clamp(self, value: float, tol: float) -> float:
+        """``value`` moved into the reachable interval it is within ``tol`` of (else as is)."""
+        for iv in self.intervals:
+            if iv.lower - tol <= value <= iv.upper + tol:
+                return min(max(value, iv.lower), iv.upper)
+        return value
+
     def witness(self, value: float) -> Mapping[str, float] | None:
         """Healthy joint -> value at which the joint settles at ``value`` (None: unreachable)."""
         v = self._search.value(value)

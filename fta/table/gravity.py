@@ -103,12 +103,5 @@ def _best_within(reach: GravityReach, x: Any, y: Any,
 
 
 def _witness(reach: GravityReach, lock: float) -> dict[str, float] | None:
-    w = reach.witness(_clamp(reach, lock))
+    w = reach.witness(reach.clamp(lock, TOL))
     return None if w is None else dict(w)
-
-
-def _clamp(reach: GravityReach, value: float) -> float:
-    for iv in reach.intervals:
-        if iv.lower - TOL <= value <= iv.upper + TOL:
-            return min(max(value, iv.lower), iv.upper)
-    return value
