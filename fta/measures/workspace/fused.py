@@ -18,7 +18,7 @@ from fta.kinematics.fk import forward_kinematics
 from fta.kinematics.layout import FASTMATH, KERNEL_BLOCK
 from fta.kinematics.trig import block_trig, sincos
 from fta.measures.workspace.geometry import FreeJoints
-from fta.measures.workspace.kernels import add_azimuth
+from fta.measures.workspace.kernels import add_azimuth, cell_index
 
 #: Grid maps: world positions to cell coordinates (plane/voxel, meridian, sector).
 CARTESIAN, MERIDIAN, SECTOR = 0, 1, 2
@@ -223,15 +223,8 @@ def bin_parallel(coords, dims, x, n0, counts, rep, arcs, narcs, reps, delta, sec
         lo = np.empty(x.shape[1])
         hi = np.empty(x.shape[1])
         for s in range(coords.shape[0]):
-            flat = 0
-            ok = True
-            for a in range(d):
-                c = np.floor(coords[s, a])
-                if not (c >= 0 and c < dims[a]):  # NaN-safe
-                    ok = False
-                    break
-                flat = flat * dims[a] + int(c)
-            if not ok:
+            flat = cell_index(coords, s, dims, d)
+            if flat < 0:
                 if part == 0:
                     outside[0] += 1
                 continue

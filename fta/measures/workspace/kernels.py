@@ -32,21 +32,27 @@ def wrap_or_clip(x, lo, hi, periodic):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
+def cell_index(coords, s, dims, d):  # pragma: no cover - compiled
+    """The flat index of the grid cell sample ``s`` lands in (its first ``d`` coordinates), or
+    -1 when it is outside the grid (NaN-safe)."""
+    flat = 0
+    for a in range(d):
+        c = np.floor(coords[s, a])
+        if not (c >= 0 and c < dims[a]):
+            return -1
+        flat = flat * dims[a] + int(c)
+    return flat
+
+
+@njit(cache=True)
 def bin_cells(coords, dims, x, n0, counts, rep):  # pragma: no cover - compiled
     """Count samples per grid cell (split by sample parity, for the error estimate) and keep
     the last configuration that landed in each cell. Returns the samples outside the grid."""
     d = dims.size
     outside = 0
     for s in range(coords.shape[0]):
-        flat = 0
-        ok = True
-        for a in range(d):
-            c = np.floor(coords[s, a])
-            if not (c >= 0 and c < dims[a]):  # NaN-safe
-                ok = False
-                break
-            flat = flat * dims[a] + int(c)
-        if not ok:
+        flat = cell_index(coords, s, dims, d)
+        if flat < 0:
             outside += 1
             continue
         counts[(n0 + s) & 1, flat] += 1
