@@ -147,19 +147,6 @@ def arc_insert(arcs, narcs, c, s, L, m, delta, reps, lo, hi, track):  # pragma: 
 
 
 @njit(cache=True)
-def cylindrical(p, c, u, ref, side, cell, R, out):  # pragma: no cover - compiled
-    """out[:, 0:3] = rho / cell, (z + R) / cell, azimuth: about the axis (c, u), from ref."""
-    for s in range(p.shape[0]):
-        d0, d1, d2 = p[s, 0] - c[0], p[s, 1] - c[1], p[s, 2] - c[2]
-        z = d0 * u[0] + d1 * u[1] + d2 * u[2]
-        x = d0 * ref[0] + d1 * ref[1] + d2 * ref[2]
-        y = d0 * side[0] + d1 * side[1] + d2 * side[2]
-        out[s, 0] = np.sqrt(x * x + y * y) / cell
-        out[s, 1] = (z + R) / cell
-        out[s, 2] = np.arctan2(y, x)
-
-
-@njit(cache=True)
 def bin_sector(coords, dims, x, n0, counts, rep, arcs, narcs, reps,
                 delta):  # pragma: no cover - compiled
     """As :func:`bin_cells` on the (rho, z) columns, and add each sample's azimuth (column 2) to its
