@@ -486,3 +486,58 @@ def test_default_is_a_tolerance_and_samples_a_fixed_budget(planar3r):
     assert (off.tolerance, off.samples) == (None, None)  # each measure's default budget
     with pytest.raises(OptionError, match=r"tolerance must be a standard error in \(0, 1\)"):
         table_options(planar3r, samples=None, tolerance=0.0, **common)
+
+
+# --------------------------------------------------------------------------- tolerance entry
+
+
+def test_tolerance_entry_against_the_closed_form_and_reused_cells(tmp_path, planar3r,
+                                                                  monkeypatch, capsys):
+    """``--measures ...,tolerance``: summary.json's rho per joint agrees with a quadrature of the
+    planar 3R closed form (|entry i| of the unit null vector) within 3 standard errors, each
+    standard error meets the table's tolerance; the cells do not depend on it, so adding it to
+    a finished table's command recomputes no cell and leaves table.csv byte for byte."""
+    from tests.test_tolerance import planar_closed_form
+
+    out = tmp_path / "t"
+    plain = build_table(planar3r, out=out, measures=["manipulability"], values=5,
+                        tolerance=0.01, progress=False, workers=1)
+    before = (out / "table.csv").read_bytes()
+    assert plain.tolerance is None
+
+    def no_cell(*args, **kwargs):
+        raise AssertionError("a cell was recomputed")
+
+    monkeypatch.setattr("fta.table.runners.compute_cell", no_cell)
+    tab = build_table(planar3r, out=out, measures=["manipulability", "tolerance"], values=5,
+                      tolerance=0.01, progress=False, workers=1)
+    assert (out / "table.csv").read_bytes() == before
+    assert tab.measures == ("manipulability",)
+    assert "--measures manipulability,tolerance" in tab.summary["command"]
+    t = tab.tolerance
+    g = np.linspace(-np.pi, np.pi, 401)[:-1] + np.pi / 400
+    q2, q3 = np.meshgrid(g, g, indexing="ij")
+    rho = planar_closed_form(np.stack([np.zeros(q2.size), q2.ravel(), q3.ravel()], axis=1))
+    assert [j["joint"] for j in t["joints"]] == list(planar3r.joint_names)
+    for i, j in enumerate(t["joints"]):
+        assert j["rho_stderr"] <= 0.01
+        assert abs(j["rho_mean"] - rho[:, i].mean()) < 3 * j["rho_stderr"]
+    assert (t["task"], t["table_joints"]) == ("planar", ["joint1", "joint2", "joint3"])
+    assert t["seed"] == cell_seed(0, (), "tolerance")
+
+    monkeypatch.undo()
+    assert main(["lookup", str(out), "--joint", "joint2", "--value", "0.5"]) == 0
+    assert main(["table", "planar3r", "--measures", "manipulability,tolerance", "--values",
+                     "5", "--tolerance", "0.01", "--quiet", "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "before a failure (relative manipulability rho" in text
+    assert "joint2                   rho " in text
+
+
+def test_tolerance_alone_is_refused(tmp_path, capsys):
+    assert main(["table", "planar3r", "--measures", "tolerance", "--out",
+                     str(tmp_path / "t")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("fta: error: measure 'tolerance' goes beside a loss measure")
+    assert "'fta tolerance'" in err and "\n" not in err
+    assert not (tmp_path / "t").exists()

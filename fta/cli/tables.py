@@ -45,6 +45,7 @@ def _table_text(table: LockTable, figures: list[str]) -> str:
                 lines.append(f"  {j:24s} {m:15s} best {b['value']:+.4f} rad "
                              f"({math.degrees(b['value']):+.1f} deg), loss {number(b['loss'])}"
                              f"{flat}")
+    lines += _tolerance_lines(s.get("tolerance"))
     g = s.get("gravity")
     if g is not None:
         lines.append("  under gravity (" + ", ".join(f"{v:g}" for v in g["vector"]) +
@@ -61,6 +62,27 @@ def _table_text(table: LockTable, figures: list[str]) -> str:
                                  f"{number(a['loss'])}")
     lines += [f"  figure {f}" for f in figures]
     return "\n".join(lines)
+
+
+def _percent(x: float | None) -> str:
+    return "undefined" if x is None or not math.isfinite(x) else f"{100 * x:.1f}%"
+
+
+def _tolerance_lines(t: dict[str, Any] | None) -> list[str]:
+    """The ``tolerance`` entry of a table's summary: rho per chosen joint, worst case, note."""
+    if t is None:
+        return []
+    lines = [f"  before a failure (relative manipulability rho, {t['samples']:,} samples, "
+             f"task {t['task']}):"]
+    for j in t["joints"]:
+        if j["joint"] in t["table_joints"]:
+            lines.append(f"  {j['joint']:24s} rho {plus_minus(j['rho_mean'], j['rho_stderr'])}, "
+                         f"5th percentile {number(j['rho_p05'])}, below {t['intolerant']:g} in "
+                         f"{_percent(j['intolerant_fraction'])} of configurations")
+    lines.append(f"  {'worst joint':24s} rho {plus_minus(t['worst_mean'], t['worst_stderr'])}")
+    if t.get("note"):
+        lines.append(f"  note: {t['note']}")
+    return lines
 
 
 def table(args: argparse.Namespace) -> int:

@@ -12,13 +12,14 @@ from numpy.typing import NDArray
 from fta.errors import TableError
 from fta.files import writer_lock
 from fta.robot import Arm
-from fta.table.cells import read_cell, table_cells
+from fta.table.cells import cell_seed, read_cell, table_cells
 from fta.table.dask import cluster
 from fta.table.formats import Record, prepare_checkpoint, write_table
 from fta.table.gravity import REACH_SAMPLES, gravity_summary
 from fta.table.lock_table import LockTable
 from fta.table.options import TableOptions, check_workers, table_options
 from fta.table.runners import Runner, process_pool, run_cells, run_serial
+from fta.table.tolerance import TOLERANCE, tolerance_summary
 
 
 def build_table(
@@ -55,7 +56,9 @@ def build_table(
         arm: the arm.
         joints: joint names (default: every joint of the chain); stored in chain order.
         pairs: also every pair of the chosen joints (``pairs.csv``, ``best_pairs``).
-        measures: measure names (see :data:`fta.measures.registry.MEASURES`), in column order.
+        measures: measure names (see :data:`fta.measures.registry.MEASURES`), in column order;
+            ``tolerance`` beside them adds the arm's fault-tolerance measures per joint to
+            ``summary.json`` (:mod:`fta.table.tolerance`).
         values: grid values per joint (endpoints included).
         task, index, samples, seed: as for the measures (``samples=None``: each measure's default).
         tolerance: the target standard error of each loss, for the measures that sample until
@@ -127,5 +130,8 @@ def _compute(arm: Arm, opts: TableOptions, points: NDArray[np.float64] | None, o
             {j: {m: (r["grid"], r["loss"], r["stderr"]) for m, r in recs.items()}
              for j, recs in singles.items()},
             opts.gravity, opts.seed, opts.reach_samples)
+    if opts.fault_tolerance:
+        extra["tolerance"] = tolerance_summary(arm, opts.task, cell_seed(opts.seed, (), TOLERANCE),
+                                               opts.tolerance, opts.joints)
     write_table(arm, opts, groups, out, created, extra)
     return LockTable.load(out)

@@ -53,6 +53,14 @@ class LockTable:
     def measures(self) -> tuple[str, ...]:
         return tuple(self.summary["measures"])
 
+    @property
+    def tolerance(self) -> dict[str, Any] | None:
+        """The arm's fault-tolerance measures (``--measures ...,tolerance``): the JSON of
+        ``fta tolerance`` for the table's task (per joint ``rho_mean``, ``rho_stderr``,
+        ``rho_p05``, ...), or ``None`` when the table was computed without them."""
+        t = self.summary.get("tolerance")
+        return t if isinstance(t, dict) else None
+
     def __repr__(self) -> str:
         return (f"LockTable({self.summary['robot']!r}, joints={len(self.joints)}, "
                 f"measures={list(self.measures)}, values={self.summary['values']}, "

@@ -19,6 +19,7 @@ from fta.measures.registry import MEASURES, slowest
 from fta.robot import Arm, builtin_robots, load
 from fta.sampling import check_tolerance, generator
 from fta.table.gravity import REACH_SAMPLES, check_reach_samples, check_table_gravity
+from fta.table.tolerance import TOLERANCE, split_measures
 
 MAX_VALUES = 10_001
 #: A pair grid is values^2 locks: 1001^2 is already a million Study evaluations per pair.
@@ -52,6 +53,8 @@ class TableOptions:
     gravity: tuple[float, float, float] | None = None
     #: healthy configurations sampled per joint for ``gravity``
     reach_samples: int = REACH_SAMPLES
+    #: ``--measures ...,tolerance``: summary.json also holds the arm's fault-tolerance measures
+    fault_tolerance: bool = False
 
     def fingerprint(self) -> dict[str, Any]:
         """The options as JSON-ready values (what ``options.json`` and ``summary.json`` store)."""
@@ -60,6 +63,7 @@ class TableOptions:
         # the cells do not depend on gravity (summary.json's own entry records it): adding
         # --reach-by gravity to a finished table's command reuses every cell
         del d["gravity"], d["reach_samples"]
+        del d["fault_tolerance"]  # the same for --measures ...,tolerance (its own entry)
         return d
 
     def effective_length_scale(self, arm: Arm) -> float | None:
@@ -77,7 +81,8 @@ class TableOptions:
             parts += [f"--xacro-arg {k}={v}" for k, v in source["xacro_args"].items()]
             parts += [f"--package-dir {k}={v}" for k, v in source["package_dirs"].items()]
         parts += ["--ee", self.ee, "--joints", ",".join(self.joints),
-                 "--measures", ",".join(self.measures), "--values", str(self.values),
+                 "--measures", ",".join(self.measures + (TOLERANCE,) * self.fault_tolerance),
+                 "--values", str(self.values),
                  "--task", self.task, "--index", self.index]
         if self.samples is not None:
             parts += ["--samples", str(self.samples)]
@@ -134,21 +139,32 @@ def robot_from_spec(spec: str, ee: str | None, source: Mapping[str, Any] | None 
 # --------------------------------------------------------------------------- option checks
 
 
+#: What ``--measures`` of a table takes: the loss measures and ``tolerance``.
+TABLE_MEASURE_NAMES = (*MEASURES, TOLERANCE)
+
+
 def check_measures(measures: Sequence[str] | str) -> tuple[str, ...]:
-    """Validate measure names (a list, or one comma-separated string): none unknown or twice."""
+    """Validate measure names (a list, or one comma-separated string): none unknown or twice;
+    ``tolerance`` (:mod:`fta.table.tolerance`) is a table measure too, beside a loss one."""
     if isinstance(measures, str):
         measures = [m.strip() for m in measures.split(",") if m.strip()]
     measures = tuple(measures)
+    valid = ", ".join(TABLE_MEASURE_NAMES)
     if not measures:
-        raise OptionError(f"no measure given; measures are: {', '.join(MEASURES)}",
-                          option="measures", choices=list(MEASURES))
+        raise OptionError(f"no measure given; measures are: {valid}",
+                          option="measures", choices=list(TABLE_MEASURE_NAMES))
     for m in measures:
-        if m not in MEASURES:
-            raise OptionError(f"unknown measure '{m}'; measures are: {', '.join(MEASURES)}",
-                              option="measures", value=m, choices=list(MEASURES))
+        if m not in TABLE_MEASURE_NAMES:
+            raise OptionError(f"unknown measure '{m}'; measures are: {valid}",
+                              option="measures", value=m, choices=list(TABLE_MEASURE_NAMES))
     if len(set(measures)) != len(measures):
         raise OptionError(f"a measure is named twice: {', '.join(measures)}",
                           option="measures", value=list(measures))
+    if measures == (TOLERANCE,):
+        raise OptionError("measure 'tolerance' goes beside a loss measure in a table (it adds "
+                          "each joint's relative manipulability to the best locks); for it "
+                          f"alone use 'fta tolerance'; loss measures are: {', '.join(MEASURES)}",
+                          option="measures", value=list(measures), choices=list(MEASURES))
     return measures
 
 
@@ -191,7 +207,7 @@ def table_options(arm: Arm, *, joints: Sequence[str] | str | None, pairs: bool,
         OptionError: a bad option (the message names it and the valid values).
         RobotError: an unknown joint.
     """
-    measures = check_measures(measures)
+    measures, fault_tolerance = split_measures(check_measures(measures))
     if isinstance(values, bool) or not isinstance(values, (int, np.integer)) or not (
             2 <= values <= MAX_VALUES):
         raise OptionError(f"values must be a whole number from 2 to {MAX_VALUES}; got {values!r}",
@@ -233,6 +249,7 @@ def table_options(arm: Arm, *, joints: Sequence[str] | str | None, pairs: bool,
         tolerance=tolerance,
         gravity=check_table_gravity(arm, tuple(chosen), gravity),
         reach_samples=check_reach_samples(reach_samples),
+        fault_tolerance=fault_tolerance,
     )
     return opts, points
 
