@@ -10,6 +10,7 @@ import pytest
 
 import fta
 from fta.errors import OptionError, RobotError
+from fta.kinematics import pinocchio_positions
 from fta.robot import BuiltinRobot, builtin_robots
 from fta.robot.registry import SOURCES
 from tests.conftest import MIXED_URDF, write_urdf
@@ -240,7 +241,7 @@ def test_jacobian_matches_finite_differences(mixed: fta.Arm, panda: fta.Arm, ur5
             tp, tm = theta.copy(), theta.copy()
             tp[:, i] += h
             tm[:, i] -= h
-            fd = (fta.kinematics.positions(arm, tp) - fta.kinematics.positions(arm, tm)) / (2 * h)
+            fd = (pinocchio_positions(arm, tp) - pinocchio_positions(arm, tm)) / (2 * h)
             np.testing.assert_allclose(J[:, :3, i], fd, atol=1e-7)
 
 
