@@ -101,8 +101,10 @@ def test_all_joint_types_and_a_follower(tmp_path):
                              load_meshes=False)
     flap = dst.joint_map["flap_joint"]
     assert flap.type == "fixed" and flap.mimic is None
-    expected = joint_motion("revolute", np.array([1.0, 0, 0]), 2 * 0.4 + 0.1)
-    expected[:3, 3] = [0, 0.1, 0]
+    # written out, not through joint_motion: the origin (0, 0.1, 0), then a turn about x by
+    # the mimic's 2 * pitch + 0.1 = 0.9 rad
+    c, s = math.cos(0.9), math.sin(0.9)
+    expected = [[1, 0, 0, 0], [0, c, -s, 0.1], [0, s, c, 0], [0, 0, 0, 1]]
     np.testing.assert_allclose(flap.origin, expected, atol=1e-12)
 
 
