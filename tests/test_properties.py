@@ -1,10 +1,11 @@
-"""Invariants over random arms and locks (hypothesis): losses in [0, 1], locking nothing loses
-nothing, Pinocchio's reduced model equals column deletion, same seed same number, locking never
-grows the workspace."""
+"""Invariants over random arms and locks (hypothesis): losses in [0, 1], locked ratios are
+Pinocchio's determinant ratios and locking nothing loses nothing, Pinocchio's reduced model
+equals column deletion, same seed same number, locking never grows the workspace."""
 
 from __future__ import annotations
 
 import tempfile
+from itertools import combinations
 from pathlib import Path
 
 import numpy as np
@@ -14,6 +15,8 @@ from hypothesis import strategies as st
 
 import fta
 from fta.files import json_safe
+from fta.kinematics import pinocchio_jacobians
+from fta.kinematics.engine import locked_ratio
 from fta.measures.manipulability import ratios
 from tests.randomarms import random_arm_urdf
 
@@ -58,14 +61,38 @@ def test_loss_in_unit_interval_and_reproducible(case, index: str, task: str) -> 
         assert "undefined" in a.note
 
 
+def _gram_det(J: np.ndarray) -> np.ndarray:
+    """det(J J^T) of (N, m, k) Jacobians by Cauchy-Binet: the sum of the squared m x m minors
+    (none, so exactly 0, when k < m)."""
+    m, k = J.shape[1:]
+    return sum((np.linalg.det(J[:, :, list(cols)]) ** 2 for cols in combinations(range(k), m)),
+               start=np.zeros(len(J)))
+
+
 @SETTINGS
-@given(random_arm_urdf(), st.integers(0, 2**31))
-def test_locking_nothing_loses_nothing(text: str, seed: int) -> None:
+@given(random_arm_urdf(min_joints=3), st.integers(0, 2**31))
+def test_locked_ratios_are_pinocchios_minors(text: str, seed: int) -> None:
+    """Random arms (revolute, continuous, prismatic): the yoshikawa ratio of joint i locked, by
+    the compiled engine (one Cholesky) and by fta's SVD route, squared, is det(Jp Jp^T) /
+    det(J J^T) of Pinocchio's Jacobian with column i deleted, by Cauchy-Binet; locking nothing
+    keeps every index at 1."""
     arm = _load(text)
     theta = fta.sampling.uniform(arm.limits, 20, seed)
-    J = fta.kinematics.jacobians(arm, theta, range(3))
-    r = ratios(J, [])
-    np.testing.assert_allclose(r[~np.isnan(r)], 1.0, atol=1e-9)
+    J = pinocchio_jacobians(arm, theta, range(3))
+    for index in ("yoshikawa", "constrained", "min_singular"):
+        r = ratios(J, [], index)
+        np.testing.assert_allclose(r[~np.isnan(r)], 1.0, atol=1e-9)
+    cond = np.linalg.cond(J)
+    keep = cond < 1e3  # well away from a singularity: the minors lose ~eps cond^2 in the ratio
+    if not keep.any():
+        return
+    tol = 1e-12 + 100 * np.finfo(float).eps * cond[keep].max() ** 2
+    full = _gram_det(J[keep])
+    for i in range(arm.n):
+        expected = _gram_det(np.delete(J[keep], i, axis=2)) / full
+        _, engine_ratio = locked_ratio(arm.chain, theta, [i], rows=range(3))
+        np.testing.assert_allclose(engine_ratio[keep] ** 2, expected, rtol=0, atol=tol)
+        np.testing.assert_allclose(ratios(J, [i])[keep] ** 2, expected, rtol=0, atol=tol)
 
 
 @SETTINGS
