@@ -117,7 +117,8 @@ def test_planar_3r_null_vector(planar3r: fta.Arm) -> None:
 
 def test_planar_3r_means_against_quadrature(planar3r: fta.Arm) -> None:
     """The study's means are honest: within 3 standard errors of a quadrature of the closed form
-    (rho_i depends on q2, q3 only)."""
+    (rho_i depends on q2, q3 only), and those standard errors are the closed form's standard
+    deviation over sqrt(samples) (else "within 3" could accept anything)."""
     g = np.linspace(-np.pi, np.pi, 601)[:-1] + np.pi / 600
     q2, q3 = np.meshgrid(g, g, indexing="ij")
     q = np.stack([np.zeros(q2.size), q2.ravel(), q3.ravel()], axis=1)
@@ -125,7 +126,10 @@ def test_planar_3r_means_against_quadrature(planar3r: fta.Arm) -> None:
     result = fault_tolerance(planar3r, samples=20_000, seed=2)
     for i, j in enumerate(result.joints):
         assert abs(j.rho_mean - rho[:, i].mean()) < 3 * j.rho_stderr
-    assert abs(result.worst_mean - rho.min(axis=1).mean()) < 3 * result.worst_stderr
+        assert j.rho_stderr == pytest.approx(rho[:, i].std() / math.sqrt(20_000), rel=0.05)
+    worst = rho.min(axis=1)
+    assert abs(result.worst_mean - worst.mean()) < 3 * result.worst_stderr
+    assert result.worst_stderr == pytest.approx(worst.std() / math.sqrt(20_000), rel=0.05)
 
 
 def test_rho_is_the_yoshikawa_ratio(panda: fta.Arm) -> None:
