@@ -56,17 +56,20 @@ YAW3R = """<?xml version="1.0"?>
 """
 
 
-def honest(value: float, truth: float, stderr: float) -> None:
+def honest(value: float, truth: float, stderr: float, most: float) -> None:
+    """Within 3 error bars of the truth, and the error bar at most ``most`` (else "within 3
+    error bars" accepts anything)."""
     assert abs(value - truth) <= 3 * stderr, (value, truth, stderr)
+    assert stderr <= most, (stderr, most)
 
 
 def test_joint1_at_any_angle_leaves_a_disk(planar3r: fta.Arm) -> None:
     """Joint 1 locked anywhere: the disk of radius l2 + l3 - l1, 1/9 of the full 0.81 pi."""
     r = failure_tolerant_workspace(planar3r, joints=["joint1"])
-    honest(r.size, math.pi * 0.3**2, r.stderr)
-    honest(r.fraction, 1 / 9, r.fraction_stderr)
+    honest(r.size, math.pi * 0.3**2, r.stderr, 0.03 * r.size)
+    honest(r.fraction, 1 / 9, r.fraction_stderr, 0.03 / 9)
     assert r.full_size == pytest.approx(0.81 * math.pi, rel=1e-6)
-    assert r.stderr < 0.03 * r.size and r.note is None
+    assert r.note is None
     assert r.region_methods == ("annulus",) and r.method == "plane" and r.joints == ("joint1",)
     cells = r.grid.origin[:2] + r.grid.cell * (np.argwhere(r.grid.mask) + 0.5)
     assert np.linalg.norm(cells, axis=1).max() <= 0.3 * 1.01 + r.grid.cell  # the disk, no more
@@ -101,9 +104,9 @@ def test_joint1_range_is_an_intersection_of_disks(planar3r: fta.Arm) -> None:
     0.6 about the arc; the full workspace is their union. Both by exact quadrature."""
     r = failure_tolerant_workspace(planar3r, joints=["joint1"],
                                    ranges={"joint1": (-ALPHA, ALPHA)})
-    honest(r.size, _star_area(nearest=False), r.stderr)
-    honest(r.full_size, _star_area(nearest=True), r.full_stderr)
-    assert r.ranges == {"joint1": (-ALPHA, ALPHA)} and r.stderr < 0.002
+    honest(r.size, _star_area(nearest=False), r.stderr, 0.002)
+    honest(r.full_size, _star_area(nearest=True), r.full_stderr, 0.002)
+    assert r.ranges == {"joint1": (-ALPHA, ALPHA)}
 
 
 def _arc_distances(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -134,8 +137,8 @@ def test_joint3_with_ranges_against_brute_force(planar3r: fta.Arm) -> None:
         area += float(np.sum((near <= dmin) & (far >= dmax))) * h * h
         full += float(np.sum((near <= dmax) & (far >= dmin))) * h * h
     assert r.region_methods == ("plane",)
-    honest(r.size, area, r.stderr)
-    honest(r.full_size, full, r.full_stderr)
+    honest(r.size, area, r.stderr, 0.002)  # measured: 3e-4 (size 0.153), 6e-4 (full 1.19)
+    honest(r.full_size, full, r.full_stderr, 0.003)
 
 
 def test_a_lens_of_revolution_in_3d(tmp_path: Path) -> None:
@@ -147,9 +150,8 @@ def test_a_lens_of_revolution_in_3d(tmp_path: Path) -> None:
     r = failure_tolerant_workspace(arm, joints=["pitch1"], locks=8, samples=200_000,
                                    resolution=60)
     assert r.method == "voxel" and r.region_methods == ("meridian",) and r.task == "translation"
-    honest(r.size, 0.09 * math.pi, r.stderr)
-    honest(r.full_size, 0.972 * math.pi, r.full_stderr)
-    assert r.stderr < 0.02 * r.size
+    honest(r.size, 0.09 * math.pi, r.stderr, 0.02 * r.size)
+    honest(r.full_size, 0.972 * math.pi, r.full_stderr, 0.005 * r.full_size)  # measured 0.0022
     fig = plot_failure_tolerant_workspace(r)
     assert [a.get_xlabel() for a in fig.axes] == ["x (m)", "x (m)"]
 
