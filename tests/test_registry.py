@@ -20,6 +20,32 @@ POINTS = np.array([[-0.3, 0.3], [-0.3, 0.6], [-0.6, 0.3], [-0.6, 0.6]])
 SPECS = list(MEASURES.values())
 
 
+def _manipulability_joint1() -> float:
+    """Eq. (3), (11) for joint 1 passive: the mean of 1 - w_1 / w over q2, q3 by quadrature, with
+    w_1 = l2 l3 |sin q3| and w^2 the sum of the squared 2 x 2 minors (Example 3, l = 0.3)."""
+    g = np.linspace(-np.pi, np.pi, 400, endpoint=False) + np.pi / 400
+    q2, q3 = np.meshgrid(g, g, indexing="ij")
+    s2, s3, s23 = np.sin(q2), np.sin(q3), np.sin(q2 + q3)
+    w = 0.09 * np.sqrt(s3**2 + (s3 + s23) ** 2 + (s2 + s23) ** 2)
+    return float(np.mean(1 - 0.09 * np.abs(s3) / w))
+
+
+def _reachability_joint1(lock: float) -> float:
+    """Eq. (6)-(7): both workspaces are disks (radius 0.9 about the base; 0.6 about the joint-2
+    origin at the lock), so each point's distance to the boundary is the radius less its
+    distance to the centre."""
+    centre = 0.3 * np.array([math.cos(lock), math.sin(lock)])
+    locked = np.sum(0.6 - np.linalg.norm(POINTS - centre, axis=1))
+    return float(1 - locked / np.sum(0.9 - np.linalg.norm(POINTS, axis=1)))
+
+
+#: Each measure's loss for planar3r with joint 1 locked at 135 deg, by a closed form (Example 1:
+#: 1 - 4 l2 l3 / (l1 + l2 + l3)^2 at any lock; Examples 2 and 3); a new measure adds its own.
+EXACT = {"manipulability": _manipulability_joint1(),
+         "workspace": 1 - 4 * 0.09 / 0.81,
+         "reachability": _reachability_joint1(math.radians(135))}
+
+
 def _create(spec: MeasureSpec, arm: fta.Arm, passive: list[str], **kw) -> Study:
     return spec.create(arm, passive, samples=kw.pop("samples", 200), points=POINTS, **kw)
 
@@ -48,7 +74,13 @@ def test_create_and_compute(spec, planar3r):
     lock = math.radians(135)
     loss, err = study.losses(np.array([[lock], [0.0]]))
     assert loss.shape == err.shape == (2,)
-    assert 0.0 <= loss[0] <= 1.0 and err[0] >= 0.0
+    # within 4 error bars of the closed form, the error bar small enough to mean something
+    assert abs(loss[0] - EXACT[spec.name]) <= 4 * err[0] + 1e-9 and err[0] < 0.03
+    # joint 1 turns the whole arm: the same loss at 0, or infeasible (a point out of reach)
+    if spec.needs_points:
+        assert np.isnan(loss[1])
+    else:
+        assert loss[1] == pytest.approx(loss[0], abs=1e-12)
     result = study.result([lock])
     assert isinstance(result, LossResult)
     assert result.measure == spec.name and result.loss == loss[0] and result.stderr == err[0]
