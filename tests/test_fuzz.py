@@ -47,6 +47,7 @@ _NUM = re.compile(r"[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?")
 _TAG = re.compile(r"<(axis|limit|origin|parent|child|link|inertia|mass)\b[^>]*/>")
 _JOINT = re.compile(r"<joint\b.*?</joint>", re.DOTALL)
 TYPES = ["revolute", "continuous", "prismatic", "fixed", "floating", "planar", "spherical", ""]
+COMMANDS = ["info", "manipulability", "workspace", "best", "export"]
 
 
 def long_chain(n: int) -> str:
@@ -118,7 +119,7 @@ def mutation(draw: st.DrawFn, text: str) -> str:  # noqa: C901 - one branch per 
 @st.composite
 def hostile_case(draw: st.DrawFn) -> tuple[str, str, str]:
     """(URDF text, joint to lock, command)."""
-    command = draw(st.sampled_from(["info", "manipulability", "workspace", "best", "export"]))
+    command = draw(st.sampled_from(COMMANDS))
     if draw(st.integers(0, 9)) == 0:  # very long chains, both sides of the limit
         n = draw(st.sampled_from([2, 40, MAX_DOF, MAX_DOF + 1, 3000]))
         return long_chain(n), "j1", command
@@ -203,6 +204,25 @@ def test_hostile_descriptions_end_cleanly(case, capfd, tmp_path, tally) -> None:
     if command == "export":
         assert out.exists() == (outcome == "ok")
     tally[f"{command} {outcome}"] += 1
+
+
+@pytest.mark.parametrize("command", COMMANDS)
+@pytest.mark.parametrize("base", sorted(BASES))
+def test_the_unedited_arms_are_answered(base, command, capfd, tmp_path) -> None:
+    """check_answer takes a refusal as a clean end, and most edited cases are refused (54 of
+    the 60 default examples), so a campaign would pass if fta refused every arm: the arms it
+    edits must be answered, with a loss in (0, 1] from each measure and a file from export."""
+    text, joint = BASES[base]
+    path = tmp_path / "arm.urdf"
+    path.write_text(text)
+    out = tmp_path / "locked.urdf"
+    capfd.readouterr()
+    code = main(argv(command, path, joint, out))
+    stdout, stderr = capfd.readouterr()
+    assert check_answer(code, stdout, stderr) == "ok", stderr
+    if command in ("manipulability", "workspace", "best"):
+        assert 0.0 < json.loads(stdout)["loss"] <= 1.0  # a lock of either arm loses some
+    assert out.exists() == (command == "export")
 
 
 # --------------------------------------------------------------------------- real processes
