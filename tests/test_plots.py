@@ -9,6 +9,7 @@ import math
 import struct
 from pathlib import Path
 
+import matplotlib.image as mpimg
 import numpy as np
 import pytest
 
@@ -27,12 +28,22 @@ def png_size(path: Path) -> tuple[int, int]:
     return struct.unpack(">II", raw[16:24])
 
 
-def assert_figure(path: Path, min_bytes: int = 15_000) -> None:
+def colored_share(path: Path) -> float:
+    """Share of the pixels in colour: axes, ticks, text and grid are black, grey and white, so
+    only what is drawn from data (curves, bands, maps, clouds, markers) is coloured."""
+    rgb = mpimg.imread(path)[..., :3]
+    return float(np.mean(rgb.max(axis=2) - rgb.min(axis=2) > 0.2))
+
+
+def assert_figure(path: Path, min_colored: float = 0.003) -> None:
+    """A real PNG of a sensible size with data drawn on it: the figures here are 0.7 % (a loss
+    curve) to 37 % (a heat map) coloured, a loss curve of NaN 0.02 %, empty axes 0. (Its byte
+    size tells nothing: empty axes with a title and a grid take 20 kB, that NaN curve 23 kB.)"""
     assert path.is_file(), path
     w, h = png_size(path)
     assert w >= 400 and h >= 300, (path, w, h)
-    # a figure with nothing drawn (empty axes) compresses to a few kB
-    assert path.stat().st_size >= min_bytes, (path, path.stat().st_size)
+    share = colored_share(path)
+    assert share >= min_colored, (path, share)
 
 
 @pytest.fixture(scope="module")
