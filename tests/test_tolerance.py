@@ -259,3 +259,20 @@ def test_cli_bad_input(argv: tuple[str, ...], message: str) -> None:
     with pytest.raises(FtaError) as err:
         cli(*argv)
     assert message in str(err.value) and "\n" not in str(err.value)
+
+
+def test_rho_beyond_round_off_is_a_bug_not_clipped(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A QR whose orthonormal factor is not (a broken factorization) gives rho > 1: fta stops
+    with an internal error naming it instead of clipping it to 1."""
+    J = np.array([[[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]])
+    real_qr = np.linalg.qr
+
+    def stretched(a: np.ndarray, mode: str = "reduced") -> tuple[np.ndarray, np.ndarray]:
+        Q, R = real_qr(a, mode=mode)
+        return 1.001 * Q, R
+
+    assert relative_manipulability(J)[0, 2] == pytest.approx(1.0, abs=1e-15)
+    monkeypatch.setattr(np.linalg, "qr", stretched)
+    from fta.errors import InternalError
+    with pytest.raises(InternalError, match=r"rho_2 = 1\.00\d+ of Jacobian 0 exceeds 1"):
+        relative_manipulability(J)

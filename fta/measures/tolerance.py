@@ -20,7 +20,8 @@ import numpy as np
 from numba import njit, prange
 from numpy.typing import NDArray
 
-from fta.measures.manipulability import DET_RTOL
+from fta.errors import InternalError
+from fta.measures.manipulability import DET_RTOL, RATIO_TOL
 
 # --------------------------------------------------------------------------- core math
 
@@ -37,6 +38,7 @@ def rho_factors(J: NDArray[np.float64]) -> tuple[NDArray, NDArray, NDArray[np.bo
     Q, R = np.linalg.qr(Jt, mode="complete")  # Q (N, n, n); J^T = Q[:, :, :m] R[:, :m]
     rho = np.linalg.norm(Q[:, :, m:], axis=2)
     a = np.sum(Q[:, :, :m] ** 2, axis=2)  # j_i^T (J J^T)^-1 j_i, without cancellation
+    _check_unit(rho)
     # det(J J^T) = prod(R_kk^2) against the Hadamard bound prod(|row_k|^2), as manipulability
     det = np.prod(np.diagonal(R[:, :m, :m], axis1=1, axis2=2) ** 2, axis=1)
     singular = det <= DET_RTOL * np.prod(np.sum(J * J, axis=2), axis=1)
@@ -63,7 +65,19 @@ def relative_manipulability(J: NDArray[np.float64]) -> NDArray[np.float64]:
     """
     rho, _, singular = rho_factors(np.asarray(J, dtype=float))
     rho[singular] = np.nan
-    return np.clip(rho, 0.0, 1.0)
+    return np.minimum(rho, 1.0)  # round-off only: _check_unit refused anything beyond it
+
+
+def _check_unit(rho: NDArray[np.float64]) -> None:
+    """rho_i is the norm of a row of an orthonormal factor, so at most 1 up to round-off: a
+    value beyond :data:`~fta.measures.manipulability.RATIO_TOL` above 1 is a bug, never
+    clipped away."""
+    bad = np.argwhere(rho > 1.0 + RATIO_TOL)
+    if bad.size:
+        b, i = (int(v) for v in bad[0])
+        context = f"relative manipulability rho_{i} = {float(rho[b, i])!r} of Jacobian {b}"
+        raise InternalError(f"{context} exceeds 1: a bug in fta, please report it",
+                            context=context)
 
 
 def velocity_jumps(J: NDArray[np.float64]) -> NDArray[np.float64]:

@@ -148,7 +148,8 @@ class _Tally:
     def push(self, rho: NDArray, a: NDArray, singular: NDArray[np.bool_],
              sigma: NDArray) -> None:
         self.samples += len(singular)
-        rho, a = np.clip(rho[~singular], 0.0, 1.0), a[~singular]
+        # rho_factors refused rho beyond round-off above 1; this trims only the round-off
+        rho, a = np.minimum(rho[~singular], 1.0), a[~singular]
         self.valid += len(rho)
         if not len(rho):
             return
