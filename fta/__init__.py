@@ -1,6 +1,7 @@
 """fta: fault-tolerance analysis of robot arms (Bergerman & Xu, "Dexterity of underactuated
 manipulators"), on Pinocchio."""
 
+from fta import _jit_cache  # noqa: F401 - first: it sets numba's cache folder (see there)
 from fta._version import __version__
 from fta.best_lock import BestLock, Optimum, best_lock
 from fta.collision import SelfCollision, self_collision
