@@ -10,6 +10,7 @@ from fta.cli.sources import load_arm
 from fta.export import export_locked_urdf
 from fta.locking import parse_lock
 from fta.robot import builtin_robots
+from fta.robot.plane import vector_text
 
 
 def robots(args: argparse.Namespace) -> None:
@@ -29,9 +30,13 @@ def info(args: argparse.Namespace) -> None:
         {"name": j.name, "type": j.kind, "lower": j.lower, "upper": j.upper, "unit": j.unit}
         for j in arm.joints
     ]
+    plane = arm.plane
     payload = {
         "robot": arm.name, "urdf": str(arm.urdf_path), "urdf_sha256": arm.urdf_sha256,
         "ee": arm.ee, "joints": joints, "default_task": arm.default_task, "planar": arm.is_planar,
+        "plane": None if plane is None else {
+            "normal": plane.normal.tolist(), "offset": plane.offset,
+            "axes": plane.axes.tolist(), "rotated": arm.rotation is not None},
         "note": arm.ee_note,
     }
     lines = [f"{arm.name}: {arm.n} joints from the root to '{arm.ee}', default task "
@@ -40,6 +45,10 @@ def info(args: argparse.Namespace) -> None:
         deg = "" if j.kind == "prismatic" else (
             f"  [{math.degrees(j.lower):.1f}, {math.degrees(j.upper):.1f}] deg")
         lines.append(f"  {j.name:24s} {j.kind:10s} [{j.lower:+.4f}, {j.upper:+.4f}] {j.unit}{deg}")
+    if plane is not None:
+        u, v = plane.axes
+        lines.append(f"  moves in a plane: {plane.describe()}; plane coordinates u = "
+                     f"{vector_text(u)}, v = {vector_text(v)}")
     if arm.ee_note:
         lines.append(f"  note: {arm.ee_note}")
     emit(payload, "\n".join(lines), args.json)

@@ -18,6 +18,7 @@ from fta.kinematics.tasks import (
     generic_rank,
     moves_in_a_plane,
     parse_task,
+    plane_normal,
     unit_free,
 )
 
@@ -36,6 +37,7 @@ __all__ = [
     "pinocchio_jacobians",
     "pinocchio_positions",
     "parse_task",
+    "plane_normal",
     "positions",
     "unit_free",
 ]

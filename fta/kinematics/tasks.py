@@ -47,6 +47,35 @@ def moves_in_a_plane(J: NDArray[np.float64]) -> bool:
     return bool(np.abs(J[:, [2, 3, 4], :]).max() <= 1e-9 * scale)
 
 
+def plane_normal(J: NDArray[np.float64]) -> NDArray[np.float64] | None:
+    """The unit normal of the plane spatial Jacobians ``J`` (N, 6, n) keep the end effector in.
+
+    The end effector moves in a plane of normal ``n`` when every joint turns about ``n`` or
+    slides perpendicular to it: every column's angular part is parallel to ``n`` and its linear
+    part perpendicular to it. ``n`` is the common direction of the angular parts; for an arm with
+    no revolute joint, the normal of the plane its linear parts span. None when the angular
+    parts are not parallel, the linear parts leave the plane, or (no rotation, motion along a
+    line or none) the plane is not determined. Unit-free Jacobians make the tolerance hold for
+    an arm of any size. The sign of ``n`` is arbitrary.
+    """
+    scale = max(1.0, float(np.abs(J).max()))
+    tol = 1e-9 * scale
+    linear = np.moveaxis(J[:, :3, :], 1, 2).reshape(-1, 3)  # (N n, 3)
+    angular = np.moveaxis(J[:, 3:, :], 1, 2).reshape(-1, 3)
+    _, s_ang, vt_ang = np.linalg.svd(angular, full_matrices=False)
+    if s_ang[0] > tol:
+        normal = vt_ang[0]
+    else:
+        _, s_lin, vt_lin = np.linalg.svd(linear, full_matrices=False)
+        if not s_lin[1] > tol:
+            return None
+        normal = vt_lin[2]
+    off_axis = angular - np.outer(angular @ normal, normal)
+    if np.abs(off_axis).max() > tol or np.abs(linear @ normal).max() > tol:
+        return None
+    return np.asarray(normal / np.linalg.norm(normal), dtype=np.float64)
+
+
 def generic_rank(J: NDArray[np.float64], rtol: float = 1e-9) -> int:
     """The rank a stack of Jacobians has almost everywhere (max numerical rank over the stack)."""
     s = np.linalg.svd(J, compute_uv=False)  # (N, min(m, n))

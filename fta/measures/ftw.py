@@ -179,7 +179,7 @@ def ranged_arm(arm: Arm, ranges: Mapping[int, tuple[float, float]]) -> RangedArm
         kind = j.kind if j.kind != "continuous" or hi - lo >= 2 * math.pi - 1e-9 else "revolute"
         joints.append(Joint(j.name, kind, lo, hi, j.id, j.idx_q, j.idx_v))
     return RangedArm(arm.name, arm.model, arm.ee, arm.ee_frame_id, tuple(joints),
-                     arm.urdf_sha256, arm.urdf_path, original=arm)
+                     arm.urdf_sha256, arm.urdf_path, rotation=arm.rotation, original=arm)
 
 
 def lock_values(arm: Arm, i: int, intervals: int) -> NDArray[np.float64]:

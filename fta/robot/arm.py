@@ -26,9 +26,12 @@ from fta.kinematics import (
     jacobians,
     moves_in_a_plane,
     parse_task,
+    plane_normal,
+    positions,
     unit_free,
 )
 from fta.robot import sources
+from fta.robot.plane import Plane
 from fta.sampling import uniform
 
 JointKind = Literal["revolute", "continuous", "prismatic"]
@@ -72,6 +75,10 @@ class Arm:
 
     Joint coordinates ``theta`` (shape ``(N, n)``) are angles for revolute and continuous joints
     and displacements for prismatic ones, in chain order (root to tip).
+
+    ``model`` is expressed in the *arm frame*: the URDF's world frame, or for a planar arm whose
+    plane is not parallel to xy, the plane's frame (``rotation``, applied at the model's root
+    by :func:`fta.load`), in which the arm moves in xy.
     """
 
     name: str
@@ -84,6 +91,9 @@ class Arm:
     source: sources.Provenance | None = None
     #: Why the inferred end effector may not be the one meant (a gripper's jaw), or None.
     ee_note: str | None = None
+    #: ``(3, 3)`` world -> arm frame rotation applied at the model's root (rows: the plane's
+    #: axes u, v and normal n); None when the model is the URDF's own (no rotation).
+    rotation: NDArray[np.float64] | None = field(default=None, repr=False)
 
     @property
     def n(self) -> int:
@@ -142,25 +152,69 @@ class Arm:
         return default_task(self.n, self.is_planar)
 
     @cached_property
-    def is_planar(self) -> bool:
-        """True when every revolute axis is parallel to world z and every prismatic axis lies in
-        the xy plane, so the end effector moves in a plane parallel to xy."""
+    def _spatial_jacobians(self) -> NDArray[np.float64]:
+        """(8, 6, n) unit-free spatial Jacobians at 8 seeded configurations (planarity tests:
+        unit-free, so their tolerance holds for an arm of any size)."""
         theta = uniform(self.limits, 8, seed=0)
-        rows = TASK_ROWS["spatial"]  # unit-free, so the tolerance holds for an arm of any size
-        J = unit_free(jacobians(self, theta, rows), rows, self.prismatic,
-                      self.characteristic_length)
-        return moves_in_a_plane(J)  # (8, 6, n)
+        rows = TASK_ROWS["spatial"]
+        return unit_free(jacobians(self, theta, rows), rows, self.prismatic,
+                         self.characteristic_length)
+
+    @cached_property
+    def is_planar(self) -> bool:
+        """True when every revolute axis is parallel to z and every prismatic axis lies in the
+        xy plane of the arm frame, so the end effector moves in a plane parallel to xy (for an
+        arm :func:`fta.load` rotated into its plane's frame: that plane)."""
+        return moves_in_a_plane(self._spatial_jacobians)
+
+    @cached_property
+    def plane_normal(self) -> NDArray[np.float64] | None:
+        """Unit normal (arm frame, either sign) of the plane the end effector moves in, in any
+        orientation: every revolute axis parallel to it, every prismatic axis perpendicular;
+        None when the arm is not planar (:func:`fta.kinematics.plane_normal`)."""
+        return plane_normal(self._spatial_jacobians)
+
+    @cached_property
+    def plane(self) -> Plane | None:
+        """The plane a planar arm moves in, in world coordinates; None for a non-planar arm."""
+        if not self.is_planar:
+            return None
+        rotation = np.eye(3) if self.rotation is None else self.rotation
+        z = float(positions(self, np.zeros((1, self.n)))[0, 2])  # n . p in the arm frame
+        return Plane(normal=rotation[2].copy(), offset=z, axes=rotation[:2].copy())
+
+    def to_arm_frame(self, vectors: NDArray[np.float64]) -> NDArray[np.float64]:
+        """World vectors or points ``(..., 3)`` in the arm frame (the model's coordinates)."""
+        v = np.asarray(vectors, dtype=float)
+        return v if self.rotation is None else v @ self.rotation.T
+
+    def to_world(self, vectors: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Arm-frame vectors or points ``(..., 3)`` in world coordinates."""
+        v = np.asarray(vectors, dtype=float)
+        return v if self.rotation is None else v @ self.rotation
 
     def check_task(self, task: str | None) -> Task:
-        """Validate a task name (``None`` -> the default task)."""
+        """Validate a task name (``None`` -> the default task).
+
+        Raises:
+            OptionError: an unknown task, ``planar`` on an arm that is not planar, or
+                ``translation`` on one that is (its workspace has no volume, its translation
+                Jacobian a zero row).
+        """
         if task is None:
             return self.default_task
         checked = parse_task(task)
         if checked == "planar" and not self.is_planar:
             raise OptionError(
-                "task 'planar' needs a planar arm (revolute axes along z, motion in the xy "
-                f"plane); '{self.name}' is not planar: use --task translation or --task spatial",
-                option="task", value=task,
+                "task 'planar' needs a planar arm (every revolute axis parallel to one direction, "
+                f"every prismatic axis perpendicular to it); '{self.name}' is not planar: use "
+                "--task translation or --task spatial", option="task", value=task,
+            )
+        if checked == "translation" and self.plane is not None:
+            raise OptionError(
+                f"task 'translation' needs motion in 3-D; '{self.name}' moves in a plane "
+                f"({self.plane.describe()}), where its workspace has no volume: use --task planar",
+                option="task", value=task, choices=("planar", "spatial"),
             )
         return checked
 

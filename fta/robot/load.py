@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import math
 import re
@@ -15,6 +16,7 @@ from fta.robot import sources
 from fta.robot.arm import Arm, Joint, JointKind
 from fta.robot.bounds import MIN_ARM_LENGTH, check_model
 from fta.robot.end_effector import default_ee, frame_id, gripper_note
+from fta.robot.plane import plane_rotation, rotate_model
 from fta.robot.registry import builtin_robots
 from fta.robot.urdf import build_model, check_urdf_xml, read_urdf
 
@@ -120,4 +122,15 @@ def load(robot: str | Path, ee: str | None = None, *,
             f"the end effector, plus prismatic travel) is {arm.characteristic_length:g} m; fta "
             f"needs at least {MIN_ARM_LENGTH:g} m (is the URDF's length unit metres?)",
             robot=where)
-    return arm
+    return _in_its_plane(arm)
+
+
+def _in_its_plane(arm: Arm) -> Arm:
+    """``arm``, or for a planar arm whose plane is not parallel to xy the same arm with its
+    model rotated at the root into the plane's frame (:func:`fta.robot.plane.plane_rotation`),
+    so that it moves in xy there. An arm already in xy is returned as it is (no rotation)."""
+    normal = arm.plane_normal
+    if normal is None or arm.is_planar:
+        return arm
+    rotation = plane_rotation(normal)
+    return dataclasses.replace(arm, model=rotate_model(arm.model, rotation), rotation=rotation)
