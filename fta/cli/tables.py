@@ -9,19 +9,16 @@ import signal
 import sys
 from typing import Any
 
-import numpy as np
-from numpy.typing import NDArray
-
 from fta.cli.output import emit, number, plus_minus
 from fta.cli.sources import load_arm
 from fta.errors import TableInterrupted
 from fta.gravity import parse_gravity
 from fta.locking import parse_value
-from fta.measures.points import load_points
+from fta.measures.points import PointsSource, load_points, world_columns
 from fta.table import LockTable, build_table
 
 
-def _figures(table: LockTable, points: NDArray[np.float64] | None,
+def _figures(table: LockTable, points: PointsSource | None,
              samples: int | None = None) -> list[str]:
     # lazy: matplotlib costs seconds of start-up, and only --plot and 'fta plot' draw
     from fta.plots import write_figures
@@ -71,7 +68,7 @@ def table(args: argparse.Namespace) -> int:
     arm = load_arm(args)
     points = None
     if args.points:
-        points = load_points(args.points, 2 if arm.check_task(args.task) == "planar" else 3)
+        points = load_points(args.points, world_columns(arm, arm.check_task(args.task)))
     try:
         result = build_table(
             arm, joints=args.joints, pairs=args.pairs, measures=args.measures, values=args.values,
@@ -102,10 +99,7 @@ def table(args: argparse.Namespace) -> int:
 def plot(args: argparse.Namespace) -> None:
     """Write the figures of a table folder into it."""
     found = LockTable.load(args.dir)
-    points = None
-    if args.points:
-        points = load_points(args.points, 2 if found.summary["task"] == "planar" else 3)
-    figures = _figures(found, points, args.samples)
+    figures = _figures(found, args.points, args.samples)
     emit({"out": str(found.folder), "figures": figures},
          "\n".join(f"figure {f}" for f in figures), args.json)
 

@@ -1,5 +1,6 @@
 """Task points for the reachability measure: a (P, dim) array from a CSV file or an array,
-checked (bounded read, numeric, finite, the task's number of columns)."""
+checked (bounded read, numeric, finite, the task's number of columns), and expressed in the
+coordinates the measures use (a planar arm's plane)."""
 
 from __future__ import annotations
 
@@ -14,6 +15,8 @@ from numpy.typing import NDArray
 
 from fta.errors import FileTooLargeError, PointsError
 from fta.files import read_capped
+from fta.robot import Arm, Task
+from fta.robot.plane import PLANE_TOL
 
 #: Where points can come from: a CSV path or an array-like (P, dim).
 PointsSource = str | Path | NDArray[np.float64] | Sequence[Sequence[float]]
@@ -54,6 +57,39 @@ def load_points(source: PointsSource, dim: int) -> NDArray[np.float64]:
     if not np.all(np.isfinite(pts)):
         raise PointsError("points contain a non-finite value")
     return pts
+
+
+def world_columns(arm: Arm, task: Task) -> int:
+    """Columns of a points file for ``task``: 2 (x, y) for the planar task of an arm in the xy
+    plane, 3 (x, y, z, world coordinates) otherwise, a planar arm in another plane included."""
+    return 2 if task == "planar" and arm.rotation is None else 3
+
+
+def task_points(source: PointsSource, arm: Arm, task: Task) -> NDArray[np.float64]:
+    """Task points given in world coordinates, in the coordinates the measures use.
+
+    For the planar task of an arm in the xy plane: ``(P, 2)`` x, y as given. For a planar arm
+    in another plane: ``(P, 3)`` world points, which must lie in that plane (within
+    :data:`~fta.robot.plane.PLANE_TOL` of the arm's characteristic length), as ``(P, 2)`` plane
+    coordinates ``(u, v)``. Otherwise ``(P, 3)`` in the arm frame (the world's).
+
+    Raises:
+        PointsError: as :func:`load_points`, or a point off the plane of a planar arm.
+    """
+    pts = load_points(source, world_columns(arm, task))
+    if arm.rotation is None:
+        return pts
+    if task == "planar":
+        plane = arm.plane
+        assert plane is not None  # the task was checked
+        off = np.abs(plane.distance(pts))
+        worst = int(np.argmax(off))
+        if off[worst] > PLANE_TOL * arm.characteristic_length:
+            raise PointsError(
+                f"task point {worst} (0-based) is {off[worst]:.3g} m from the plane the arm "
+                f"moves in ({plane.describe()}); a planar arm reaches no point off its plane")
+        return np.asarray(arm.to_arm_frame(pts)[:, :2], dtype=np.float64)
+    return np.asarray(arm.to_arm_frame(pts), dtype=np.float64)
 
 
 def _need(dim: int) -> str:

@@ -16,15 +16,16 @@ from numpy.typing import NDArray
 from fta.errors import OptionError, PointsError
 from fta.locking import LockedArm
 from fta.measures.base import Evaluation, LossResult, Study
-from fta.measures.points import PointsSource, load_points
+from fta.measures.points import PointsSource, load_points, task_points
 from fta.measures.workspace import (
     DEFAULT_SAMPLES,
     FullWorkspace,
     Region,
     WorkspaceStudy,
-    task_dim,
 )
 from fta.robot import Arm
+
+__all__ = ["ReachabilityStudy", "feasible_intervals", "load_points", "reachability_loss"]
 
 
 class ReachabilityStudy(Study):
@@ -41,7 +42,8 @@ class ReachabilityStudy(Study):
     Args:
         arm: the full arm.
         passive: names of the passive joints.
-        points: a CSV path or a (P, dim) array (dim 2 for the planar task, 3 otherwise).
+        points: a CSV path or a (P, dim) array in world coordinates (dim 2 for the planar task
+            of an arm in xy, 3 otherwise: :func:`~fta.measures.points.task_points`).
         task: ``planar``, ``translation`` or ``spatial``; default per arm.
         samples, seed, resolution, full: as for :class:`~fta.measures.workspace.WorkspaceStudy`.
 
@@ -69,7 +71,7 @@ class ReachabilityStudy(Study):
         full: FullWorkspace | None = None,
     ) -> None:
         super().__init__(arm, passive, task=task, samples=samples, seed=seed)
-        self.points = load_points(points, task_dim(self.task))
+        self.points = task_points(points, arm, self.task)
         self.workspace = WorkspaceStudy(arm, passive, task=self.task, samples=self.samples,
                                         seed=self.seed, resolution=resolution, full=full)
         inside, dist = self.workspace.full.distances(self.points)
@@ -162,7 +164,8 @@ def reachability_loss(
 
     Args:
         locked: the arm with its passive joints and lock values.
-        points: a CSV path or a (P, dim) array (dim 2 for the planar task, 3 otherwise).
+        points: a CSV path or a (P, dim) array in world coordinates (dim 2 for the planar task
+            of an arm in xy, 3 otherwise: :func:`~fta.measures.points.task_points`).
         task: ``planar``, ``translation`` or ``spatial``; default per arm.
         samples, seed, resolution: as for :func:`~fta.measures.workspace.workspace_loss`.
     """

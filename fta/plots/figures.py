@@ -6,14 +6,15 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-from numpy.typing import NDArray
 
+from fta.measures.points import PointsSource, task_points
 from fta.measures.registry import MEASURES
 from fta.plots.common import save_png
 from fta.plots.curves import plot_curves, table_curves
 from fta.plots.heatmaps import pair_grid, plot_heatmap
 from fta.plots.workspace import (
     WorkspacePicture,
+    plane_axes,
     plot_planar_workspaces,
     plot_spatial_workspaces,
     workspace_pictures,
@@ -85,13 +86,15 @@ def best_locks(table: LockTable) -> list[tuple[str, str, float, float]]:
 
 
 def table_workspace_figure(table: LockTable, out: Path | str, *,
-                           points: NDArray[np.float64] | None = None,
+                           points: PointsSource | None = None,
                            samples: int | None = None) -> Path | None:
     """``out/workspace_best.png``: the full workspace and the locked one at each joint's best
     lock (planar arms), or at the best locks of the (up to three) most harmful failures (3-D).
+    ``points``: task points in world coordinates (:func:`fta.measures.points.task_points`).
     Returns None when no joint has a lock worth drawing (every best is flat or infeasible)."""
     arm = table_arm(table)
     s = table.summary
+    pts = None if points is None else task_points(points, arm, arm.check_task(s["task"]))
     picks = best_locks(table)
     planar = s["task"] == "planar"
     if not planar:
@@ -115,15 +118,15 @@ def table_workspace_figure(table: LockTable, out: Path | str, *,
     if planar and skipped:
         title += f"; not drawn (loss flat or infeasible at every lock): {', '.join(skipped)}"
     if planar:
-        fig = plot_planar_workspaces(pics, points=points, suptitle=title)
+        fig = plot_planar_workspaces(pics, points=pts, suptitle=title, plane=plane_axes(arm))
     else:
-        fig = plot_spatial_workspaces(pics, arm, seed=seed, points=points,
+        fig = plot_spatial_workspaces(pics, arm, seed=seed, points=pts,
                                       suptitle=title + "\ntop: vertical section; bottom: top view")
     return save_png(fig, Path(out) / "workspace_best.png")
 
 
 def write_figures(table: LockTable, out: Path | str | None = None, *,
-                  points: NDArray[np.float64] | None = None,
+                  points: PointsSource | None = None,
                   samples: int | None = None) -> list[Path]:
     """Every figure of a lock table into ``out`` (default: the table's folder): loss curves,
     pair heat maps and the best-lock workspace picture."""

@@ -17,6 +17,7 @@ from numpy.typing import NDArray
 from fta import kinematics
 from fta.locking import LockedArm
 from fta.locking import lock as make_lock
+from fta.measures.points import PointsSource, task_points
 from fta.measures.workspace import (
     DEFAULT_SAMPLES,
     BoundingBox,
@@ -27,6 +28,7 @@ from fta.measures.workspace import (
 )
 from fta.plots.common import deg_text
 from fta.robot import Arm
+from fta.robot.plane import Plane, vector_text
 from fta.sampling import uniform
 
 _FULL_FILL = "#d9d9d9"
@@ -111,13 +113,19 @@ def workspace_pictures(arm: Arm, locks: Sequence[Mapping[str, float]], *,
     return out
 
 
-def _workspace_axes(ax: Axes, view: Extent, ylabel: str) -> None:
+def plane_axes(arm: Arm) -> Plane | None:
+    """The plane whose coordinates (u, v) a planar arm outside xy is drawn in; None for an arm
+    drawn in world coordinates."""
+    return None if arm.rotation is None else arm.plane
+
+
+def _workspace_axes(ax: Axes, view: Extent, ylabel: str, xlabel: str = "x (m)") -> None:
     """Workspace panel axes: the view (xmin, xmax, ymin, ymax) in metres, equal aspect."""
     ax.set_xlim(view[0], view[1])
     ax.set_ylim(view[2], view[3])
     ax.set_aspect("equal")
     ax.grid(alpha=0.25)
-    ax.set_xlabel("x (m)")
+    ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
 
 
@@ -165,10 +173,13 @@ def _grid_bbox(mask: NDArray[np.bool_], extent: Extent, pad: float = 0.05) -> Ex
 
 def plot_planar_workspaces(pictures: Sequence[WorkspacePicture], *, robot: str = "",
                            points: NDArray[np.float64] | None = None,
-                           ncols: int | None = None, suptitle: str | None = None) -> Figure:
+                           ncols: int | None = None, suptitle: str | None = None,
+                           plane: Plane | None = None) -> Figure:
     """Planar workspaces (the paper's Figures 3 and 5): one panel per picture, the full
     workspace in grey with its outline, the locked one in blue; a workspace that collapses to a
-    curve is drawn as that curve. ``points`` (P, 2): task points, marked reached or not."""
+    curve is drawn as that curve. ``points`` (P, 2): task points in the panels' coordinates,
+    marked reached or not. ``plane``: the panels are in that plane's coordinates (u, v), which
+    the axes and a caption say (:func:`plane_axes`); world x, y otherwise."""
     full = next((p for p in pictures if not p.lock), None)
     n = len(pictures)
     ncols = ncols or (n if n <= 5 else 4)
@@ -190,14 +201,22 @@ def plot_planar_workspaces(pictures: Sequence[WorkspacePicture], *, robot: str =
             _points_overlay(ax, p3, inside(pic.grid, p3), (0, 1))
         ax.plot([0], [0], "k+", ms=8)
         ax.set_title(pic.title, fontsize=9)
-        _workspace_axes(ax, view, "y (m)")
+        if plane is None:
+            _workspace_axes(ax, view, "y (m)")
+        else:
+            _workspace_axes(ax, view, "v (m)", "u (m)")
     for ax in list(axes.flat)[n:]:
         ax.set_visible(False)
     if points is not None:
         fig.legend(*axes.flat[0].get_legend_handles_labels(), loc="outside lower center",
                    ncols=2, fontsize=8)
-    fig.suptitle(suptitle or f"{robot} workspace: full (grey, outlined) and locked (blue); "
-                 "+ = base", fontsize=10)
+    title = suptitle or (f"{robot} workspace: full (grey, outlined) and locked (blue); + = "
+                         + ("base" if plane is None else "world origin, projected"))
+    if plane is not None:
+        u, v = plane.axes
+        title += (f"\nin the arm's plane ({plane.describe()}): "
+                  f"u = {vector_text(u)}, v = {vector_text(v)} in world coordinates")
+    fig.suptitle(title, fontsize=10)
     return fig
 
 
@@ -283,11 +302,15 @@ def plot_spatial_workspaces(pictures: Sequence[WorkspacePicture], arm: Arm, *, s
 
 def plot_workspaces(arm: Arm, locks: Sequence[Mapping[str, float]], *,
                     task: str | None = None, samples: int | None = None, seed: int = 0,
-                    points: NDArray[np.float64] | None = None,
+                    points: PointsSource | None = None,
                     suptitle: str | None = None) -> Figure:
     """The full workspace and the locked one at each of ``locks`` (joint -> value dicts), as
-    planar panels (planar task) or 3-D sections and top views. ``points``: task points."""
+    planar panels (planar task) or 3-D sections and top views. ``points``: task points in world
+    coordinates (:func:`fta.measures.points.task_points`)."""
     pics = workspace_pictures(arm, locks, task=task, samples=samples, seed=seed)
-    if arm.check_task(task) == "planar":
-        return plot_planar_workspaces(pics, robot=arm.name, points=points, suptitle=suptitle)
-    return plot_spatial_workspaces(pics, arm, seed=seed, points=points, suptitle=suptitle)
+    checked = arm.check_task(task)
+    pts = None if points is None else task_points(points, arm, checked)
+    if checked == "planar":
+        return plot_planar_workspaces(pics, robot=arm.name, points=pts, suptitle=suptitle,
+                                      plane=plane_axes(arm))
+    return plot_spatial_workspaces(pics, arm, seed=seed, points=pts, suptitle=suptitle)
