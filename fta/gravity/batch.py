@@ -60,7 +60,7 @@ class SettleBatch:
             self._motion[k] = (column[k], kind, axis / np.linalg.norm(axis))
         self._masses = np.array([model.inertias[k].mass for k in free.subtree])
         self._levers = np.array([model.inertias[k].lever for k in free.subtree])
-        self._g = np.array(free.gravity)
+        self._g = np.array(free.model_gravity)
 
     def _frames(self, theta: NDArray[np.float64]
                 ) -> dict[int, tuple[NDArray[np.float64], NDArray[np.float64]]]:

@@ -50,9 +50,11 @@ class FreeJoint:
                 f"joint '{joint}' has zero-width limits [{self.joint.lower:g}, "
                 f"{self.joint.upper:g}]; a free joint needs lower < upper to swing",
                 robot=arm.name, joint=joint)
-        self.gravity = check_gravity(gravity)
+        self.gravity = check_gravity(gravity)  # world coordinates, as given and reported
+        #: gravity in the arm frame (the model's: a planar arm may be rotated into its plane)
+        self.model_gravity = np.asarray(arm.to_arm_frame(np.array(self.gravity)), dtype=float)
         self.model = pin.Model(arm.model)  # a copy: the arm's own model keeps its gravity
-        self.model.gravity = pin.Motion(np.array(self.gravity), np.zeros(3))
+        self.model.gravity = pin.Motion(self.model_gravity, np.zeros(3))
         self.data = self.model.createData()
         self.subtree = [int(k) for k in self.model.subtrees[self.joint.id]]
         self.mass = float(sum(self.model.inertias[k].mass for k in self.subtree))

@@ -99,7 +99,9 @@ class ArmView:
         self._stopping = threading.Lock()
         self._timer: threading.Timer | None = None
         self._samples = uniform(arm.limits, samples, seed)  # (samples, n)
-        full = positions(arm, self._samples)
+        # the model may be in its plane's frame (a planar arm outside xy): draw in the world's
+        self._to_world = None if arm.rotation is None else pin.SE3(arm.rotation.T, np.zeros(3))
+        full = arm.to_world(positions(arm, self._samples))
         self._centre = 0.5 * (full.min(axis=0) + full.max(axis=0))
         self._reach = max(float(np.linalg.norm(full - self._centre, axis=1).max()), 0.1)
         with contextlib.redirect_stdout(io.StringIO()):  # viser's banner; fta prints the URL
@@ -197,7 +199,7 @@ class ArmView:
         assert self.locked is not None
         theta = self._samples.copy()
         theta[:, list(self.locked.passive)] = self.locked.values
-        return positions(self.arm, theta).astype(np.float32)
+        return self.arm.to_world(positions(self.arm, theta)).astype(np.float32)
 
     def _place(self) -> None:
         """Move every link frame (and the ring) to the current configuration."""
@@ -210,18 +212,22 @@ class ArmView:
         pin.updateFramePlacements(model, data)
         handles = self.server.scene._handle_from_node_name
         for link, fid in self._links.items():
-            M = data.oMf[fid] if fid >= 0 else data.oMi[-fid]
+            M = self._world(data.oMf[fid] if fid >= 0 else data.oMi[-fid])
             handles[f"{ARM}/{link}"].position = M.translation
             handles[f"{ARM}/{link}"].wxyz = wxyz(M)
         if self._ring is not None and self.locked is not None:
             joint = self.arm.joints[self.locked.passive[0]]
-            M = data.oMi[joint.id]
+            M = self._world(data.oMi[joint.id])
             J = pin.computeJointJacobian(model, data, q, joint.id)  # LOCAL: axis in the joint
             axis = J[3:, joint.idx_v] if joint.kind != "prismatic" else J[:3, joint.idx_v]
             ring = pin.SE3(M.rotation @ pin.Quaternion.FromTwoVectors(
                 np.array([0.0, 0, 1]), axis).matrix(), np.zeros(3))
             handles[STUCK].position = M.translation  # upright, so the label stays above
             handles[f"{STUCK}/ring"].wxyz = wxyz(ring)
+
+    def _world(self, placement: pin.SE3) -> pin.SE3:
+        """A placement of the model (the arm frame) in world coordinates."""
+        return placement if self._to_world is None else self._to_world * placement
 
     def readout(self) -> str:
         """The loss read-out shown in the panel (markdown)."""
