@@ -37,12 +37,14 @@ CASES = [
 
 
 def _placements(arm: fta.Arm, theta: np.ndarray) -> np.ndarray:
-    """(N, 4, 4) end-effector placements at chain coordinates theta (N, n)."""
-    model, data = arm.model, arm.model.createData()
+    """(N, 4, 4) end-effector placements at chain coordinates theta (N, n), in the URDF's world
+    frame (Pinocchio's own model of it: fta rotates a planar arm's model into its plane)."""
+    model = pin.buildModelFromXML(Path(arm.urdf_path).read_text())
+    data, fid = model.createData(), model.getFrameId(arm.ee)
     out = []
     for q in arm.configuration(theta):
         pin.forwardKinematics(model, data, q)
-        out.append(pin.updateFramePlacement(model, data, arm.ee_frame_id).homogeneous.copy())
+        out.append(pin.updateFramePlacement(model, data, fid).homogeneous.copy())
     return np.array(out)
 
 

@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 import csv
 import dataclasses
+import functools
 import io
 import json
 import math
@@ -87,8 +88,15 @@ def _alpha(q2: float) -> float:
     return math.atan2(M2 * L2 * math.sin(q2), (M1 + M2) * L1 + M2 * L2 * math.cos(q2))
 
 
+@functools.cache
+def _world_model(path: str) -> pin.Model:
+    """Pinocchio's own model of the URDF, in its world frame (fta's arm model may be rotated
+    into the plane of a planar arm)."""
+    return pin.buildModelFromXML(Path(path).read_text())
+
+
 def _pin_torque(arm: fta.Arm, joint: str, theta: np.ndarray, gravity=(0, 0, -9.81)) -> float:
-    model = pin.Model(arm.model)
+    model = pin.Model(_world_model(str(arm.urdf_path)))
     model.gravity = pin.Motion(np.array(gravity, dtype=float), np.zeros(3))
     q = arm.configuration(theta[None])[0]
     return float(pin.computeGeneralizedGravity(model, model.createData(), q)[
@@ -180,7 +188,7 @@ def test_torque_model_matches_pinocchio_and_the_batch_model(panda, ur5):
 
 def _com_below_axis(arm, joint, theta, gravity):
     """Pinocchio's subtree centre of mass (in the world) and the axis at ``theta``."""
-    model = arm.model
+    model = _world_model(str(arm.urdf_path))
     data = model.createData()
     q = arm.configuration(theta[None])[0]
     pin.centerOfMass(model, data, q, True)

@@ -48,8 +48,9 @@ def test_loss_in_unit_interval_and_reproducible(case, index: str, task: str) -> 
     locked = fta.lock(arm, lock)
     try:
         a = fta.manipulability_loss(locked, task=task, index=index, samples=200, seed=4)
-    except fta.OptionError as exc:  # a full arm with too few joints for the task: said, not NaN
-        assert "identically 0" in str(exc)
+    except fta.OptionError as exc:  # a full arm with too few joints for the task, or a planar
+        # arm asked for the translation task: said, not NaN
+        assert "identically 0" in str(exc) or "moves in a plane" in str(exc)
         return
     b = fta.manipulability_loss(locked, task=task, index=index, samples=200, seed=4)
     assert json_safe(a.to_dict()) == json_safe(b.to_dict())  # NaN (undefined) != NaN
@@ -105,7 +106,9 @@ def test_locking_never_grows_the_workspace(data) -> None:
     arm = _load(data.draw(random_arm_urdf(min_joints=3, max_joints=4)))
     j = arm.joints[data.draw(st.integers(0, arm.n - 1))]
     q = data.draw(st.floats(j.lower, j.upper))
-    kw = {"task": "translation", "samples": 100_000, "seed": 1, "resolution": 32}
+    # a planar arm (in any plane) has no volume: its area then
+    task = "translation" if arm.plane is None else "planar"
+    kw = {"task": task, "samples": 100_000, "seed": 1, "resolution": 32}
     full = workspace_size(arm, **kw)
     locked = workspace_size(fta.lock(arm, {j.name: q}), **kw)
     assert locked.value <= full.value + 3 * (full.stderr + locked.stderr)

@@ -405,7 +405,10 @@ def test_zero_volume_locks(yawpitch):
 
 def test_full_arm_without_volume_is_an_error(planar3r_arm):
     with pytest.raises(fta.OptionError, match=r"^the full arm's workspace has zero volume in task "
-                       r"'translation' \(the workspace is a surface"):
+                       r"'spatial' \(the workspace is a surface"):
+        WorkspaceStudy(planar3r_arm, ["joint1"], task="spatial", samples=1000)
+    with pytest.raises(fta.OptionError, match=r"^task 'translation' needs motion in 3-D; "
+                       r"'planar3r' moves in a plane \(normal \(\+0.0000, \+0.0000, \+1.0000\)"):
         WorkspaceStudy(planar3r_arm, ["joint1"], task="translation", samples=1000)
 
 
