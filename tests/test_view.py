@@ -81,6 +81,34 @@ def test_scene_holds_the_arm_the_stuck_joint_and_both_workspaces(planar3r):
     assert served.stopped
 
 
+def test_a_planar_arm_outside_xy_is_drawn_in_the_world_frame(tmp_path):
+    """fta models the tilted arm in its plane's frame; the view draws it where the URDF puts
+    it: clouds and link frames at Pinocchio's positions on the URDF's own model."""
+    from test_planes import PLACEMENTS, PLANAR3R, placed_urdf
+
+    R, t, rpy = PLACEMENTS["tilted"]
+    text = placed_urdf(PLANAR3R, R, t, rpy)
+    (tmp_path / "tilted.urdf").write_text(text)
+    arm = fta.load(tmp_path / "tilted.urdf")
+    assert arm.rotation is not None
+    world = pin.buildModelFromXML(text)
+    data, fid = world.createData(), world.getFrameId(arm.ee)
+    theta = uniform(arm.limits, 300, seed=0)
+    full = []
+    for q in arm.configuration(theta):
+        pin.framesForwardKinematics(world, data, q)
+        full.append(data.oMf[fid].translation.copy())
+    with fta_view.view(arm, lock_values={"joint2": 0.5}, port=0, samples=300,
+                       pose={"joint3": 0.3}, timeout=60) as served:
+        np.testing.assert_allclose(_node(served, "/fta/workspace/full").points, full, atol=1e-3)
+        pin.forwardKinematics(world, data, arm.configuration(np.array([[0.0, 0.5, 0.3]]))[0])
+        for j, link in zip(arm.joints, ("link1", "link2", "link3")):
+            np.testing.assert_allclose(_node(served, f"/fta/arm/{link}").position,
+                                       data.oMi[j.id].translation, atol=1e-6)
+            np.testing.assert_allclose(_node(served, f"/fta/arm/{link}").wxyz,
+                                       fta_view.wxyz(data.oMi[j.id]), atol=1e-6)
+
+
 def test_the_table_slider_moves_the_lock_and_the_readout(planar3r, table_dir):
     table = fta.LockTable.load(table_dir)
     with fta_view.view(planar3r, table=table, port=0, samples=300, timeout=60) as served:
