@@ -265,6 +265,10 @@ def test_reachability_on_world_points_equals_the_xy_arms(arms, name, tmp_path) -
         task_points(off, arm, "planar")
     with pytest.raises(PointsError, match=r"points have 2 columns; the task needs 3 \(x, y, z\)"):
         task_points(X, arm, "planar")
+    # within 1e-3 L (0.9 mm) of the plane: projected onto it
+    near = world + 0.0005 * arm.plane.normal
+    assert np.allclose(task_points(near, arm, "planar"), task_points(world, arm, "planar"),
+                       atol=1e-12)
 
 
 # --------------------------------------------------------------------------- tolerance, ftw

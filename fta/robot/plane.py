@@ -15,9 +15,9 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-#: A point farther than this fraction of the arm's characteristic length from its plane is
-#: not in the plane.
-PLANE_TOL = 1e-6
+#: A task point farther than this fraction of the arm's characteristic length from its plane
+#: is not in the plane (0.9 mm for planar3r: room for coordinates rounded to 0.1 mm).
+PLANE_TOL = 1e-3
 
 
 @dataclass(frozen=True, eq=False)
