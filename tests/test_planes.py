@@ -198,6 +198,10 @@ def test_paper_examples_on_the_tilted_arm(arms) -> None:
     r2 = fta.workspace_loss(fta.lock(arm, {"joint2": 0.0}), seed=0)
     assert r2.details["method"] == "annulus"
     assert r2.loss == pytest.approx(1 - 0.72 / 0.81, abs=1e-8)
+    ws = best_lock(fta.WorkspaceStudy(arm, ["joint2"], samples=4096, seed=0).losses,
+                   arm.limits[[1]])
+    assert ws.lock[0] == pytest.approx(0.0, abs=1e-6)
+    assert ws.loss == pytest.approx(1 - 0.72 / 0.81, abs=1e-8)
     r1 = fta.workspace_loss(fta.lock(arm, {"joint1": 1.0}), seed=0)
     assert r1.details["method"] == "annulus"
     assert r1.loss == pytest.approx(1 - 4 * 0.09 / 0.81, abs=1e-8)
