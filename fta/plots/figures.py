@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from fta.measures.points import PointsSource, task_points
+from fta.measures.points import PointsSource, load_points, task_points, world_columns
 from fta.measures.registry import MEASURES
 from fta.plots.common import save_png
 from fta.plots.curves import plot_curves, table_curves
@@ -131,6 +131,9 @@ def write_figures(table: LockTable, out: Path | str | None = None, *,
     """Every figure of a lock table into ``out`` (default: the table's folder): loss curves,
     pair heat maps and the best-lock workspace picture."""
     out = Path(out) if out is not None else table.folder
+    if points is not None:  # bad points are refused before any figure is written
+        arm = table_arm(table)
+        points = load_points(points, world_columns(arm, arm.check_task(table.summary["task"])))
     paths = table_figures(table, out)
     ws = table_workspace_figure(table, out, points=points, samples=samples)
     return paths + ([ws] if ws else [])
