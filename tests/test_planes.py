@@ -435,3 +435,19 @@ def test_cli_reachability_on_world_points(arms, tmp_path, capsys) -> None:
                  str(xy_path)]) == 2
     assert capsys.readouterr().err == (f"fta: error: points file '{xy_path}', line 1: 2 columns; "
                                        "the task needs 3 (x, y, z)\n")
+
+
+def test_a_table_of_a_tilted_arm_takes_world_points(arms, tmp_path, capsys) -> None:
+    """fta table --points (world) --plot: the paper's Example 2 best lock, and the figure."""
+    arm, _, R, t = arms["tilted"]
+    world = t + np.c_[X, np.zeros(len(X))] @ R.T
+    path = tmp_path / "world.csv"
+    path.write_text("\n".join(",".join(repr(float(x)) for x in p) for p in world) + "\n")
+    out = tmp_path / "table"
+    assert main(["table", str(arm.urdf_path), "--joints", "joint1", "--measures", "reachability",
+                 "--values", "7", "--samples", "20000", "--points", str(path), "--plot",
+                 "--quiet", "--out", str(out)]) == 0
+    best = json.loads((out / "summary.json").read_text())["best"]["joint1"]["reachability"]
+    assert math.degrees(best["value"]) == pytest.approx(135.0, abs=1.5)
+    assert best["loss"] == pytest.approx(0.0545, abs=5e-4)
+    assert (out / "workspace_best.png").is_file()
