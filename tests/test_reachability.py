@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 import pytest
-from arms import chord, planar_urdf, write, yaw_pitch_urdf
+from arms import chain_urdf, chord, planar_urdf, write, yaw_pitch_urdf
 from scipy import optimize
 
 import fta
@@ -227,3 +227,116 @@ def test_cli_not_fault_tolerant(capsys, tmp_path):
                        "joint1", "--points", str(path), "--json")
     d = json.loads(out)
     assert code == 0 and d["feasible"] == [] and d["loss"] is None
+
+
+# --------------------------------------------------------------------------- sub-cell distances
+#
+# Grid regions refine the distance transform's estimate onto the sampled boundary
+# (fta.measures.workspace.distance). Truth: closed-form boundaries (annulus, spherical shell,
+# box). `exclude` that leaves nothing out forces the plane/voxel grid on a symmetric arm.
+
+NOTHING = staticmethod(lambda theta: np.zeros(len(theta), bool))
+
+
+def grid_errors(arm, passive, values, task, points, exact, *, force):
+    """Per-point (distance - exact) / cell for the points inside, the error estimates in
+    cells, and whether the region's inside/outside verdicts match the closed form's."""
+    from fta.measures.workspace import BoundingBox, measure_region
+
+    region = measure_region(arm, [arm.index(j) for j in passive], values, task,
+                            box=BoundingBox.of(arm, 0), samples=250_000, seed=3,
+                            exclude=NOTHING.__func__ if force else None)
+    inside, dist, err = region.boundary_distances(points)
+    truth = exact(points)
+    h = region.size.resolution
+    return (dist - truth)[truth > 0] / h, err[truth > 0] / h, inside == (truth > 0), region
+
+
+def annulus_distance(ri, ro, centre):
+    def exact(p):
+        r = np.linalg.norm(p - centre, axis=1)
+        return np.where((r < ri) | (r > ro), -1.0, np.minimum(r - ri, ro - r))
+    return exact
+
+
+def random_ball(rng, n, dim, radius, centre):
+    v = rng.normal(size=(n, dim))
+    v /= np.linalg.norm(v, axis=1, keepdims=True)
+    return centre + v * radius * rng.uniform(0, 1, (n, 1)) ** (1 / dim)
+
+
+def assert_unbiased(e, within):
+    """Every error below ``within`` cells, and their mean zero within 3 standard errors (or
+    1e-3 cell, the projections' own tolerance)."""
+    assert np.abs(e).max() <= within
+    assert abs(e.mean()) <= 3 * e.std() / math.sqrt(len(e)) + 1e-3
+
+
+def test_plane_grid_distances_sub_cell(planar3r):
+    """planar3r, joint 3 locked at 1: an annulus about the origin, measured on pixels."""
+    ri, ro = abs(0.3 - chord(0.3, 0.3, 1.0)), 0.3 + chord(0.3, 0.3, 1.0)
+    pts = random_ball(np.random.default_rng(1), 60, 2, 0.95, np.zeros(2))
+    e, err, verdict, region = grid_errors(planar3r, ["joint3"], [1.0], "planar", pts,
+                                          annulus_distance(ri, ro, np.zeros(2)), force=True)
+    assert region.size.method == "plane" and verdict.all()
+    assert_unbiased(e, 0.01)
+    assert np.all(np.abs(e) <= 3 * err)
+
+
+def test_meridian_distances_sub_cell(tmp_path):
+    """Yaw + pitch 0.4, 0.3, 0.2, p2 locked at 1: a spherical shell about (0, 0, 0.1)."""
+    arm = fta.load(str(write(tmp_path, yaw_pitch_urdf([0.4, 0.3, 0.2]), "yp")))
+    l12 = chord(0.4, 0.3, 1.0)
+    c = np.array([0.0, 0.0, 0.1])
+    pts = random_ball(np.random.default_rng(2), 60, 3, 0.95, c)
+    e, err, verdict, region = grid_errors(arm, ["p2"], [1.0], "translation", pts,
+                                          annulus_distance(abs(l12 - 0.2), l12 + 0.2, c),
+                                          force=False)
+    assert region.size.method == "meridian" and verdict.all()
+    assert_unbiased(e, 0.01)
+    assert np.all(np.abs(e) <= 3 * err)
+
+
+def test_voxel_distances_sub_cell(tmp_path):
+    """The same shell on voxels: at least 90 % of the points refined to 0.05 cell, the rest
+    keep the distance transform's value (within a cell, error bar one cell)."""
+    arm = fta.load(str(write(tmp_path, yaw_pitch_urdf([0.4, 0.3, 0.2]), "yp")))
+    l12 = chord(0.4, 0.3, 1.0)
+    c = np.array([0.0, 0.0, 0.1])
+    pts = random_ball(np.random.default_rng(3), 60, 3, 0.95, c)
+    e, err, verdict, region = grid_errors(arm, ["p2"], [1.0], "translation", pts,
+                                          annulus_distance(abs(l12 - 0.2), l12 + 0.2, c),
+                                          force=True)
+    assert region.size.method == "voxel" and verdict.mean() >= 0.95
+    fine = err < 1.0
+    assert fine.mean() >= 0.9
+    assert_unbiased(e[fine], 0.05)
+    assert np.all(np.abs(e) <= 3 * err)
+
+
+def test_box_distances_sub_cell(tmp_path):
+    """A gantry whose slides are rotated 0.5 rad about z: a box off the grid's axes, its faces
+    joint limits (voxels)."""
+    c, s = math.cos(0.5), math.sin(0.5)
+    text = chain_urdf([("x", "prismatic", "0 0 0", f"{c} {s} 0", 0.0, 0.5),
+                       ("y", "prismatic", "0 0 0", f"{-s} {c} 0", 0.0, 0.4),
+                       ("z", "prismatic", "0 0 0", "0 0 1", 0.0, 0.3),
+                       ("r", "revolute", "0 0 0", "0 0 1", -3.0, 3.0)], "0 0 0")
+    arm = fta.load(str(write(tmp_path, text, "gantry")))
+    rot = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+    def exact(p):
+        q = p @ rot
+        d = np.minimum.reduce([q[:, 0], 0.5 - q[:, 0], q[:, 1], 0.4 - q[:, 1], q[:, 2],
+                               0.3 - q[:, 2]])
+        return np.where(d < 0, -1.0, d)
+
+    pts = np.random.default_rng(4).uniform([-0.05] * 3, [0.55, 0.45, 0.35], (60, 3)) @ rot.T
+    e, err, verdict, region = grid_errors(arm, ["r"], [0.0], "translation", pts, exact,
+                                          force=False)
+    # a point within a fraction of a cell of a face may be misjudged (a cut cell missed, or a
+    # refinement that does not settle there)
+    assert region.size.method == "voxel" and verdict.mean() >= 0.95
+    # a point almost equidistant from two faces may settle on the farther one
+    assert np.mean(np.abs(e) <= 0.05) >= 0.9 and np.abs(e).max() <= 1.0
+    assert abs(np.median(e)) <= 0.01

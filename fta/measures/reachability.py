@@ -72,7 +72,7 @@ class ReachabilityStudy(Study):
         self.points = load_points(points, task_dim(self.task))
         self.workspace = WorkspaceStudy(arm, passive, task=self.task, samples=self.samples,
                                         seed=self.seed, resolution=resolution, full=full)
-        inside, dist = self.workspace.full.distances(self.points)
+        inside, dist, err = self.workspace.full.boundary_distances(self.points)
         if not inside.all():
             out = ", ".join(str(i) for i in np.flatnonzero(~inside))
             raise PointsError(
@@ -82,6 +82,7 @@ class ReachabilityStudy(Study):
         self.full_distances = dist
         self.d = float(dist.sum())
         self._res_full = self.workspace.full.size.resolution
+        self._err_full = sum_error(err, self._res_full)
         if self.d <= max(0.5 * self._res_full * len(dist), 1e-9 * self._scale()):
             raise PointsError(
                 "the task points lie on the full arm's workspace boundary (d = 0), so the "
@@ -94,35 +95,35 @@ class ReachabilityStudy(Study):
     def reach(self, values: Sequence[float] | NDArray[np.float64]
               ) -> tuple[Region, NDArray[np.bool_], NDArray[np.float64]]:
         """The locked region, which points it contains, and their boundary distances."""
-        region = self.workspace.region(values)
-        inside, dist = region.distances(self.points)
+        region, inside, dist, _ = self._reach(values)
         return region, inside, dist
+
+    def _reach(self, values: Sequence[float] | NDArray[np.float64]
+               ) -> tuple[Region, NDArray[np.bool_], NDArray[np.float64], NDArray[np.float64]]:
+        region = self.workspace.region(values)
+        return region, *region.boundary_distances(self.points)
 
     def feasible(self, values: Sequence[float]) -> bool:
         """Whether every task point is reachable at this lock."""
         return bool(self.reach(values)[1].all())
 
-    def _loss(self, region: Region, inside: NDArray, dist: NDArray) -> tuple[float, float]:
+    def _loss(self, region: Region, inside: NDArray, dist: NDArray,
+              err: NDArray) -> tuple[float, float]:
         if not inside.all():
             return float("nan"), float("nan")
         dp = float(dist.sum())
         ratio = dp / self.d
-        # a grid distance is good to about a cell (whether boundary cells lie inside or
-        # outside the true boundary depends on how densely it was sampled), and the error can
-        # be the same for every point: add them linearly
-        P = len(dist)
-        s_dp = region.size.resolution * P
-        s_d = self._res_full * P
-        err = math.hypot(s_dp / self.d, ratio * s_d / self.d)
-        return float(min(1.0, max(0.0, 1.0 - ratio))), err
+        s_dp = sum_error(err, region.size.resolution)
+        err_loss = math.hypot(s_dp / self.d, ratio * self._err_full / self.d)
+        return float(min(1.0, max(0.0, 1.0 - ratio))), err_loss
 
     def _evaluate(self, values: NDArray[np.float64]) -> Evaluation:
         """``details``: ``reachable`` (bool), ``unreachable`` (0-based indices of the points
         outside), ``distances`` (per point, NaN outside), ``d`` and ``d_full`` (Eq. 6 for the
         locked and the full arm), ``full_distances``, ``method`` and ``resolution`` (m; 0 = exact)
         for the locked and the full arm."""
-        region, inside, dist = self.reach(values)
-        loss, err = self._loss(region, inside, dist)
+        region, inside, dist, dist_err = self._reach(values)
+        loss, err = self._loss(region, inside, dist, dist_err)
         unreachable = [int(i) for i in np.flatnonzero(~inside)]
         note = region.size.note
         if unreachable:
@@ -141,6 +142,15 @@ class ReachabilityStudy(Study):
             "full_method": self.workspace.full.size.method,
             "full_resolution": self._res_full,
         })
+
+
+def sum_error(err: NDArray[np.float64], cell: float) -> float:
+    """The error estimate of a sum of boundary distances with per-point errors ``err`` (m):
+    refined distances (errors below a grid ``cell``) err independently, so they add in
+    quadrature; a distance left at the distance transform's value (error one cell) can be off
+    the same way as every other such one, so those add linearly."""
+    coarse = (cell > 0) & (err >= cell)
+    return float(math.sqrt(float(np.sum(err[~coarse] ** 2))) + float(np.sum(err[coarse])))
 
 
 def reachability_loss(

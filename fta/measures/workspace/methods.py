@@ -24,7 +24,7 @@ from fta.measures.workspace.geometry import (
     task_dim,
 )
 from fta.measures.workspace.kernels import max_arcs
-from fta.measures.workspace.occupancy import grid_size, occupy
+from fta.measures.workspace.occupancy import grid_size, occupy, surface
 from fta.measures.workspace.sector import sector_size
 from fta.measures.workspace.sizes import GridKind, Region, WorkspaceGrid, WorkspaceSize
 from fta.robot import Arm, Task
@@ -190,7 +190,8 @@ def _section(chain: FreeJoints, kind: GridKind, c: NDArray[np.float64], u: NDArr
     occ = occupy(chain, to_grid, shape, cell, R, samples, rng, mirror_axis=True)
     size, err, mask = grid_size(occ, cell, kind)
     grid = WorkspaceGrid(kind, mask, occ.counts.sum(0), origin, cell, center=c, axis=u)
-    return Region(WorkspaceSize(size, err, occ.samples, cell, kind, 3), grid=grid)
+    return Region(WorkspaceSize(size, err, occ.samples, cell, kind, 3), grid=grid,
+                  surface=surface(occ, chain, to_grid, True))
 
 
 def _cartesian(chain: FreeJoints, kind: GridKind, dim: int, box: BoundingBox, samples: int,
@@ -208,7 +209,8 @@ def _cartesian(chain: FreeJoints, kind: GridKind, dim: int, box: BoundingBox, sa
     occ = occupy(chain, to_grid, shape, cell, lever, samples, rng)
     size, err, mask = grid_size(occ, cell, kind)
     grid = WorkspaceGrid(kind, mask, occ.counts.sum(0), origin, cell)
-    return Region(WorkspaceSize(size, err, occ.samples, cell, kind, dim), grid=grid)
+    return Region(WorkspaceSize(size, err, occ.samples, cell, kind, dim), grid=grid,
+                  surface=surface(occ, chain, to_grid, False))
 
 
 def grid_resolution(kind: GridKind, samples: int, resolution: int | None) -> int:

@@ -13,6 +13,7 @@ from numpy.typing import NDArray
 from scipy import ndimage
 
 from fta.measures.workspace.boundary import PUSH_REACH, outward_normals, push
+from fta.measures.workspace.distance import Surface
 from fta.measures.workspace.fused import FusedDraw, GridMap, bin_parallel, supports
 from fta.measures.workspace.geometry import FreeJoints
 from fta.measures.workspace.kernels import bin_cells, bin_sector, max_arcs
@@ -82,6 +83,7 @@ class Occupancy:
     outside: int
     arcs: NDArray[np.float64] | None = None  # sector: (ncell, K, 3) azimuth arcs (s, L, m)
     narcs: NDArray[np.int64] | None = None  # sector: (ncell,), -1 = the whole ring
+    rep: NDArray[np.float64] | None = None  # (ncell, k): a configuration that landed in each
 
 
 def occupy(chain: FreeJoints, to_grid: Callable[[NDArray], NDArray], shape: tuple[int, ...],
@@ -181,7 +183,8 @@ def occupy(chain: FreeJoints, to_grid: Callable[[NDArray], NDArray], shape: tupl
             add(chain.project(seeds[b] + step))
         remaining -= ids.size
     push_out(mirror)
-    return Occupancy(counts.reshape((2, *shape)), state["n"], state["outside"], arcs, narcs)
+    return Occupancy(counts.reshape((2, *shape)), state["n"], state["outside"], arcs, narcs,
+                     rep)
 
 
 def _key(rng: np.random.Generator) -> int:
@@ -256,6 +259,17 @@ def mask_size(mask: NDArray[np.bool_], cell: float, kind: str,
     # part is only known to lie in [0, 1] (variance 1/12 of a cell); and a size is never below 0
     thin_var = float((w**2 * mask * (nface >= 3)).sum()) / 12.0
     return max(size, 0.0), math.sqrt(lattice_var + flat_var + thin_var)
+
+
+def surface(occ: Occupancy, chain: FreeJoints, to_grid: Callable[[NDArray], NDArray],
+            mirror0: bool) -> Surface:
+    """The boundary cells of an occupancy, with a configuration that landed in each: what
+    sub-cell distances start from (:mod:`~fta.measures.workspace.distance`)."""
+    mask = occ.counts.sum(0) > 0
+    cells = np.flatnonzero(boundary_cells(mask, mirror0))
+    assert occ.rep is not None, "an occupancy keeps a configuration per cell"
+    centres = np.column_stack(np.unravel_index(cells, mask.shape)) + 0.5
+    return Surface(chain, to_grid, centres.astype(np.float64), occ.rep[cells].copy(), mirror0)
 
 
 def grid_size(occ: Occupancy, cell: float, kind: str) -> tuple[float, float, NDArray]:

@@ -11,6 +11,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy import ndimage
 
+from fta.measures.workspace.distance import Surface, nearest_boundary
 from fta.measures.workspace.kernels import sector_distances
 
 #: How a size was measured (see docs/workspace-methods.md); ``degenerate`` = zero measure.
@@ -107,20 +108,34 @@ class Region:
     rho_min: float = 0.0
     rho_max: float = 0.0
     grid: WorkspaceGrid | None = None
+    surface: Surface | None = field(default=None, repr=False)  # grids: for sub-cell distances
     _edt: list[Any] = field(default_factory=list, repr=False)  # the mask's distance transform
 
     def distances(
         self, points: NDArray[np.float64]
     ) -> tuple[NDArray[np.bool_], NDArray[np.float64]]:
-        """Whether each point (P, dim) is inside, and its distance to the boundary (Eq. 6).
+        """Whether each point (P, dim) is inside, and its distance to the boundary (Eq. 6):
+        :meth:`boundary_distances` without the error estimates."""
+        inside, dist, _ = self.boundary_distances(points)
+        return inside, dist
 
-        Grid regions use a distance transform of the mask (good to about a cell); a ``sector``
-        region tests the point's azimuth against its cell's arcs and measures the 3-D distance
-        to the nearest ring cell at an azimuth the sweep misses (also good to about a cell)."""
+    def boundary_distances(
+        self, points: NDArray[np.float64]
+    ) -> tuple[NDArray[np.bool_], NDArray[np.float64], NDArray[np.float64]]:
+        """Whether each point (P, dim) is inside, its distance to the boundary (Eq. 6) and the
+        distance's error estimate (m; 0 inside an exact annulus, and outside).
+
+        ``plane``, ``voxel`` and ``meridian`` regions start from a distance transform of the
+        mask and refine it near each point onto the sampled boundary
+        (:func:`~fta.measures.workspace.distance.refine`; a point the refinement puts beyond the
+        boundary is outside); where it does not converge the transform's value stands, with an
+        error of a cell. A ``sector`` region tests the point's azimuth against its cell's arcs
+        and measures the 3-D distance to the nearest ring cell at an azimuth the sweep misses
+        (good to about a cell)."""
         P = len(points)
         method = self.size.method
         if method == "degenerate":
-            return np.zeros(P, bool), np.zeros(P)
+            return np.zeros(P, bool), np.zeros(P), np.zeros(P)
         p3 = np.zeros((P, 3))
         p3[:, : points.shape[1]] = points
         if method == "annulus":
@@ -133,7 +148,8 @@ class Region:
             else:
                 dist = np.minimum(r - self.rho_min, outer)
             tol = 1e-9 * self.rho_max
-            return dist >= -tol, np.clip(dist, 0.0, None)
+            inside = dist >= -tol
+            return inside, np.clip(dist, 0.0, None), np.where(inside, self.size.stderr, 0.0)
         g = self.grid
         assert g is not None, "a grid method keeps its grid"
         x = g.coords(p3)
@@ -147,7 +163,7 @@ class Region:
             sector_distances(np.ascontiguousarray(x[:, 0]), np.ascontiguousarray(x[:, 1]), psi,
                               g.mask, g.arcs, g.narcs, float(g.origin[1]), g.cell, g.sweep,
                               inside, dist)
-            return inside, np.maximum(dist - 0.5 * g.cell, 0.0) * inside
+            return inside, np.maximum(dist - 0.5 * g.cell, 0.0) * inside, g.cell * inside
         if g.kind == "meridian":
             # mirror across the axis: the axis is interior where the region touches it
             mask = np.concatenate([mask[::-1], mask], axis=0)
@@ -159,8 +175,27 @@ class Region:
         inside = np.zeros(P, bool)
         inside[ok] = mask[tuple(idx[ok].T)]
         if not self._edt:
-            self._edt.append(ndimage.distance_transform_edt(mask, sampling=g.cell))
-        edt = self._edt[0]
+            self._edt.append(ndimage.distance_transform_edt(mask, return_indices=True))
+        edt, near = self._edt[0]
         dist = np.zeros(P)
-        dist[inside] = np.maximum(edt[tuple(idx[inside].T)] - 0.5 * g.cell, 0.0)
-        return inside, dist
+        err = np.zeros(P)
+        at = tuple(idx[inside].T)
+        dist[inside] = np.maximum(edt[at] - 0.5, 0.0) * g.cell
+        err[inside] = g.cell
+        if self.surface is not None and inside.any():
+            xc = (x[inside] - origin) / g.cell
+            # starts toward the nearest empty cell and two nearby boundary cells
+            empty = np.stack([n[at] for n in near], axis=1) + 0.5
+            if g.kind == "meridian":
+                xc[:, 0] -= mask.shape[0] // 2  # (rho, z) cell coordinates, mirrored at rho = 0
+                empty[:, 0] -= mask.shape[0] // 2
+            fine = nearest_boundary(self.surface, xc, [empty, *self.surface.nearest(xc)])
+            where = np.flatnonzero(inside)
+            good = where[fine.ok]
+            dist[good] = fine.dist[fine.ok] * g.cell
+            err[good] = fine.err[fine.ok] * g.cell
+            beyond = good[fine.dist[fine.ok] < 0]
+            inside[beyond] = False
+            dist[beyond] = 0.0
+            err[beyond] = 0.0
+        return inside, dist, err

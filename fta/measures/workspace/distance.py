@@ -1,0 +1,271 @@
+"""Sub-cell distances from task points to the boundary of a grid-measured workspace (Eq. 6).
+
+The occupancy grid only says which cells the workspace meets, so a distance transform of it is
+good to about a cell. Near each task point the boundary itself is found instead: from the grid's
+estimate of the nearest boundary point (the *foot*), targets just outside it are pushed onto the
+workspace by the same damped least-squares steps that find the boundary cells
+(``boundary.push``), which end on the boundary (the image of a fold of the map or of a joint
+limit) near the target; a line (2-D) or plane (3-D) through the boundary points found around the
+foot gives the distance and the direction of the next foot, and a few rounds centre the foot on
+the point's own nearest boundary point (see docs/reachability.md).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy import spatial
+
+from fta import kinematics
+from fta.measures.workspace.geometry import FreeJoints
+
+#: Lateral offsets of the targets round by round, in cells (coarse to fine: the foot moves by at
+#: most one offset per round; the last ones span the line or plane fitted there, small enough
+#: for curvature, large enough for a stable normal).
+SPREADS = (2.0, 1.0, 1.0, 0.5, 0.5, 0.5, 0.5, 0.5)
+#: How far beyond the current foot estimate the targets lie, in cells.
+TARGET_REACH = 1.5
+#: Boundary cells whose configuration each target is pushed from (the best one is kept).
+STARTS = 4
+#: A target whose push ends closer to it than this fraction of TARGET_REACH was reachable: the
+#: boundary lies farther out, and the foot moves out by TARGET_REACH.
+REACHED = 0.25
+#: A refined distance whose last round moved it by more than this (cells) has not converged.
+CONVERGED = 0.05
+#: A round whose nearest boundary point is nearer than the last round's by less than this
+#: (cells) has settled.
+TIE = 1e-2
+#: Boundary cells near a task point among which a second start is looked for.
+NEIGHBOURS = 16
+#: The smallest error estimate of a refined distance, in cells: the projections' residual
+#: (measured: a few thousandths of a cell on voxels, a few ten-thousandths on finer grids).
+FLOOR = 2e-3
+#: Levenberg-Marquardt iterations of one projection, and its initial relative damping.
+LM_STEPS = 40
+LM_DAMPING = 1e-3
+
+
+@dataclass(frozen=True, eq=False)
+class Surface:
+    """What refining distances on a grid needs: the free joints, the map to cell coordinates,
+    and one configuration that landed in each boundary cell.
+
+    Attributes:
+        chain: the locked arm's free joints.
+        to_grid: ee positions (N, 3) to continuous cell coordinates (N, >= d).
+        centres: (n, d) cell coordinates of the boundary cells' centres.
+        configs: (n, k) a configuration that landed in each of them.
+        mirror: axis 0 starts at an axis of symmetry (meridian): cell coordinates are
+            mirrored across it, as the region continues there.
+    """
+
+    chain: FreeJoints
+    to_grid: Callable[[NDArray[np.float64]], NDArray[np.float64]]
+    centres: NDArray[np.float64]
+    configs: NDArray[np.float64]
+    mirror: bool = False
+
+    @property
+    def dim(self) -> int:
+        """Dimension of the grid."""
+        return int(self.centres.shape[1])
+
+    def nearest(self, x: NDArray[np.float64]) -> list[NDArray[np.float64]]:
+        """Two boundary-cell centres near each point ``x`` (P, d) (cell coordinates; with
+        :attr:`mirror`, the mirrored centres count too): the nearest, and the nearest of the
+        NEIGHBOURS nearest whose direction from ``x`` differs from its direction by more than
+        45 degrees (the nearest itself if none does): starts toward two sheets of the
+        boundary."""
+        c = self.centres
+        if self.mirror:
+            c = np.concatenate([c, c * np.r_[-1.0, np.ones(c.shape[1] - 1)]])
+        k = min(NEIGHBOURS, len(c))
+        _, idx = spatial.cKDTree(c).query(x, k=k)
+        cand = c[np.asarray(idx).reshape(len(x), k)]  # (P, k, d)
+        v = cand - x[:, None, :]
+        v /= np.maximum(np.linalg.norm(v, axis=2, keepdims=True), 1e-9)
+        apart = np.sum(v * v[:, :1], axis=2) < np.cos(np.pi / 4)
+        other = np.where(apart.any(axis=1), np.argmax(apart, axis=1), 0)
+        return [cand[:, 0], cand[np.arange(len(x)), other]]
+
+
+@dataclass(frozen=True)
+class Refined:
+    """Refined signed distances (cells; negative = beyond the boundary), their error estimates
+    (cells) and whether each converged."""
+
+    dist: NDArray[np.float64]
+    err: NDArray[np.float64]
+    ok: NDArray[np.bool_]
+
+
+def lateral_offsets(u: NDArray[np.float64], spread: float) -> NDArray[np.float64]:
+    """Offsets (P, J, d) perpendicular to unit directions ``u`` (P, d): 0 and +-spread along
+    each perpendicular axis (J = 3 in 2-D, 5 in 3-D)."""
+    P, d = u.shape
+    if d == 2:
+        basis = [np.column_stack([-u[:, 1], u[:, 0]])]
+    else:
+        helper = np.where(np.abs(u[:, :1]) < 0.9, [[1.0, 0.0, 0.0]], [[0.0, 1.0, 0.0]])
+        a = np.cross(u, helper)
+        a /= np.linalg.norm(a, axis=1, keepdims=True)
+        basis = [a, np.cross(u, a)]
+    out = [np.zeros((P, d))]
+    for b in basis:
+        out += [spread * b, -spread * b]
+    return np.stack(out, axis=1)
+
+
+def project_targets(surface: Surface, targets: NDArray[np.float64]
+                    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Push the nearest boundary cells' configurations toward ``targets`` (M, d) (cell
+    coordinates); the reached point nearest each target and its distance to it (cells)."""
+    M, d = targets.shape
+    sign = np.ones(M)
+    t = targets.copy()
+    if surface.mirror:  # a target across the axis: its mirror image in the measured half-plane
+        sign = np.where(t[:, 0] < 0, -1.0, 1.0)
+        t[:, 0] = np.abs(t[:, 0])
+    k = min(STARTS, len(surface.centres))
+    _, idx = spatial.cKDTree(surface.centres).query(t, k=k)
+    idx = np.asarray(idx).reshape(M, k)
+    tt = np.repeat(t, k, axis=0)
+    reached = nearest_reachable(surface, surface.configs[idx.ravel()], tt)
+    gap = np.linalg.norm(reached - tt, axis=1)
+    gap = np.where(np.isfinite(gap), gap, np.inf).reshape(M, k)
+    best = np.argmin(gap, axis=1)
+    point = reached.reshape(M, k, d)[np.arange(M), best]
+    point[:, 0] *= sign
+    return point, gap[np.arange(M), best]
+
+
+def _grid_jacobian(surface: Surface, x: NDArray[np.float64]
+                   ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Cell coordinates (N, d) of configurations ``x`` (N, k) and their Jacobian (N, d, k)."""
+    chain, d = surface.chain, surface.dim
+    theta = chain.theta(x)
+    p = chain.positions(x)
+    J = kinematics.jacobians(chain.arm, theta, (0, 1, 2))[:, :, chain.free]  # (N, 3, k)
+    # the grid map's derivative by central differences (it is smooth off the axis)
+    eps = 1e-7 * (1.0 + float(np.nanmax(np.abs(p), initial=0.0)))
+    G = np.stack([(surface.to_grid(p + eps * e)[:, :d] - surface.to_grid(p - eps * e)[:, :d])
+                  / (2 * eps) for e in np.eye(3)], axis=-1)  # (N, d, 3)
+    return surface.to_grid(p)[:, :d], G @ J
+
+
+def nearest_reachable(surface: Surface, x0: NDArray[np.float64], targets: NDArray[np.float64]
+                      ) -> NDArray[np.float64]:
+    """Cell coordinates (N, d) of the reachable point nearest each target (N, d), locally:
+    Levenberg-Marquardt from configurations ``x0`` (N, k) on ``|g(q) - target|^2``, within the
+    joint limits (a step is kept only where it brings the point closer)."""
+    chain = surface.chain
+    x = chain.project(x0)
+    g, Jg = _grid_jacobian(surface, x)
+    cost = np.sum((targets - g) ** 2, axis=1)
+    cost = np.where(np.isfinite(cost), cost, np.inf)
+    k = x.shape[1]
+    A = np.swapaxes(Jg, 1, 2) @ Jg  # (N, k, k)
+    mu = LM_DAMPING * (np.trace(A, axis1=1, axis2=2) / k + 1e-12)
+    for _ in range(LM_STEPS):
+        r = targets - g
+        b = (np.swapaxes(Jg, 1, 2) @ np.nan_to_num(r)[:, :, None])[:, :, 0]
+        H = A + mu[:, None, None] * np.eye(k)
+        dx = np.linalg.solve(H, b[:, :, None])[:, :, 0]
+        trial = chain.project(x + np.nan_to_num(dx))
+        gt, Jt = _grid_jacobian(surface, trial)
+        ct = np.sum((targets - gt) ** 2, axis=1)
+        better = np.isfinite(ct) & (ct < cost)
+        x = np.where(better[:, None], trial, x)
+        g = np.where(better[:, None], gt, g)
+        Jg = np.where(better[:, None, None], Jt, Jg)
+        cost = np.where(better, ct, cost)
+        A = np.swapaxes(Jg, 1, 2) @ Jg
+        mu = np.where(better, mu / 3.0, mu * 4.0)
+    return np.where(np.isfinite(cost)[:, None], g, np.nan)
+
+
+def fit_plane(points: NDArray[np.float64], out: NDArray[np.float64]
+              ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """Least-squares lines/planes through ``points`` (P, J, d): centroids (P, d), unit normals
+    oriented along the outward vectors ``out`` (P, J, d) (summed), and the RMS distance of the
+    points from them (P,)."""
+    c = points.mean(axis=1)
+    _, sv, vt = np.linalg.svd(np.nan_to_num(points - c[:, None, :]))
+    n = vt[:, -1, :]
+    n *= np.where(np.sum(n * np.nan_to_num(out).sum(axis=1), axis=1) < 0, -1.0, 1.0)[:, None]
+    rms = sv[:, -1] / np.sqrt(points.shape[1])
+    return c, n, rms
+
+
+def refine(surface: Surface, x: NDArray[np.float64], u: NDArray[np.float64],
+           r: NDArray[np.float64]) -> Refined:
+    """Signed distances (cells) from points ``x`` (P, d) to the boundary, starting from the
+    grid's estimate: the nearest boundary point at ``x + r u`` (``u`` unit, (P, d); ``r`` (P,)).
+
+    Each round pushes targets just outside the current foot (TARGET_REACH along its outward
+    normal, and +-SPREADS across it) onto the workspace; the foot moves to the boundary
+    point found nearest ``x`` (a descent on the distance, by at most the round's spread), the
+    normal is that of the line or plane through the points found, and the signed distance is
+    that of ``x`` from the plane parallel to it through the centre point. A foot whose
+    targets were all reachable moves out by TARGET_REACH instead."""
+    P, d = x.shape
+    if P == 0 or len(surface.centres) == 0:
+        return Refined(r.astype(np.float64), np.full(P, np.inf), np.zeros(P, bool))
+    n = u.copy()
+    foot = x + r[:, None] * u
+    dist = r.astype(np.float64).copy()
+    change = np.full(P, np.inf)
+    rms = np.zeros(P)
+    centred = np.zeros(P, bool)
+    nearest = np.full(P, np.inf)
+    for spread in SPREADS:
+        off = lateral_offsets(n, spread)
+        J = off.shape[1]
+        targets = foot[:, None, :] + TARGET_REACH * n[:, None, :] + off
+        pts, gap = project_targets(surface, targets.reshape(-1, d))
+        pts, gap = pts.reshape(P, J, d), gap.reshape(P, J)
+        edge = gap > REACHED * TARGET_REACH  # targets beyond the boundary: points on it
+        out = np.all(edge, axis=1)
+        c, fn, fit = fit_plane(pts, targets - pts)
+        # the distance of x from the tangent plane at the centre point, which lies on the
+        # boundary (the centroid, on a chord, would be off by the curvature)
+        new = np.where(out, np.sum((pts[:, 0] - x) * fn, axis=1), dist + TARGET_REACH)
+        near = np.linalg.norm(pts - x[:, None, :], axis=2)
+        near = np.where(edge, near, np.inf)
+        best = np.argmin(near, axis=1)
+        # settled: no point of this round is nearer than the nearest of the last by more than
+        # the ties' tolerance (the foot may still hop between two equally near points)
+        closest = near.min(axis=1)
+        centred = out & (closest >= nearest - TIE)
+        nearest = np.where(out, closest, np.inf)
+        step = pts[np.arange(P), best]
+        foot = np.where(out[:, None], step, foot + TARGET_REACH * n)
+        n = np.where(out[:, None], fn, n)
+        change = np.abs(new - dist)
+        rms = np.where(out, fit, rms)
+        dist = new
+    ok = np.isfinite(dist) & centred & (change <= CONVERGED)
+    return Refined(dist, np.hypot(np.hypot(change, rms), FLOOR), ok)
+
+
+def nearest_boundary(surface: Surface, x: NDArray[np.float64],
+                     toward: list[NDArray[np.float64]]) -> Refined:
+    """:func:`refine` from each of the grid points ``toward`` (a list of (P, d): starting
+    directions ``x -> toward``, the foot half a cell before it); per point the converged result
+    nearest the boundary (a start may end on another sheet of it, farther away)."""
+    P, d = x.shape
+    runs = []
+    for t in toward:
+        u = t - x
+        r = np.linalg.norm(u, axis=1)
+        u = np.where(r[:, None] > 1e-9, u / np.maximum(r, 1e-9)[:, None], np.eye(d)[0])
+        runs.append(refine(surface, x, u, np.maximum(r - 0.5, 0.0)))
+    score = np.stack([np.where(f.ok, np.abs(f.dist), np.inf) for f in runs])
+    pick = np.argmin(score, axis=0)
+    at = np.arange(P)
+    return Refined(np.stack([f.dist for f in runs])[pick, at],
+                   np.stack([f.err for f in runs])[pick, at],
+                   np.stack([f.ok for f in runs])[pick, at])
