@@ -17,9 +17,10 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy import spatial
+from scipy import ndimage, spatial
 
 from fta import kinematics
+from fta.measures.workspace.fused import CARTESIAN
 from fta.measures.workspace.geometry import FreeJoints
 
 #: Lateral offsets of the targets round by round, in cells (coarse to fine: the foot moves by at
@@ -43,6 +44,10 @@ NEIGHBOURS = 16
 #: The smallest error estimate of a refined distance, in cells: the projections' residual
 #: (measured: a few thousandths of a cell on voxels, a few ten-thousandths on finer grids).
 FLOOR = 2e-3
+#: Boundary cells whose configurations each empty candidate cell is reached for from, and how
+#: far inside the cell (in cells) the target box is kept (a point on a face is in two cells).
+CELL_STARTS = 3
+INSET = 1e-6
 #: Levenberg-Marquardt iterations of one projection, and its initial relative damping.
 LM_STEPS = 40
 LM_DAMPING = 1e-3
@@ -142,48 +147,79 @@ def project_targets(surface: Surface, targets: NDArray[np.float64]
     return point, gap[np.arange(M), best]
 
 
-def _grid_jacobian(surface: Surface, x: NDArray[np.float64]
-                   ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Cell coordinates (N, d) of configurations ``x`` (N, k) and their Jacobian (N, d, k)."""
+def _grid_points(surface: Surface, x: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Cell coordinates (N, d) of configurations ``x`` (N, k)."""
+    return surface.to_grid(surface.chain.positions(x))[:, : surface.dim]
+
+
+def _grid_jacobian(surface: Surface, x: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The Jacobian (N, d, k) of the cell coordinates at configurations ``x`` (N, k)."""
     chain, d = surface.chain, surface.dim
     theta = chain.theta(x)
-    p = chain.positions(x)
     J = kinematics.jacobians(chain.arm, theta, (0, 1, 2))[:, :, chain.free]  # (N, 3, k)
+    if getattr(surface.to_grid, "kind", None) == CARTESIAN:  # a scaling: (p - origin) / cell
+        return np.eye(d, 3)[None] / float(surface.to_grid.cell) @ J  # type: ignore[attr-defined]
     # the grid map's derivative by central differences (it is smooth off the axis)
+    p = chain.positions(x)
     eps = 1e-7 * (1.0 + float(np.nanmax(np.abs(p), initial=0.0)))
     G = np.stack([(surface.to_grid(p + eps * e)[:, :d] - surface.to_grid(p - eps * e)[:, :d])
                   / (2 * eps) for e in np.eye(3)], axis=-1)  # (N, d, 3)
-    return surface.to_grid(p)[:, :d], G @ J
+    return G @ J
 
 
-def nearest_reachable(surface: Surface, x0: NDArray[np.float64], targets: NDArray[np.float64]
-                      ) -> NDArray[np.float64]:
+def _damped_step(Jg: NDArray[np.float64], r: NDArray[np.float64], mu: NDArray[np.float64]
+                 ) -> NDArray[np.float64]:
+    """Levenberg-Marquardt steps (N, k): ``(Jg^T Jg + mu I)^-1 Jg^T r``."""
+    k = Jg.shape[2]
+    A = np.swapaxes(Jg, 1, 2) @ Jg
+    b = (np.swapaxes(Jg, 1, 2) @ np.nan_to_num(r)[:, :, None])[:, :, 0]
+    floor = 1e-12 * (np.trace(A, axis1=1, axis2=2) / k + 1.0)
+    H = A + np.maximum(mu, floor)[:, None, None] * np.eye(k)
+    return np.nan_to_num(np.linalg.solve(H, b[:, :, None])[:, :, 0])
+
+
+def nearest_reachable(surface: Surface, x0: NDArray[np.float64], targets: NDArray[np.float64],
+                      upper: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
     """Cell coordinates (N, d) of the reachable point nearest each target (N, d), locally:
     Levenberg-Marquardt from configurations ``x0`` (N, k) on ``|g(q) - target|^2``, within the
-    joint limits (a step is kept only where it brings the point closer)."""
+    joint limits (a step is kept only where it brings the point closer; a joint at a limit the
+    step pushes beyond is held there). With ``upper`` the targets are the boxes
+    ``[targets, upper]`` (the distance to a box: 0 inside it, where the descent stops)."""
     chain = surface.chain
+    lo = targets
+    hi = targets if upper is None else upper
     x = chain.project(x0)
-    g, Jg = _grid_jacobian(surface, x)
-    cost = np.sum((targets - g) ** 2, axis=1)
+    g = _grid_points(surface, x)
+    cost = np.sum((np.clip(g, lo, hi) - g) ** 2, axis=1)
     cost = np.where(np.isfinite(cost), cost, np.inf)
+    live = np.flatnonzero(np.isfinite(cost) & (cost > 0))
+    Jg = _grid_jacobian(surface, x[live])
     k = x.shape[1]
-    A = np.swapaxes(Jg, 1, 2) @ Jg  # (N, k, k)
-    mu = LM_DAMPING * (np.trace(A, axis1=1, axis2=2) / k + 1e-12)
+    mu = LM_DAMPING * (np.einsum("nij,nij->n", Jg, Jg) / k + 1e-12)
+    lim = chain.limits
+    bounded = ~chain.periodic
     for _ in range(LM_STEPS):
-        r = targets - g
-        b = (np.swapaxes(Jg, 1, 2) @ np.nan_to_num(r)[:, :, None])[:, :, 0]
-        H = A + mu[:, None, None] * np.eye(k)
-        dx = np.linalg.solve(H, b[:, :, None])[:, :, 0]
-        trial = chain.project(x + np.nan_to_num(dx))
-        gt, Jt = _grid_jacobian(surface, trial)
-        ct = np.sum((targets - gt) ** 2, axis=1)
-        better = np.isfinite(ct) & (ct < cost)
-        x = np.where(better[:, None], trial, x)
-        g = np.where(better[:, None], gt, g)
-        Jg = np.where(better[:, None, None], Jt, Jg)
-        cost = np.where(better, ct, cost)
-        A = np.swapaxes(Jg, 1, 2) @ Jg
-        mu = np.where(better, mu / 3.0, mu * 4.0)
+        if live.size == 0:
+            break
+        xl, gl = x[live], g[live]
+        r = np.clip(gl, lo[live], hi[live]) - gl
+        dx = _damped_step(Jg, r, mu)
+        # a joint at a limit that the step pushes beyond is held there (active set), and the
+        # step is taken with the others
+        held = bounded & (((xl <= lim[:, 0]) & (dx < 0)) | ((xl >= lim[:, 1]) & (dx > 0)))
+        if held.any():
+            dx = np.where(held, 0.0, _damped_step(np.where(held[:, None, :], 0.0, Jg), r, mu))
+        trial = chain.project(xl + dx)
+        gt = _grid_points(surface, trial)
+        ct = np.sum((np.clip(gt, lo[live], hi[live]) - gt) ** 2, axis=1)
+        better = np.isfinite(ct) & (ct < cost[live])
+        up = live[better]
+        x[up], g[up], cost[up] = trial[better], gt[better], ct[better]
+        mu = np.where(better, mu / 3.0, np.minimum(mu * 4.0, 1e12))
+        if better.any():
+            Jg[better] = _grid_jacobian(surface, trial[better])
+        keep = (cost[live] > 0) & (mu < 1e12)  # reached, or stuck: done
+        live, Jg, mu = live[keep], Jg[keep], mu[keep]
     return np.where(np.isfinite(cost)[:, None], g, np.nan)
 
 
@@ -269,3 +305,27 @@ def nearest_boundary(surface: Surface, x: NDArray[np.float64],
     return Refined(np.stack([f.dist for f in runs])[pick, at],
                    np.stack([f.err for f in runs])[pick, at],
                    np.stack([f.ok for f in runs])[pick, at])
+
+
+def cut_cells_missed(surface: Surface, mask: NDArray[np.bool_]) -> NDArray[np.bool_]:
+    """Empty cells the workspace meets after all: those next to at least two occupied cells
+    across their faces (where a boundary cuts a cell's corner or edge thinly, which sampling
+    misses: on 48^3 voxels, more than half of such corner cells of a ball) that a
+    Levenberg-Marquardt descent from the nearby boundary cells' configurations onto the cell
+    reaches (:func:`nearest_reachable` with the cell as the target box)."""
+    m = mask.astype(np.int8)
+    nb = ndimage.convolve(m, ndimage.generate_binary_structure(mask.ndim, 1).astype(np.int8),
+                          mode="constant", cval=0) - m
+    cand = np.flatnonzero(~mask & (nb >= 2))
+    out = np.zeros(mask.shape, bool)
+    if cand.size == 0 or len(surface.centres) == 0:
+        return out
+    lo = np.column_stack(np.unravel_index(cand, mask.shape)).astype(np.float64)
+    k = min(CELL_STARTS, len(surface.centres))
+    _, idx = spatial.cKDTree(surface.centres).query(lo + 0.5, k=k)
+    x0 = surface.configs[np.asarray(idx).reshape(len(cand), k).ravel()]
+    box_lo = np.repeat(lo, k, axis=0)
+    reached = nearest_reachable(surface, x0, box_lo + INSET, box_lo + 1.0 - INSET)
+    hit = np.all((reached >= box_lo) & (reached <= box_lo + 1.0), axis=1)
+    out.ravel()[cand[hit.reshape(len(cand), k).any(axis=1)]] = True
+    return out

@@ -14,6 +14,7 @@ from fta import kinematics
 from fta.errors import OptionError
 from fta.kinematics import joint_axis
 from fta.measures.workspace.annulus import annulus_radii
+from fta.measures.workspace.distance import cut_cells_missed
 from fta.measures.workspace.fused import CARTESIAN, MERIDIAN, SECTOR, GridMap
 from fta.measures.workspace.geometry import (
     BoundingBox,
@@ -207,10 +208,13 @@ def _cartesian(chain: FreeJoints, kind: GridKind, dim: int, box: BoundingBox, sa
     lever = float(np.linalg.norm(hi - lo)) / 2
     check_cells(shape, res, kind, len(chain.free))
     occ = occupy(chain, to_grid, shape, cell, lever, samples, rng)
-    size, err, mask = grid_size(occ, cell, kind)
+    surf = surface(occ, chain, to_grid, False)
+    # voxels: cells the boundary cuts thinly at a corner or an edge, which sampling misses
+    missed = cut_cells_missed(surf, occ.counts.sum(0) > 0) if kind == "voxel" else None
+    size, err, mask = grid_size(occ, cell, kind, missed)
     grid = WorkspaceGrid(kind, mask, occ.counts.sum(0), origin, cell)
     return Region(WorkspaceSize(size, err, occ.samples, cell, kind, dim), grid=grid,
-                  surface=surface(occ, chain, to_grid, False))
+                  surface=surf)
 
 
 def grid_resolution(kind: GridKind, samples: int, resolution: int | None) -> int:

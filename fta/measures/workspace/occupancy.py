@@ -225,6 +225,25 @@ def flat_patches(face: NDArray[np.bool_], axis: int) -> NDArray[np.bool_]:
     return flat
 
 
+def turning(mask: NDArray[np.bool_]) -> int:
+    """Convex less concave corners (2-D) or edges (3-D, each cell-long piece) of the union of
+    the occupied cells: the lattice vertices (edges) around which 1, and those around which 3,
+    of the 4 cells are occupied. Over a region's boundary it is 4 per closed curve in 2-D (the
+    turning of its staircase, in quarter turns), 4 (w_x + w_y + w_z) / cell for a convex body
+    in 3-D (4 per layer it spans along each axis, w its widths); on a flat boundary the two
+    kinds balance."""
+    m = np.pad(mask.astype(np.int8), 1)
+    total = 0
+    axes = range(m.ndim)
+    for c in axes if m.ndim == 3 else [None]:
+        a, b = (k for k in axes if k != c)
+        s = sum(m[tuple(slice(i, m.shape[k] - 1 + i) if k == a else
+                        slice(j, m.shape[k] - 1 + j) if k == b else slice(None)
+                        for k in axes)] for i in (0, 1) for j in (0, 1))
+        total += int(np.sum(s == 1)) - int(np.sum(s == 3))
+    return total
+
+
 def mask_size(mask: NDArray[np.bool_], cell: float, kind: str,
               frac: NDArray[np.float64] | None = None) -> tuple[float, float]:
     """Size of an occupancy mask, and the standard deviation of its boundary error.
@@ -245,6 +264,11 @@ def mask_size(mask: NDArray[np.bool_], cell: float, kind: str,
     faces = exposed_faces(mask, mirror)
     nface = np.sum(faces, axis=0)
     size = float((w * mask).sum() - 0.5 * (w * nface).sum())
+    if not mirror and frac is None:
+        # the half-per-face rule over-subtracts a quarter cell at every convex corner (edge)
+        # and under-subtracts one at every concave one (on a box: 3/4 of an edge cell is out,
+        # not 1): a quarter cell back per turning unit (exact on average for convex bodies)
+        size += 0.25 * cell ** mask.ndim * turning(mask)
     flat_var = 0.0
     loose = nface.astype(np.float64)
     for k, face in enumerate(faces):
@@ -272,8 +296,13 @@ def surface(occ: Occupancy, chain: FreeJoints, to_grid: Callable[[NDArray], NDAr
     return Surface(chain, to_grid, centres.astype(np.float64), occ.rep[cells].copy(), mirror0)
 
 
-def grid_size(occ: Occupancy, cell: float, kind: str) -> tuple[float, float, NDArray]:
-    """Size, error estimate (:func:`mask_size`), filled mask."""
+def grid_size(occ: Occupancy, cell: float, kind: str,
+              missed: NDArray[np.bool_] | None = None) -> tuple[float, float, NDArray]:
+    """Size, error estimate (:func:`mask_size`), filled mask; ``missed``: cells the region
+    meets that no sample landed in (:func:`~fta.measures.workspace.distance.cut_cells_missed`),
+    counted as occupied."""
     mask = occ.counts.sum(0) > 0
+    if missed is not None:
+        mask = mask | missed
     size, err = mask_size(mask, cell, kind)
     return size, err, fill_pinholes(mask, kind == "meridian")
