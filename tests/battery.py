@@ -4,7 +4,7 @@ Every exact size is derived here by geometry or by a 1-D quadrature of an exact 
 never by fta: annuli (Table 1), balls and shells, capsules (a ball swept along a segment) minus
 lenses (the part of the inner ball every position of the segment keeps), wedges swept by a
 partial yaw, polar-angle sweeps of a planar arm whose first joint has a partial range, and the
-azimuth sweep of an arm with a lateral offset.
+azimuth sweep of an arm with a lateral offset, and a gantry's box swept by a disc.
 """
 
 from __future__ import annotations
@@ -205,6 +205,22 @@ def _spatial_cases() -> list[Case]:
         l12 = chord(0.4, 0.3, q)
         out.append(Case(f"slide-x yawpitch p2={q}", text, {"p2": q}, "voxel", full,
                         swept_shell(abs(l12 - 0.2), l12 + 0.2, h)))
+    # a gantry whose slides are turned off the grid (0.5 rad about z, then 0.4 about x) and a
+    # wrist about the third slide carrying the ee at L: the box of the slides swept by a disc of
+    # radius L across that axis (voxel; the box alone with the wrist locked)
+    a, b, c, L = 0.5, 0.4, 0.3, 0.2
+    ca, sa, cb, sb = math.cos(0.5), math.sin(0.5), math.cos(0.4), math.sin(0.4)
+    rot = [[ca, -sa * cb, sa * sb], [sa, ca * cb, -ca * sb], [0.0, sb, cb]]
+    ex, ey, ez = (" ".join(f"{rot[i][j]:.17g}" for i in range(3)) for j in range(3))
+    tip = " ".join(f"{L * rot[i][0]:.17g}" for i in range(3))
+    text = chain_urdf([("x", "prismatic", "0 0 0", ex, 0.0, a),
+                       ("y", "prismatic", "0 0 0", ey, 0.0, b),
+                       ("z", "prismatic", "0 0 0", ez, 0.0, c),
+                       ("r", "revolute", "0 0 0", ez, -math.pi, math.pi)], tip)
+    full = c * (a * b + 2 * L * (a + b) + math.pi * L * L)
+    out.append(Case("gantry r=0.7", text, {"r": 0.7}, "voxel", full, a * b * c))
+    out.append(Case("gantry x=0.2", text, {"x": 0.2}, "voxel", full,
+                    c * (2 * L * b + math.pi * L * L)))
     # a lift along the yaw axis: the same, about a fixed axis (meridian; sector when limited)
     for lo, hi in ((-math.pi, math.pi), (-1.2, 1.2)):
         frac = min(1.0, 2 * (hi - lo) / TWO_PI)

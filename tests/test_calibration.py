@@ -3,8 +3,8 @@ meridian, sector, plane, voxel), accuracy and calibrated error bars.
 
 The plane, meridian and sector cases run at half the default samples (their default grids
 coarsen with them, docs/workspace-methods.md): they meet the same 0.002 target there, and the
-error bars are checked at that budget; voxels, which need the default budget to stay within
-their tolerance, run at default settings. `benchmarks/workspace_accuracy.py --battery` runs
+error bars are checked at that budget; voxels, whose default grid (48^3) would coarsen to
+38^3, run at default settings. `benchmarks/workspace_accuracy.py --battery` runs
 every case at default settings over three seeds."""
 
 from __future__ import annotations
@@ -23,9 +23,6 @@ CASES = cases()
 #: Samples per case: half the default where the 0.002 target holds with them.
 SAMPLES = {"voxel": DEFAULT_SAMPLES}
 HALF = DEFAULT_SAMPLES // 2
-#: Voxels (48^3) still undercount curved volumes by 1-3 % at default settings; their error
-#: bars say so, but their losses miss the 0.002 target (docs/workspace-methods.md).
-VOXEL_TOLERANCE = 0.006
 
 
 @pytest.fixture(scope="module")
@@ -55,8 +52,7 @@ def test_battery_covers_every_method():
 def test_loss_against_closed_form(results, k):
     case, loss, stderr, method = results[k]
     assert isinstance(case, Case) and method == case.method
-    tol = VOXEL_TOLERANCE if method == "voxel" else 0.002
-    assert abs(loss - case.loss) <= tol
+    assert abs(loss - case.loss) <= 0.002
     assert abs(loss - case.loss) <= 3 * stderr + 1e-6  # exact methods: optimizer tolerance
 
 
@@ -67,3 +63,30 @@ def test_error_bars_calibrated(results):
     rms = math.sqrt(float(np.mean(z**2)))
     assert np.all(np.abs(z) <= 3.0)
     assert 0.3 <= rms <= 1.5
+
+
+def cells_meeting_ball(radius: float, offset: np.ndarray, n: int) -> np.ndarray:
+    """The cells of an n^d unit grid that a ball of ``radius`` about n/2 + offset meets (the
+    occupancy a perfect sampler would give), by the distance from the centre to each cell."""
+    d = len(offset)
+    idx = np.indices((n,) * d).astype(float)
+    gap = [np.maximum(0.0, np.maximum(idx[a] - (n / 2 + offset[a]),
+                                      (n / 2 + offset[a]) - idx[a] - 1)) for a in range(d)]
+    return sum(g * g for g in gap) <= radius * radius
+
+
+@pytest.mark.parametrize(("dim", "radius"), [(2, 5.0), (2, 12.0), (3, 4.0), (3, 9.0)])
+def test_size_rule_unbiased_on_exact_balls(dim, radius):
+    """The size rule (half a cell per exposed face, a quarter back per convex less concave
+    corner or edge) on the exact occupancy of a disc or ball at random grid offsets: unbiased
+    within 3 standard errors of the mean (the face rule alone is 0.5-10 % small here, the
+    deficit growing as (cell / radius)^2)."""
+    from fta.measures.workspace.occupancy import mask_size
+
+    rng = np.random.default_rng(dim * 100 + int(radius))
+    exact = math.pi * radius**2 if dim == 2 else 4 / 3 * math.pi * radius**3
+    n = int(2 * radius) + 6
+    rel = np.array([mask_size(cells_meeting_ball(radius, rng.random(dim), n), 1.0,
+                              "plane" if dim == 2 else "voxel")[0] / exact - 1
+                    for _ in range(60 if dim == 2 else 25)])
+    assert abs(rel.mean()) <= 3 * rel.std() / math.sqrt(len(rel)) + 1e-4
