@@ -340,3 +340,40 @@ def test_box_distances_sub_cell(tmp_path):
     # a point almost equidistant from two faces may settle on the farther one
     assert np.mean(np.abs(e) <= 0.05) >= 0.9 and np.abs(e).max() <= 1.0
     assert abs(np.median(e)) <= 0.01
+
+
+def test_sector_distances_sub_cell(tmp_path):
+    """Yaw over [-1, 1] + pitch 0.4, 0.3, 0.2, p2 locked at 1: the shell of radii ri, ro about
+    (0, 0, 0.1) within the azimuths [-1, 1] and [pi - 1, pi + 1] (the pitch arm bends both
+    ways); its boundary is the shell's spheres and four half-plane faces at the yaw limits."""
+    from battery import yaw_limited
+
+    arm = fta.load(str(write(tmp_path, yaw_limited([0.4, 0.3, 0.2], -1.0, 1.0), "yl")))
+    l12 = chord(0.4, 0.3, 1.0)
+    ri, ro = abs(l12 - 0.2), l12 + 0.2
+    c = np.array([0.0, 0.0, 0.1])
+
+    def beyond(r):  # distance of a radius r from the shell's radial range
+        return np.where(r < ri, ri - r, np.where(r > ro, r - ro, 0.0))
+
+    def exact(p):
+        d = p - c
+        rho, psi = np.hypot(d[:, 0], d[:, 1]), np.arctan2(d[:, 1], d[:, 0])
+        r = np.linalg.norm(d, axis=1)
+        wedge = (np.abs(psi) <= 1.0) | (np.abs(np.mod(psi, 2 * np.pi) - np.pi) <= 1.0)
+        best = np.minimum(r - ri, ro - r)
+        for face in (1.0, -1.0, np.pi - 1, np.pi + 1):  # nearest point of each face
+            gap = np.abs(np.mod(psi - face + np.pi, 2 * np.pi) - np.pi)
+            perp = np.where(gap <= np.pi / 2, rho * np.sin(gap), rho)
+            along = np.where(gap <= np.pi / 2, rho * np.cos(gap), 0.0)
+            best = np.minimum(best, np.hypot(perp, beyond(np.hypot(along, d[:, 2]))))
+        return np.where(wedge & (r >= ri) & (r <= ro), best, -1.0)
+
+    pts = random_ball(np.random.default_rng(5), 70, 3, 0.95, c)
+    e, err, verdict, region = grid_errors(arm, ["p2"], [1.0], "translation", pts, exact,
+                                          force=False)
+    assert region.size.method == "sector" and verdict.mean() >= 0.95
+    fine = err < 1.0
+    assert fine.mean() >= 0.9
+    assert_unbiased(e[fine], 0.02)
+    assert np.all(np.abs(e) <= 3 * err)

@@ -245,8 +245,9 @@ def refine(surface: Surface, x: NDArray[np.float64], u: NDArray[np.float64],
     normal, and +-SPREADS across it) onto the workspace; the foot moves to the boundary
     point found nearest ``x`` (a descent on the distance, by at most the round's spread), the
     normal is that of the line or plane through the points found, and the signed distance is
-    that of ``x`` from the plane parallel to it through the centre point. A foot whose
-    targets were all reachable moves out by TARGET_REACH instead."""
+    that of ``x`` from the plane parallel to it through the centre point. One more target lies
+    beyond that plane's foot of ``x`` (the foot may jump there). A foot whose targets were all
+    reachable moves out by TARGET_REACH instead."""
     P, d = x.shape
     if P == 0 or len(surface.centres) == 0:
         return Refined(r.astype(np.float64), np.full(P, np.inf), np.zeros(P, bool))
@@ -257,15 +258,19 @@ def refine(surface: Surface, x: NDArray[np.float64], u: NDArray[np.float64],
     rms = np.zeros(P)
     centred = np.zeros(P, bool)
     nearest = np.full(P, np.inf)
+    jump = foot.copy()
     for spread in SPREADS:
         off = lateral_offsets(n, spread)
         J = off.shape[1]
-        targets = foot[:, None, :] + TARGET_REACH * n[:, None, :] + off
+        # and one target beyond the last round's tangent-plane foot (x + distance * normal):
+        # on a flat face the foot itself, reached in one step however far the start was
+        targets = np.concatenate([foot[:, None, :] + off, jump[:, None, :]], axis=1)
+        targets += TARGET_REACH * n[:, None, :]
         pts, gap = project_targets(surface, targets.reshape(-1, d))
-        pts, gap = pts.reshape(P, J, d), gap.reshape(P, J)
+        pts, gap = pts.reshape(P, J + 1, d), gap.reshape(P, J + 1)
         edge = gap > REACHED * TARGET_REACH  # targets beyond the boundary: points on it
-        out = np.all(edge, axis=1)
-        c, fn, fit = fit_plane(pts, targets - pts)
+        out = np.all(edge[:, :J], axis=1)
+        c, fn, fit = fit_plane(pts[:, :J], targets[:, :J] - pts[:, :J])
         # the distance of x from the tangent plane at the centre point, which lies on the
         # boundary (the centroid, on a chord, would be off by the curvature)
         new = np.where(out, np.sum((pts[:, 0] - x) * fn, axis=1), dist + TARGET_REACH)
@@ -280,6 +285,7 @@ def refine(surface: Surface, x: NDArray[np.float64], u: NDArray[np.float64],
         step = pts[np.arange(P), best]
         foot = np.where(out[:, None], step, foot + TARGET_REACH * n)
         n = np.where(out[:, None], fn, n)
+        jump = np.where(out[:, None], x + new[:, None] * fn, foot)
         change = np.abs(new - dist)
         rms = np.where(out, fit, rms)
         dist = new
@@ -288,10 +294,13 @@ def refine(surface: Surface, x: NDArray[np.float64], u: NDArray[np.float64],
 
 
 def nearest_boundary(surface: Surface, x: NDArray[np.float64],
-                     toward: list[NDArray[np.float64]]) -> Refined:
+                     toward: list[NDArray[np.float64]],
+                     bound: NDArray[np.float64] | None = None) -> Refined:
     """:func:`refine` from each of the grid points ``toward`` (a list of (P, d): starting
     directions ``x -> toward``, the foot half a cell before it); per point the converged result
-    nearest the boundary (a start may end on another sheet of it, farther away)."""
+    nearest the boundary (a start may end on another sheet of it, farther away). ``bound``
+    (P,): the distance (cells) to a point known to be outside (an empty cell's centre): a
+    result beyond it by more than CONVERGED settled on a farther sheet, and does not count."""
     P, d = x.shape
     runs = []
     for t in toward:
@@ -299,12 +308,14 @@ def nearest_boundary(surface: Surface, x: NDArray[np.float64],
         r = np.linalg.norm(u, axis=1)
         u = np.where(r[:, None] > 1e-9, u / np.maximum(r, 1e-9)[:, None], np.eye(d)[0])
         runs.append(refine(surface, x, u, np.maximum(r - 0.5, 0.0)))
-    score = np.stack([np.where(f.ok, np.abs(f.dist), np.inf) for f in runs])
+    limit = np.inf if bound is None else bound + CONVERGED
+    score = np.stack([np.where(f.ok & (f.dist <= limit), np.abs(f.dist), np.inf)
+                      for f in runs])
     pick = np.argmin(score, axis=0)
     at = np.arange(P)
     return Refined(np.stack([f.dist for f in runs])[pick, at],
                    np.stack([f.err for f in runs])[pick, at],
-                   np.stack([f.ok for f in runs])[pick, at])
+                   np.isfinite(score[pick, at]))
 
 
 def cut_cells_missed(surface: Surface, mask: NDArray[np.bool_]) -> NDArray[np.bool_]:

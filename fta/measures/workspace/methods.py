@@ -25,7 +25,7 @@ from fta.measures.workspace.geometry import (
     task_dim,
 )
 from fta.measures.workspace.kernels import max_arcs
-from fta.measures.workspace.occupancy import grid_size, occupy, surface
+from fta.measures.workspace.occupancy import grid_size, occupy, sector_surface, surface
 from fta.measures.workspace.sector import sector_size
 from fta.measures.workspace.sizes import GridKind, Region, WorkspaceGrid, WorkspaceSize
 from fta.robot import Arm, Task
@@ -159,14 +159,18 @@ def measure_region(
         return Region(WorkspaceSize(size, err, n, 0.0, "annulus", 2), center=c, axis=u,
                       rho_min=rmin, rho_max=rmax)
     j0 = arm.joints[a0]
+    swept = FreeJoints(arm, active, fixed) if method == "sector" else None
     return _section(chain, method, c, u, float(j0.upper - j0.lower), box, samples, rng,
-                    resolution)
+                    resolution, swept, active.index(a0))
 
 
 def _section(chain: FreeJoints, kind: GridKind, c: NDArray[np.float64], u: NDArray[np.float64],
              sweep: float, box: BoundingBox, samples: int, rng: np.random.Generator,
-             resolution: int | None) -> Region:
-    """A ``meridian`` or ``sector`` measurement: a (rho, z) grid about the axis (c, u)."""
+             resolution: int | None, swept: FreeJoints | None = None,
+             axis_joint: int = 0) -> Region:
+    """A ``meridian`` or ``sector`` measurement: a (rho, z) grid about the axis (c, u);
+    ``swept``: a sector's arm with its sweeping joint free too (``axis_joint``-th), for the
+    distance refinements."""
     # the same grid (axis through c, reach of the full arm) for the full and locked arms
     R = box.reach(c)
     res = grid_resolution(kind, samples, resolution)
@@ -187,7 +191,12 @@ def _section(chain: FreeJoints, kind: GridKind, c: NDArray[np.float64], u: NDArr
         grid = WorkspaceGrid(kind, mask, occ.counts.sum(0), origin, cell, center=c, axis=u,
                              ref=ref, sweep=sweep, arcs=arcs.reshape(*shape, *arcs.shape[1:]),
                              narcs=narcs.reshape(shape), coverage=frac)
-        return Region(WorkspaceSize(size, err, occ.samples, cell, kind, 3), grid=grid)
+        surf = None
+        if swept is not None:
+            world = GridMap(CARTESIAN, cell, 3, origin=c - R)
+            surf = sector_surface(occ, swept, axis_joint, sweep, world)
+        return Region(WorkspaceSize(size, err, occ.samples, cell, kind, 3), grid=grid,
+                      surface=surf)
     occ = occupy(chain, to_grid, shape, cell, R, samples, rng, mirror_axis=True)
     size, err, mask = grid_size(occ, cell, kind)
     grid = WorkspaceGrid(kind, mask, occ.counts.sum(0), origin, cell, center=c, axis=u)

@@ -296,6 +296,31 @@ def surface(occ: Occupancy, chain: FreeJoints, to_grid: Callable[[NDArray], NDAr
     return Surface(chain, to_grid, centres.astype(np.float64), occ.rep[cells].copy(), mirror0)
 
 
+#: Sector surfaces: azimuth steps (rad) at which each boundary cell's configuration is turned
+#: about the axis to seed the distance refinements (the descents move along it freely).
+SECTOR_STEP = math.pi / 32
+
+
+def sector_surface(occ: Occupancy, swept: FreeJoints, axis_joint: int, sweep: float,
+                   to_grid: Callable[[NDArray], NDArray]) -> Surface:
+    """What refining distances on a sector needs: the arm with its sweeping joint free
+    (``swept``; ``axis_joint`` its position among the free joints), a 3-D Cartesian map
+    ``to_grid``, and as starts the configurations of the cross-section's boundary cells (the
+    sweeping joint at its lower limit) turned to azimuths SECTOR_STEP apart over the sweep,
+    both limits included (where the end faces are)."""
+    mask = occ.counts.sum(0) > 0
+    cells = np.flatnonzero(boundary_cells(mask, True))
+    assert occ.rep is not None, "an occupancy keeps a configuration per cell"
+    lo = float(swept.limits[axis_joint, 0])
+    turns = lo + np.linspace(0.0, sweep, max(2, math.ceil(sweep / SECTOR_STEP) + 1))
+    base = occ.rep[cells]
+    configs = np.insert(np.repeat(base, len(turns), axis=0), axis_joint,
+                        np.tile(turns, len(base)), axis=1)
+    points = to_grid(swept.positions(configs))[:, :3]
+    keep = np.all(np.isfinite(points), axis=1)
+    return Surface(swept, to_grid, points[keep], configs[keep], False)
+
+
 def grid_size(occ: Occupancy, cell: float, kind: str,
               missed: NDArray[np.bool_] | None = None) -> tuple[float, float, NDArray]:
     """Size, error estimate (:func:`mask_size`), filled mask; ``missed``: cells the region

@@ -119,6 +119,61 @@ class Region:
         inside, dist, _ = self.boundary_distances(points)
         return inside, dist
 
+    def _refine_sector(self, p3: NDArray[np.float64], x: NDArray[np.float64],
+                       psi: NDArray[np.float64], inside: NDArray[np.bool_],
+                       dist: NDArray[np.float64], err: NDArray[np.float64],
+                       bound: NDArray[np.float64]) -> None:
+        """Refine a sector's distances (in place) in 3-D, from feet toward the cross-section's
+        nearest empty cell at the point's azimuth, toward both ends of the point's azimuth arc
+        (the end faces), and toward the nearest start of the refinement; ``bound``: the
+        distance (cells) to the nearest uncovered ring cell centre."""
+        g, surf = self.grid, self.surface
+        assert g is not None and surf is not None and g.center is not None
+        assert g.axis is not None and g.arcs is not None and g.narcs is not None
+        assert g.ref is not None
+        at = np.flatnonzero(inside)
+        origin3 = np.asarray(surf.to_grid.origin, dtype=np.float64)  # type: ignore[attr-defined]
+        x3 = (p3[at] - origin3) / g.cell
+        half = g.mask.shape[0]
+        mirrored = np.concatenate([g.mask[::-1], g.mask], axis=0)
+        if not self._edt:
+            self._edt.append(ndimage.distance_transform_edt(mirrored, return_indices=True))
+        _, near = self._edt[0]
+        idx = np.floor((x[at] - [-half * g.cell, g.origin[1]]) / g.cell).astype(np.int64)
+        empty = np.stack([n[tuple(idx.T)] for n in near], axis=1) + 0.5
+        rho_f = (empty[:, 0] - half) * g.cell
+        z_f = g.origin[1] + empty[:, 1] * g.cell
+
+        def world(rho: NDArray, z: NDArray, az: NDArray) -> NDArray:
+            assert g.center is not None and g.axis is not None and g.ref is not None
+            side = np.cross(g.axis, g.ref)
+            e = np.cos(az)[:, None] * g.ref + np.sin(az)[:, None] * side
+            return (g.center + rho[:, None] * e + z[:, None] * g.axis - origin3) / g.cell
+
+        feet = [world(rho_f, z_f, psi[at])]
+        i = np.clip(np.floor(x[at, 0] / g.cell).astype(np.int64), 0, g.mask.shape[0] - 1)
+        j = np.clip(np.floor((x[at, 1] - g.origin[1]) / g.cell).astype(np.int64), 0,
+                    g.mask.shape[1] - 1)
+        arcs, n = g.arcs[i, j], g.narcs[i, j]
+        off = np.mod(psi[at][:, None] - arcs[:, :, 0], 2 * math.pi)
+        live = (np.arange(arcs.shape[1])[None, :] < n[:, None])
+        holds = live & (off <= arcs[:, :, 1] + g.sweep)
+        k = np.argmax(holds, axis=1)
+        start = arcs[np.arange(len(at)), k, 0]
+        end = start + arcs[np.arange(len(at)), k, 1] + g.sweep
+        ring = ~holds.any(axis=1)  # the whole ring: no end faces
+        for az in (start, end):
+            feet.append(np.where(ring[:, None], feet[0], world(x[at, 0], x[at, 1], az)))
+        feet.append(surf.nearest(x3)[0])
+        fine = nearest_boundary(surf, x3, feet, bound[at])
+        good = at[fine.ok]
+        dist[good] = fine.dist[fine.ok] * g.cell
+        err[good] = fine.err[fine.ok] * g.cell
+        beyond = good[fine.dist[fine.ok] < 0]
+        inside[beyond] = False
+        dist[beyond] = 0.0
+        err[beyond] = 0.0
+
     def boundary_distances(
         self, points: NDArray[np.float64]
     ) -> tuple[NDArray[np.bool_], NDArray[np.float64], NDArray[np.float64]]:
@@ -163,7 +218,12 @@ class Region:
             sector_distances(np.ascontiguousarray(x[:, 0]), np.ascontiguousarray(x[:, 1]), psi,
                               g.mask, g.arcs, g.narcs, float(g.origin[1]), g.cell, g.sweep,
                               inside, dist)
-            return inside, np.maximum(dist - 0.5 * g.cell, 0.0) * inside, g.cell * inside
+            ring = dist.copy()  # to the nearest uncovered ring cell centre: outside
+            dist = np.maximum(dist - 0.5 * g.cell, 0.0) * inside
+            err = g.cell * inside
+            if self.surface is not None and inside.any():
+                self._refine_sector(p3, x, psi, inside, dist, err, ring / g.cell)
+            return inside, dist, err
         if g.kind == "meridian":
             # mirror across the axis: the axis is interior where the region touches it
             mask = np.concatenate([mask[::-1], mask], axis=0)
@@ -189,7 +249,8 @@ class Region:
             if g.kind == "meridian":
                 xc[:, 0] -= mask.shape[0] // 2  # (rho, z) cell coordinates, mirrored at rho = 0
                 empty[:, 0] -= mask.shape[0] // 2
-            fine = nearest_boundary(self.surface, xc, [empty, *self.surface.nearest(xc)])
+            fine = nearest_boundary(self.surface, xc, [empty, *self.surface.nearest(xc)],
+                                    edt[at])
             where = np.flatnonzero(inside)
             good = where[fine.ok]
             dist[good] = fine.dist[fine.ok] * g.cell
