@@ -2,7 +2,7 @@
 
     PYTHONPATH=. python benchmarks/workspace_accuracy.py [--battery]
 
-``--battery``: the 20 closed-form arms of tests/battery.py (every method) over three seeds.
+``--battery``: the 22 closed-form arms of tests/battery.py (every method) over three seeds.
 
 planar3r (Table 1) and a yaw + 3 pitch arm (ball / spherical shell) have closed forms, and so has
 the same arm with its yaw limited to [-a, a] (sector method: two wedges of the ball or shell,
