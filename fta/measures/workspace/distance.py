@@ -14,6 +14,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from numpy.typing import NDArray
@@ -73,6 +74,11 @@ class Surface:
     configs: NDArray[np.float64]
     mirror: bool = False
 
+    @cached_property
+    def tree(self) -> spatial.cKDTree:
+        """A k-d tree of :attr:`centres` (built once)."""
+        return spatial.cKDTree(self.centres)
+
     @property
     def dim(self) -> int:
         """Dimension of the grid."""
@@ -124,27 +130,33 @@ def lateral_offsets(u: NDArray[np.float64], spread: float) -> NDArray[np.float64
     return np.stack(out, axis=1)
 
 
-def project_targets(surface: Surface, targets: NDArray[np.float64]
-                    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Push the nearest boundary cells' configurations toward ``targets`` (M, d) (cell
-    coordinates); the reached point nearest each target and its distance to it (cells)."""
+def project_targets(surface: Surface, targets: NDArray[np.float64],
+                    warm: NDArray[np.float64] | None = None
+                    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """Bring configurations toward ``targets`` (M, d) (cell coordinates): those of the
+    STARTS nearest boundary cells, or with ``warm`` (M, k) those and the nearest cell's; the
+    reached point nearest each target, its distance to it (cells) and its configuration."""
     M, d = targets.shape
     sign = np.ones(M)
     t = targets.copy()
     if surface.mirror:  # a target across the axis: its mirror image in the measured half-plane
         sign = np.where(t[:, 0] < 0, -1.0, 1.0)
         t[:, 0] = np.abs(t[:, 0])
-    k = min(STARTS, len(surface.centres))
-    _, idx = spatial.cKDTree(surface.centres).query(t, k=k)
-    idx = np.asarray(idx).reshape(M, k)
+    k = min(STARTS if warm is None else 1, len(surface.centres))
+    _, idx = surface.tree.query(t, k=k)
+    starts = surface.configs[np.asarray(idx).reshape(M, k)]  # (M, k, q)
+    if warm is not None:
+        starts = np.concatenate([warm[:, None, :], starts], axis=1)
+        k += 1
     tt = np.repeat(t, k, axis=0)
-    reached = nearest_reachable(surface, surface.configs[idx.ravel()], tt)
+    reached, conf = nearest_reachable(surface, starts.reshape(M * k, -1), tt)
     gap = np.linalg.norm(reached - tt, axis=1)
     gap = np.where(np.isfinite(gap), gap, np.inf).reshape(M, k)
     best = np.argmin(gap, axis=1)
-    point = reached.reshape(M, k, d)[np.arange(M), best]
+    at = np.arange(M)
+    point = reached.reshape(M, k, d)[at, best]
     point[:, 0] *= sign
-    return point, gap[np.arange(M), best]
+    return point, gap[at, best], conf.reshape(M, k, -1)[at, best]
 
 
 def _grid_points(surface: Surface, x: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -179,8 +191,10 @@ def _damped_step(Jg: NDArray[np.float64], r: NDArray[np.float64], mu: NDArray[np
 
 
 def nearest_reachable(surface: Surface, x0: NDArray[np.float64], targets: NDArray[np.float64],
-                      upper: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
-    """Cell coordinates (N, d) of the reachable point nearest each target (N, d), locally:
+                      upper: NDArray[np.float64] | None = None
+                      ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Cell coordinates (N, d) of the reachable point nearest each target (N, d), and its
+    configuration (N, k), found locally:
     Levenberg-Marquardt from configurations ``x0`` (N, k) on ``|g(q) - target|^2``, within the
     joint limits (a step is kept only where it brings the point closer; a joint at a limit the
     step pushes beyond is held there). With ``upper`` the targets are the boxes
@@ -213,14 +227,16 @@ def nearest_reachable(surface: Surface, x0: NDArray[np.float64], targets: NDArra
         gt = _grid_points(surface, trial)
         ct = np.sum((np.clip(gt, lo[live], hi[live]) - gt) ** 2, axis=1)
         better = np.isfinite(ct) & (ct < cost[live])
+        moved = np.linalg.norm(gt - gl, axis=1)
         up = live[better]
         x[up], g[up], cost[up] = trial[better], gt[better], ct[better]
         mu = np.where(better, mu / 3.0, np.minimum(mu * 4.0, 1e12))
         if better.any():
             Jg[better] = _grid_jacobian(surface, trial[better])
-        keep = (cost[live] > 0) & (mu < 1e12)  # reached, or stuck: done
+        # reached, stuck, or still (an accepted step that moved the point by < 1e-9 cell)
+        keep = (cost[live] > 0) & (mu < 1e12) & ~(better & (moved < 1e-9))
         live, Jg, mu = live[keep], Jg[keep], mu[keep]
-    return np.where(np.isfinite(cost)[:, None], g, np.nan)
+    return np.where(np.isfinite(cost)[:, None], g, np.nan), x
 
 
 def fit_plane(points: NDArray[np.float64], out: NDArray[np.float64]
@@ -259,6 +275,7 @@ def refine(surface: Surface, x: NDArray[np.float64], u: NDArray[np.float64],
     centred = np.zeros(P, bool)
     nearest = np.full(P, np.inf)
     jump = foot.copy()
+    warm: NDArray[np.float64] | None = None
     for spread in SPREADS:
         off = lateral_offsets(n, spread)
         J = off.shape[1]
@@ -266,7 +283,7 @@ def refine(surface: Surface, x: NDArray[np.float64], u: NDArray[np.float64],
         # on a flat face the foot itself, reached in one step however far the start was
         targets = np.concatenate([foot[:, None, :] + off, jump[:, None, :]], axis=1)
         targets += TARGET_REACH * n[:, None, :]
-        pts, gap = project_targets(surface, targets.reshape(-1, d))
+        pts, gap, warm = project_targets(surface, targets.reshape(-1, d), warm)
         pts, gap = pts.reshape(P, J + 1, d), gap.reshape(P, J + 1)
         edge = gap > REACHED * TARGET_REACH  # targets beyond the boundary: points on it
         out = np.all(edge[:, :J], axis=1)
@@ -302,12 +319,15 @@ def nearest_boundary(surface: Surface, x: NDArray[np.float64],
     (P,): the distance (cells) to a point known to be outside (an empty cell's centre): a
     result beyond it by more than CONVERGED settled on a farther sheet, and does not count."""
     P, d = x.shape
-    runs = []
-    for t in toward:
-        u = t - x
-        r = np.linalg.norm(u, axis=1)
-        u = np.where(r[:, None] > 1e-9, u / np.maximum(r, 1e-9)[:, None], np.eye(d)[0])
-        runs.append(refine(surface, x, u, np.maximum(r - 0.5, 0.0)))
+    C = len(toward)
+    t = np.concatenate(toward)
+    xs = np.tile(x, (C, 1))
+    u = t - xs
+    r = np.linalg.norm(u, axis=1)
+    u = np.where(r[:, None] > 1e-9, u / np.maximum(r, 1e-9)[:, None], np.eye(d)[0])
+    every = refine(surface, xs, u, np.maximum(r - 0.5, 0.0))  # all starts at once
+    runs = [Refined(every.dist[i * P:(i + 1) * P], every.err[i * P:(i + 1) * P],
+                    every.ok[i * P:(i + 1) * P]) for i in range(C)]
     limit = np.inf if bound is None else bound + CONVERGED
     score = np.stack([np.where(f.ok & (f.dist <= limit), np.abs(f.dist), np.inf)
                       for f in runs])
@@ -333,10 +353,10 @@ def cut_cells_missed(surface: Surface, mask: NDArray[np.bool_]) -> NDArray[np.bo
         return out
     lo = np.column_stack(np.unravel_index(cand, mask.shape)).astype(np.float64)
     k = min(CELL_STARTS, len(surface.centres))
-    _, idx = spatial.cKDTree(surface.centres).query(lo + 0.5, k=k)
+    _, idx = surface.tree.query(lo + 0.5, k=k)
     x0 = surface.configs[np.asarray(idx).reshape(len(cand), k).ravel()]
     box_lo = np.repeat(lo, k, axis=0)
-    reached = nearest_reachable(surface, x0, box_lo + INSET, box_lo + 1.0 - INSET)
+    reached, _ = nearest_reachable(surface, x0, box_lo + INSET, box_lo + 1.0 - INSET)
     hit = np.all((reached >= box_lo) & (reached <= box_lo + 1.0), axis=1)
     out.ravel()[cand[hit.reshape(len(cand), k).any(axis=1)]] = True
     return out
