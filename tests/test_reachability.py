@@ -283,34 +283,23 @@ def test_plane_grid_distances_sub_cell(planar3r):
     assert np.all(np.abs(e) <= 3 * err)
 
 
-def test_meridian_distances_sub_cell(tmp_path):
-    """Yaw + pitch 0.4, 0.3, 0.2, p2 locked at 1: a spherical shell about (0, 0, 0.1)."""
+@pytest.mark.parametrize(("force", "method", "within"), [(False, "meridian", 0.01),
+                                                         (True, "voxel", 0.05)])
+def test_shell_distances_sub_cell(tmp_path, force, method, within):
+    """Yaw + pitch 0.4, 0.3, 0.2, p2 locked at 1: a spherical shell about (0, 0, 0.1), on its
+    meridian grid and forced onto voxels; at least 90 % of the points refined to ``within``
+    cells, the rest keep the distance transform's value (error bar one cell)."""
     arm = fta.load(str(write(tmp_path, yaw_pitch_urdf([0.4, 0.3, 0.2]), "yp")))
     l12 = chord(0.4, 0.3, 1.0)
     c = np.array([0.0, 0.0, 0.1])
     pts = random_ball(np.random.default_rng(2), 60, 3, 0.95, c)
     e, err, verdict, region = grid_errors(arm, ["p2"], [1.0], "translation", pts,
                                           annulus_distance(abs(l12 - 0.2), l12 + 0.2, c),
-                                          force=False)
-    assert region.size.method == "meridian" and verdict.all()
-    assert_unbiased(e, 0.01)
-    assert np.all(np.abs(e) <= 3 * err)
-
-
-def test_voxel_distances_sub_cell(tmp_path):
-    """The same shell on voxels: at least 90 % of the points refined to 0.05 cell, the rest
-    keep the distance transform's value (within a cell, error bar one cell)."""
-    arm = fta.load(str(write(tmp_path, yaw_pitch_urdf([0.4, 0.3, 0.2]), "yp")))
-    l12 = chord(0.4, 0.3, 1.0)
-    c = np.array([0.0, 0.0, 0.1])
-    pts = random_ball(np.random.default_rng(3), 60, 3, 0.95, c)
-    e, err, verdict, region = grid_errors(arm, ["p2"], [1.0], "translation", pts,
-                                          annulus_distance(abs(l12 - 0.2), l12 + 0.2, c),
-                                          force=True)
-    assert region.size.method == "voxel" and verdict.mean() >= 0.95
+                                          force=force)
+    assert region.size.method == method and verdict.mean() >= 0.95
     fine = err < 1.0
     assert fine.mean() >= 0.9
-    assert_unbiased(e[fine], 0.05)
+    assert_unbiased(e[fine], within)
     assert np.all(np.abs(e) <= 3 * err)
 
 

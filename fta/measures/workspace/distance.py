@@ -106,11 +106,13 @@ class Surface:
 @dataclass(frozen=True)
 class Refined:
     """Refined signed distances (cells; negative = beyond the boundary), their error estimates
-    (cells) and whether each converged."""
+    (cells), whether each converged, and the nearest boundary point met on the way (cells; a
+    bound on the distance, converged or not)."""
 
     dist: NDArray[np.float64]
     err: NDArray[np.float64]
     ok: NDArray[np.bool_]
+    met: NDArray[np.float64]
 
 
 def lateral_offsets(u: NDArray[np.float64], spread: float) -> NDArray[np.float64]:
@@ -266,7 +268,8 @@ def refine(surface: Surface, x: NDArray[np.float64], u: NDArray[np.float64],
     reachable moves out by TARGET_REACH instead."""
     P, d = x.shape
     if P == 0 or len(surface.centres) == 0:
-        return Refined(r.astype(np.float64), np.full(P, np.inf), np.zeros(P, bool))
+        return Refined(r.astype(np.float64), np.full(P, np.inf), np.zeros(P, bool),
+                       np.full(P, np.inf))
     n = u.copy()
     foot = x + r[:, None] * u
     dist = r.astype(np.float64).copy()
@@ -274,6 +277,7 @@ def refine(surface: Surface, x: NDArray[np.float64], u: NDArray[np.float64],
     rms = np.zeros(P)
     centred = np.zeros(P, bool)
     nearest = np.full(P, np.inf)
+    met = np.full(P, np.inf)
     jump = foot.copy()
     warm: NDArray[np.float64] | None = None
     for spread in SPREADS:
@@ -297,6 +301,7 @@ def refine(surface: Surface, x: NDArray[np.float64], u: NDArray[np.float64],
         # settled: no point of this round is nearer than the nearest of the last by more than
         # the ties' tolerance (the foot may still hop between two equally near points)
         closest = near.min(axis=1)
+        met = np.minimum(met, np.where(out, closest, np.inf))
         centred = out & (closest >= nearest - TIE)
         nearest = np.where(out, closest, np.inf)
         step = pts[np.arange(P), best]
@@ -307,7 +312,7 @@ def refine(surface: Surface, x: NDArray[np.float64], u: NDArray[np.float64],
         rms = np.where(out, fit, rms)
         dist = new
     ok = np.isfinite(dist) & centred & (change <= CONVERGED)
-    return Refined(dist, np.hypot(np.hypot(change, rms), FLOOR), ok)
+    return Refined(dist, np.hypot(np.hypot(change, rms), FLOOR), ok, met)
 
 
 def nearest_boundary(surface: Surface, x: NDArray[np.float64],
@@ -317,7 +322,8 @@ def nearest_boundary(surface: Surface, x: NDArray[np.float64],
     directions ``x -> toward``, the foot half a cell before it); per point the converged result
     nearest the boundary (a start may end on another sheet of it, farther away). ``bound``
     (P,): the distance (cells) to a point known to be outside (an empty cell's centre): a
-    result beyond it by more than CONVERGED settled on a farther sheet, and does not count."""
+    result beyond it, or beyond a boundary point any start met, by more than CONVERGED settled
+    on a farther sheet, and does not count."""
     P, d = x.shape
     C = len(toward)
     t = np.concatenate(toward)
@@ -327,15 +333,19 @@ def nearest_boundary(surface: Surface, x: NDArray[np.float64],
     u = np.where(r[:, None] > 1e-9, u / np.maximum(r, 1e-9)[:, None], np.eye(d)[0])
     every = refine(surface, xs, u, np.maximum(r - 0.5, 0.0))  # all starts at once
     runs = [Refined(every.dist[i * P:(i + 1) * P], every.err[i * P:(i + 1) * P],
-                    every.ok[i * P:(i + 1) * P]) for i in range(C)]
-    limit = np.inf if bound is None else bound + CONVERGED
-    score = np.stack([np.where(f.ok & (f.dist <= limit), np.abs(f.dist), np.inf)
+                    every.ok[i * P:(i + 1) * P], every.met[i * P:(i + 1) * P])
+            for i in range(C)]
+    # a settled result farther than a boundary point another start met, or than a point known
+    # to be outside, lies on a farther sheet: it does not count
+    met = np.min([f.met for f in runs], axis=0)
+    limit = np.minimum(met, np.inf if bound is None else bound) + CONVERGED
+    score = np.stack([np.where(f.ok & (np.abs(f.dist) <= limit), np.abs(f.dist), np.inf)
                       for f in runs])
     pick = np.argmin(score, axis=0)
     at = np.arange(P)
     return Refined(np.stack([f.dist for f in runs])[pick, at],
                    np.stack([f.err for f in runs])[pick, at],
-                   np.isfinite(score[pick, at]))
+                   np.isfinite(score[pick, at]), met)
 
 
 def cut_cells_missed(surface: Surface, mask: NDArray[np.bool_]) -> NDArray[np.bool_]:

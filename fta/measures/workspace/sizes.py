@@ -11,7 +11,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy import ndimage
 
-from fta.measures.workspace.distance import Surface, nearest_boundary
+from fta.measures.workspace.distance import Refined, Surface, nearest_boundary
 from fta.measures.workspace.kernels import sector_distances
 
 #: How a size was measured (see docs/workspace-methods.md); ``degenerate`` = zero measure.
@@ -98,6 +98,19 @@ class WorkspaceGrid:
         return self.origin[axis] + self.cell * (np.arange(self.mask.shape[axis]) + 0.5)
 
 
+def apply_refined(fine: Refined, at: NDArray[np.int64], cell: float, inside: NDArray[np.bool_],
+                  dist: NDArray[np.float64], err: NDArray[np.float64]) -> None:
+    """Put the settled refinements ``fine`` of the points ``at`` into ``dist`` and ``err``
+    (m), in place; a point refined to beyond the boundary is outside (distance 0)."""
+    good = at[fine.ok]
+    dist[good] = fine.dist[fine.ok] * cell
+    err[good] = fine.err[fine.ok] * cell
+    beyond = good[fine.dist[fine.ok] < 0]
+    inside[beyond] = False
+    dist[beyond] = 0.0
+    err[beyond] = 0.0
+
+
 @dataclass(frozen=True, eq=False)
 class Region:
     """A locked arm's workspace, as measured: its size and what distance queries need."""
@@ -165,14 +178,7 @@ class Region:
         for az in (start, end):
             feet.append(np.where(ring[:, None], feet[0], world(x[at, 0], x[at, 1], az)))
         feet.append(surf.nearest(x3)[0])
-        fine = nearest_boundary(surf, x3, feet, bound[at])
-        good = at[fine.ok]
-        dist[good] = fine.dist[fine.ok] * g.cell
-        err[good] = fine.err[fine.ok] * g.cell
-        beyond = good[fine.dist[fine.ok] < 0]
-        inside[beyond] = False
-        dist[beyond] = 0.0
-        err[beyond] = 0.0
+        apply_refined(nearest_boundary(surf, x3, feet, bound[at]), at, g.cell, inside, dist, err)
 
     def boundary_distances(
         self, points: NDArray[np.float64]
@@ -251,12 +257,5 @@ class Region:
                 empty[:, 0] -= mask.shape[0] // 2
             fine = nearest_boundary(self.surface, xc, [empty, *self.surface.nearest(xc)],
                                     edt[at])
-            where = np.flatnonzero(inside)
-            good = where[fine.ok]
-            dist[good] = fine.dist[fine.ok] * g.cell
-            err[good] = fine.err[fine.ok] * g.cell
-            beyond = good[fine.dist[fine.ok] < 0]
-            inside[beyond] = False
-            dist[beyond] = 0.0
-            err[beyond] = 0.0
+            apply_refined(fine, np.flatnonzero(inside), g.cell, inside, dist, err)
         return inside, dist, err
