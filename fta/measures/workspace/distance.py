@@ -13,7 +13,7 @@ the point's own nearest boundary point (see docs/reachability.md).
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import cached_property
 
 import numpy as np
@@ -353,7 +353,8 @@ def cut_cells_missed(surface: Surface, mask: NDArray[np.bool_]) -> NDArray[np.bo
     across their faces (where a boundary cuts a cell's corner or edge thinly, which sampling
     misses: on 48^3 voxels, more than half of such corner cells of a ball) that a
     Levenberg-Marquardt descent from the nearby boundary cells' configurations onto the cell
-    reaches (:func:`nearest_reachable` with the cell as the target box)."""
+    reaches (:func:`nearest_reachable` with the cell as the target box) at a configuration
+    the region keeps (not left out by the chain's ``exclude``)."""
     m = mask.astype(np.int8)
     nb = ndimage.convolve(m, ndimage.generate_binary_structure(mask.ndim, 1).astype(np.int8),
                           mode="constant", cval=0) - m
@@ -366,7 +367,13 @@ def cut_cells_missed(surface: Surface, mask: NDArray[np.bool_]) -> NDArray[np.bo
     _, idx = surface.tree.query(lo + 0.5, k=k)
     x0 = surface.configs[np.asarray(idx).reshape(len(cand), k).ravel()]
     box_lo = np.repeat(lo, k, axis=0)
-    reached, _ = nearest_reachable(surface, x0, box_lo + INSET, box_lo + 1.0 - INSET)
+    chain = surface.chain
+    # configurations left out (self-collision) are tested where the descents end, not on
+    # the way (a collision test per step would cost far more than the descents)
+    plain = replace(surface, chain=FreeJoints(chain.arm, chain.free, chain.fixed))
+    reached, conf = nearest_reachable(plain, x0, box_lo + INSET, box_lo + 1.0 - INSET)
     hit = np.all((reached >= box_lo) & (reached <= box_lo + 1.0), axis=1)
+    if chain.exclude is not None and hit.any():
+        hit[hit] = ~chain.exclude(chain.theta(conf[hit]))
     out.ravel()[cand[hit.reshape(len(cand), k).any(axis=1)]] = True
     return out
