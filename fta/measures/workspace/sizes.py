@@ -127,9 +127,11 @@ class Region:
     def distances(
         self, points: NDArray[np.float64]
     ) -> tuple[NDArray[np.bool_], NDArray[np.float64]]:
-        """Whether each point (P, dim) is inside, and its distance to the boundary (Eq. 6):
-        :meth:`boundary_distances` without the error estimates."""
-        inside, dist, _ = self.boundary_distances(points)
+        """Whether each point (P, dim) is inside, and its distance to the boundary (Eq. 6), as
+        the grid alone gives them (cheap, for many points: membership of the occupied cells,
+        the distance transform's value; exact for an annulus): :meth:`boundary_distances`
+        without the refinement and the error estimates."""
+        inside, dist, _ = self.boundary_distances(points, refine=False)
         return inside, dist
 
     def _refine_sector(self, p3: NDArray[np.float64], x: NDArray[np.float64],
@@ -181,18 +183,19 @@ class Region:
         apply_refined(nearest_boundary(surf, x3, feet, bound[at]), at, g.cell, inside, dist, err)
 
     def boundary_distances(
-        self, points: NDArray[np.float64]
+        self, points: NDArray[np.float64], refine: bool = True
     ) -> tuple[NDArray[np.bool_], NDArray[np.float64], NDArray[np.float64]]:
         """Whether each point (P, dim) is inside, its distance to the boundary (Eq. 6) and the
-        distance's error estimate (m; 0 inside an exact annulus, and outside).
+        distance's error estimate (m; for an annulus the radii's tolerance; 0 outside).
 
         ``plane``, ``voxel`` and ``meridian`` regions start from a distance transform of the
         mask and refine it near each point onto the sampled boundary
         (:func:`~fta.measures.workspace.distance.refine`; a point the refinement puts beyond the
         boundary is outside); where it does not converge the transform's value stands, with an
         error of a cell. A ``sector`` region tests the point's azimuth against its cell's arcs
-        and measures the 3-D distance to the nearest ring cell at an azimuth the sweep misses
-        (good to about a cell)."""
+        and measures the 3-D distance to the nearest ring cell at an azimuth the sweep misses,
+        then refines it in 3-D (:meth:`_refine_sector`). ``refine=False``: the grid's values
+        (each refinement costs descents; for a few task points, not a raster)."""
         P = len(points)
         method = self.size.method
         if method == "degenerate":
@@ -227,7 +230,7 @@ class Region:
             ring = dist.copy()  # to the nearest uncovered ring cell centre: outside
             dist = np.maximum(dist - 0.5 * g.cell, 0.0) * inside
             err = g.cell * inside
-            if self.surface is not None and inside.any():
+            if refine and self.surface is not None and inside.any():
                 self._refine_sector(p3, x, psi, inside, dist, err, ring / g.cell)
             return inside, dist, err
         if g.kind == "meridian":
@@ -248,7 +251,7 @@ class Region:
         at = tuple(idx[inside].T)
         dist[inside] = np.maximum(edt[at] - 0.5, 0.0) * g.cell
         err[inside] = g.cell
-        if self.surface is not None and inside.any():
+        if refine and self.surface is not None and inside.any():
             xc = (x[inside] - origin) / g.cell
             # starts toward the nearest empty cell and two nearby boundary cells
             empty = np.stack([n[at] for n in near], axis=1) + 0.5
