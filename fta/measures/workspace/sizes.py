@@ -186,7 +186,8 @@ class Region:
         self, points: NDArray[np.float64], refine: bool = True
     ) -> tuple[NDArray[np.bool_], NDArray[np.float64], NDArray[np.float64]]:
         """Whether each point (P, dim) is inside, its distance to the boundary (Eq. 6) and the
-        distance's error estimate (m; for an annulus the radii's tolerance; 0 outside).
+        distance's error estimate (m; for an annulus the radii's tolerance, 1e-8 of the outer
+        one; 0 outside).
 
         ``plane``, ``voxel`` and ``meridian`` regions start from a distance transform of the
         mask and refine it near each point onto the sampled boundary
@@ -213,7 +214,8 @@ class Region:
                 dist = np.minimum(r - self.rho_min, outer)
             tol = 1e-9 * self.rho_max
             inside = dist >= -tol
-            return inside, np.clip(dist, 0.0, None), np.where(inside, self.size.stderr, 0.0)
+            # the radii are exact to the optimizer's tolerance (annulus.py)
+            return inside, np.clip(dist, 0.0, None), np.where(inside, 1e-8 * self.rho_max, 0.0)
         g = self.grid
         assert g is not None, "a grid method keeps its grid"
         x = g.coords(p3)
