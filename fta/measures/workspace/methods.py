@@ -14,6 +14,7 @@ from fta import kinematics
 from fta.errors import OptionError
 from fta.kinematics import joint_axis
 from fta.measures.workspace.annulus import annulus_radii
+from fta.measures.workspace.distance import cut_cells_missed
 from fta.measures.workspace.fused import CARTESIAN, MERIDIAN, SECTOR, GridMap
 from fta.measures.workspace.geometry import (
     BoundingBox,
@@ -24,7 +25,7 @@ from fta.measures.workspace.geometry import (
     task_dim,
 )
 from fta.measures.workspace.kernels import max_arcs
-from fta.measures.workspace.occupancy import grid_size, occupy
+from fta.measures.workspace.occupancy import grid_size, occupy, sector_surface, surface
 from fta.measures.workspace.sector import sector_size
 from fta.measures.workspace.sizes import GridKind, Region, WorkspaceGrid, WorkspaceSize
 from fta.robot import Arm, Task
@@ -158,14 +159,18 @@ def measure_region(
         return Region(WorkspaceSize(size, err, n, 0.0, "annulus", 2), center=c, axis=u,
                       rho_min=rmin, rho_max=rmax)
     j0 = arm.joints[a0]
+    swept = FreeJoints(arm, active, fixed) if method == "sector" else None
     return _section(chain, method, c, u, float(j0.upper - j0.lower), box, samples, rng,
-                    resolution)
+                    resolution, swept, active.index(a0))
 
 
 def _section(chain: FreeJoints, kind: GridKind, c: NDArray[np.float64], u: NDArray[np.float64],
              sweep: float, box: BoundingBox, samples: int, rng: np.random.Generator,
-             resolution: int | None) -> Region:
-    """A ``meridian`` or ``sector`` measurement: a (rho, z) grid about the axis (c, u)."""
+             resolution: int | None, swept: FreeJoints | None = None,
+             axis_joint: int = 0) -> Region:
+    """A ``meridian`` or ``sector`` measurement: a (rho, z) grid about the axis (c, u);
+    ``swept``: a sector's arm with its sweeping joint free too (``axis_joint``-th), for the
+    distance refinements."""
     # the same grid (axis through c, reach of the full arm) for the full and locked arms
     R = box.reach(c)
     res = grid_resolution(kind, samples, resolution)
@@ -186,11 +191,17 @@ def _section(chain: FreeJoints, kind: GridKind, c: NDArray[np.float64], u: NDArr
         grid = WorkspaceGrid(kind, mask, occ.counts.sum(0), origin, cell, center=c, axis=u,
                              ref=ref, sweep=sweep, arcs=arcs.reshape(*shape, *arcs.shape[1:]),
                              narcs=narcs.reshape(shape), coverage=frac)
-        return Region(WorkspaceSize(size, err, occ.samples, cell, kind, 3), grid=grid)
+        surf = None
+        if swept is not None:
+            world = GridMap(CARTESIAN, cell, 3, origin=c - R)
+            surf = sector_surface(occ, swept, axis_joint, sweep, world)
+        return Region(WorkspaceSize(size, err, occ.samples, cell, kind, 3), grid=grid,
+                      surface=surf)
     occ = occupy(chain, to_grid, shape, cell, R, samples, rng, mirror_axis=True)
     size, err, mask = grid_size(occ, cell, kind)
     grid = WorkspaceGrid(kind, mask, occ.counts.sum(0), origin, cell, center=c, axis=u)
-    return Region(WorkspaceSize(size, err, occ.samples, cell, kind, 3), grid=grid)
+    return Region(WorkspaceSize(size, err, occ.samples, cell, kind, 3), grid=grid,
+                  surface=surface(occ, chain, to_grid, True))
 
 
 def _cartesian(chain: FreeJoints, kind: GridKind, dim: int, box: BoundingBox, samples: int,
@@ -206,9 +217,13 @@ def _cartesian(chain: FreeJoints, kind: GridKind, dim: int, box: BoundingBox, sa
     lever = float(np.linalg.norm(hi - lo)) / 2
     check_cells(shape, res, kind, len(chain.free))
     occ = occupy(chain, to_grid, shape, cell, lever, samples, rng)
-    size, err, mask = grid_size(occ, cell, kind)
+    surf = surface(occ, chain, to_grid, False)
+    # voxels: cells the boundary cuts thinly at a corner or an edge, which sampling misses
+    missed = cut_cells_missed(surf, occ.counts.sum(0) > 0) if kind == "voxel" else None
+    size, err, mask = grid_size(occ, cell, kind, missed)
     grid = WorkspaceGrid(kind, mask, occ.counts.sum(0), origin, cell)
-    return Region(WorkspaceSize(size, err, occ.samples, cell, kind, dim), grid=grid)
+    return Region(WorkspaceSize(size, err, occ.samples, cell, kind, dim), grid=grid,
+                  surface=surf)
 
 
 def grid_resolution(kind: GridKind, samples: int, resolution: int | None) -> int:

@@ -13,6 +13,7 @@ from numpy.typing import NDArray
 from scipy import ndimage
 
 from fta.measures.workspace.boundary import PUSH_REACH, outward_normals, push
+from fta.measures.workspace.distance import Surface
 from fta.measures.workspace.fused import FusedDraw, GridMap, bin_parallel, supports
 from fta.measures.workspace.geometry import FreeJoints
 from fta.measures.workspace.kernels import bin_cells, bin_sector, max_arcs
@@ -82,6 +83,7 @@ class Occupancy:
     outside: int
     arcs: NDArray[np.float64] | None = None  # sector: (ncell, K, 3) azimuth arcs (s, L, m)
     narcs: NDArray[np.int64] | None = None  # sector: (ncell,), -1 = the whole ring
+    rep: NDArray[np.float64] | None = None  # (ncell, k): a configuration that landed in each
 
 
 def occupy(chain: FreeJoints, to_grid: Callable[[NDArray], NDArray], shape: tuple[int, ...],
@@ -181,7 +183,8 @@ def occupy(chain: FreeJoints, to_grid: Callable[[NDArray], NDArray], shape: tupl
             add(chain.project(seeds[b] + step))
         remaining -= ids.size
     push_out(mirror)
-    return Occupancy(counts.reshape((2, *shape)), state["n"], state["outside"], arcs, narcs)
+    return Occupancy(counts.reshape((2, *shape)), state["n"], state["outside"], arcs, narcs,
+                     rep)
 
 
 def _key(rng: np.random.Generator) -> int:
@@ -222,6 +225,25 @@ def flat_patches(face: NDArray[np.bool_], axis: int) -> NDArray[np.bool_]:
     return flat
 
 
+def turning(mask: NDArray[np.bool_]) -> int:
+    """Convex less concave corners (2-D) or edges (3-D, each cell-long piece) of the union of
+    the occupied cells: the lattice vertices (edges) around which 1, and those around which 3,
+    of the 4 cells are occupied. Over a region's boundary it is 4 per closed curve in 2-D (the
+    turning of its staircase, in quarter turns), 4 (w_x + w_y + w_z) / cell for a convex body
+    in 3-D (4 per layer it spans along each axis, w its widths); on a flat boundary the two
+    kinds balance."""
+    m = np.pad(mask.astype(np.int8), 1)
+    total = 0
+    axes = range(m.ndim)
+    for c in axes if m.ndim == 3 else [None]:
+        a, b = (k for k in axes if k != c)
+        s = sum(m[tuple(slice(i, m.shape[k] - 1 + i) if k == a else
+                        slice(j, m.shape[k] - 1 + j) if k == b else slice(None)
+                        for k in axes)] for i in (0, 1) for j in (0, 1))
+        total += int(np.sum(s == 1)) - int(np.sum(s == 3))
+    return total
+
+
 def mask_size(mask: NDArray[np.bool_], cell: float, kind: str,
               frac: NDArray[np.float64] | None = None) -> tuple[float, float]:
     """Size of an occupancy mask, and the standard deviation of its boundary error.
@@ -242,6 +264,11 @@ def mask_size(mask: NDArray[np.bool_], cell: float, kind: str,
     faces = exposed_faces(mask, mirror)
     nface = np.sum(faces, axis=0)
     size = float((w * mask).sum() - 0.5 * (w * nface).sum())
+    if not mirror and frac is None:
+        # the half-per-face rule over-subtracts a quarter cell at every convex corner (edge)
+        # and under-subtracts one at every concave one (on a box: 3/4 of an edge cell is out,
+        # not 1): a quarter cell back per turning unit (exact on average for convex bodies)
+        size += 0.25 * cell ** mask.ndim * turning(mask)
     flat_var = 0.0
     loose = nface.astype(np.float64)
     for k, face in enumerate(faces):
@@ -258,8 +285,49 @@ def mask_size(mask: NDArray[np.bool_], cell: float, kind: str,
     return max(size, 0.0), math.sqrt(lattice_var + flat_var + thin_var)
 
 
-def grid_size(occ: Occupancy, cell: float, kind: str) -> tuple[float, float, NDArray]:
-    """Size, error estimate (:func:`mask_size`), filled mask."""
+def surface(occ: Occupancy, chain: FreeJoints, to_grid: Callable[[NDArray], NDArray],
+            mirror0: bool) -> Surface:
+    """The boundary cells of an occupancy, with a configuration that landed in each: what
+    sub-cell distances start from (:mod:`~fta.measures.workspace.distance`)."""
     mask = occ.counts.sum(0) > 0
+    cells = np.flatnonzero(boundary_cells(mask, mirror0))
+    assert occ.rep is not None, "an occupancy keeps a configuration per cell"
+    centres = np.column_stack(np.unravel_index(cells, mask.shape)) + 0.5
+    return Surface(chain, to_grid, centres.astype(np.float64), occ.rep[cells].copy(), mirror0)
+
+
+#: Sector surfaces: azimuth steps (rad) at which each boundary cell's configuration is turned
+#: about the axis to seed the distance refinements (the descents move along it freely).
+SECTOR_STEP = math.pi / 32
+
+
+def sector_surface(occ: Occupancy, swept: FreeJoints, axis_joint: int, sweep: float,
+                   to_grid: Callable[[NDArray], NDArray]) -> Surface:
+    """What refining distances on a sector needs: the arm with its sweeping joint free
+    (``swept``; ``axis_joint`` its position among the free joints), a 3-D Cartesian map
+    ``to_grid``, and as starts the configurations of the cross-section's boundary cells (the
+    sweeping joint at its lower limit) turned to azimuths SECTOR_STEP apart over the sweep,
+    both limits included (where the end faces are)."""
+    mask = occ.counts.sum(0) > 0
+    cells = np.flatnonzero(boundary_cells(mask, True))
+    assert occ.rep is not None, "an occupancy keeps a configuration per cell"
+    lo = float(swept.limits[axis_joint, 0])
+    turns = lo + np.linspace(0.0, sweep, max(2, math.ceil(sweep / SECTOR_STEP) + 1))
+    base = occ.rep[cells]
+    configs = np.insert(np.repeat(base, len(turns), axis=0), axis_joint,
+                        np.tile(turns, len(base)), axis=1)
+    points = to_grid(swept.positions(configs))[:, :3]
+    keep = np.all(np.isfinite(points), axis=1)
+    return Surface(swept, to_grid, points[keep], configs[keep], False)
+
+
+def grid_size(occ: Occupancy, cell: float, kind: str,
+              missed: NDArray[np.bool_] | None = None) -> tuple[float, float, NDArray]:
+    """Size, error estimate (:func:`mask_size`), filled mask; ``missed``: cells the region
+    meets that no sample landed in (:func:`~fta.measures.workspace.distance.cut_cells_missed`),
+    counted as occupied."""
+    mask = occ.counts.sum(0) > 0
+    if missed is not None:
+        mask = mask | missed
     size, err = mask_size(mask, cell, kind)
     return size, err, fill_pinholes(mask, kind == "meridian")

@@ -11,6 +11,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy import ndimage
 
+from fta.measures.workspace.distance import Refined, Surface, nearest_boundary
 from fta.measures.workspace.kernels import sector_distances
 
 #: How a size was measured (see docs/workspace-methods.md); ``degenerate`` = zero measure.
@@ -97,6 +98,19 @@ class WorkspaceGrid:
         return self.origin[axis] + self.cell * (np.arange(self.mask.shape[axis]) + 0.5)
 
 
+def apply_refined(fine: Refined, at: NDArray[np.int64], cell: float, inside: NDArray[np.bool_],
+                  dist: NDArray[np.float64], err: NDArray[np.float64]) -> None:
+    """Put the settled refinements ``fine`` of the points ``at`` into ``dist`` and ``err``
+    (m), in place; a point refined to beyond the boundary is outside (distance 0)."""
+    good = at[fine.ok]
+    dist[good] = fine.dist[fine.ok] * cell
+    err[good] = fine.err[fine.ok] * cell
+    beyond = good[fine.dist[fine.ok] < 0]
+    inside[beyond] = False
+    dist[beyond] = 0.0
+    err[beyond] = 0.0
+
+
 @dataclass(frozen=True, eq=False)
 class Region:
     """A locked arm's workspace, as measured: its size and what distance queries need."""
@@ -107,20 +121,86 @@ class Region:
     rho_min: float = 0.0
     rho_max: float = 0.0
     grid: WorkspaceGrid | None = None
+    surface: Surface | None = field(default=None, repr=False)  # grids: for sub-cell distances
     _edt: list[Any] = field(default_factory=list, repr=False)  # the mask's distance transform
 
     def distances(
         self, points: NDArray[np.float64]
     ) -> tuple[NDArray[np.bool_], NDArray[np.float64]]:
-        """Whether each point (P, dim) is inside, and its distance to the boundary (Eq. 6).
+        """Whether each point (P, dim) is inside, and its distance to the boundary (Eq. 6), as
+        the grid alone gives them (cheap, for many points: membership of the occupied cells,
+        the distance transform's value; exact for an annulus): :meth:`boundary_distances`
+        without the refinement and the error estimates."""
+        inside, dist, _ = self.boundary_distances(points, refine=False)
+        return inside, dist
 
-        Grid regions use a distance transform of the mask (good to about a cell); a ``sector``
-        region tests the point's azimuth against its cell's arcs and measures the 3-D distance
-        to the nearest ring cell at an azimuth the sweep misses (also good to about a cell)."""
+    def _refine_sector(self, p3: NDArray[np.float64], x: NDArray[np.float64],
+                       psi: NDArray[np.float64], inside: NDArray[np.bool_],
+                       dist: NDArray[np.float64], err: NDArray[np.float64],
+                       bound: NDArray[np.float64]) -> None:
+        """Refine a sector's distances (in place) in 3-D, from feet toward the cross-section's
+        nearest empty cell at the point's azimuth, toward both ends of the point's azimuth arc
+        (the end faces), and toward the nearest start of the refinement; ``bound``: the
+        distance (cells) to the nearest uncovered ring cell centre."""
+        g, surf = self.grid, self.surface
+        assert g is not None and surf is not None and g.center is not None
+        assert g.axis is not None and g.arcs is not None and g.narcs is not None
+        assert g.ref is not None
+        at = np.flatnonzero(inside)
+        origin3 = np.asarray(surf.to_grid.origin, dtype=np.float64)  # type: ignore[attr-defined]
+        x3 = (p3[at] - origin3) / g.cell
+        half = g.mask.shape[0]
+        mirrored = np.concatenate([g.mask[::-1], g.mask], axis=0)
+        if not self._edt:
+            self._edt.append(ndimage.distance_transform_edt(mirrored, return_indices=True))
+        _, near = self._edt[0]
+        idx = np.floor((x[at] - [-half * g.cell, g.origin[1]]) / g.cell).astype(np.int64)
+        empty = np.stack([n[tuple(idx.T)] for n in near], axis=1) + 0.5
+        rho_f = (empty[:, 0] - half) * g.cell
+        z_f = g.origin[1] + empty[:, 1] * g.cell
+
+        def world(rho: NDArray, z: NDArray, az: NDArray) -> NDArray:
+            assert g.center is not None and g.axis is not None and g.ref is not None
+            side = np.cross(g.axis, g.ref)
+            e = np.cos(az)[:, None] * g.ref + np.sin(az)[:, None] * side
+            return (g.center + rho[:, None] * e + z[:, None] * g.axis - origin3) / g.cell
+
+        feet = [world(rho_f, z_f, psi[at])]
+        i = np.clip(np.floor(x[at, 0] / g.cell).astype(np.int64), 0, g.mask.shape[0] - 1)
+        j = np.clip(np.floor((x[at, 1] - g.origin[1]) / g.cell).astype(np.int64), 0,
+                    g.mask.shape[1] - 1)
+        arcs, n = g.arcs[i, j], g.narcs[i, j]
+        off = np.mod(psi[at][:, None] - arcs[:, :, 0], 2 * math.pi)
+        live = (np.arange(arcs.shape[1])[None, :] < n[:, None])
+        holds = live & (off <= arcs[:, :, 1] + g.sweep)
+        k = np.argmax(holds, axis=1)
+        start = arcs[np.arange(len(at)), k, 0]
+        end = start + arcs[np.arange(len(at)), k, 1] + g.sweep
+        ring = ~holds.any(axis=1)  # the whole ring: no end faces
+        for az in (start, end):
+            feet.append(np.where(ring[:, None], feet[0], world(x[at, 0], x[at, 1], az)))
+        feet.append(surf.nearest(x3)[0])
+        apply_refined(nearest_boundary(surf, x3, feet, bound[at]), at, g.cell, inside, dist, err)
+
+    def boundary_distances(
+        self, points: NDArray[np.float64], refine: bool = True
+    ) -> tuple[NDArray[np.bool_], NDArray[np.float64], NDArray[np.float64]]:
+        """Whether each point (P, dim) is inside, its distance to the boundary (Eq. 6) and the
+        distance's error estimate (m; for an annulus the radii's tolerance, 1e-8 of the outer
+        one; 0 outside).
+
+        ``plane``, ``voxel`` and ``meridian`` regions start from a distance transform of the
+        mask and refine it near each point onto the sampled boundary
+        (:func:`~fta.measures.workspace.distance.refine`; a point the refinement puts beyond the
+        boundary is outside); where it does not converge the transform's value stands, with an
+        error of a cell. A ``sector`` region tests the point's azimuth against its cell's arcs
+        and measures the 3-D distance to the nearest ring cell at an azimuth the sweep misses,
+        then refines it in 3-D (:meth:`_refine_sector`). ``refine=False``: the grid's values
+        (each refinement costs descents; for a few task points, not a raster)."""
         P = len(points)
         method = self.size.method
         if method == "degenerate":
-            return np.zeros(P, bool), np.zeros(P)
+            return np.zeros(P, bool), np.zeros(P), np.zeros(P)
         p3 = np.zeros((P, 3))
         p3[:, : points.shape[1]] = points
         if method == "annulus":
@@ -133,7 +213,9 @@ class Region:
             else:
                 dist = np.minimum(r - self.rho_min, outer)
             tol = 1e-9 * self.rho_max
-            return dist >= -tol, np.clip(dist, 0.0, None)
+            inside = dist >= -tol
+            # the radii are exact to the optimizer's tolerance (annulus.py)
+            return inside, np.clip(dist, 0.0, None), np.where(inside, 1e-8 * self.rho_max, 0.0)
         g = self.grid
         assert g is not None, "a grid method keeps its grid"
         x = g.coords(p3)
@@ -147,7 +229,12 @@ class Region:
             sector_distances(np.ascontiguousarray(x[:, 0]), np.ascontiguousarray(x[:, 1]), psi,
                               g.mask, g.arcs, g.narcs, float(g.origin[1]), g.cell, g.sweep,
                               inside, dist)
-            return inside, np.maximum(dist - 0.5 * g.cell, 0.0) * inside
+            ring = dist.copy()  # to the nearest uncovered ring cell centre: outside
+            dist = np.maximum(dist - 0.5 * g.cell, 0.0) * inside
+            err = g.cell * inside
+            if refine and self.surface is not None and inside.any():
+                self._refine_sector(p3, x, psi, inside, dist, err, ring / g.cell)
+            return inside, dist, err
         if g.kind == "meridian":
             # mirror across the axis: the axis is interior where the region touches it
             mask = np.concatenate([mask[::-1], mask], axis=0)
@@ -159,8 +246,21 @@ class Region:
         inside = np.zeros(P, bool)
         inside[ok] = mask[tuple(idx[ok].T)]
         if not self._edt:
-            self._edt.append(ndimage.distance_transform_edt(mask, sampling=g.cell))
-        edt = self._edt[0]
+            self._edt.append(ndimage.distance_transform_edt(mask, return_indices=True))
+        edt, near = self._edt[0]
         dist = np.zeros(P)
-        dist[inside] = np.maximum(edt[tuple(idx[inside].T)] - 0.5 * g.cell, 0.0)
-        return inside, dist
+        err = np.zeros(P)
+        at = tuple(idx[inside].T)
+        dist[inside] = np.maximum(edt[at] - 0.5, 0.0) * g.cell
+        err[inside] = g.cell
+        if refine and self.surface is not None and inside.any():
+            xc = (x[inside] - origin) / g.cell
+            # starts toward the nearest empty cell and two nearby boundary cells
+            empty = np.stack([n[at] for n in near], axis=1) + 0.5
+            if g.kind == "meridian":
+                xc[:, 0] -= mask.shape[0] // 2  # (rho, z) cell coordinates, mirrored at rho = 0
+                empty[:, 0] -= mask.shape[0] // 2
+            fine = nearest_boundary(self.surface, xc, [empty, *self.surface.nearest(xc)],
+                                    edt[at])
+            apply_refined(fine, np.flatnonzero(inside), g.cell, inside, dist, err)
+        return inside, dist, err

@@ -1,0 +1,379 @@
+"""Sub-cell distances from task points to the boundary of a grid-measured workspace (Eq. 6).
+
+The occupancy grid only says which cells the workspace meets, so a distance transform of it is
+good to about a cell. Near each task point the boundary itself is found instead: from the grid's
+estimate of the nearest boundary point (the *foot*), targets just outside it are pushed onto the
+workspace by the same damped least-squares steps that find the boundary cells
+(``boundary.push``), which end on the boundary (the image of a fold of the map or of a joint
+limit) near the target; a line (2-D) or plane (3-D) through the boundary points found around the
+foot gives the distance and the direction of the next foot, and a few rounds centre the foot on
+the point's own nearest boundary point (see docs/reachability.md).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+from functools import cached_property
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy import ndimage, spatial
+
+from fta import kinematics
+from fta.measures.workspace.fused import CARTESIAN
+from fta.measures.workspace.geometry import FreeJoints
+
+#: Lateral offsets of the targets round by round, in cells (coarse to fine: the foot moves by at
+#: most one offset per round; the last ones span the line or plane fitted there, small enough
+#: for curvature, large enough for a stable normal).
+SPREADS = (2.0, 1.0, 1.0, 0.5, 0.5, 0.5, 0.5, 0.5)
+#: How far beyond the current foot estimate the targets lie, in cells.
+TARGET_REACH = 1.5
+#: Boundary cells whose configuration each target is pushed from (the best one is kept).
+STARTS = 4
+#: A target whose push ends closer to it than this fraction of TARGET_REACH was reachable: the
+#: boundary lies farther out, and the foot moves out by TARGET_REACH.
+REACHED = 0.25
+#: A refined distance whose last round moved it by more than this (cells) has not converged.
+CONVERGED = 0.05
+#: A round whose nearest boundary point is nearer than the last round's by less than this
+#: (cells) has settled.
+TIE = 1e-2
+#: Boundary cells near a task point among which a second start is looked for.
+NEIGHBOURS = 16
+#: The smallest error estimate of a refined distance, in cells: the projections' residual
+#: (measured: a few thousandths of a cell on voxels, a few ten-thousandths on finer grids).
+FLOOR = 2e-3
+#: Boundary cells whose configurations each empty candidate cell is reached for from, and how
+#: far inside the cell (in cells) the target box is kept (a point on a face is in two cells).
+CELL_STARTS = 3
+INSET = 1e-6
+#: Levenberg-Marquardt iterations of one projection, and its initial relative damping.
+LM_STEPS = 40
+LM_DAMPING = 1e-3
+
+
+@dataclass(frozen=True, eq=False)
+class Surface:
+    """What refining distances on a grid needs: the free joints, the map to cell coordinates,
+    and one configuration that landed in each boundary cell.
+
+    Attributes:
+        chain: the locked arm's free joints.
+        to_grid: ee positions (N, 3) to continuous cell coordinates (N, >= d).
+        centres: (n, d) cell coordinates of the boundary cells' centres.
+        configs: (n, k) a configuration that landed in each of them.
+        mirror: axis 0 starts at an axis of symmetry (meridian): cell coordinates are
+            mirrored across it, as the region continues there.
+    """
+
+    chain: FreeJoints
+    to_grid: Callable[[NDArray[np.float64]], NDArray[np.float64]]
+    centres: NDArray[np.float64]
+    configs: NDArray[np.float64]
+    mirror: bool = False
+
+    @cached_property
+    def tree(self) -> spatial.cKDTree:
+        """A k-d tree of :attr:`centres` (built once)."""
+        return spatial.cKDTree(self.centres)
+
+    @property
+    def dim(self) -> int:
+        """Dimension of the grid."""
+        return int(self.centres.shape[1])
+
+    def nearest(self, x: NDArray[np.float64]) -> list[NDArray[np.float64]]:
+        """Two boundary-cell centres near each point ``x`` (P, d) (cell coordinates; with
+        :attr:`mirror`, the mirrored centres count too): the nearest, and the nearest of the
+        NEIGHBOURS nearest whose direction from ``x`` differs from its direction by more than
+        45 degrees (the nearest itself if none does): starts toward two sheets of the
+        boundary."""
+        c = self.centres
+        if self.mirror:
+            c = np.concatenate([c, c * np.r_[-1.0, np.ones(c.shape[1] - 1)]])
+        k = min(NEIGHBOURS, len(c))
+        _, idx = spatial.cKDTree(c).query(x, k=k)
+        cand = c[np.asarray(idx).reshape(len(x), k)]  # (P, k, d)
+        v = cand - x[:, None, :]
+        v /= np.maximum(np.linalg.norm(v, axis=2, keepdims=True), 1e-9)
+        apart = np.sum(v * v[:, :1], axis=2) < np.cos(np.pi / 4)
+        other = np.where(apart.any(axis=1), np.argmax(apart, axis=1), 0)
+        return [cand[:, 0], cand[np.arange(len(x)), other]]
+
+
+@dataclass(frozen=True)
+class Refined:
+    """Refined signed distances (cells; negative = beyond the boundary), their error estimates
+    (cells), whether each converged, and the nearest boundary point met on the way (cells; a
+    bound on the distance, converged or not)."""
+
+    dist: NDArray[np.float64]
+    err: NDArray[np.float64]
+    ok: NDArray[np.bool_]
+    met: NDArray[np.float64]
+
+
+def lateral_offsets(u: NDArray[np.float64], spread: float) -> NDArray[np.float64]:
+    """Offsets (P, J, d) perpendicular to unit directions ``u`` (P, d): 0 and +-spread along
+    each perpendicular axis (J = 3 in 2-D, 5 in 3-D)."""
+    P, d = u.shape
+    if d == 2:
+        basis = [np.column_stack([-u[:, 1], u[:, 0]])]
+    else:
+        helper = np.where(np.abs(u[:, :1]) < 0.9, [[1.0, 0.0, 0.0]], [[0.0, 1.0, 0.0]])
+        a = np.cross(u, helper)
+        a /= np.linalg.norm(a, axis=1, keepdims=True)
+        basis = [a, np.cross(u, a)]
+    out = [np.zeros((P, d))]
+    for b in basis:
+        out += [spread * b, -spread * b]
+    return np.stack(out, axis=1)
+
+
+def project_targets(surface: Surface, targets: NDArray[np.float64],
+                    warm: NDArray[np.float64] | None = None
+                    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """Bring configurations toward ``targets`` (M, d) (cell coordinates): those of the
+    STARTS nearest boundary cells, or with ``warm`` (M, k) those and the nearest cell's; the
+    reached point nearest each target, its distance to it (cells) and its configuration."""
+    M, d = targets.shape
+    sign = np.ones(M)
+    t = targets.copy()
+    if surface.mirror:  # a target across the axis: its mirror image in the measured half-plane
+        sign = np.where(t[:, 0] < 0, -1.0, 1.0)
+        t[:, 0] = np.abs(t[:, 0])
+    k = min(STARTS if warm is None else 1, len(surface.centres))
+    _, idx = surface.tree.query(t, k=k)
+    starts = surface.configs[np.asarray(idx).reshape(M, k)]  # (M, k, q)
+    if warm is not None:
+        starts = np.concatenate([warm[:, None, :], starts], axis=1)
+        k += 1
+    tt = np.repeat(t, k, axis=0)
+    reached, conf = nearest_reachable(surface, starts.reshape(M * k, -1), tt)
+    gap = np.linalg.norm(reached - tt, axis=1)
+    gap = np.where(np.isfinite(gap), gap, np.inf).reshape(M, k)
+    best = np.argmin(gap, axis=1)
+    at = np.arange(M)
+    point = reached.reshape(M, k, d)[at, best]
+    point[:, 0] *= sign
+    return point, gap[at, best], conf.reshape(M, k, -1)[at, best]
+
+
+def _grid_points(surface: Surface, x: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Cell coordinates (N, d) of configurations ``x`` (N, k)."""
+    return surface.to_grid(surface.chain.positions(x))[:, : surface.dim]
+
+
+def _grid_jacobian(surface: Surface, x: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The Jacobian (N, d, k) of the cell coordinates at configurations ``x`` (N, k)."""
+    chain, d = surface.chain, surface.dim
+    theta = chain.theta(x)
+    J = kinematics.jacobians(chain.arm, theta, (0, 1, 2))[:, :, chain.free]  # (N, 3, k)
+    if getattr(surface.to_grid, "kind", None) == CARTESIAN:  # a scaling: (p - origin) / cell
+        return np.eye(d, 3)[None] / float(surface.to_grid.cell) @ J  # type: ignore[attr-defined]
+    # the grid map's derivative by central differences (it is smooth off the axis)
+    p = chain.positions(x)
+    eps = 1e-7 * (1.0 + float(np.nanmax(np.abs(p), initial=0.0)))
+    G = np.stack([(surface.to_grid(p + eps * e)[:, :d] - surface.to_grid(p - eps * e)[:, :d])
+                  / (2 * eps) for e in np.eye(3)], axis=-1)  # (N, d, 3)
+    return G @ J
+
+
+def _damped_step(Jg: NDArray[np.float64], r: NDArray[np.float64], mu: NDArray[np.float64]
+                 ) -> NDArray[np.float64]:
+    """Levenberg-Marquardt steps (N, k): ``(Jg^T Jg + mu I)^-1 Jg^T r``."""
+    k = Jg.shape[2]
+    A = np.swapaxes(Jg, 1, 2) @ Jg
+    b = (np.swapaxes(Jg, 1, 2) @ np.nan_to_num(r)[:, :, None])[:, :, 0]
+    floor = 1e-12 * (np.trace(A, axis1=1, axis2=2) / k + 1.0)
+    H = A + np.maximum(mu, floor)[:, None, None] * np.eye(k)
+    return np.nan_to_num(np.linalg.solve(H, b[:, :, None])[:, :, 0])
+
+
+def nearest_reachable(surface: Surface, x0: NDArray[np.float64], targets: NDArray[np.float64],
+                      upper: NDArray[np.float64] | None = None
+                      ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Cell coordinates (N, d) of the reachable point nearest each target (N, d), and its
+    configuration (N, k), found locally:
+    Levenberg-Marquardt from configurations ``x0`` (N, k) on ``|g(q) - target|^2``, within the
+    joint limits (a step is kept only where it brings the point closer; a joint at a limit the
+    step pushes beyond is held there). With ``upper`` the targets are the boxes
+    ``[targets, upper]`` (the distance to a box: 0 inside it, where the descent stops)."""
+    chain = surface.chain
+    lo = targets
+    hi = targets if upper is None else upper
+    x = chain.project(x0)
+    g = _grid_points(surface, x)
+    cost = np.sum((np.clip(g, lo, hi) - g) ** 2, axis=1)
+    cost = np.where(np.isfinite(cost), cost, np.inf)
+    live = np.flatnonzero(np.isfinite(cost) & (cost > 0))
+    Jg = _grid_jacobian(surface, x[live])
+    k = x.shape[1]
+    mu = LM_DAMPING * (np.einsum("nij,nij->n", Jg, Jg) / k + 1e-12)
+    lim = chain.limits
+    bounded = ~chain.periodic
+    for _ in range(LM_STEPS):
+        if live.size == 0:
+            break
+        xl, gl = x[live], g[live]
+        r = np.clip(gl, lo[live], hi[live]) - gl
+        dx = _damped_step(Jg, r, mu)
+        # a joint at a limit that the step pushes beyond is held there (active set), and the
+        # step is taken with the others
+        held = bounded & (((xl <= lim[:, 0]) & (dx < 0)) | ((xl >= lim[:, 1]) & (dx > 0)))
+        if held.any():
+            dx = np.where(held, 0.0, _damped_step(np.where(held[:, None, :], 0.0, Jg), r, mu))
+        trial = chain.project(xl + dx)
+        gt = _grid_points(surface, trial)
+        ct = np.sum((np.clip(gt, lo[live], hi[live]) - gt) ** 2, axis=1)
+        better = np.isfinite(ct) & (ct < cost[live])
+        moved = np.linalg.norm(gt - gl, axis=1)
+        up = live[better]
+        x[up], g[up], cost[up] = trial[better], gt[better], ct[better]
+        mu = np.where(better, mu / 3.0, np.minimum(mu * 4.0, 1e12))
+        if better.any():
+            Jg[better] = _grid_jacobian(surface, trial[better])
+        # reached, stuck, or still (an accepted step that moved the point by < 1e-9 cell)
+        keep = (cost[live] > 0) & (mu < 1e12) & ~(better & (moved < 1e-9))
+        live, Jg, mu = live[keep], Jg[keep], mu[keep]
+    return np.where(np.isfinite(cost)[:, None], g, np.nan), x
+
+
+def fit_plane(points: NDArray[np.float64], out: NDArray[np.float64]
+              ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """Least-squares lines/planes through ``points`` (P, J, d): centroids (P, d), unit normals
+    oriented along the outward vectors ``out`` (P, J, d) (summed), and the RMS distance of the
+    points from them (P,)."""
+    c = points.mean(axis=1)
+    _, sv, vt = np.linalg.svd(np.nan_to_num(points - c[:, None, :]))
+    n = vt[:, -1, :]
+    n *= np.where(np.sum(n * np.nan_to_num(out).sum(axis=1), axis=1) < 0, -1.0, 1.0)[:, None]
+    rms = sv[:, -1] / np.sqrt(points.shape[1])
+    return c, n, rms
+
+
+def refine(surface: Surface, x: NDArray[np.float64], u: NDArray[np.float64],
+           r: NDArray[np.float64]) -> Refined:
+    """Signed distances (cells) from points ``x`` (P, d) to the boundary, starting from the
+    grid's estimate: the nearest boundary point at ``x + r u`` (``u`` unit, (P, d); ``r`` (P,)).
+
+    Each round pushes targets just outside the current foot (TARGET_REACH along its outward
+    normal, and +-SPREADS across it) onto the workspace; the foot moves to the boundary
+    point found nearest ``x`` (a descent on the distance, by at most the round's spread), the
+    normal is that of the line or plane through the points found, and the signed distance is
+    that of ``x`` from the plane parallel to it through the centre point. One more target lies
+    beyond that plane's foot of ``x`` (the foot may jump there). A foot whose targets were all
+    reachable moves out by TARGET_REACH instead."""
+    P, d = x.shape
+    if P == 0 or len(surface.centres) == 0:
+        return Refined(r.astype(np.float64), np.full(P, np.inf), np.zeros(P, bool),
+                       np.full(P, np.inf))
+    n = u.copy()
+    foot = x + r[:, None] * u
+    dist = r.astype(np.float64).copy()
+    change = np.full(P, np.inf)
+    rms = np.zeros(P)
+    centred = np.zeros(P, bool)
+    nearest = np.full(P, np.inf)
+    met = np.full(P, np.inf)
+    jump = foot.copy()
+    warm: NDArray[np.float64] | None = None
+    for spread in SPREADS:
+        off = lateral_offsets(n, spread)
+        J = off.shape[1]
+        # and one target beyond the last round's tangent-plane foot (x + distance * normal):
+        # on a flat face the foot itself, reached in one step however far the start was
+        targets = np.concatenate([foot[:, None, :] + off, jump[:, None, :]], axis=1)
+        targets += TARGET_REACH * n[:, None, :]
+        pts, gap, warm = project_targets(surface, targets.reshape(-1, d), warm)
+        pts, gap = pts.reshape(P, J + 1, d), gap.reshape(P, J + 1)
+        edge = gap > REACHED * TARGET_REACH  # targets beyond the boundary: points on it
+        out = np.all(edge[:, :J], axis=1)
+        c, fn, fit = fit_plane(pts[:, :J], targets[:, :J] - pts[:, :J])
+        # the distance of x from the tangent plane at the centre point, which lies on the
+        # boundary (the centroid, on a chord, would be off by the curvature)
+        new = np.where(out, np.sum((pts[:, 0] - x) * fn, axis=1), dist + TARGET_REACH)
+        near = np.linalg.norm(pts - x[:, None, :], axis=2)
+        near = np.where(edge, near, np.inf)
+        best = np.argmin(near, axis=1)
+        # settled: no point of this round is nearer than the nearest of the last by more than
+        # the ties' tolerance (the foot may still hop between two equally near points)
+        closest = near.min(axis=1)
+        met = np.minimum(met, np.where(out, closest, np.inf))
+        centred = out & (closest >= nearest - TIE)
+        nearest = np.where(out, closest, np.inf)
+        step = pts[np.arange(P), best]
+        foot = np.where(out[:, None], step, foot + TARGET_REACH * n)
+        n = np.where(out[:, None], fn, n)
+        jump = np.where(out[:, None], x + new[:, None] * fn, foot)
+        change = np.abs(new - dist)
+        rms = np.where(out, fit, rms)
+        dist = new
+    ok = np.isfinite(dist) & centred & (change <= CONVERGED)
+    return Refined(dist, np.hypot(np.hypot(change, rms), FLOOR), ok, met)
+
+
+def nearest_boundary(surface: Surface, x: NDArray[np.float64],
+                     toward: list[NDArray[np.float64]],
+                     bound: NDArray[np.float64] | None = None) -> Refined:
+    """:func:`refine` from each of the grid points ``toward`` (a list of (P, d): starting
+    directions ``x -> toward``, the foot half a cell before it); per point the converged result
+    nearest the boundary (a start may end on another sheet of it, farther away). ``bound``
+    (P,): the distance (cells) to a point known to be outside (an empty cell's centre): a
+    result beyond it, or beyond a boundary point any start met, by more than CONVERGED settled
+    on a farther sheet, and does not count."""
+    P, d = x.shape
+    C = len(toward)
+    t = np.concatenate(toward)
+    xs = np.tile(x, (C, 1))
+    u = t - xs
+    r = np.linalg.norm(u, axis=1)
+    u = np.where(r[:, None] > 1e-9, u / np.maximum(r, 1e-9)[:, None], np.eye(d)[0])
+    every = refine(surface, xs, u, np.maximum(r - 0.5, 0.0))  # all starts at once
+    runs = [Refined(every.dist[i * P:(i + 1) * P], every.err[i * P:(i + 1) * P],
+                    every.ok[i * P:(i + 1) * P], every.met[i * P:(i + 1) * P])
+            for i in range(C)]
+    # a settled result farther than a boundary point another start met, or than a point known
+    # to be outside, lies on a farther sheet: it does not count
+    met = np.min([f.met for f in runs], axis=0)
+    limit = np.minimum(met, np.inf if bound is None else bound) + CONVERGED
+    score = np.stack([np.where(f.ok & (np.abs(f.dist) <= limit), np.abs(f.dist), np.inf)
+                      for f in runs])
+    pick = np.argmin(score, axis=0)
+    at = np.arange(P)
+    return Refined(np.stack([f.dist for f in runs])[pick, at],
+                   np.stack([f.err for f in runs])[pick, at],
+                   np.isfinite(score[pick, at]), met)
+
+
+def cut_cells_missed(surface: Surface, mask: NDArray[np.bool_]) -> NDArray[np.bool_]:
+    """Empty cells the workspace meets after all: those next to at least two occupied cells
+    across their faces (where a boundary cuts a cell's corner or edge thinly, which sampling
+    misses: on 48^3 voxels, more than half of such corner cells of a ball) that a
+    Levenberg-Marquardt descent from the nearby boundary cells' configurations onto the cell
+    reaches (:func:`nearest_reachable` with the cell as the target box) at a configuration
+    the region keeps (not left out by the chain's ``exclude``)."""
+    m = mask.astype(np.int8)
+    nb = ndimage.convolve(m, ndimage.generate_binary_structure(mask.ndim, 1).astype(np.int8),
+                          mode="constant", cval=0) - m
+    cand = np.flatnonzero(~mask & (nb >= 2))
+    out = np.zeros(mask.shape, bool)
+    if cand.size == 0 or len(surface.centres) == 0:
+        return out
+    lo = np.column_stack(np.unravel_index(cand, mask.shape)).astype(np.float64)
+    k = min(CELL_STARTS, len(surface.centres))
+    _, idx = surface.tree.query(lo + 0.5, k=k)
+    x0 = surface.configs[np.asarray(idx).reshape(len(cand), k).ravel()]
+    box_lo = np.repeat(lo, k, axis=0)
+    chain = surface.chain
+    # configurations left out (self-collision) are tested where the descents end, not on
+    # the way (a collision test per step would cost far more than the descents)
+    plain = replace(surface, chain=FreeJoints(chain.arm, chain.free, chain.fixed))
+    reached, conf = nearest_reachable(plain, x0, box_lo + INSET, box_lo + 1.0 - INSET)
+    hit = np.all((reached >= box_lo) & (reached <= box_lo + 1.0), axis=1)
+    if chain.exclude is not None and hit.any():
+        hit[hit] = ~chain.exclude(chain.theta(conf[hit]))
+    out.ravel()[cand[hit.reshape(len(cand), k).any(axis=1)]] = True
+    return out
