@@ -11,8 +11,9 @@ import math
 import warnings
 
 import numpy as np
+import pinocchio as pin
 import pytest
-from arms import chord, planar_radii, planar_urdf, write, yaw_pitch_urdf
+from arms import chain_urdf, chord, planar_radii, planar_urdf, write, yaw_pitch_urdf
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from scipy import integrate
@@ -29,6 +30,7 @@ from fta.measures.workspace import (
 )
 from fta.measures.workspace.fused import atan2_array, bin_parallel
 from fta.measures.workspace.kernels import bin_cells, bin_sector
+from fta.measures.workspace.methods import invariant_joints
 
 L = 0.3  # planar3r links
 V_FULL = math.pi * (3 * L) ** 2  # 0.81 pi
@@ -486,6 +488,77 @@ def test_error_estimate_covers_true_error(yawpitch_study, q):
     expect = 1 - shell(abs(l12 - 0.2), l12 + 0.2) / shell(0.0, 0.9)
     r = yawpitch_study.result([q])
     assert abs(r.loss - expect) <= 2 * r.stderr + 1e-4
+
+
+# --------------------------------------------------------------------------- invariant joints
+
+
+def test_panda_joint7_is_invariant_and_its_loss_exactly_zero(panda):
+    """Panda's joint 7 turns about an axis through panda_hand_tcp: Pinocchio's ee positions at
+    random configurations do not move when it does, so the locked workspace is the full one."""
+    model, data = panda.model, panda.model.createData()
+    rng = np.random.default_rng(5)
+    j7 = panda.index("panda_joint7")
+    for _ in range(5):
+        theta = panda.limits[:, 0] + rng.random(panda.n) * np.ptp(panda.limits, axis=1)
+        tips = []
+        for v in (panda.limits[j7, 0], 0.3, panda.limits[j7, 1]):
+            theta[j7] = v
+            pin.framesForwardKinematics(model, data, panda.configuration(theta)[0])
+            tips.append(data.oMf[panda.ee_frame_id].translation.copy())
+        assert np.ptp(tips, axis=0).max() < 1e-12
+    assert invariant_joints(panda, 3) == (j7,)
+    study = WorkspaceStudy(panda, ["panda_joint7"], samples=20_000, seed=1)
+    r = study.result([0.4])
+    assert (r.loss, r.stderr, r.samples) == (0.0, 0.0, 0)
+    assert r.details["method"] == "invariant" and "panda_joint7" in r.note
+    assert r.details["size"] == study.full.size.value
+
+
+def test_a_joint_through_the_tip_of_a_closed_form_arm_loses_nothing(tmp_path):
+    """Planar links 0.3, 0.3 and a third joint at the tip (a zero-length link): the disk of
+    radius 0.6 whatever joint 3 does, so its lock loses exactly 0; with joint 2 locked instead
+    joint 1 sweeps a circle (joint 3 moves nothing): zero area, loss 1."""
+    arm = fta.load(str(write(tmp_path, planar_urdf([0.3, 0.3, 0.0]), "tip3")))
+    assert invariant_joints(arm, 2) == (2,)
+    r = WorkspaceStudy(arm, ["j3"], samples=20_000, seed=1).result([1.0])
+    assert (r.loss, r.stderr, r.details["method"]) == (0.0, 0.0, "invariant")
+    # j2 locked at q: a circle of radius chord(0.3, 0.3, q) swept by j1 and j3 about j1: a
+    # curve (j3 at the tip moves nothing), loss 1
+    r2 = WorkspaceStudy(arm, ["j2"], samples=20_000, seed=1).result([1.0])
+    assert r2.loss == 1.0 and r2.details["method"] == "degenerate"
+
+
+def test_a_column_zero_only_at_some_configurations_is_not_invariant(tmp_path):
+    """Planar 3R whose third link folds back onto joint 2's axis at q3 = 0 (tip at joint 2):
+    joint 2's column vanishes there (finite differences below), not at random configurations,
+    so it is measured. With joint 2 locked at q the tip circles (radius 0.3) a point at
+    c = chord(0.3, 0.3, q) from the base: the annulus c -+ 0.3 of the full disk of radius 0.9,
+    loss 1 - 1.2 c / 0.81."""
+    joints = [("j1", "revolute", "0 0 0", "0 0 1", -math.pi, math.pi),
+              ("j2", "revolute", "0.3 0 0", "0 0 1", -math.pi, math.pi),
+              ("j3", "revolute", "0.3 0 0", "0 0 1", -math.pi, math.pi)]
+    arm = fta.load(str(write(tmp_path, chain_urdf(joints, "-0.3 0 0"), "fold")))
+    theta = np.array([0.2, 0.7, 0.0])
+    h = 1e-6
+    up, down = theta.copy(), theta.copy()
+    up[1] += h
+    down[1] -= h
+    column = (fta.kinematics.positions(arm, up[None])[0]
+              - fta.kinematics.positions(arm, down[None])[0]) / (2 * h)
+    assert np.abs(column).max() < 1e-8  # the column is zero at this configuration
+    assert invariant_joints(arm, 2) == ()
+    r = WorkspaceStudy(arm, ["j2"], samples=50_000, seed=1).result([1.0])
+    assert r.details["method"] == "annulus"
+    assert r.loss == pytest.approx(1 - 1.2 * chord(0.3, 0.3, 1.0) / 0.81, abs=1e-6)
+
+
+def test_an_invariant_joint_in_a_pair_leaves_the_other_locks_measurement(panda):
+    """Locks of (joint 4, joint 7) that differ only in joint 7 share one measurement."""
+    study = WorkspaceStudy(panda, ["panda_joint4", "panda_joint7"], samples=20_000, seed=1)
+    a, b = study.result([-1.5, -2.0]), study.result([-1.5, 1.0])
+    assert (a.loss, a.stderr) == (b.loss, b.stderr) and a.details["method"] == "sector"
+    assert study.region([-1.5, -2.0]) is study.region([-1.5, 1.0])
 
 
 # --------------------------------------------------------------------------- tolerance runs

@@ -28,7 +28,7 @@ from fta.measures.workspace.occupancy import grid_size, occupy
 from fta.measures.workspace.sector import sector_size
 from fta.measures.workspace.sizes import GridKind, Region, WorkspaceGrid, WorkspaceSize
 from fta.robot import Arm, Task
-from fta.sampling import generator
+from fta.sampling import generator, uniform
 
 #: Grid cells along the longest side, by grid kind (meridian: along z; rho gets half).
 DEFAULT_RESOLUTION: dict[GridKind, int] = {"plane": 512, "meridian": 512, "sector": 512,
@@ -42,8 +42,28 @@ RESOLUTION_SAMPLES = 1_000_000
 #: first joint with a range above 2 pi / (MAX_ARCS + 1) (40 deg); narrower ones use voxels.
 #: 0 turns the sector method off (benchmarks compare it with voxels that way).
 MAX_ARCS = 8
+#: Configurations (uniform in the limits, fixed seed) at which :func:`invariant_joints` checks
+#: the Jacobian, and the share of the largest column below which a column counts as zero.
+INVARIANCE_SAMPLES = 32
+INVARIANCE_THRESHOLD = 1e-9
 #: Most cells of one occupancy grid (2048^2 pixels, 161^3 voxels): a few hundred MiB at most.
 MAX_CELLS = 2**22
+
+
+def invariant_joints(arm: Arm, dim: int) -> tuple[int, ...]:
+    """The joints the end-effector position (its first ``dim`` world coordinates) does not
+    depend on: their linear Jacobian column is zero at every one of
+    :data:`INVARIANCE_SAMPLES` random configurations, relative to the largest column there
+    (unit-free, so prismatic and revolute columns compare). A joint whose axis passes through
+    the end effector is one (Panda's joint 7); a column that is zero only at some
+    configurations (a link folded back onto an axis) is not zero at random ones."""
+    theta = uniform(arm.limits, INVARIANCE_SAMPLES, seed=12345)
+    rows = tuple(range(dim))
+    J = kinematics.unit_free(kinematics.jacobians(arm, theta, rows), rows, arm.prismatic,
+                             arm.characteristic_length)
+    norms = np.linalg.norm(J, axis=1)  # (N, n)
+    zero = norms <= INVARIANCE_THRESHOLD * norms.max(axis=1, keepdims=True)
+    return tuple(int(i) for i in np.flatnonzero(zero.all(axis=0)))
 
 
 def symmetry_joint(arm: Arm, active: Sequence[int], fixed: dict[int, float],

@@ -24,7 +24,12 @@ from fta.locking import LockedArm
 from fta.measures.base import Evaluation, LossResult, Study
 from fta.measures.collisions import CollisionFilter
 from fta.measures.workspace.geometry import BoundingBox, task_dim
-from fta.measures.workspace.methods import DEFAULT_RESOLUTION, choose_method, measure_region
+from fta.measures.workspace.methods import (
+    DEFAULT_RESOLUTION,
+    choose_method,
+    invariant_joints,
+    measure_region,
+)
 from fta.measures.workspace.sizes import GridKind, Region, WorkspaceGrid, WorkspaceSize
 from fta.robot import Arm
 from fta.sampling import check_samples, check_tolerance
@@ -156,6 +161,13 @@ class WorkspaceStudy(Study):
                               f"got {resolution!r}", option="resolution", value=resolution)
         self.resolution = resolution
         self.dim = task_dim(self.task)
+        # passive joints the end-effector position does not depend on: their lock values do
+        # not change the workspace (all of them: the locked workspace is the full one); what
+        # collides does depend on them
+        found = () if self.collisions.on else invariant_joints(arm, self.dim)
+        self.invariant = tuple(i for i in self.passive if i in found)
+        if len(self.invariant) == len(self.passive):
+            self.note = invariance_note([arm.joint_names[i] for i in self.invariant])
         self._regions: dict[tuple[float, ...], Region] = {}
         self._radii: dict[Any, tuple[float, float, int]] = {}
         if full is None:
@@ -186,7 +198,9 @@ class WorkspaceStudy(Study):
         are cached, so the loss, reachability and feasibility at one lock share one measurement.
         A tolerance study measures up to ``longest`` growing budgets, the third being
         ``samples`` (see :data:`TOLERANCE_RUNGS`)."""
-        key = tuple(float(v) for v in np.ravel(values))
+        if len(self.invariant) == len(self.passive):
+            return self.full
+        key = self._canonical(values)
         if key in self._regions:
             return self._regions[key]
         budgets = [self.samples]
@@ -208,6 +222,15 @@ class WorkspaceStudy(Study):
         self._regions[key] = region
         return region
 
+    def _canonical(self, values: Sequence[float] | NDArray[np.float64]) -> tuple[float, ...]:
+        """The lock ``values`` with every invariant passive joint's value replaced by the middle
+        of its limits: the same workspace, so one measurement (and cache entry) serves all."""
+        key = [float(v) for v in np.ravel(values)]
+        for k, i in enumerate(self.passive):
+            if i in self.invariant:
+                key[k] = float(np.mean(self.arm.limits[i]))
+        return tuple(key)
+
     def size(self, values: Sequence[float] | NDArray[np.float64]) -> WorkspaceSize:
         """The locked arm's size at lock ``values``.
 
@@ -217,7 +240,7 @@ class WorkspaceStudy(Study):
         grid (the same grid about the axis) share the size measured at the middle of the
         passive joints' limits, measured once (a tolerance study may spend up to four times
         ``samples`` on it, see :data:`ORBIT_RUNGS`)."""
-        values = np.ravel(np.asarray(values, dtype=float))
+        values = np.asarray(self._canonical(values))
         key = self._orbit_key(values)
         if key is None:
             return self.region(values).size
@@ -237,7 +260,8 @@ class WorkspaceStudy(Study):
         a0 = self.active[0]
         if self.collisions.on:  # a lock before the axis changes what collides with the base
             return None
-        if self.passive[-1] > a0 or choose_method(self.arm, a0, self.dim) not in (
+        varying = [i for i in self.passive if i not in self.invariant]
+        if max(varying) > a0 or choose_method(self.arm, a0, self.dim) not in (
                 "annulus", "meridian", "sector"):
             return None
         theta = np.zeros(self.arm.n)
@@ -247,7 +271,14 @@ class WorkspaceStudy(Study):
         return self.box.reach(c)
 
     def _evaluate(self, values: NDArray[np.float64]) -> Evaluation:
-        s, f = self.size(values), self.full.size
+        f = self.full.size
+        if len(self.invariant) == len(self.passive):  # exactly the full workspace
+            return Evaluation(0.0, 0.0, 0, self.note, {
+                "size": f.value, "size_stderr": f.stderr, "method": "invariant",
+                "resolution": f.resolution, "full_size": f.value, "full_stderr": f.stderr,
+                "full_method": f.method, "full_resolution": f.resolution,
+                "unit": "m^2" if self.dim == 2 else "m^3", **self.collisions.details(values)})
+        s = self.size(values)
         loss, err = relative_loss(s, f)
         note = s.note
         if self.collisions.on:
@@ -259,6 +290,13 @@ class WorkspaceStudy(Study):
             "unit": "m^2" if self.dim == 2 else "m^3",
             **self.collisions.details(values),
         })
+
+
+def invariance_note(names: Sequence[str]) -> str:
+    """The note of a lock of joints the end-effector position does not depend on."""
+    which = ", ".join(names)
+    return (f"the end-effector position does not depend on {which}: the locked workspace is "
+            f"the full one, so the loss is exactly 0 (method 'invariant', nothing sampled)")
 
 
 def _check_samples(samples: int) -> int:
