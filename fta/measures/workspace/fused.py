@@ -18,7 +18,7 @@ from fta.kinematics.fk import forward_kinematics
 from fta.kinematics.layout import FASTMATH, KERNEL_BLOCK
 from fta.kinematics.trig import block_trig, sincos
 from fta.measures.workspace.geometry import FreeJoints
-from fta.measures.workspace.kernels import add_azimuth, cell_index
+from fta.measures.workspace.kernels import bin_range
 
 #: Grid maps: world positions to cell coordinates (plane/voxel, meridian, sector).
 CARTESIAN, MERIDIAN, SECTOR = 0, 1, 2
@@ -220,21 +220,8 @@ def bin_parallel(coords, dims, x, n0, counts, rep, arcs, narcs, reps, delta, sec
     outside = np.zeros(nparts, np.int64)
     for part in prange(nparts):
         first, last = part * ncell // nparts, (part + 1) * ncell // nparts
-        lo = np.empty(x.shape[1])
-        hi = np.empty(x.shape[1])
-        for s in range(coords.shape[0]):
-            flat = cell_index(coords, s, dims, d)
-            if flat < 0:
-                if part == 0:
-                    outside[0] += 1
-                continue
-            if flat < first or flat >= last:
-                continue
-            counts[(n0 + s) & 1, flat] += 1
-            for k in range(x.shape[1]):
-                rep[flat, k] = x[s, k]
-            if sector:
-                add_azimuth(arcs, narcs, reps, flat, coords[s, 2], x, s, lo, hi, delta)
+        outside[part] = bin_range(coords, dims, x, n0, counts, rep, arcs, narcs, reps, delta,
+                                  sector, first, last, part == 0)
     return outside.sum()
 
 

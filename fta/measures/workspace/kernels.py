@@ -48,16 +48,55 @@ def cell_index(coords, s, dims, d):  # pragma: no cover - compiled
 def bin_cells(coords, dims, x, n0, counts, rep):  # pragma: no cover - compiled
     """Count samples per grid cell (split by sample parity, for the error estimate) and keep
     the last configuration that landed in each cell. Returns the samples outside the grid."""
-    d = dims.size
+    no_arcs, no_n, no_reps = np.zeros((1, 1, 3)), np.zeros(1, np.int64), np.zeros((1, 1, 2, 1))
+    return bin_range(coords, dims, x, n0, counts, rep, no_arcs, no_n, no_reps, 0.0, False, 0,
+                     counts.shape[1], True)
+
+
+@njit(cache=True)
+def bin_range(coords, dims, x, n0, counts, rep, arcs, narcs, reps, delta, sector, first, last,
+              count_outside):  # pragma: no cover - compiled
+    """Bin the samples that land in cells first..last-1, in their order: count them per cell
+    (split by sample parity), keep the last configuration per cell and, with ``sector``, add
+    each sample's azimuth (coords column 2) to its cell's arcs (see :func:`bin_sector`).
+    Returns the samples outside the grid if ``count_outside``, else 0.
+
+    The common case, an azimuth inside an arc seen before (or a whole ring), is tested here;
+    only a new azimuth calls :func:`arc_insert` (a call with array arguments costs more than
+    the test: numba counts references to each)."""
+    d = 2 if sector else dims.size
+    k = x.shape[1]
+    lo = np.empty(k)
+    hi = np.empty(k)
     outside = 0
     for s in range(coords.shape[0]):
         flat = cell_index(coords, s, dims, d)
         if flat < 0:
-            outside += 1
+            if count_outside:
+                outside += 1
+            continue
+        if flat < first or flat >= last:
             continue
         counts[(n0 + s) & 1, flat] += 1
-        for k in range(x.shape[1]):
-            rep[flat, k] = x[s, k]
+        for a in range(k):
+            rep[flat, a] = x[s, a]
+        if not sector:
+            continue
+        n = narcs[flat]
+        if n < 0:  # the whole ring is covered already
+            continue
+        psi = wrap_angle(coords[s, 2])
+        seen = False
+        for i in range(n):
+            if wrap_angle(psi - arcs[flat, i, 0]) <= arcs[flat, i, 1]:
+                arcs[flat, i, 2] += 1.0
+                seen = True
+                break
+        if not seen:  # a new arc of one sample, its configuration at both ends
+            for a in range(k):
+                lo[a] = x[s, a]
+                hi[a] = x[s, a]
+            arc_insert(arcs, narcs, flat, psi, 0.0, 1.0, delta, reps, lo, hi, True)
     return outside
 
 
@@ -148,43 +187,13 @@ def arc_insert(arcs, narcs, c, s, L, m, delta, reps, lo, hi, track):  # pragma: 
 
 @njit(cache=True)
 def bin_sector(coords, dims, x, n0, counts, rep, arcs, narcs, reps,
-                delta):  # pragma: no cover - compiled
-    """As :func:`bin_cells` on the (rho, z) columns, and add each sample's azimuth (column 2) to its
-    cell's arcs (``arcs`` (ncell, K, 3), ``narcs`` (ncell,), ``reps`` (ncell, K, 2, nfree))."""
-    outside = 0
-    lo = np.empty(x.shape[1])
-    hi = np.empty(x.shape[1])
-    for s in range(coords.shape[0]):
-        a = np.floor(coords[s, 0])
-        b = np.floor(coords[s, 1])
-        if not (a >= 0 and a < dims[0] and b >= 0 and b < dims[1]):
-            outside += 1
-            continue
-        flat = int(a) * dims[1] + int(b)
-        counts[(n0 + s) & 1, flat] += 1
-        for k in range(x.shape[1]):
-            rep[flat, k] = x[s, k]
-        add_azimuth(arcs, narcs, reps, flat, coords[s, 2], x, s, lo, hi, delta)
-    return outside
-
-
-@njit(cache=True)
-def add_azimuth(arcs, narcs, reps, flat, azimuth, x, s, lo, hi,
-                delta):  # pragma: no cover - compiled
-    """Sample ``s`` (configuration ``x[s]``) at ``azimuth`` into cell ``flat``'s arcs: counted
-    in the arc it falls in, else a new arc (``lo``, ``hi``: scratch of one configuration)."""
-    n = narcs[flat]
-    if n < 0:  # the whole ring is covered already
-        return
-    psi = wrap_angle(azimuth)
-    for i in range(n):  # the common case: inside an arc seen before
-        if wrap_angle(psi - arcs[flat, i, 0]) <= arcs[flat, i, 1]:
-            arcs[flat, i, 2] += 1.0
-            return
-    for k in range(x.shape[1]):
-        lo[k] = x[s, k]
-        hi[k] = x[s, k]
-    arc_insert(arcs, narcs, flat, psi, 0.0, 1.0, delta, reps, lo, hi, True)
+               delta):  # pragma: no cover - compiled
+    """As :func:`bin_cells` on the (rho, z) columns, and add each sample's azimuth (column 2) to
+    its cell's arcs (``arcs`` (ncell, K, 3), ``narcs`` (ncell,), ``reps`` (ncell, K, 2, nfree)):
+    counted in the arc it falls in, else a new arc merged with those it comes within delta of
+    (:func:`arc_insert`)."""
+    return bin_range(coords, dims, x, n0, counts, rep, arcs, narcs, reps, delta, True, 0,
+                     counts.shape[1], True)
 
 
 @njit(cache=True)
