@@ -28,9 +28,11 @@ from fta.measures.workspace import (
     workspace_grid,
     workspace_size,
 )
+from fta.measures.workspace import study as study_module
 from fta.measures.workspace.fused import atan2_array, bin_parallel
 from fta.measures.workspace.kernels import bin_cells, bin_sector
 from fta.measures.workspace.methods import invariant_joints
+from fta.measures.workspace.study import next_rung
 
 L = 0.3  # planar3r links
 V_FULL = math.pi * (3 * L) ** 2  # 0.81 pi
@@ -603,6 +605,37 @@ def test_tolerance_stops_early_and_a_fixed_budget_is_unchanged(half_ball):
     assert r.samples < 100_000 and f.samples >= 200_000
     assert f.loss == WorkspaceStudy(half_ball, ["p2"], samples=200_000, seed=3,
                                     full=full).result([1.0]).loss
+
+
+def test_a_ladder_skips_the_budgets_its_error_is_predicted_to_miss():
+    """The error falls by 2^-0.75 per doubling: from 0.0028 at 250k the 500k budget is
+    predicted at 0.0028 * 0.595 = 0.00167 > 0.0015 (skipped), from 0.0024 at 0.00143 (kept);
+    the last budget is measured whatever the prediction."""
+    ladder = [250_000, 500_000, 1_000_000]
+    assert next_rung(ladder, 0, 0.0028, 0.0015) == 2
+    assert next_rung(ladder, 0, 0.0024, 0.0015) == 1
+    assert next_rung(ladder, 0, 0.0100, 0.0015) == 2
+    orbit = [250_000, 500_000, 1_000_000, 2_000_000, 4_000_000]
+    assert next_rung(orbit, 1, 0.0030, 0.0015) == 3  # 0.0030 * 0.354 = 0.00106 at 4x
+
+
+def test_a_skipped_budget_ends_at_the_fixed_budgets_measurement(half_ball, monkeypatch):
+    """A tolerance far below what the first budget reaches: the middle budget is skipped (two
+    measurements, not three) and the lock gets exactly the fixed budget's numbers."""
+    full = measure_full(half_ball, samples=100_000, seed=3)
+    calls = []
+    real = study_module.measure_region
+
+    def counted(*args, **kwargs):
+        calls.append(kwargs["samples"])
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(study_module, "measure_region", counted)
+    tight = WorkspaceStudy(half_ball, ["p2"], samples=100_000, tolerance=1e-5, seed=3, full=full)
+    fixed = WorkspaceStudy(half_ball, ["p2"], samples=100_000, seed=3, full=full)
+    r, f = tight.result([1.0]), fixed.result([1.0])
+    assert calls == [25_000, 100_000, 100_000]  # first rung, last rung; the fixed study
+    assert (r.loss, r.stderr, r.samples) == (f.loss, f.stderr, f.samples)
 
 
 def test_locks_before_the_symmetry_axis_share_one_measurement(tmp_path):

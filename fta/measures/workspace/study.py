@@ -52,6 +52,12 @@ COLLISION_NOTE = ("configurations in self-collision are left out of both workspa
 TOLERANCE_RUNGS = 3
 STALLED = 0.85
 STALL_LIMIT = 2.0
+#: After a budget's measurement misses the tolerance, the rungs its error is predicted not to
+#: reach are skipped (the last one is always measured): the error falls by about this factor
+#: per doubling of the budget (the boundary term goes as cell^1.5 and the default cell as
+#: budget^-1/2; on Panda locks, 250k -> 500k samples, 0.54-0.77, median 0.6). A skip never
+#: ends below the budget a ladder without skips would have ended at.
+DOUBLING_GAIN = 2.0 ** -0.75
 #: A size that a whole family of locks shares (see :meth:`WorkspaceStudy.size`) is measured
 #: once, so a tolerance study may go on to 2 and 4 times ``samples`` for it.
 ORBIT_RUNGS = 5
@@ -123,7 +129,8 @@ class WorkspaceStudy(Study):
             list of disabled pairs).
         tolerance: the target standard error of each loss: a lock is measured with
             :data:`TOLERANCE_RUNGS` growing budgets up to ``samples``, stopping at the first that
-            reaches it (or stalls near it, see :data:`STALLED`); the full arm gets ``samples``.
+            reaches it (or stalls near it, see :data:`STALLED`) and skipping those it is
+            predicted to miss (:func:`next_rung`); the full arm gets ``samples``.
 
     Attributes:
         full: the full arm's measured :class:`Region`.
@@ -197,7 +204,9 @@ class WorkspaceStudy(Study):
         """The locked arm's workspace at lock ``values`` (one per passive joint); the last few
         are cached, so the loss, reachability and feasibility at one lock share one measurement.
         A tolerance study measures up to ``longest`` growing budgets, the third being
-        ``samples`` (see :data:`TOLERANCE_RUNGS`)."""
+        ``samples`` (see :data:`TOLERANCE_RUNGS`), skipping those the last error predicts to
+        miss (:func:`next_rung`). A lock of joints that all leave the end-effector position
+        unchanged (:attr:`invariant`) is the full arm's region."""
         if len(self.invariant) == len(self.passive):
             return self.full
         key = self._canonical(values)
@@ -207,16 +216,18 @@ class WorkspaceStudy(Study):
         if self.tolerance is not None:
             budgets = [max(1, (self.samples << k) >> (TOLERANCE_RUNGS - 1))
                        for k in range(longest)]
-        previous = math.inf
-        for n in budgets:
+        previous, rung = math.inf, 0
+        while True:
+            n = budgets[rung]
             region = measure_region(self.arm, self.passive, key, self.task, box=self.box,
                                     samples=n, seed=self.seed, resolution=self.resolution,
                                     cache=self._radii, exclude=self._exclude)
             err = relative_loss(region.size, self.full.size)[1]
-            if self.tolerance is None or err <= self.tolerance or (
+            if self.tolerance is None or rung == len(budgets) - 1 or err <= self.tolerance or (
                     err > STALLED * previous and err <= STALL_LIMIT * self.tolerance):
                 break
             previous = err
+            rung = next_rung(budgets, rung, err, self.tolerance)
         if len(self._regions) >= REGION_CACHE:
             self._regions.pop(next(iter(self._regions)))
         self._regions[key] = region
@@ -290,6 +301,25 @@ class WorkspaceStudy(Study):
             "unit": "m^2" if self.dim == 2 else "m^3",
             **self.collisions.details(values),
         })
+
+
+def next_rung(budgets: Sequence[int], rung: int, err: float, tolerance: float) -> int:
+    """The next budget of a tolerance ladder after ``budgets[rung]`` measured ``err`` above
+    ``tolerance``: the first later one whose predicted error (:data:`DOUBLING_GAIN` per
+    doubling) is within the tolerance, else the last.
+
+    Args:
+        budgets: the ladder's sample budgets, growing.
+        rung: the index of the budget just measured.
+        err: its loss stderr; tolerance: the target.
+
+    Returns:
+        The index of the budget to measure next.
+    """
+    for k in range(rung + 1, len(budgets)):
+        if err * DOUBLING_GAIN ** math.log2(budgets[k] / budgets[rung]) <= tolerance:
+            return k
+    return len(budgets) - 1
 
 
 def invariance_note(names: Sequence[str]) -> str:
