@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 import warnings
 
+import numba
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -29,7 +30,8 @@ from fta.measures.workspace import (
     workspace_size,
 )
 from fta.measures.workspace import study as study_module
-from fta.measures.workspace.fused import atan2_array, bin_parallel
+from fta.measures.workspace.fused import SECTOR, FusedDraw, GridMap, atan2_array, bin_parallel
+from fta.measures.workspace.geometry import FreeJoints
 from fta.measures.workspace.kernels import bin_cells, bin_sector
 from fta.measures.workspace.methods import invariant_joints
 from fta.measures.workspace.study import next_rung
@@ -666,6 +668,35 @@ def test_fused_atan2_matches_numpy_to_a_few_ulp():
     atan2_array(y, x, out)
     ref = np.arctan2(y, x)
     assert np.all(np.abs(out - ref) <= 2 * np.spacing(np.abs(ref)) + 1e-300)
+
+
+@pytest.mark.parametrize("perturb", [False, True])
+def test_a_fused_sample_depends_on_its_key_and_index_only(yawpitch, perturb):
+    """The counter-based draw: the same samples whatever the chunk size and the thread count
+    (a chunk of 1,000 against one of 50,000; numba's threads 1 and, when there are, 2)."""
+    chain = FreeJoints(yawpitch, [1, 2, 3], {0: -0.5})
+    grid = GridMap(SECTOR, 0.01, 3, c=np.zeros(3), u=np.array([0.0, 0.0, 1.0]),
+                   ref=np.array([1.0, 0.0, 0.0]), side=np.array([0.0, 1.0, 0.0]), R=1.0)
+    rng = np.random.default_rng(2)
+    seeds = rng.uniform(-1, 1, (50, 3)) if perturb else None
+    ids = rng.integers(0, 50, 50_000) if perturb else None
+    scale = np.full(3, 0.05) if perturb else None
+
+    def run(chunk, threads):
+        before = numba.get_num_threads()
+        numba.set_num_threads(threads)
+        try:
+            parts = [(x.copy(), c.copy()) for x, c in
+                     FusedDraw(chain, grid, chunk).chunks(99, 50_000, seeds, ids, scale)]
+        finally:
+            numba.set_num_threads(before)
+        return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
+
+    xs, coords = run(50_000, 1)
+    for chunk, threads in ((1_000, 1), (50_000, min(2, numba.config.NUMBA_NUM_THREADS))):
+        x2, c2 = run(chunk, threads)
+        assert np.array_equal(xs, x2) and np.array_equal(coords, c2)
+    assert np.all(xs >= chain.limits[:, 0]) and np.all(xs <= chain.limits[:, 1])
 
 
 @pytest.mark.parametrize("sector", [False, True])

@@ -14,9 +14,10 @@ import numpy as np
 from numba import njit, prange
 from numpy.typing import NDArray
 
+from fta.kinematics.chain import REVOLUTE
 from fta.kinematics.fk import forward_kinematics
 from fta.kinematics.layout import FASTMATH, KERNEL_BLOCK
-from fta.kinematics.trig import block_trig, sincos
+from fta.kinematics.trig import TRIG_RANGE, block_trig, sincos
 from fta.measures.workspace.geometry import FreeJoints
 from fta.measures.workspace.kernels import bin_range
 
@@ -30,6 +31,7 @@ _GAMMA = np.uint64(0x9E3779B97F4A7C15)
 _M1 = np.uint64(0xBF58476D1CE4E5B9)
 _M2 = np.uint64(0x94D049BB133111EB)
 _TWO_PI = 2 * np.pi
+_LN10_15 = 1.5 * np.log(10.0)
 
 
 @dataclass(frozen=True, eq=False)
@@ -137,15 +139,33 @@ def grid_coords(ee, kind, dim, prm, out, s0, cnt):  # pragma: no cover - compile
             out[s0 + b, 2] = atan2(y, x)
 
 
+@njit(cache=True, fastmath=FASTMATH)
+def fixed_trig(fixed_idx, fixed_val, kinds, th, sn, cs):  # pragma: no cover - compiled
+    """Fill the fixed joints' rows of th, sn, cs (n, KERNEL_BLOCK) with their values' angle,
+    sine and cosine, as :func:`~fta.kinematics.trig.block_trig` computes them."""
+    for a in range(fixed_idx.shape[0]):
+        fa, va = fixed_idx[a], fixed_val[a]
+        if abs(va) < TRIG_RANGE:
+            sv, cv = sincos(va)
+        else:
+            sv, cv = np.sin(va), np.cos(va)
+        for b in range(KERNEL_BLOCK):
+            th[fa, b] = va
+            if kinds[fa] == REVOLUTE:
+                sn[fa, b], cs[fa, b] = sv, cv
+
+
 @njit(cache=True, parallel=True, fastmath=FASTMATH)
 def draw(key, first, count, lo, hi, periodic, seeds, ids, scale, free, fixed_idx, fixed_val,
-         n, kinds, rot, trans, ee_t, kind, dim, prm, xs, coords):  # pragma: no cover - compiled
+         n, kinds, free_kinds, rot, trans, ee_t, kind, dim, prm, xs,
+         coords):  # pragma: no cover - compiled
     """Samples first..first+count-1 of the draw ``key``: free-joint values into xs (count, k)
     and their grid coordinates into coords (count, columns).
 
     Without seeds (``seeds.shape[0] == 0``) uniform in [lo, hi]; otherwise sample s perturbs
     seeds[ids[s]] by a normal step times ``scale`` times 10^U(0, 1.5), full-turn joints wrapped
-    into [lo, hi), the others clipped.
+    into [lo, hi), the others clipped. ``free_kinds``: ``kinds`` with the fixed joints marked
+    -1, so the per-sample trigonometry skips them (theirs is computed once per thread).
     """
     k = free.shape[0]
     perturb = seeds.shape[0] > 0
@@ -161,6 +181,7 @@ def draw(key, first, count, lo, hi, periodic, seeds, ids, scale, free, fixed_idx
         amp = np.empty(KERNEL_BLOCK)
         g = np.empty(KERNEL_BLOCK)
         g2 = np.empty(KERNEL_BLOCK)
+        fixed_trig(fixed_idx, fixed_val, kinds, th, sn, cs)
         for blk in range(chunk * nblocks // nchunks, (chunk + 1) * nblocks // nchunks):
             s0 = blk * KERNEL_BLOCK
             cnt = min(KERNEL_BLOCK, count - s0)
@@ -168,7 +189,7 @@ def draw(key, first, count, lo, hi, periodic, seeds, ids, scale, free, fixed_idx
             if perturb:
                 for b in range(KERNEL_BLOCK):
                     t = np.uint64(b * STRIDE + STRIDE - 1)
-                    amp[b] = 10.0 ** (1.5 * _uniform(key, c0 + t))
+                    amp[b] = np.exp(_LN10_15 * _uniform(key, c0 + t))  # 10^U(0, 1.5)
             for a in range(k):
                 fa, la, wa = free[a], lo[a], hi[a] - lo[a]
                 if not perturb:
@@ -197,11 +218,7 @@ def draw(key, first, count, lo, hi, periodic, seeds, ids, scale, free, fixed_idx
                             th[fa, b] = min(max(th[fa, b], la), la + wa)
                 for b in range(cnt):
                     xs[s0 + b, a] = th[fa, b]
-            for a in range(fixed_idx.shape[0]):
-                fa, va = fixed_idx[a], fixed_val[a]
-                for b in range(KERNEL_BLOCK):
-                    th[fa, b] = va
-            block_trig(th, kinds, sn, cs)
+            block_trig(th, free_kinds, sn, cs)
             forward_kinematics(th, sn, cs, kinds, rot, trans, ee_t, st, ee, jac, False)
             grid_coords(ee, kind, dim, prm, coords, s0, cnt)
 
@@ -237,6 +254,8 @@ class FusedDraw:
     def __init__(self, chain: FreeJoints, grid: GridMap, chunk: int) -> None:
         self.chain, self.grid, self.chunk = chain, grid, chunk
         self.kin = chain.arm.chain.z_aligned  # type: ignore[union-attr]  # see supports()
+        self.free_kinds = self.kin[0].copy()
+        self.free_kinds[chain._fixed_idx] = -1  # their trigonometry is computed once
         self.lo = np.ascontiguousarray(chain.limits[:, 0])
         self.hi = np.ascontiguousarray(chain.limits[:, 1])
         self.prm = grid.params()
@@ -261,8 +280,8 @@ class FusedDraw:
             i = self._ids if ids is None else np.ascontiguousarray(ids[start:start + m])
             xs, coords = self.xs[:m], self.coords[:m]
             draw(np.uint64(key), start, m, self.lo, self.hi, c.periodic, sd, i, sc, c._free,
-                 c._fixed_idx, c._fixed_val, c.arm.n, kinds, rot, trans, ee_t, self.grid.kind,
-                 self.grid.dim, self.prm, xs, coords)
+                 c._fixed_idx, c._fixed_val, c.arm.n, kinds, self.free_kinds, rot, trans, ee_t,
+                 self.grid.kind, self.grid.dim, self.prm, xs, coords)
             yield xs, coords
 
 
