@@ -17,7 +17,7 @@ import pytest
 from arms import chain_urdf, chord, planar_radii, planar_urdf, write, yaw_pitch_urdf
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from scipy import integrate
+from scipy import integrate, ndimage
 
 import fta
 from fta.best_lock import best_lock
@@ -30,10 +30,12 @@ from fta.measures.workspace import (
     workspace_size,
 )
 from fta.measures.workspace import study as study_module
+from fta.measures.workspace.boundary import outward_normals
 from fta.measures.workspace.fused import SECTOR, FusedDraw, GridMap, atan2_array, bin_parallel
 from fta.measures.workspace.geometry import FreeJoints
 from fta.measures.workspace.kernels import bin_cells, bin_sector
 from fta.measures.workspace.methods import invariant_joints
+from fta.measures.workspace.occupancy import boundary_cells
 from fta.measures.workspace.study import next_rung
 
 L = 0.3  # planar3r links
@@ -668,6 +670,37 @@ def test_fused_atan2_matches_numpy_to_a_few_ulp():
     atan2_array(y, x, out)
     ref = np.arctan2(y, x)
     assert np.all(np.abs(out - ref) <= 2 * np.spacing(np.abs(ref)) + 1e-300)
+
+
+@pytest.mark.parametrize("shape", [(30, 40), (12, 10, 14)])
+@pytest.mark.parametrize("mirror0", [False, True])
+def test_boundary_cells_are_those_a_binary_erosion_removes(shape, mirror0):
+    """Against scipy's binary erosion (full neighbourhood, zero border) of the mirrored mask."""
+    mask = np.random.default_rng(5).random(shape) < 0.8
+    m = np.concatenate([mask[::-1], mask], axis=0) if mirror0 else mask
+    inner = ndimage.binary_erosion(m, ndimage.generate_binary_structure(m.ndim, m.ndim),
+                                   border_value=0)
+    want = mask & ~(inner[mask.shape[0]:] if mirror0 else inner)
+    assert np.array_equal(boundary_cells(mask, mirror0), want)
+
+
+@pytest.mark.parametrize("shape", [(30, 40), (12, 10, 14)])
+@pytest.mark.parametrize("mirror0", [False, True])
+def test_boundary_normals_are_scipys_sobel_at_the_cells(shape, mirror0):
+    """The outward normals computed at the boundary cells only equal minus scipy's Sobel
+    gradient of the whole (mirrored) mask there, normalized, bit for bit."""
+    rng = np.random.default_rng(4)
+    mask = ndimage.binary_opening(rng.random(shape) < 0.6)
+    cells = np.flatnonzero(mask.ravel())
+    m = np.concatenate([mask[::-1], mask], axis=0) if mirror0 else mask
+    grad = np.stack([ndimage.sobel(m.astype(float), axis=a, mode="constant")
+                     for a in range(m.ndim)], -1)
+    if mirror0:
+        grad = grad[mask.shape[0]:]
+    n = -grad.reshape(-1, m.ndim)[cells]
+    norm = np.linalg.norm(n, axis=1, keepdims=True)
+    want = np.divide(n, norm, out=np.zeros_like(n), where=norm > 0)
+    assert np.array_equal(outward_normals(mask, cells, mirror0), want)
 
 
 @pytest.mark.parametrize("perturb", [False, True])

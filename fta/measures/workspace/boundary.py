@@ -9,7 +9,6 @@ from collections.abc import Callable
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy import ndimage
 
 from fta import kinematics
 from fta.measures.workspace.geometry import FreeJoints
@@ -25,13 +24,26 @@ PUSH_CHUNK = 4096
 def outward_normals(mask: NDArray[np.bool_], cells: NDArray[np.int64],
                     mirror0: bool) -> NDArray[np.float64]:
     """Unit outward normals (len(cells), d) of the occupied region at flat cell indices
-    ``cells``: minus the Sobel gradient of the mask (zero where the gradient vanishes)."""
+    ``cells``: minus the Sobel gradient of the mask (zero where the gradient vanishes).
+
+    The gradient is evaluated at those cells only, as the sum over the 3^d neighbours of the
+    Sobel weights times the mask (zeros beyond the grid): the same small integers
+    ``scipy.ndimage.sobel`` gives there, without filtering the whole grid."""
     m = np.concatenate([mask[::-1], mask], axis=0) if mirror0 else mask
-    f = m.astype(np.float64)
-    grad = np.stack([ndimage.sobel(f, axis=a, mode="constant") for a in range(m.ndim)], -1)
-    if mirror0:
-        grad = grad[mask.shape[0]:]
-    n = -grad.reshape(-1, m.ndim)[cells]
+    d = m.ndim
+    padded = np.pad(m, 1).astype(np.float64)
+    idx = np.unravel_index(cells, mask.shape)
+    at = [idx[a] + 1 + (mask.shape[0] if mirror0 and a == 0 else 0) for a in range(d)]
+    grad = np.zeros((len(cells), d))
+    for offset in np.ndindex(*(3,) * d):
+        o = np.array(offset) - 1
+        value = padded[tuple(at[a] + o[a] for a in range(d))]
+        for a in range(d):
+            if o[a] == 0:
+                continue
+            weight = o[a] * np.prod([2 - abs(o[b]) for b in range(d) if b != a])
+            grad[:, a] += weight * value
+    n = -grad
     norm = np.linalg.norm(n, axis=1, keepdims=True)
     return np.divide(n, norm, out=np.zeros_like(n), where=norm > 0)
 

@@ -46,10 +46,13 @@ def _neighbourhood(d: int) -> NDArray[np.bool_]:
 
 def boundary_cells(mask: NDArray[np.bool_], mirror0: bool) -> NDArray[np.bool_]:
     """Occupied cells with an unoccupied neighbour, diagonals included: the cells a boundary
-    cuts (mirror0: axis 0 starts at an axis of symmetry, across which the region continues)."""
+    cuts (mirror0: axis 0 starts at an axis of symmetry, across which the region continues).
+    Cells off the grid count as unoccupied (a binary erosion with a zero border)."""
     m = np.concatenate([mask[::-1], mask], axis=0) if mirror0 else mask
-    full = ndimage.generate_binary_structure(m.ndim, m.ndim)
-    inner = ndimage.binary_erosion(m, full, border_value=0)
+    padded = np.pad(m, 1)
+    inner = np.ones(m.shape, bool)
+    for offset in np.ndindex(*(3,) * m.ndim):
+        inner &= padded[tuple(slice(o, o + n) for o, n in zip(offset, m.shape, strict=True))]
     if mirror0:
         inner = inner[mask.shape[0]:]
     return mask & ~inner
