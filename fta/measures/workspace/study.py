@@ -251,6 +251,8 @@ class WorkspaceStudy(Study):
         grid (the same grid about the axis) share the size measured at the middle of the
         passive joints' limits, measured once (a tolerance study may spend up to four times
         ``samples`` on it, see :data:`ORBIT_RUNGS`)."""
+        if len(self.invariant) == len(self.passive):
+            return self.full.size
         values = np.asarray(self._canonical(values))
         key = self._orbit_key(values)
         if key is None:
