@@ -56,13 +56,22 @@ def invariant_joints(arm: Arm, dim: int) -> tuple[int, ...]:
     :data:`INVARIANCE_SAMPLES` random configurations, relative to the largest column there
     (unit-free, so prismatic and revolute columns compare). A joint whose axis passes through
     the end effector is one (Panda's joint 7); a column that is zero only at some
-    configurations (a link folded back onto an axis) is not zero at random ones."""
+    configurations (a link folded back onto an axis) is not zero at random ones.
+
+    Args:
+        arm: the full arm.
+        dim: 2 (the planar task: x, y) or 3.
+
+    Returns:
+        The chain indices of those joints, ascending.
+    """
     theta = uniform(arm.limits, INVARIANCE_SAMPLES, seed=12345)
     rows = tuple(range(dim))
     J = kinematics.unit_free(kinematics.jacobians(arm, theta, rows), rows, arm.prismatic,
                              arm.characteristic_length)
     norms = np.linalg.norm(J, axis=1)  # (N, n)
-    zero = norms <= INVARIANCE_THRESHOLD * norms.max(axis=1, keepdims=True)
+    largest = norms.max(axis=1, keepdims=True)
+    zero = (norms <= INVARIANCE_THRESHOLD * largest) & (largest > 0)
     return tuple(int(i) for i in np.flatnonzero(zero.all(axis=0)))
 
 

@@ -325,7 +325,14 @@ def next_rung(budgets: Sequence[int], rung: int, err: float, tolerance: float) -
 
 
 def invariance_note(names: Sequence[str]) -> str:
-    """The note of a lock of joints the end-effector position does not depend on."""
+    """The note of a lock of joints the end-effector position does not depend on.
+
+    Args:
+        names: the joints' names.
+
+    Returns:
+        One sentence for the user.
+    """
     which = ", ".join(names)
     return (f"the end-effector position does not depend on {which}: the locked workspace is "
             f"the full one, so the loss is exactly 0 (method 'invariant', nothing sampled)")
