@@ -10,12 +10,14 @@ from __future__ import annotations
 import math
 import warnings
 
+import numba
 import numpy as np
+import pinocchio as pin
 import pytest
-from arms import chord, planar_radii, planar_urdf, write, yaw_pitch_urdf
+from arms import chain_urdf, chord, planar_radii, planar_urdf, write, yaw_pitch_urdf
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from scipy import integrate
+from scipy import integrate, ndimage
 
 import fta
 from fta.best_lock import best_lock
@@ -27,8 +29,14 @@ from fta.measures.workspace import (
     workspace_grid,
     workspace_size,
 )
-from fta.measures.workspace.fused import atan2_array, bin_parallel
+from fta.measures.workspace import study as study_module
+from fta.measures.workspace.boundary import outward_normals
+from fta.measures.workspace.fused import SECTOR, FusedDraw, GridMap, atan2_array, bin_parallel
+from fta.measures.workspace.geometry import FreeJoints
 from fta.measures.workspace.kernels import bin_cells, bin_sector
+from fta.measures.workspace.methods import invariant_joints
+from fta.measures.workspace.occupancy import boundary_cells
+from fta.measures.workspace.study import next_rung
 
 L = 0.3  # planar3r links
 V_FULL = math.pi * (3 * L) ** 2  # 0.81 pi
@@ -491,6 +499,77 @@ def test_error_estimate_covers_true_error(yawpitch_study, q):
     assert abs(r.loss - expect) <= 2 * r.stderr + 1e-4
 
 
+# --------------------------------------------------------------------------- invariant joints
+
+
+def test_panda_joint7_is_invariant_and_its_loss_exactly_zero(panda):
+    """Panda's joint 7 turns about an axis through panda_hand_tcp: Pinocchio's ee positions at
+    random configurations do not move when it does, so the locked workspace is the full one."""
+    model, data = panda.model, panda.model.createData()
+    rng = np.random.default_rng(5)
+    j7 = panda.index("panda_joint7")
+    for _ in range(5):
+        theta = panda.limits[:, 0] + rng.random(panda.n) * np.ptp(panda.limits, axis=1)
+        tips = []
+        for v in (panda.limits[j7, 0], 0.3, panda.limits[j7, 1]):
+            theta[j7] = v
+            pin.framesForwardKinematics(model, data, panda.configuration(theta)[0])
+            tips.append(data.oMf[panda.ee_frame_id].translation.copy())
+        assert np.ptp(tips, axis=0).max() < 1e-12
+    assert invariant_joints(panda, 3) == (j7,)
+    study = WorkspaceStudy(panda, ["panda_joint7"], samples=20_000, seed=1)
+    r = study.result([0.4])
+    assert (r.loss, r.stderr, r.samples) == (0.0, 0.0, 0)
+    assert r.details["method"] == "invariant" and "panda_joint7" in r.note
+    assert r.details["size"] == study.full.size.value
+
+
+def test_a_joint_through_the_tip_of_a_closed_form_arm_loses_nothing(tmp_path):
+    """Planar links 0.3, 0.3 and a third joint at the tip (a zero-length link): the disk of
+    radius 0.6 whatever joint 3 does, so its lock loses exactly 0; with joint 2 locked instead
+    joint 1 sweeps a circle (joint 3 moves nothing): zero area, loss 1."""
+    arm = fta.load(str(write(tmp_path, planar_urdf([0.3, 0.3, 0.0]), "tip3")))
+    assert invariant_joints(arm, 2) == (2,)
+    r = WorkspaceStudy(arm, ["j3"], samples=20_000, seed=1).result([1.0])
+    assert (r.loss, r.stderr, r.details["method"]) == (0.0, 0.0, "invariant")
+    # j2 locked at q: a circle of radius chord(0.3, 0.3, q) swept by j1 and j3 about j1: a
+    # curve (j3 at the tip moves nothing), loss 1
+    r2 = WorkspaceStudy(arm, ["j2"], samples=20_000, seed=1).result([1.0])
+    assert r2.loss == 1.0 and r2.details["method"] == "degenerate"
+
+
+def test_a_column_zero_only_at_some_configurations_is_not_invariant(tmp_path):
+    """Planar 3R whose third link folds back onto joint 2's axis at q3 = 0 (tip at joint 2):
+    joint 2's column vanishes there (finite differences below), not at random configurations,
+    so it is measured. With joint 2 locked at q the tip circles (radius 0.3) a point at
+    c = chord(0.3, 0.3, q) from the base: the annulus c -+ 0.3 of the full disk of radius 0.9,
+    loss 1 - 1.2 c / 0.81."""
+    joints = [("j1", "revolute", "0 0 0", "0 0 1", -math.pi, math.pi),
+              ("j2", "revolute", "0.3 0 0", "0 0 1", -math.pi, math.pi),
+              ("j3", "revolute", "0.3 0 0", "0 0 1", -math.pi, math.pi)]
+    arm = fta.load(str(write(tmp_path, chain_urdf(joints, "-0.3 0 0"), "fold")))
+    theta = np.array([0.2, 0.7, 0.0])
+    h = 1e-6
+    up, down = theta.copy(), theta.copy()
+    up[1] += h
+    down[1] -= h
+    column = (fta.kinematics.positions(arm, up[None])[0]
+              - fta.kinematics.positions(arm, down[None])[0]) / (2 * h)
+    assert np.abs(column).max() < 1e-8  # the column is zero at this configuration
+    assert invariant_joints(arm, 2) == ()
+    r = WorkspaceStudy(arm, ["j2"], samples=50_000, seed=1).result([1.0])
+    assert r.details["method"] == "annulus"
+    assert r.loss == pytest.approx(1 - 1.2 * chord(0.3, 0.3, 1.0) / 0.81, abs=1e-6)
+
+
+def test_an_invariant_joint_in_a_pair_leaves_the_other_locks_measurement(panda):
+    """Locks of (joint 4, joint 7) that differ only in joint 7 share one measurement."""
+    study = WorkspaceStudy(panda, ["panda_joint4", "panda_joint7"], samples=20_000, seed=1)
+    a, b = study.result([-1.5, -2.0]), study.result([-1.5, 1.0])
+    assert (a.loss, a.stderr) == (b.loss, b.stderr) and a.details["method"] == "sector"
+    assert study.region([-1.5, -2.0]) is study.region([-1.5, 1.0])
+
+
 # --------------------------------------------------------------------------- tolerance runs
 
 
@@ -535,6 +614,37 @@ def test_tolerance_stops_early_and_a_fixed_budget_is_unchanged(half_ball):
                                     full=full).result([1.0]).loss
 
 
+def test_a_ladder_skips_the_budgets_its_error_is_predicted_to_miss():
+    """The error falls by 2^-0.75 per doubling: from 0.0028 at 250k the 500k budget is
+    predicted at 0.0028 * 0.595 = 0.00167 > 0.0015 (skipped), from 0.0024 at 0.00143 (kept);
+    the last budget is measured whatever the prediction."""
+    ladder = [250_000, 500_000, 1_000_000]
+    assert next_rung(ladder, 0, 0.0028, 0.0015) == 2
+    assert next_rung(ladder, 0, 0.0024, 0.0015) == 1
+    assert next_rung(ladder, 0, 0.0100, 0.0015) == 2
+    orbit = [250_000, 500_000, 1_000_000, 2_000_000, 4_000_000]
+    assert next_rung(orbit, 1, 0.0030, 0.0015) == 3  # 0.0030 * 0.354 = 0.00106 at 4x
+
+
+def test_a_skipped_budget_ends_at_the_fixed_budgets_measurement(half_ball, monkeypatch):
+    """A tolerance far below what the first budget reaches: the middle budget is skipped (two
+    measurements, not three) and the lock gets exactly the fixed budget's numbers."""
+    full = measure_full(half_ball, samples=100_000, seed=3)
+    calls = []
+    real = study_module.measure_region
+
+    def counted(*args, **kwargs):
+        calls.append(kwargs["samples"])
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(study_module, "measure_region", counted)
+    tight = WorkspaceStudy(half_ball, ["p2"], samples=100_000, tolerance=1e-5, seed=3, full=full)
+    fixed = WorkspaceStudy(half_ball, ["p2"], samples=100_000, seed=3, full=full)
+    r, f = tight.result([1.0]), fixed.result([1.0])
+    assert calls == [25_000, 100_000, 100_000]  # first rung, last rung; the fixed study
+    assert (r.loss, r.stderr, r.samples) == (f.loss, f.stderr, f.samples)
+
+
 def test_locks_before_the_symmetry_axis_share_one_measurement(tmp_path):
     """A tilt joint before the yaw moves the workspace rigidly: every tilt lock gets the size
     measured once, at the middle of its limits, which agrees with measuring that lock itself."""
@@ -563,6 +673,66 @@ def test_fused_atan2_matches_numpy_to_a_few_ulp():
     atan2_array(y, x, out)
     ref = np.arctan2(y, x)
     assert np.all(np.abs(out - ref) <= 2 * np.spacing(np.abs(ref)) + 1e-300)
+
+
+@pytest.mark.parametrize("shape", [(30, 40), (12, 10, 14)])
+@pytest.mark.parametrize("mirror0", [False, True])
+def test_boundary_cells_are_those_a_binary_erosion_removes(shape, mirror0):
+    """Against scipy's binary erosion (full neighbourhood, zero border) of the mirrored mask."""
+    mask = np.random.default_rng(5).random(shape) < 0.8
+    m = np.concatenate([mask[::-1], mask], axis=0) if mirror0 else mask
+    inner = ndimage.binary_erosion(m, ndimage.generate_binary_structure(m.ndim, m.ndim),
+                                   border_value=0)
+    want = mask & ~(inner[mask.shape[0]:] if mirror0 else inner)
+    assert np.array_equal(boundary_cells(mask, mirror0), want)
+
+
+@pytest.mark.parametrize("shape", [(30, 40), (12, 10, 14)])
+@pytest.mark.parametrize("mirror0", [False, True])
+def test_boundary_normals_are_scipys_sobel_at_the_cells(shape, mirror0):
+    """The outward normals computed at the boundary cells only equal minus scipy's Sobel
+    gradient of the whole (mirrored) mask there, normalized, bit for bit."""
+    rng = np.random.default_rng(4)
+    mask = ndimage.binary_opening(rng.random(shape) < 0.6)
+    cells = np.flatnonzero(mask.ravel())
+    m = np.concatenate([mask[::-1], mask], axis=0) if mirror0 else mask
+    grad = np.stack([ndimage.sobel(m.astype(float), axis=a, mode="constant")
+                     for a in range(m.ndim)], -1)
+    if mirror0:
+        grad = grad[mask.shape[0]:]
+    n = -grad.reshape(-1, m.ndim)[cells]
+    norm = np.linalg.norm(n, axis=1, keepdims=True)
+    want = np.divide(n, norm, out=np.zeros_like(n), where=norm > 0)
+    assert np.array_equal(outward_normals(mask, cells, mirror0), want)
+
+
+@pytest.mark.parametrize("perturb", [False, True])
+def test_a_fused_sample_depends_on_its_key_and_index_only(yawpitch, perturb):
+    """The counter-based draw: the same samples whatever the chunk size and the thread count
+    (a chunk of 1,000 against one of 50,000; numba's threads 1 and, when there are, 2)."""
+    chain = FreeJoints(yawpitch, [1, 2, 3], {0: -0.5})
+    grid = GridMap(SECTOR, 0.01, 3, c=np.zeros(3), u=np.array([0.0, 0.0, 1.0]),
+                   ref=np.array([1.0, 0.0, 0.0]), side=np.array([0.0, 1.0, 0.0]), R=1.0)
+    rng = np.random.default_rng(2)
+    seeds = rng.uniform(-1, 1, (50, 3)) if perturb else None
+    ids = rng.integers(0, 50, 50_000) if perturb else None
+    scale = np.full(3, 0.05) if perturb else None
+
+    def run(chunk, threads):
+        before = numba.get_num_threads()
+        numba.set_num_threads(threads)
+        try:
+            parts = [(x.copy(), c.copy()) for x, c in
+                     FusedDraw(chain, grid, chunk).chunks(99, 50_000, seeds, ids, scale)]
+        finally:
+            numba.set_num_threads(before)
+        return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
+
+    xs, coords = run(50_000, 1)
+    for chunk, threads in ((1_000, 1), (50_000, min(2, numba.config.NUMBA_NUM_THREADS))):
+        x2, c2 = run(chunk, threads)
+        assert np.array_equal(xs, x2) and np.array_equal(coords, c2)
+    assert np.all(xs >= chain.limits[:, 0]) and np.all(xs <= chain.limits[:, 1])
 
 
 @pytest.mark.parametrize("sector", [False, True])

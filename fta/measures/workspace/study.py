@@ -24,7 +24,12 @@ from fta.locking import LockedArm
 from fta.measures.base import Evaluation, LossResult, Study
 from fta.measures.collisions import CollisionFilter
 from fta.measures.workspace.geometry import BoundingBox, task_dim
-from fta.measures.workspace.methods import DEFAULT_RESOLUTION, choose_method, measure_region
+from fta.measures.workspace.methods import (
+    DEFAULT_RESOLUTION,
+    choose_method,
+    invariant_joints,
+    measure_region,
+)
 from fta.measures.workspace.sizes import GridKind, Region, WorkspaceGrid, WorkspaceSize
 from fta.robot import Arm
 from fta.sampling import check_samples, check_tolerance
@@ -47,6 +52,12 @@ COLLISION_NOTE = ("configurations in self-collision are left out of both workspa
 TOLERANCE_RUNGS = 3
 STALLED = 0.85
 STALL_LIMIT = 2.0
+#: After a budget's measurement misses the tolerance, the rungs its error is predicted not to
+#: reach are skipped (the last one is always measured): the error falls by about this factor
+#: per doubling of the budget (the boundary term goes as cell^1.5 and the default cell as
+#: budget^-1/2; on Panda locks, 250k -> 500k samples, 0.54-0.77, median 0.6). A skip never
+#: ends below the budget a ladder without skips would have ended at.
+DOUBLING_GAIN = 2.0 ** -0.75
 #: A size that a whole family of locks shares (see :meth:`WorkspaceStudy.size`) is measured
 #: once, so a tolerance study may go on to 2 and 4 times ``samples`` for it.
 ORBIT_RUNGS = 5
@@ -118,7 +129,8 @@ class WorkspaceStudy(Study):
             list of disabled pairs).
         tolerance: the target standard error of each loss: a lock is measured with
             :data:`TOLERANCE_RUNGS` growing budgets up to ``samples``, stopping at the first that
-            reaches it (or stalls near it, see :data:`STALLED`); the full arm gets ``samples``.
+            reaches it (or stalls near it, see :data:`STALLED`) and skipping those it is
+            predicted to miss (:func:`next_rung`); the full arm gets ``samples``.
 
     Attributes:
         full: the full arm's measured :class:`Region`.
@@ -156,6 +168,13 @@ class WorkspaceStudy(Study):
                               f"got {resolution!r}", option="resolution", value=resolution)
         self.resolution = resolution
         self.dim = task_dim(self.task)
+        # passive joints the end-effector position does not depend on: their lock values do
+        # not change the workspace (all of them: the locked workspace is the full one); what
+        # collides does depend on them
+        found = () if self.collisions.on else invariant_joints(arm, self.dim)
+        self.invariant = tuple(i for i in self.passive if i in found)
+        if len(self.invariant) == len(self.passive):
+            self.note = invariance_note([arm.joint_names[i] for i in self.invariant])
         self._regions: dict[tuple[float, ...], Region] = {}
         self._radii: dict[Any, tuple[float, float, int]] = {}
         if full is None:
@@ -185,28 +204,43 @@ class WorkspaceStudy(Study):
         """The locked arm's workspace at lock ``values`` (one per passive joint); the last few
         are cached, so the loss, reachability and feasibility at one lock share one measurement.
         A tolerance study measures up to ``longest`` growing budgets, the third being
-        ``samples`` (see :data:`TOLERANCE_RUNGS`)."""
-        key = tuple(float(v) for v in np.ravel(values))
+        ``samples`` (see :data:`TOLERANCE_RUNGS`), skipping those the last error predicts to
+        miss (:func:`next_rung`). A lock of joints that all leave the end-effector position
+        unchanged (:attr:`invariant`) is the full arm's region."""
+        if len(self.invariant) == len(self.passive):
+            return self.full
+        key = self._canonical(values)
         if key in self._regions:
             return self._regions[key]
         budgets = [self.samples]
         if self.tolerance is not None:
             budgets = [max(1, (self.samples << k) >> (TOLERANCE_RUNGS - 1))
                        for k in range(longest)]
-        previous = math.inf
-        for n in budgets:
+        previous, rung = math.inf, 0
+        while True:
+            n = budgets[rung]
             region = measure_region(self.arm, self.passive, key, self.task, box=self.box,
                                     samples=n, seed=self.seed, resolution=self.resolution,
                                     cache=self._radii, exclude=self._exclude)
             err = relative_loss(region.size, self.full.size)[1]
-            if self.tolerance is None or err <= self.tolerance or (
+            if self.tolerance is None or rung == len(budgets) - 1 or err <= self.tolerance or (
                     err > STALLED * previous and err <= STALL_LIMIT * self.tolerance):
                 break
             previous = err
+            rung = next_rung(budgets, rung, err, self.tolerance)
         if len(self._regions) >= REGION_CACHE:
             self._regions.pop(next(iter(self._regions)))
         self._regions[key] = region
         return region
+
+    def _canonical(self, values: Sequence[float] | NDArray[np.float64]) -> tuple[float, ...]:
+        """The lock ``values`` with every invariant passive joint's value replaced by the middle
+        of its limits: the same workspace, so one measurement (and cache entry) serves all."""
+        key = [float(v) for v in np.ravel(values)]
+        for k, i in enumerate(self.passive):
+            if i in self.invariant:
+                key[k] = float(np.mean(self.arm.limits[i]))
+        return tuple(key)
 
     def size(self, values: Sequence[float] | NDArray[np.float64]) -> WorkspaceSize:
         """The locked arm's size at lock ``values``.
@@ -217,7 +251,9 @@ class WorkspaceStudy(Study):
         grid (the same grid about the axis) share the size measured at the middle of the
         passive joints' limits, measured once (a tolerance study may spend up to four times
         ``samples`` on it, see :data:`ORBIT_RUNGS`)."""
-        values = np.ravel(np.asarray(values, dtype=float))
+        if len(self.invariant) == len(self.passive):
+            return self.full.size
+        values = np.asarray(self._canonical(values))
         key = self._orbit_key(values)
         if key is None:
             return self.region(values).size
@@ -237,7 +273,8 @@ class WorkspaceStudy(Study):
         a0 = self.active[0]
         if self.collisions.on:  # a lock before the axis changes what collides with the base
             return None
-        if self.passive[-1] > a0 or choose_method(self.arm, a0, self.dim) not in (
+        varying = [i for i in self.passive if i not in self.invariant]
+        if max(varying) > a0 or choose_method(self.arm, a0, self.dim) not in (
                 "annulus", "meridian", "sector"):
             return None
         theta = np.zeros(self.arm.n)
@@ -247,7 +284,14 @@ class WorkspaceStudy(Study):
         return self.box.reach(c)
 
     def _evaluate(self, values: NDArray[np.float64]) -> Evaluation:
-        s, f = self.size(values), self.full.size
+        f = self.full.size
+        if len(self.invariant) == len(self.passive):  # exactly the full workspace
+            return Evaluation(0.0, 0.0, 0, self.note, {
+                "size": f.value, "size_stderr": f.stderr, "method": "invariant",
+                "resolution": f.resolution, "full_size": f.value, "full_stderr": f.stderr,
+                "full_method": f.method, "full_resolution": f.resolution,
+                "unit": "m^2" if self.dim == 2 else "m^3", **self.collisions.details(values)})
+        s = self.size(values)
         loss, err = relative_loss(s, f)
         note = s.note
         if self.collisions.on:
@@ -259,6 +303,39 @@ class WorkspaceStudy(Study):
             "unit": "m^2" if self.dim == 2 else "m^3",
             **self.collisions.details(values),
         })
+
+
+def next_rung(budgets: Sequence[int], rung: int, err: float, tolerance: float) -> int:
+    """The next budget of a tolerance ladder after ``budgets[rung]`` measured ``err`` above
+    ``tolerance``: the first later one whose predicted error (:data:`DOUBLING_GAIN` per
+    doubling) is within the tolerance, else the last.
+
+    Args:
+        budgets: the ladder's sample budgets, growing.
+        rung: the index of the budget just measured.
+        err: its loss stderr; tolerance: the target.
+
+    Returns:
+        The index of the budget to measure next.
+    """
+    for k in range(rung + 1, len(budgets)):
+        if err * DOUBLING_GAIN ** math.log2(budgets[k] / budgets[rung]) <= tolerance:
+            return k
+    return len(budgets) - 1
+
+
+def invariance_note(names: Sequence[str]) -> str:
+    """The note of a lock of joints the end-effector position does not depend on.
+
+    Args:
+        names: the joints' names.
+
+    Returns:
+        One sentence for the user.
+    """
+    which = ", ".join(names)
+    return (f"the end-effector position does not depend on {which}: the locked workspace is "
+            f"the full one, so the loss is exactly 0 (method 'invariant', nothing sampled)")
 
 
 def _check_samples(samples: int) -> int:
