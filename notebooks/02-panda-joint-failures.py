@@ -101,7 +101,7 @@ for table, name in ((ws, "workspace"), (sp, "spatial"), (tr, "translation")):
 # loss is large is a failure that hurts whatever is done about it.
 
 # %%
-rows = []
+rows, estimates = [], []
 for j in arm.joint_names:
     row = {"joint": j}
     for table, m, label in ((ws, "workspace", "workspace"), (sp, "manipulability", "manip spatial"),
@@ -109,6 +109,7 @@ for j in arm.joint_names:
         b = table.best(j, m)
         row[f"{label}: best (deg)"] = "any (flat)" if b["flat"] else plots.deg_text(b["value"])
         row[f"{label}: loss"] = b["loss"]
+        estimates.append((b["loss"], b["stderr"]))
     rows.append(row)
 best = pd.DataFrame(rows).set_index("joint")
 display(best)
@@ -117,7 +118,8 @@ for col in ("workspace: loss", "manip spatial: loss", "manip translation: loss")
     print(f"{col.split(':')[0]:18s} worst failures: "
           + ", ".join(f"{j} ({v:.3f})" for j, v in order.head(3).items())
           + f"; mildest: {order.index[-1]} ({order.iloc[-1]:.3f})")
-assert ((best.filter(like="loss") >= 0) & (best.filter(like="loss") <= 1)).all().all()
+# losses are unbiased estimates, never clipped: in [0, 1] within a few standard errors
+assert all(-4 * e <= loss <= 1 + 4 * e for loss, e in estimates), estimates
 
 # %% [markdown]
 # How to read it (numbers from the full run; the quick run is noisier):

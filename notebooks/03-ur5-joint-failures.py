@@ -120,7 +120,7 @@ for table, name in ((ws, "workspace"), (tr, "translation"), (cs, "constrained"))
 #   undefined (a gap in the curve), as is wrist 2 at multiples of 180° in the spatial index.
 
 # %%
-rows = []
+rows, estimates = [], []
 for j in arm.joint_names:
     row = {"joint": j}
     for table, label in ((ws, "workspace"), (tr, "manip translation"), (cs, "constrained spatial")):
@@ -128,6 +128,7 @@ for j in arm.joint_names:
         b = table.best(j, m)
         row[f"{label}: best (deg)"] = "any (flat)" if b["flat"] else plots.deg_text(b["value"])
         row[f"{label}: loss"] = b["loss"]
+        estimates.append((b["loss"], b["stderr"]))
     rows.append(row)
 best = pd.DataFrame(rows).set_index("joint")
 display(best)
@@ -135,7 +136,8 @@ for col in ("workspace: loss", "manip translation: loss", "constrained spatial: 
     order = best[col].sort_values(ascending=False)
     print(f"{col.split(':')[0]:20s} worst: {order.index[0]} ({order.iloc[0]:.3f}); mildest: "
           f"{order.index[-1]} ({order.iloc[-1]:.3f})")
-assert ((best.filter(like="loss") >= 0) & (best.filter(like="loss") <= 1)).all().all()
+# losses are unbiased estimates, never clipped: in [0, 1] within a few standard errors
+assert all(-4 * e <= loss <= 1 + 4 * e for loss, e in estimates), estimates
 
 # %% [markdown]
 # ## Workspaces at the best locks

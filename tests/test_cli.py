@@ -47,7 +47,7 @@ def test_example_robot_data_arms_run(capsys, name: str) -> None:
         d = json.loads(out)
         assert code == 0 and d["task"] == info["default_task"]
         assert d["lock"] == {second["name"]: (second["lower"] + second["upper"]) / 2}
-        assert 0.0 <= d["loss"] <= 1.0 and d["stderr"] >= 0.0
+        assert d["stderr"] >= 0.0 and -4 * d["stderr"] <= d["loss"] <= 1.0 + 4 * d["stderr"]
 
 
 def test_info_notes_a_default_ee_on_a_gripper_joint(capsys) -> None:

@@ -158,7 +158,10 @@ def check_answer(code: int, out: str, err: str) -> str:
     for key in ("loss", "stderr"):
         value = result.get(key)
         if value is not None:
-            assert math.isfinite(value) and 0.0 <= value <= (1.0 if key == "loss" else math.inf)
+            assert math.isfinite(value)
+    if result.get("loss") is not None:  # an estimate, never clipped: [0, 1] within its error
+        slack = 4 * (result.get("stderr") or 0.0)
+        assert -slack <= result["loss"] <= 1.0 + slack, result
     if result.get("loss") is None and "loss" in result:
         assert result.get("note"), result  # an undefined loss says why
     return "ok"

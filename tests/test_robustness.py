@@ -641,7 +641,8 @@ def test_cli_same_seed_same_output(capsys, d, argv) -> None:
     argv = [a.replace("{d}", str(d)) for a in argv]
     first = _json(capsys, argv)
     assert _json(capsys, argv) == first
-    assert math.isfinite(first["loss"]) and 0.0 <= first["loss"] <= 1.0
+    slack = 4 * first["stderr"]  # an estimate, never clipped
+    assert math.isfinite(first["loss"]) and -slack <= first["loss"] <= 1.0 + slack
 
 
 def test_workspace_grid_estimate_same_seed_same_number(d) -> None:

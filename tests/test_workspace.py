@@ -477,7 +477,7 @@ def test_locking_never_grows_the_workspace(unequal, joint, q):
     Vp = workspace_size(fta.lock(unequal, {joint: q}))
     assert Vp.value <= V.value + 3 * (V.stderr + Vp.stderr)
     r = fta.workspace_loss(fta.lock(unequal, {joint: q}))
-    assert 0.0 <= r.loss <= 1.0
+    assert -4 * r.stderr <= r.loss <= 1.0 + 4 * r.stderr  # an estimate: never clipped
 
 
 @small
@@ -486,7 +486,7 @@ def test_grid_loss_in_unit_interval_same_seed_same_number(yawpitch, q, seed):
     kw = {"samples": 50_000, "seed": seed, "resolution": 128}
     a = fta.workspace_loss(fta.lock(yawpitch, {"p3": q}), **kw)
     b = fta.workspace_loss(fta.lock(yawpitch, {"p3": q}), **kw)
-    assert 0.0 <= a.loss <= 1.0
+    assert -4 * a.stderr <= a.loss <= 1.0 + 4 * a.stderr  # an estimate: never clipped
     assert (a.loss, a.stderr) == (b.loss, b.stderr)
 
 
@@ -766,3 +766,20 @@ def test_parallel_binning_is_the_sequential_one(sector, nparts):
             np.zeros((1, 1, 2, 1)), 0.0, False, nparts))
     for a, b in zip(want, got, strict=True):
         assert np.array_equal(a, b)
+
+
+def test_loss_estimates_are_never_clipped():
+    """A locked size measured a little above the full one (noise) gives a slightly negative,
+    unbiased loss, not 0; a size impossibly far outside [0, 1] of the full one is a bug."""
+    from fta.errors import InternalError
+    from fta.measures.workspace import relative_loss
+    from fta.measures.workspace.sizes import WorkspaceSize
+
+    full = WorkspaceSize(2.0, 0.002, 1000, 0.01, "plane", 2)
+    above = WorkspaceSize(2.003, 0.002, 1000, 0.01, "plane", 2)
+    loss, err = relative_loss(above, full)
+    assert loss == pytest.approx(-0.0015, abs=1e-12)
+    assert err == pytest.approx(math.hypot(0.001, 2.003 / 2 * 0.001), rel=1e-12)
+    with pytest.raises(InternalError, match=r"workspace 2\.1 \(plane\) of a full 2\.0: loss "
+                                            r"-0\.05\d* \+- 0\.00\d+ lies outside \[0, 1\]"):
+        relative_loss(WorkspaceSize(2.1, 0.002, 1000, 0.01, "plane", 2), full)

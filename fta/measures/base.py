@@ -12,7 +12,7 @@ from typing import Any, ClassVar
 import numpy as np
 from numpy.typing import NDArray
 
-from fta.errors import OptionError
+from fta.errors import InternalError, OptionError
 from fta.robot import Arm, Task
 from fta.sampling import check_samples, generator
 
@@ -93,6 +93,30 @@ class Evaluation:
     samples: int
     note: str | None = None
     details: Mapping[str, Any] = field(default_factory=dict)
+
+
+#: A Monte-Carlo loss estimate further than this many of its standard errors (plus round-off)
+#: outside [0, 1] cannot be noise: it is a bug, and stops the run.
+IMPOSSIBLE_SIGMAS = 8.0
+
+
+def estimated_loss(ratio: float, stderr: float, context: str) -> float:
+    """``1 - ratio``, a loss estimated from two Monte-Carlo sizes, **not clipped**.
+
+    The exact loss lies in [0, 1]; its unbiased estimate may fall outside by noise (a lock that
+    loses nothing measures ``0 +- stderr``), and clipping it would bias it and hide a bug from
+    every test. Beyond :data:`IMPOSSIBLE_SIGMAS` standard errors it is no noise.
+
+    Raises:
+        InternalError: the estimate is impossibly far outside [0, 1] (``context`` names it).
+    """
+    loss = 1.0 - float(ratio)
+    slack = 1e-9 + (IMPOSSIBLE_SIGMAS * stderr if np.isfinite(stderr) else 0.0)
+    if not -slack <= loss <= 1.0 + slack:
+        what = f"{context}: loss {loss!r} +- {stderr!r}"
+        raise InternalError(f"{what} lies outside [0, 1] beyond {IMPOSSIBLE_SIGMAS:g} standard "
+                            "errors: a bug in fta, please report it", context=what)
+    return loss
 
 
 def passive_indices(arm: Arm, passive: Sequence[str]) -> tuple[int, ...]:

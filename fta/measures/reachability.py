@@ -15,7 +15,7 @@ from numpy.typing import NDArray
 
 from fta.errors import OptionError, PointsError
 from fta.locking import LockedArm
-from fta.measures.base import Evaluation, LossResult, Study
+from fta.measures.base import Evaluation, LossResult, Study, estimated_loss
 from fta.measures.points import PointsSource, load_points, task_points
 from fta.measures.workspace import (
     DEFAULT_SAMPLES,
@@ -117,7 +117,8 @@ class ReachabilityStudy(Study):
         ratio = dp / self.d
         s_dp = sum_error(err, region.size.resolution)
         err_loss = math.hypot(s_dp / self.d, ratio * self._err_full / self.d)
-        return float(min(1.0, max(0.0, 1.0 - ratio))), err_loss
+        context = f"reachability distances {dp!r} (locked) against {self.d!r} (full)"
+        return estimated_loss(ratio, err_loss, context), err_loss
 
     def _evaluate(self, values: NDArray[np.float64]) -> Evaluation:
         """``details``: ``reachable`` (bool), ``unreachable`` (0-based indices of the points

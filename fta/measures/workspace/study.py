@@ -21,7 +21,7 @@ from fta.collision import SelfCollision
 from fta.errors import OptionError
 from fta.kinematics import joint_axis
 from fta.locking import LockedArm
-from fta.measures.base import Evaluation, LossResult, Study
+from fta.measures.base import Evaluation, LossResult, Study, estimated_loss
 from fta.measures.collisions import CollisionFilter
 from fta.measures.workspace.geometry import BoundingBox, task_dim
 from fta.measures.workspace.methods import (
@@ -64,11 +64,12 @@ ORBIT_RUNGS = 5
 
 
 def relative_loss(locked: WorkspaceSize, full: WorkspaceSize) -> tuple[float, float]:
-    """Eq. (4): ``1 - V_p / V`` clipped to [0, 1], and its standard error (both sizes' errors
-    propagated)."""
+    """Eq. (4): ``1 - V_p / V`` and its standard error (both sizes' errors propagated); an
+    estimate, not clipped to [0, 1] (see :func:`~fta.measures.base.estimated_loss`)."""
     ratio = locked.value / full.value
     err = math.hypot(locked.stderr / full.value, ratio * full.stderr / full.value)
-    return float(min(1.0, max(0.0, 1.0 - ratio))), err
+    context = f"workspace {locked.value!r} ({locked.method}) of a full {full.value!r}"
+    return estimated_loss(ratio, err, context), err
 
 
 @dataclass(frozen=True)
