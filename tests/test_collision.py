@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import coal
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -123,3 +124,59 @@ def test_unknown_mode_and_srdf_without_self_are_refused(folding: fta.Arm) -> Non
         fta.collision.resolve(folding, "scene")
     with pytest.raises(OptionError, match=r"^--srdf needs --collisions self$"):
         fta.collision.resolve(folding, "off", srdf="x.srdf")
+
+
+def test_bounding_spheres_hold_every_vertex_and_sit_where_pinocchio_places_them() -> None:
+    arm = fta.load("panda")
+    test = self_collision(arm, workers=1)
+    checker = test._checker
+    geom = test.geometry
+    theta = uniform(arm.limits, 50, seed=2)
+    centres = checker.centres(theta)
+    data, gdata = arm.model.createData(), geom.createData()
+    for s, q in enumerate(arm.configuration(theta)):
+        pin.updateGeometryPlacements(arm.model, data, geom, gdata, q)
+        for k, g in enumerate(geom.geometryObjects):
+            sphere = checker._spheres[k]
+            assert sphere is not None
+            local = g.geometry.aabb_center
+            np.testing.assert_allclose(centres[s, k], gdata.oMg[k].act(local), atol=1e-12)
+    for k, g in enumerate(geom.geometryObjects):
+        sphere = checker._spheres[k]
+        if hasattr(g.geometry, "vertices"):  # meshes: every vertex inside
+            v = np.asarray(g.geometry.vertices())
+            far = np.linalg.norm(v - g.geometry.aabb_center, axis=1).max()
+            assert far <= sphere.radius * (1 + 1e-12)
+        else:  # the fingers' boxes: the half diagonal
+            assert isinstance(g.geometry, coal.Box)
+            half = np.asarray(g.geometry.halfSide)
+            assert sphere.radius == pytest.approx(np.linalg.norm(half), rel=1e-12)
+
+
+def test_no_pair_in_collision_has_apart_bounding_spheres() -> None:
+    # per pair, against Pinocchio checking every pair at every configuration (no stop)
+    arm = fta.load("panda")
+    test = self_collision(arm, workers=1)
+    geom, checker = test.geometry, test._checker
+    theta = uniform(arm.limits, 400, seed=5)
+    near = checker.near(theta, range(len(checker.pairs)))
+    data, gdata = arm.model.createData(), geom.createData()
+    hits = np.zeros_like(near)
+    for s, q in enumerate(arm.configuration(theta)):
+        pin.computeCollisions(arm.model, data, geom, gdata, q, False)
+        hits[s] = [r.isCollision() for r in gdata.collisionResults]
+    assert hits.any() and not (hits & ~near).any()
+    assert near.mean() < 0.2  # the test spares most pairs
+
+
+def test_pair_sides_of_a_lock(folding: fta.Arm) -> None:
+    test = self_collision(folding, workers=1)
+    # link1's cylinder and link3's sphere: joint 1 turns both, joints 2 and 3 only the sphere
+    assert test.sides([0]) == ([0], [])
+    assert test.sides([1]) == ([], [0]) and test.sides([2]) == ([], [0])
+    panda = self_collision(fta.load("panda"), workers=1)
+    objs = panda.geometry.geometryObjects
+    base = [k for k, p in enumerate(panda.geometry.collisionPairs)
+            if "panda_link0" in (objs[p.first].name[:11], objs[p.second].name[:11])]
+    same, straddling = panda.sides([0])  # joint 1 moves everything but the base
+    assert straddling == base and sorted(same + straddling) == list(range(44))

@@ -12,8 +12,11 @@ import pytest
 
 import fta
 from fta.cli import main
+from fta.collision import self_collision
+from fta.measures.collisions import LockSideCache
 from fta.measures.manipulability import ManipulabilityStudy
 from fta.measures.workspace import WorkspaceStudy
+from fta.sampling import uniform
 from tests.collision_arms import L1, L2, L3, Q_STAR, write_folding
 
 LOCK = 0.5  # joint 3
@@ -147,3 +150,39 @@ def test_cli_refuses_collisions_where_not_supported(capsys: pytest.CaptureFixtur
                        "joint1", "--points", "x.csv", "--collisions", "self")
     assert code == 2 and err == ("fta: error: measure 'reachability' does not take --collisions "
                                  "or --srdf yet (manipulability and workspace do)\n")
+
+
+def test_lock_side_cache_gives_the_plain_answers_and_rechecks_only_straddling_pairs() -> None:
+    panda = fta.load("panda")
+    test = self_collision(panda, workers=1)
+    cache = LockSideCache(test, [3])  # joint 4: 8 of 44 pairs on one side of it
+    calls: list[tuple[int, int]] = []
+    check = test._checker.check
+
+    def spy(theta: np.ndarray, which: list[int] | None = None) -> np.ndarray:
+        calls.append((len(theta), len(which) if which is not None else 44))
+        return check(theta, which)
+
+    active = uniform(panda.limits, 600, seed=6)
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(test._checker, "check", spy)
+        for v in (-2.5, -1.0, -0.1):
+            theta = active.copy()
+            theta[:, 3] = v
+            got = cache.in_collision(theta)
+            np.testing.assert_array_equal(got, check(theta))  # the original: no call recorded
+    same, straddling = len(cache.same), len(cache.straddling)
+    assert (same, straddling) == (8, 36)
+    assert [w for _, w in calls] == [same, straddling, straddling, straddling]
+    assert calls[0][0] == 600  # every configuration once for the lock-independent pairs
+
+
+def test_cache_leaves_a_study_unchanged_bit_for_bit(folding: fta.Arm) -> None:
+    # joint 1 passive: the only pair is on one side of it, so every lock after the first is
+    # answered from the cache
+    locks = np.array([[0.3], [-1.2], [2.0]])
+    cached = ManipulabilityStudy(folding, ["joint1"], collisions="self", samples=3000, seed=2)
+    plain = ManipulabilityStudy(folding, ["joint1"], collisions="self", samples=3000, seed=2)
+    plain.collisions._cache = None
+    plain.collisions.in_collision = plain.collisions.test.in_collision  # type: ignore
+    np.testing.assert_array_equal(cached.losses(locks)[0], plain.losses(locks)[0])

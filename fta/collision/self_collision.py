@@ -15,6 +15,7 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from fta.collision.geometry import collision_geometry
+from fta.collision.pairs import PairChecker
 from fta.collision.srdf import disabled_pairs, read_srdf, shipped_srdf
 from fta.errors import CollisionError, OptionError
 from fta.robot import Arm
@@ -71,21 +72,39 @@ class SelfCollision:
         return f"srdf {self.srdf}" if self.srdf is not None else "automatic"
 
     @cached_property
-    def _pool(self) -> tuple[int, Any]:
+    def _checker(self) -> PairChecker:
         threads = max(1, self.workers or os.cpu_count() or 1)
-        return threads, pin.GeometryPool(self.arm.model, self.geometry, threads)
+        pairs = [(p.first, p.second) for p in self.geometry.collisionPairs]
+        return PairChecker(self.arm, self.geometry, pairs, threads)
 
     def in_collision(self, theta: NDArray[np.float64]) -> NDArray[np.bool_]:
         """Whether each chain configuration ``theta`` (N, n) is in self-collision: (N,)."""
+        return self.check(theta)
+
+    def check(self, theta: NDArray[np.float64],
+              which: Sequence[int] | None = None) -> NDArray[np.bool_]:
+        """(N,) whether any of the geometry pairs ``which`` (indices into the geometry's
+        collision pairs; default all) collides at each chain configuration ``theta`` (N, n):
+        bounding spheres first, coal where they overlap, in chunks of :data:`CHUNK`."""
         theta = np.atleast_2d(np.asarray(theta, dtype=float))
         out = np.zeros(len(theta), bool)
-        if not self.geometry.collisionPairs.tolist():
-            return out
-        threads, pool = self._pool
         for s in range(0, len(theta), CHUNK):
-            q = np.asfortranarray(self.arm.configuration(theta[s:s + CHUNK]).T)  # (nq, m)
-            out[s:s + CHUNK] = pin.computeCollisionsInParallel(threads, pool, q, True)
+            out[s:s + CHUNK] = self._checker.check(theta[s:s + CHUNK], which)
         return out
+
+    def sides(self, passive: Sequence[int]) -> tuple[list[int], list[int]]:
+        """The geometry pairs (indices into the collision pairs) whose relative pose does not
+        depend on the chain joints ``passive``, and those whose pose does (one geometry moved
+        by a passive joint the other is not moved by: the pair straddles it)."""
+        objs = self.geometry.geometryObjects
+        movers = [_movers(self.arm, g) for g in objs]
+        locked = {self.arm.joints[i].id for i in passive}
+        same: list[int] = []
+        straddling: list[int] = []
+        for k, p in enumerate(self.geometry.collisionPairs):
+            moved = movers[p.first] ^ movers[p.second]
+            (straddling if moved & locked else same).append(k)
+        return same, straddling
 
     def fraction(self, theta: NDArray[np.float64]) -> tuple[float, float]:
         """The share of configurations ``theta`` (N, n) in collision, and its standard error

@@ -4,6 +4,8 @@ share of sampled configurations in collision for the full and the locked arm
 
 from __future__ import annotations
 
+import hashlib
+from collections import OrderedDict
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -17,6 +19,8 @@ from fta.sampling import uniform
 
 #: Uniform configurations per estimate of a share in collision (stderr <= 0.008).
 FRACTION_SAMPLES = 4096
+#: Most configurations whose lock-independent answers the lock-side cache keeps (1 byte each).
+CACHE_CONFIGURATIONS = 1 << 22
 
 
 class CollisionFilter:
@@ -38,6 +42,7 @@ class CollisionFilter:
         self.arm, self.passive, self.seed = arm, tuple(passive), seed
         self.test = resolve(arm, collisions, srdf=srdf)
         self._shares: dict[tuple[float, ...], tuple[float, float]] = {}
+        self._cache = LockSideCache(self.test, self.passive) if self.test is not None else None
 
     @property
     def on(self) -> bool:
@@ -45,8 +50,8 @@ class CollisionFilter:
 
     def in_collision(self, theta: NDArray[np.float64]) -> NDArray[np.bool_]:
         """(N,) whether each chain configuration (N, n) is left out."""
-        assert self.test is not None, "only called with collisions on"
-        return self.test.in_collision(theta)
+        assert self._cache is not None, "only called with collisions on"
+        return self._cache.in_collision(theta)
 
     def share(self, values: Sequence[float] | NDArray[np.float64] | None) -> tuple[float, float]:
         """Share in collision (and its stderr) of uniform configurations of the arm locked at
@@ -75,3 +80,57 @@ class CollisionFilter:
                 "collision_pairs": len(self.test.pairs),
                 "collision_fraction": lk[0], "collision_fraction_stderr": lk[1],
                 "full_collision_fraction": full[0], "full_collision_fraction_stderr": full[1]}
+
+
+class LockSideCache:
+    """A self-collision test that checks the pairs a lock cannot change once per sample.
+
+    A pair whose relative pose does not depend on the passive joints (both geometries before
+    them, or both after and moved by the same of them) gives the same answer at every lock
+    value. Those pairs are checked with the passive joints at the middle of their limits (so
+    the answer is a function of the other coordinates alone, whatever order the locks come
+    in), and the answers of each block of configurations are kept, keyed by those coordinates:
+    a study that draws the same active samples for every lock (common random numbers) checks
+    only the straddling pairs from the second lock on. The answers equal a plain check's
+    (coal sees the same relative poses).
+
+    Args:
+        test: the self-collision test.
+        passive: chain indices of the passive joints.
+    """
+
+    def __init__(self, test: SelfCollision, passive: Sequence[int]) -> None:
+        self.test, self.passive = test, list(passive)
+        self.same, self.straddling = test.sides(self.passive)
+        limits = test.arm.limits[self.passive]
+        self._middle = limits.mean(axis=1) if len(self.passive) else np.empty(0)
+        self._other = [i for i in range(test.arm.n) if i not in self.passive]
+        self._blocks: OrderedDict[bytes, NDArray[np.bool_]] = OrderedDict()
+        self._kept = 0
+
+    def in_collision(self, theta: NDArray[np.float64]) -> NDArray[np.bool_]:
+        """(N,) whether each chain configuration (N, n) is in self-collision."""
+        theta = np.atleast_2d(np.asarray(theta, dtype=float))
+        if not self.passive or not self.same:
+            return self.test.check(theta)
+        hit = self._same_side(theta).copy()
+        rest = np.flatnonzero(~hit)
+        if rest.size and self.straddling:
+            hit[rest] = self.test.check(theta[rest], self.straddling)
+        return hit
+
+    def _same_side(self, theta: NDArray[np.float64]) -> NDArray[np.bool_]:
+        other = np.ascontiguousarray(theta[:, self._other])
+        key = hashlib.blake2b(other.tobytes(), digest_size=20,
+                              person=str(other.shape).encode()[:16]).digest()
+        if key in self._blocks:
+            self._blocks.move_to_end(key)
+            return self._blocks[key]
+        canonical = np.array(theta, dtype=float)
+        canonical[:, self.passive] = self._middle
+        hit = self.test.check(canonical, self.same)
+        self._blocks[key] = hit
+        self._kept += len(hit)
+        while self._kept > CACHE_CONFIGURATIONS and len(self._blocks) > 1:
+            self._kept -= len(self._blocks.popitem(last=False)[1])
+        return hit
