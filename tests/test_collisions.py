@@ -186,3 +186,40 @@ def test_cache_leaves_a_study_unchanged_bit_for_bit(folding: fta.Arm) -> None:
     plain.collisions._cache = None
     plain.collisions.in_collision = plain.collisions.test.in_collision  # type: ignore
     np.testing.assert_array_equal(cached.losses(locks)[0], plain.losses(locks)[0])
+
+
+def test_lazy_check_occupies_the_cells_a_check_of_every_sample_does(folding: fta.Arm) -> None:
+    from fta.measures.workspace.fused import CARTESIAN, GridMap
+    from fta.measures.workspace.geometry import FreeJoints
+    from fta.measures.workspace.occupancy import checked_coords
+
+    test = self_collision(folding, workers=1)
+    checked: list[int] = []
+
+    def exclude(theta: np.ndarray, rows: np.ndarray | None) -> np.ndarray:
+        rows = np.arange(len(theta)) if rows is None else rows
+        checked.append(len(rows))
+        return test.in_collision(theta[rows])
+
+    chain = FreeJoints(folding, [0, 1], {2: LOCK}, exclude)
+    dims = np.array([40, 40])
+    grid = GridMap(CARTESIAN, 0.04, 2, origin=np.array([-0.8, -0.8]))
+    x = uniform(chain.limits, 20_000, seed=3)
+
+    def cells(coords: np.ndarray) -> set[int]:
+        ok = np.isfinite(coords).all(axis=1)
+        c = np.floor(coords[ok]).astype(int)
+        return set(np.ravel_multi_index(c.T, tuple(dims)).tolist())
+
+    every = cells(grid(chain.positions(x)))  # every sample checked
+    assert checked == [20_000]
+    lazy = checked_coords(chain, grid, x, np.zeros(tuple(dims), bool), dims)
+    assert cells(lazy) == every and sum(checked[1:]) < 20_000 / 2
+    theta = chain.theta(x[np.isfinite(lazy).all(axis=1)])
+    assert not test.in_collision(theta).any()  # what is kept was checked
+    # cells occupied before are not checked again
+    before = np.zeros(tuple(dims), bool).ravel()
+    before[sorted(every)[::2]] = True
+    again = checked_coords(chain, grid, x, before.reshape(tuple(dims)), dims)
+    assert cells(again) | set(np.flatnonzero(before).tolist()) == every
+    assert not cells(again) & set(np.flatnonzero(before).tolist())

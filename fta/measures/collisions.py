@@ -48,10 +48,12 @@ class CollisionFilter:
     def on(self) -> bool:
         return self.test is not None
 
-    def in_collision(self, theta: NDArray[np.float64]) -> NDArray[np.bool_]:
-        """(N,) whether each chain configuration (N, n) is left out."""
+    def in_collision(self, theta: NDArray[np.float64],
+                     rows: NDArray[np.int64] | None = None) -> NDArray[np.bool_]:
+        """Whether each chain configuration ``theta`` (N, n) is left out: (N,), or for the
+        configurations ``rows`` only (the lock-side cache keys the whole block)."""
         assert self._cache is not None, "only called with collisions on"
-        return self._cache.in_collision(theta)
+        return self._cache.in_collision(theta, rows)
 
     def share(self, values: Sequence[float] | NDArray[np.float64] | None) -> tuple[float, float]:
         """Share in collision (and its stderr) of uniform configurations of the arm locked at
@@ -105,32 +107,41 @@ class LockSideCache:
         limits = test.arm.limits[self.passive]
         self._middle = limits.mean(axis=1) if len(self.passive) else np.empty(0)
         self._other = [i for i in range(test.arm.n) if i not in self.passive]
-        self._blocks: OrderedDict[bytes, NDArray[np.bool_]] = OrderedDict()
+        self._blocks: OrderedDict[bytes, NDArray[np.int8]] = OrderedDict()
         self._kept = 0
 
-    def in_collision(self, theta: NDArray[np.float64]) -> NDArray[np.bool_]:
-        """(N,) whether each chain configuration (N, n) is in self-collision."""
+    def in_collision(self, theta: NDArray[np.float64],
+                     rows: NDArray[np.int64] | None = None) -> NDArray[np.bool_]:
+        """Whether each chain configuration ``theta`` (N, n) is in self-collision: (N,), or
+        (len(rows),) for the configurations ``rows`` only."""
         theta = np.atleast_2d(np.asarray(theta, dtype=float))
+        rows = np.arange(len(theta)) if rows is None else np.asarray(rows, dtype=np.int64)
         if not self.passive or not self.same:
-            return self.test.check(theta)
-        hit = self._same_side(theta).copy()
+            return self.test.check(theta[rows])
+        hit = self._same_side(theta, rows)
         rest = np.flatnonzero(~hit)
         if rest.size and self.straddling:
-            hit[rest] = self.test.check(theta[rest], self.straddling)
+            hit[rest] = self.test.check(theta[rows[rest]], self.straddling)
         return hit
 
-    def _same_side(self, theta: NDArray[np.float64]) -> NDArray[np.bool_]:
+    def _same_side(self, theta: NDArray[np.float64],
+                   rows: NDArray[np.int64]) -> NDArray[np.bool_]:
+        """The lock-independent pairs' answers at ``rows`` of block ``theta``, from the cache
+        where known (states: -1 unknown, 0 clear, 1 in collision)."""
         other = np.ascontiguousarray(theta[:, self._other])
         key = hashlib.blake2b(other.tobytes(), digest_size=20,
                               person=str(other.shape).encode()[:16]).digest()
-        if key in self._blocks:
-            self._blocks.move_to_end(key)
-            return self._blocks[key]
-        canonical = np.array(theta, dtype=float)
-        canonical[:, self.passive] = self._middle
-        hit = self.test.check(canonical, self.same)
-        self._blocks[key] = hit
-        self._kept += len(hit)
-        while self._kept > CACHE_CONFIGURATIONS and len(self._blocks) > 1:
-            self._kept -= len(self._blocks.popitem(last=False)[1])
-        return hit
+        state = self._blocks.get(key)
+        if state is None:
+            state = np.full(len(theta), -1, np.int8)
+            self._blocks[key] = state
+            self._kept += len(state)
+            while self._kept > CACHE_CONFIGURATIONS and len(self._blocks) > 1:
+                self._kept -= len(self._blocks.popitem(last=False)[1])
+        self._blocks.move_to_end(key)
+        need = rows[state[rows] < 0]
+        if need.size:
+            canonical = np.array(theta[need], dtype=float)
+            canonical[:, self.passive] = self._middle
+            state[need] = self.test.check(canonical, self.same)
+        return state[rows] == 1

@@ -62,12 +62,13 @@ class FreeJoints:
         periodic: which free joints turn a full revolution (wrapped, not clipped).
         revolute: which free joints are not prismatic.
         exclude: configurations left out of the workspace (self-collision): a map from full
-            chain coordinates (N, n) to (N,) booleans; their positions are NaN, which every
-            grid counts as outside.
+            chain coordinates (N, n) and the rows to check (``None``: all) to booleans, one per
+            row; their positions are NaN, which every grid counts as outside.
     """
 
     def __init__(self, arm: Arm, free: Sequence[int], fixed: dict[int, float],
-                 exclude: Callable[[NDArray[np.float64]], NDArray[np.bool_]] | None = None
+                 exclude: Callable[[NDArray[np.float64], NDArray[np.int64] | None],
+                                   NDArray[np.bool_]] | None = None
                  ) -> None:
         self.arm = arm
         self.exclude = exclude
@@ -93,7 +94,7 @@ class FreeJoints:
         theta = self.theta(x)
         p = kinematics.positions(self.arm, theta)
         if self.exclude is not None:
-            p[self.exclude(theta)] = np.nan
+            p[self.exclude(theta, None)] = np.nan
         return p
 
     def project(self, x: NDArray[np.float64]) -> NDArray[np.float64]:

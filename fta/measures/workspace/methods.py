@@ -97,7 +97,8 @@ def measure_region(
     seed: int,
     resolution: int | None = None,
     cache: dict[Any, tuple[float, float, int]] | None = None,
-    exclude: Callable[[NDArray[np.float64]], NDArray[np.bool_]] | None = None,
+    exclude: Callable[[NDArray[np.float64], NDArray[np.int64] | None],
+                      NDArray[np.bool_]] | None = None,
 ) -> Region:
     """The workspace of ``arm`` with joints ``passive`` locked at ``values``, measured.
 
@@ -111,9 +112,10 @@ def measure_region(
         resolution: grid cells along the longest side (default: :data:`DEFAULT_RESOLUTION`).
         cache: a dict owned by the caller (one arm, task, sample count and seed) that keeps the
             annulus radii, which do not depend on the locks of joints before the symmetry axis.
-        exclude: configurations left out (self-collision; full chain coordinates (N, n) in,
-            (N,) booleans out). A collision test is not invariant under the first joint's
-            rotation in general, so the symmetric methods are off: ``plane`` or ``voxel``.
+        exclude: configurations left out (self-collision; full chain coordinates (N, n) and
+            the rows to check (``None``: all) in, one boolean per row out). A collision test
+            is not invariant under the first joint's rotation in general, so the symmetric
+            methods are off: ``plane`` or ``voxel``.
     """
     dim = task_dim(task)
     passive = list(passive)

@@ -12,6 +12,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy import ndimage
 
+from fta import kinematics
 from fta.measures.workspace.boundary import PUSH_REACH, outward_normals, push
 from fta.measures.workspace.fused import FusedDraw, GridMap, bin_parallel, supports
 from fta.measures.workspace.geometry import FreeJoints
@@ -22,6 +23,8 @@ CHUNK = 2**16
 #: Cell ranges the fused path bins in parallel (any count gives the same result). Each range
 #: scans every sample, so on a shared machine more than one was measured slower (benchmarks/).
 BIN_PARTS = 1
+#: Samples checked for collision per batch (see :func:`checked_coords`).
+CHECK_BATCH = 4096
 #: Fraction of the budget spent on uniform samples; the rest perturbs boundary cells.
 UNIFORM_FRACTION = 0.5
 BOUNDARY_ROUNDS = 3
@@ -116,7 +119,10 @@ def occupy(chain: FreeJoints, to_grid: Callable[[NDArray], NDArray], shape: tupl
                                              sweep or 0.0, sweep is not None, BIN_PARTS)
             state["n"] += len(x)
             return
-        coords = np.ascontiguousarray(to_grid(chain.positions(x)), dtype=np.float64)
+        if chain.exclude is not None:  # lazily: only where a sample can add a cell
+            coords = checked_coords(chain, to_grid, x, counts.sum(0) > 0, dims)
+        else:
+            coords = np.ascontiguousarray(to_grid(chain.positions(x)), dtype=np.float64)
         xc = np.ascontiguousarray(x, dtype=np.float64)
         if sweep is None:
             state["outside"] += bin_cells(coords, dims, xc, state["n"], counts, rep)
@@ -182,6 +188,40 @@ def occupy(chain: FreeJoints, to_grid: Callable[[NDArray], NDArray], shape: tupl
         remaining -= ids.size
     push_out(mirror)
     return Occupancy(counts.reshape((2, *shape)), state["n"], state["outside"], arcs, narcs)
+
+
+def checked_coords(chain: FreeJoints, to_grid: Callable[[NDArray], NDArray],
+                   x: NDArray[np.float64], occupied: NDArray[np.bool_],
+                   dims: NDArray[np.int64]) -> NDArray[np.float64]:
+    """Grid coordinates of free-joint samples ``x`` (N, k), NaN for those left out.
+
+    Only a sample that lands in a cell not yet occupied is checked against
+    :attr:`FreeJoints.exclude` (in batches of :data:`CHECK_BATCH`, in order, each batch
+    skipping the cells the ones before it filled): one in an occupied cell cannot change the
+    occupancy, and is left out unchecked. So the cells these samples occupy are those that
+    checking every one gives, each cell keeps a checked collision-free configuration (the
+    refinement's seeds), and the counts are of checked samples.
+    """
+    assert chain.exclude is not None, "only with configurations to leave out"
+    theta = chain.theta(x)
+    coords = np.array(to_grid(kinematics.positions(chain.arm, theta)), dtype=np.float64)
+    cells = np.floor(coords)
+    inside = np.all((cells >= 0) & (cells < dims), axis=1)  # NaN-safe: False
+    flat = np.full(len(x), -1, np.int64)
+    flat[inside] = np.ravel_multi_index(cells[inside].astype(np.int64).T, tuple(dims))
+    seen = occupied.ravel().copy()
+    todo = np.flatnonzero(inside)
+    todo = todo[~seen[flat[todo]]]
+    keep = np.zeros(len(x), bool)
+    for s in range(0, todo.size, CHECK_BATCH):
+        b = todo[s:s + CHECK_BATCH]
+        b = b[~seen[flat[b]]]
+        if b.size:
+            free = b[~chain.exclude(theta, b)]
+            keep[free] = True
+            seen[flat[free]] = True
+    coords[~keep] = np.nan
+    return np.ascontiguousarray(coords)
 
 
 def _key(rng: np.random.Generator) -> int:
