@@ -58,3 +58,32 @@ def sphere_cylinder_distance(theta: np.ndarray, sphere_offset: float = 0.0) -> n
     outside = np.hypot(np.maximum(axial, 0.0), np.maximum(radial, 0.0))
     inside = np.minimum(np.maximum(axial, radial), 0.0)
     return outside + inside - RS
+
+
+def exact_areas(lock: float) -> tuple[float, float]:
+    """Collision-free workspace areas, full arm and joint 3 locked at ``lock``: annuli about joint 1
+    (a full turn) whose radii come from |q2| <= Q_STAR (see tests/collision_arms.py)."""
+    r_in = math.sqrt(L1**2 + L2**2 + 2 * L1 * L2 * math.cos(Q_STAR)) - L3  # >= 0: L3 is short
+    full = math.pi * ((L1 + L2 + L3) ** 2 - r_in**2)
+    b = L2 + L3 * np.exp(1j * lock)  # joint 2 to the ee, joint 3 locked
+    m, phi = abs(b), abs(float(np.angle(b)))
+    locked = math.pi * ((L1 + m) ** 2 - (L1**2 + m**2 + 2 * L1 * m * math.cos(Q_STAR + phi)))
+    return full, locked
+
+
+def exact_manipulability_loss(q_max: float, lock: float) -> float:
+    """1 - w_p / w averaged over q2 in [-q_max, q_max] (q1 does not matter), joint 3 locked
+    at ``lock``, by a fine midpoint rule on the planar Jacobian's 2x2 minors (Cauchy-Binet)."""
+    n = 400_000
+    q2 = -q_max + (np.arange(n) + 0.5) * (2 * q_max / n)
+    p2 = np.array([L1, 0.0])
+    p3 = p2[:, None] + L2 * np.array([np.cos(q2), np.sin(q2)])
+    pe = p3 + L3 * np.array([np.cos(q2 + lock), np.sin(q2 + lock)])
+    arms = [pe, pe - p2[:, None], pe - p3]  # joint i's column is z x (pe - p_i)
+
+    def minor(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        return a[0] * b[1] - a[1] * b[0]
+
+    w = np.sqrt(minor(arms[0], arms[1]) ** 2 + minor(arms[0], arms[2]) ** 2
+                + minor(arms[1], arms[2]) ** 2)
+    return float(np.mean(1.0 - np.abs(minor(arms[0], arms[1])) / w))

@@ -17,7 +17,12 @@ from fta.measures.collisions import LockSideCache
 from fta.measures.manipulability import ManipulabilityStudy
 from fta.measures.workspace import WorkspaceStudy
 from fta.sampling import uniform
-from tests.collision_arms import L1, L2, L3, Q_STAR, write_folding
+from tests.collision_arms import (
+    Q_STAR,
+    exact_areas,
+    exact_manipulability_loss,
+    write_folding,
+)
 
 LOCK = 0.5  # joint 3
 
@@ -32,37 +37,8 @@ def folding(folding_path: Path) -> fta.Arm:
     return fta.load(folding_path, ee="ee")
 
 
-def exact_areas() -> tuple[float, float]:
-    """Collision-free workspace areas, full arm and joint 3 locked at LOCK: annuli about joint 1
-    (a full turn) whose radii come from |q2| <= Q_STAR (see tests/collision_arms.py)."""
-    r_in = math.sqrt(L1**2 + L2**2 + 2 * L1 * L2 * math.cos(Q_STAR)) - L3  # >= 0: L3 is short
-    full = math.pi * ((L1 + L2 + L3) ** 2 - r_in**2)
-    b = L2 + L3 * np.exp(1j * LOCK)  # joint 2 to the ee, joint 3 locked
-    m, phi = abs(b), abs(float(np.angle(b)))
-    locked = math.pi * ((L1 + m) ** 2 - (L1**2 + m**2 + 2 * L1 * m * math.cos(Q_STAR + phi)))
-    return full, locked
-
-
-def exact_manipulability_loss(q_max: float) -> float:
-    """1 - w_p / w averaged over q2 in [-q_max, q_max] (q1 does not matter), joint 3 locked
-    at LOCK, by a fine midpoint rule on the planar Jacobian's 2x2 minors (Cauchy-Binet)."""
-    n = 400_000
-    q2 = -q_max + (np.arange(n) + 0.5) * (2 * q_max / n)
-    p2 = np.array([L1, 0.0])
-    p3 = p2[:, None] + L2 * np.array([np.cos(q2), np.sin(q2)])
-    pe = p3 + L3 * np.array([np.cos(q2 + LOCK), np.sin(q2 + LOCK)])
-    arms = [pe, pe - p2[:, None], pe - p3]  # joint i's column is z x (pe - p_i)
-
-    def minor(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        return a[0] * b[1] - a[1] * b[0]
-
-    w = np.sqrt(minor(arms[0], arms[1]) ** 2 + minor(arms[0], arms[2]) ** 2
-                + minor(arms[1], arms[2]) ** 2)
-    return float(np.mean(1.0 - np.abs(minor(arms[0], arms[1])) / w))
-
-
 def test_workspace_areas_match_the_collision_free_closed_form(folding: fta.Arm) -> None:
-    full, locked = exact_areas()
+    full, locked = exact_areas(LOCK)
     study = WorkspaceStudy(folding, ["joint3"], collisions="self", samples=200_000,
                            resolution=128, seed=0)
     r = study.result([LOCK])
@@ -87,7 +63,7 @@ def test_manipulability_loss_matches_a_quadrature_of_the_collision_free_region(
     n = 80_000
     study = ManipulabilityStudy(folding, ["joint3"], collisions="self", samples=n, seed=1)
     r = study.result([LOCK])
-    exact, plain = exact_manipulability_loss(Q_STAR), exact_manipulability_loss(math.pi)
+    exact, plain = exact_manipulability_loss(Q_STAR, LOCK), exact_manipulability_loss(math.pi, LOCK)
     assert abs(r.loss - exact) <= 3 * r.stderr
     assert abs(plain - exact) > 6 * r.stderr  # the folds beyond Q_STAR weigh on the plain mean
     off = ManipulabilityStudy(folding, ["joint3"], samples=n, seed=1).result([LOCK])

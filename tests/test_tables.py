@@ -31,6 +31,7 @@ from fta.measures import registry
 from fta.measures.manipulability import ManipulabilityStudy
 from fta.table import LockTable, TableInterrupted, build_table, cell_seed
 from fta.table.options import DEFAULT_TOLERANCE, table_options
+from tests.collision_arms import Q_STAR, exact_areas, exact_manipulability_loss, write_folding
 
 ROOT = Path(__file__).resolve().parents[1]
 SAMPLES = 1000
@@ -486,3 +487,85 @@ def test_default_is_a_tolerance_and_samples_a_fixed_budget(planar3r):
     assert (off.tolerance, off.samples) == (None, None)  # each measure's default budget
     with pytest.raises(OptionError, match=r"tolerance must be a standard error in \(0, 1\)"):
         table_options(planar3r, samples=None, tolerance=0.0, **common)
+
+
+# --------------------------------------------------------------------------- collisions
+
+
+@pytest.fixture(scope="module")
+def folding_path(tmp_path_factory) -> Path:
+    return write_folding(tmp_path_factory.mktemp("folding"))
+
+
+@pytest.fixture(scope="module")
+def collision_dir(tmp_path_factory, folding_path) -> Path:
+    out = tmp_path_factory.mktemp("tables") / "folding"
+    build_table(fta.load(folding_path, ee="ee"), joints=["joint3"], values=5, samples=10_000,
+                collisions="self", out=out, progress=False, workers=1)
+    return out
+
+
+def test_collision_table_matches_the_collision_free_closed_forms(collision_dir):
+    # joint 3 locked at pi/2 (a grid value of 5 over [-pi, pi]), configurations with
+    # |q2| > Q_STAR in collision: tests/collision_arms.py
+    table = LockTable.load(collision_dir)
+    lock = math.pi / 2
+    got = table.lookup("joint3", lock)
+    full, locked = exact_areas(lock)
+    ws = got["workspace"]
+    assert abs(ws.loss - (1 - locked / full)) <= 3 * ws.stderr + 2e-3
+    mp = got["manipulability"]
+    assert abs(mp.loss - exact_manipulability_loss(Q_STAR, lock)) <= 3 * mp.stderr
+    assert abs(mp.loss - exact_manipulability_loss(math.pi, lock)) > 4 * mp.stderr
+    c = table.summary["collisions"]
+    share = (math.pi - Q_STAR) / math.pi
+    assert c["mode"] == "self" and c["source"] == "automatic" and c["pairs"] == 1
+    assert abs(c["full_fraction"] - share) <= 4 * c["full_fraction_stderr"]
+    best = c["best_lock_fraction"]["joint3"]["manipulability"]
+    assert abs(best["fraction"] - share) <= 4 * best["stderr"]  # q3 does not matter
+    assert table.summary["options"]["collisions"] == "self"
+    pairs = json.loads((collision_dir / "collision_pairs.json").read_text())
+    assert pairs["pairs"] == [["link1", "link3"]] and pairs["disabled"] == []
+    assert "--collisions self" in table.summary["command"]
+
+
+def test_lookup_reads_a_collision_table_as_any_other(collision_dir, capsys):
+    assert main(["lookup", str(collision_dir), "--joint", "joint3", "--value", "90deg",
+                 "--json"]) == 0
+    got = json.loads(capsys.readouterr().out)
+    table = LockTable.load(collision_dir)
+    assert got["losses"]["workspace"]["loss"] == table.lookup("joint3", math.pi / 2)[
+        "workspace"].loss
+
+
+def test_collision_table_resumes_only_in_its_mode(tmp_path, collision_dir, folding_path):
+    arm = fta.load(folding_path, ee="ee")
+    out = _copy(collision_dir, tmp_path / "t")
+    with pytest.raises(TableMismatchError):
+        build_table(arm, joints=["joint3"], values=5, samples=10_000, out=out, progress=False,
+                    workers=1)
+    # the SRDF written beside the table gives the same pairs: every cell is reused
+    before = (out / "table.csv").read_text()
+    t = time.perf_counter()
+    build_table(arm, joints=["joint3"], values=5, samples=10_000, collisions="self",
+                srdf=out / "collision_pairs.srdf", out=out, progress=False, workers=1)
+    assert time.perf_counter() - t < 20 and (out / "table.csv").read_text() == before
+    assert LockTable.load(out).summary["collisions"]["source"].startswith("srdf ")
+
+
+def test_collision_table_bad_options(tmp_path, folding_path, planar3r, capsys):
+    arm = fta.load(folding_path, ee="ee")
+    with pytest.raises(OptionError, match=r"^--srdf needs --collisions self$"):
+        build_table(arm, srdf="x.srdf", out=tmp_path / "a")
+    with pytest.raises(OptionError, match=r"^measure 'reachability' does not take --collisions "
+                                          r"yet \(manipulability, workspace do\); leave it out"):
+        build_table(arm, measures=["reachability"], points=np.zeros((1, 2)), collisions="self",
+                    out=tmp_path / "b")
+    code = main(["table", "planar3r", "--collisions", "self", "--out", str(tmp_path / "c")])
+    assert code == 2 and capsys.readouterr().err.startswith(
+        "fta: error: 'planar3r' has no collision geometry")
+    code = main(["table", str(folding_path), "--ee", "ee", "--collisions", "scene",
+                 "--out", str(tmp_path / "d")])
+    assert code == 2 and capsys.readouterr().err == (
+        "fta: error: unknown collision mode 'scene'; modes are: off, self\n")
+    assert not any((tmp_path / x).exists() for x in "abcd")

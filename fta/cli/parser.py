@@ -221,6 +221,7 @@ def _add_table(sub: _Subparsers) -> None:
                         "the table is the same")
     _add_gravity(p, "summary.json also says per joint whether the best lock is one gravity "
                     "can bring it to, and the best among those")
+    _add_collisions(p)
     p.add_argument("--force", action="store_true", help="discard what --out holds and start over")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--plot", action="store_true", help="also write the figures (PNG) into DIR")

@@ -35,6 +35,12 @@ def _table_text(table: LockTable, figures: list[str]) -> str:
              f"joints x {s['values']} values, {', '.join(s['measures'])} -> {table.folder}"]
     if s.get("length_scale") is not None:
         lines.append(f"  length scale L = {s['length_scale']:.6g} m (manipulability)")
+    c = s.get("collisions")
+    if c is not None:
+        share = plus_minus(c["full_fraction"], c["full_fraction_stderr"])
+        lines.append(f"  collisions: self, {c['pairs']} link pairs checked ({c['source']}); "
+                     f"full arm in collision: {share}; pairs in "
+                     f"{', '.join(sorted(c['files']))}")
     for j in table.joints:
         for m in table.measures:
             b = s["best"][j][m]
@@ -80,6 +86,7 @@ def table(args: argparse.Namespace) -> int:
             workers=args.workers,
             gravity=parse_gravity(args.gravity) if args.reach_by == "gravity" else None,
             reach_samples=args.reach_samples,
+            collisions=args.collisions, srdf=args.srdf,
             scheduler=args.scheduler,
             force=args.force,
             progress=not (args.quiet or args.json),

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 from types import MappingProxyType
 from typing import Any
 
+from fta.collision import SelfCollision
 from fta.errors import OptionError
 from fta.measures.base import Study
 from fta.measures.manipulability import ManipulabilityStudy
@@ -64,7 +65,7 @@ class MeasureSpec:
         points: PointsSource | None = None,
         length_scale: float | None = None,
         full: FullWorkspace | None = None,
-        collisions: str = "off",
+        collisions: str | SelfCollision = "off",
         srdf: str | None = None,
         tolerance: float | None = None,
     ) -> Study:

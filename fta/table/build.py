@@ -12,7 +12,8 @@ from numpy.typing import NDArray
 from fta.errors import TableError
 from fta.files import writer_lock
 from fta.robot import Arm
-from fta.table.cells import read_cell, table_cells
+from fta.table.cells import read_cell, table_cells, table_collisions
+from fta.table.collisions import collision_summary, write_pairs
 from fta.table.dask import cluster
 from fta.table.formats import Record, prepare_checkpoint, write_table
 from fta.table.gravity import REACH_SAMPLES, gravity_summary
@@ -37,6 +38,8 @@ def build_table(
     tolerance: float | Literal["off"] | None = None,
     gravity: Any = None,
     reach_samples: int = REACH_SAMPLES,
+    collisions: str = "off",
+    srdf: str | Path | None = None,
     out: str | Path,
     workers: int | None = None,
     scheduler: Any = None,
@@ -69,6 +72,11 @@ def build_table(
             says, per joint and measure, whether the best lock is one gravity can bring the
             free-swinging joint to, and the best lock among those (:mod:`fta.table.gravity`).
         reach_samples: healthy configurations sampled per joint for ``gravity``.
+        collisions: ``off`` or ``self``: configurations in self-collision are left out of
+            every cell (manipulability and workspace measures); the pairs go to
+            ``collision_pairs.json`` and ``collision_pairs.srdf``, the shares in collision to
+            ``summary.json`` (docs/collisions.md).
+        srdf: the SRDF of ``self`` (default: the one the arm's package ships, else automatic).
         out: the output folder (created if needed).
         workers: processes (``None``: every available core; 1: this process). The table does
             not depend on it.
@@ -94,7 +102,7 @@ def build_table(
                                  values=values, task=task, index=index, samples=samples,
                                  seed=seed, points=points, length_scale=length_scale,
                                  tolerance=tolerance, gravity=gravity,
-                                 reach_samples=reach_samples)
+                                 reach_samples=reach_samples, collisions=collisions, srdf=srdf)
     workers = check_workers(workers, scheduler)
     with writer_lock(out):  # two runs on one folder would interleave their cells and files
         return _compute(arm, opts, points, out, workers, scheduler, force, progress)
@@ -127,5 +135,11 @@ def _compute(arm: Arm, opts: TableOptions, points: NDArray[np.float64] | None, o
             {j: {m: (r["grid"], r["loss"], r["stderr"]) for m, r in recs.items()}
              for j, recs in singles.items()},
             opts.gravity, opts.seed, opts.reach_samples)
+    test = table_collisions(arm, opts)
+    if test is not None:
+        files = write_pairs(test, out)
+        best = {c.joints[0]: {m: r["best"] for m, r in groups[c.joints].items()}
+                for c in cells if len(c.joints) == 1}
+        extra["collisions"] = collision_summary(arm, test, opts.seed, files, best)
     write_table(arm, opts, groups, out, created, extra)
     return LockTable.load(out)

@@ -19,11 +19,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from fta.best_lock import BestLock, best_lock, lock_grid
+from fta.collision import SelfCollision
 from fta.files import atomic_write, json_safe
 from fta.measures import registry
 from fta.measures.base import Study
 from fta.measures.workspace import DEFAULT_SAMPLES, FullWorkspace, measure_full
 from fta.robot import Arm
+from fta.table.collisions import collision_test
 from fta.table.formats import FORMAT, Record, cell_path, partial_path
 from fta.table.options import TableOptions
 
@@ -80,7 +82,13 @@ def shared_full(arm: Arm, opts: TableOptions, cells: Sequence[Cell]) -> FullWork
     if not any(registry.measure(c.measure).uses_workspace for c in cells):
         return None
     return measure_full(arm, task=opts.task, samples=opts.samples or DEFAULT_SAMPLES,
-                        seed=cell_seed(opts.seed, (), FULL_WORKSPACE))
+                        seed=cell_seed(opts.seed, (), FULL_WORKSPACE),
+                        collisions=table_collisions(arm, opts) or "off")
+
+
+def table_collisions(arm: Arm, opts: TableOptions) -> SelfCollision | None:
+    """The table's self-collision test in this process (``None``: collisions off)."""
+    return collision_test(arm, opts.collisions, opts.srdf, opts.collision_pairs_sha256)
 
 
 def _unnum(x: float | None) -> float:
@@ -164,7 +172,7 @@ def compute_cell(arm: Arm, cell: Cell, opts: TableOptions,
     study = registry.measure(cell.measure).create(
         arm, list(cell.joints), task=opts.task, index=opts.index, samples=opts.samples,
         seed=cell.seed, points=points, length_scale=opts.length_scale, full=full,
-        tolerance=opts.tolerance)
+        tolerance=opts.tolerance, collisions=table_collisions(arm, opts) or "off")
     limits = arm.limits[list(cell.indices)]
     header = {"format": FORMAT, "cell": cell.key, "joints": list(cell.joints),
               "measure": cell.measure, "seed": cell.seed}

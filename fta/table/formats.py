@@ -26,7 +26,8 @@ FORMAT = "fta-lock-table/1"
 #: The checkpoint folder inside a table's folder.
 CHECKPOINT = ".fta-checkpoint"
 #: The files of a finished table, ``summary.json`` last (it is written last).
-FINAL_FILES = ("table.csv", "pairs.csv", "summary.json")
+FINAL_FILES = ("table.csv", "pairs.csv", "summary.json", "collision_pairs.json",
+               "collision_pairs.srdf")
 
 #: A cell's saved record: what :func:`fta.table.cells.compute_cell` writes.
 Record = dict[str, Any]

@@ -18,6 +18,7 @@ from fta.measures.manipulability import check_index, check_length_scale
 from fta.measures.registry import MEASURES, slowest
 from fta.robot import Arm, builtin_robots, load
 from fta.sampling import check_tolerance, generator
+from fta.table.collisions import check_table_collisions
 from fta.table.gravity import REACH_SAMPLES, check_reach_samples, check_table_gravity
 
 MAX_VALUES = 10_001
@@ -52,6 +53,13 @@ class TableOptions:
     gravity: tuple[float, float, float] | None = None
     #: healthy configurations sampled per joint for ``gravity``
     reach_samples: int = REACH_SAMPLES
+    #: ``off`` or ``self`` (configurations in self-collision left out)
+    collisions: str = "off"
+    #: the SRDF given (``None``: the arm's own, else the automatic list); not part of the
+    #: fingerprint, the pairs it gives are
+    srdf: str | None = None
+    #: SHA-256 of the pairs checked and disabled (collisions on)
+    collision_pairs_sha256: str | None = None
 
     def fingerprint(self) -> dict[str, Any]:
         """The options as JSON-ready values (what ``options.json`` and ``summary.json`` store)."""
@@ -59,7 +67,9 @@ class TableOptions:
         d["measures"], d["joints"] = list(self.measures), list(self.joints)
         # the cells do not depend on gravity (summary.json's own entry records it): adding
         # --reach-by gravity to a finished table's command reuses every cell
-        del d["gravity"], d["reach_samples"]
+        del d["gravity"], d["reach_samples"], d["srdf"]
+        if self.collisions == "off":  # as before collisions existed: such tables resume
+            del d["collisions"], d["collision_pairs_sha256"]
         return d
 
     def effective_length_scale(self, arm: Arm) -> float | None:
@@ -88,6 +98,10 @@ class TableOptions:
             parts += ["--length-scale", repr(self.length_scale)]
         if self.pairs:
             parts.append("--pairs")
+        if self.collisions != "off":
+            parts += ["--collisions", self.collisions]
+        if self.srdf is not None:
+            parts += ["--srdf", self.srdf]
         if self.gravity is not None:
             parts += ["--reach-by", "gravity", "--gravity=" + ",".join(map(repr, self.gravity)),
                       "--reach-samples", str(self.reach_samples)]
@@ -181,6 +195,7 @@ def table_options(arm: Arm, *, joints: Sequence[str] | str | None, pairs: bool,
                   length_scale: float | None = None,
                   tolerance: float | Literal["off"] | None = None,
                   gravity: Any = None, reach_samples: int = REACH_SAMPLES,
+                  collisions: str = "off", srdf: str | Path | None = None,
                   ) -> tuple[TableOptions, NDArray[np.float64] | None]:
     """Check every option of :func:`fta.table.build_table` that the numbers depend on.
 
@@ -190,6 +205,7 @@ def table_options(arm: Arm, *, joints: Sequence[str] | str | None, pairs: bool,
     Raises:
         OptionError: a bad option (the message names it and the valid values).
         RobotError: an unknown joint.
+        CollisionError: a bad SRDF, a robot without collision geometry for ``self``.
     """
     measures = check_measures(measures)
     if isinstance(values, bool) or not isinstance(values, (int, np.integer)) or not (
@@ -225,6 +241,7 @@ def table_options(arm: Arm, *, joints: Sequence[str] | str | None, pairs: bool,
         points = None
     index = check_index(index)  # even without manipulability: a typo is never ignored
     length_scale = check_length_scale(length_scale)
+    mode, srdf_path, pairs_sha = check_table_collisions(arm, measures, collisions, srdf)
     opts = TableOptions(
         robot=robot_spec(arm), urdf_sha256=arm.urdf_sha256, ee=arm.ee,
         task=arm.check_task(task), index=index, samples=samples, seed=int(seed),
@@ -233,6 +250,7 @@ def table_options(arm: Arm, *, joints: Sequence[str] | str | None, pairs: bool,
         tolerance=tolerance,
         gravity=check_table_gravity(arm, tuple(chosen), gravity),
         reach_samples=check_reach_samples(reach_samples),
+        collisions=mode, srdf=srdf_path, collision_pairs_sha256=pairs_sha,
     )
     return opts, points
 
