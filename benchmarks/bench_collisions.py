@@ -1,12 +1,21 @@
-"""Benchmark the self-collision check per configuration against Pinocchio in a Python loop and
-against fta's kinematics, measured in the same run.
+"""Benchmark the self-collision check per configuration and per lock, in the same run.
 
-Panda (mesh model, its SRDF) and UR5 (its SRDF), random configurations within the joint limits:
-fta's batched ``SelfCollision.in_collision`` (``GeometryPool`` + ``computeCollisionsInParallel``,
-stopping at a configuration's first collision) on 1 and 2 threads; the baseline
-``pin.computeCollisions(..., stop_at_first_collision=True)`` per configuration; fta's ee
-positions for scale. Medians over ``--repeat`` runs; the load average is printed, since the
-machine is shared. Run: ``python benchmarks/bench_collisions.py``.
+(1) Per configuration, Panda (mesh model, its SRDF) and UR5 (its SRDF), random configurations
+within the joint limits: a Python loop of ``pin.computeCollisions(..., stop_at_first_collision=
+True)``; the whole geometry in one ``GeometryPool`` with ``computeCollisionsInParallel`` (fta's
+check before the bounding spheres); fta's ``SelfCollision.in_collision`` (bounding spheres, coal
+only where they overlap); fta's ee positions for scale.
+
+(2) Per lock, Panda joint 4 at ``--locks`` values: the manipulability and the workspace study with
+``collisions="off"``, ``"self"`` as it is, and ``"self"`` the way it was before (every
+configuration checked with the whole pool: no lock-side cache, no lazy workspace check).
+
+(3) With ``--table J1,J2``: the Panda lock table of those joints (``--values``, default
+accuracy, workspace + manipulability, ``--workers``) with ``--collisions off`` and ``self``,
+one after the other, wall time and ratio.
+
+Medians over ``--repeat`` runs for (1); the load average is printed, since the machine is shared.
+Run: ``python benchmarks/bench_collisions.py [--skip-locks]``.
 """
 
 from __future__ import annotations
@@ -15,16 +24,21 @@ import argparse
 import os
 import statistics
 import time
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
 
 import fta
-from fta.collision import self_collision
+from fta.collision import SelfCollision, self_collision
+from fta.measures import collisions as collision_filter
+from fta.measures.manipulability import ManipulabilityStudy
+from fta.measures.workspace import WorkspaceStudy, occupancy
 from fta.sampling import uniform
 
 
-def _median(f, repeat: int) -> float:
+def _median(f: Callable[[], Any], repeat: int) -> float:
     times = []
     for _ in range(repeat):
         t = time.perf_counter()
@@ -33,35 +47,131 @@ def _median(f, repeat: int) -> float:
     return statistics.median(times)
 
 
-def _bench(name: str, n: int, repeat: int) -> None:
+def whole_pool(test: SelfCollision) -> Callable[[np.ndarray], np.ndarray]:
+    """The check before the bounding spheres: every pair of the geometry, one pool."""
+    pool = pin.GeometryPool(test.arm.model, test.geometry, 1)
+
+    def check(theta: np.ndarray) -> np.ndarray:
+        out = np.zeros(len(theta), bool)
+        for s in range(0, len(theta), 4096):
+            q = np.asfortranarray(test.arm.configuration(theta[s:s + 4096]).T)
+            out[s:s + 4096] = pin.computeCollisionsInParallel(1, pool, q, True)
+        return out
+    return check
+
+
+def _per_configuration(name: str, n: int, repeat: int) -> None:
     arm = fta.load(name)
     theta = uniform(arm.limits, n, seed=0)
-    one, two = self_collision(arm, workers=1), self_collision(arm, workers=2)
-    geom = one.geometry
+    test = self_collision(arm, workers=1)
+    geom = test.geometry
     data, gdata = arm.model.createData(), geom.createData()
     q = arm.configuration(theta)
+    pool = whole_pool(test)
+    test.in_collision(theta[:10])
     loop = _median(lambda: [pin.computeCollisions(arm.model, data, geom, gdata, x, True)
                             for x in q], repeat)
-    t1 = _median(lambda: one.in_collision(theta), repeat)
-    t2 = _median(lambda: two.in_collision(theta), repeat)
+    tw = _median(lambda: pool(theta), repeat)
+    tf = _median(lambda: test.in_collision(theta), repeat)
     fta.kinematics.positions(arm, theta)  # compiled before timing
     tp = _median(lambda: fta.kinematics.positions(arm, theta), repeat)
-    hits = one.in_collision(theta)
-    assert np.array_equal(hits, two.in_collision(theta))
+    hits = test.in_collision(theta)
+    assert np.array_equal(hits, pool(theta))
     print(f"{name:6} {len(geom.collisionPairs):5d} {hits.mean():8.3f} {1e6 * loop / n:9.1f} "
-          f"{1e6 * t1 / n:9.1f} {1e6 * t2 / n:9.1f} {1e6 * tp / n:9.2f}")
+          f"{1e6 * tw / n:10.1f} {1e6 * tf / n:9.1f} {1e6 * tp / n:9.2f}")
+
+
+def _before(test: SelfCollision) -> Callable[[], None]:
+    """Switch the studies to the check before this round; returns the undo."""
+    pool = whole_pool(test)
+    saved = (collision_filter.LockSideCache.in_collision, occupancy.checked_coords)
+
+    def in_collision(self: Any, theta: np.ndarray, rows: np.ndarray | None = None) -> np.ndarray:
+        return pool(theta if rows is None else theta[rows])
+
+    def every(chain: Any, to_grid: Any, x: np.ndarray, occupied: Any, dims: Any) -> np.ndarray:
+        return np.ascontiguousarray(to_grid(chain.positions(x)), dtype=np.float64)
+
+    collision_filter.LockSideCache.in_collision = in_collision  # type: ignore[method-assign]
+    occupancy.checked_coords = every
+
+    def undo() -> None:
+        collision_filter.LockSideCache.in_collision, occupancy.checked_coords = saved
+    return undo
+
+
+def _per_lock(nlocks: int, ws_samples: int, mp_samples: int) -> None:
+    arm = fta.load("panda")
+    test = self_collision(arm, workers=1)
+    locks = np.linspace(-2.9, -0.2, nlocks)[:, None]
+    rows = []
+    for label, mode in (("off", "off"), ("self", test), ("self, before", test)):
+        undo = _before(test) if label == "self, before" else None
+        t = time.perf_counter()
+        m = ManipulabilityStudy(arm, ["panda_joint4"], samples=mp_samples, collisions=mode,
+                                workers=1)
+        mloss = m.losses(locks)[0]
+        tm = time.perf_counter() - t
+        t = time.perf_counter()
+        w = WorkspaceStudy(arm, ["panda_joint4"], samples=ws_samples, collisions=mode)
+        wloss = w.losses(locks)[0]
+        tw = time.perf_counter() - t
+        if undo is not None:
+            undo()
+        rows.append((label, tm, tw, mloss, wloss))
+        print(f"  {label:13} manipulability {tm:7.2f} s   workspace (incl. full arm) {tw:7.2f} s"
+              f"   losses {np.round(mloss, 4)} {np.round(wloss, 4)}", flush=True)
+    off = rows[0]
+    for label, tm, tw, *_ in rows[1:]:
+        print(f"  {label:13} / off: manipulability {tm / off[1]:6.1f}x, workspace "
+              f"{tw / off[2]:6.1f}x")
+
+
+def _table(joints: str, values: int, workers: int) -> None:
+    import tempfile  # lazy: only this part writes tables
+
+    from fta.table import build_table
+
+    arm = fta.load("panda")
+    times = {}
+    for mode in ("off", "self"):
+        load = os.getloadavg()[0]
+        t = time.perf_counter()
+        with tempfile.TemporaryDirectory() as out:
+            table = build_table(arm, joints=joints, values=values, collisions=mode, out=out,
+                                workers=workers, progress=False)
+            best = {j: {m: round(table.best(j, m)["loss"], 4) for m in table.measures}
+                    for j in table.joints}
+        times[mode] = time.perf_counter() - t
+        print(f"  table {joints} x {values} values, collisions {mode:4}: {times[mode]:8.1f} s "
+              f"wall (load {load:.1f} at start); best losses {best}", flush=True)
+    print(f"  ratio self / off: {times['self'] / times['off']:.1f}x")
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--samples", type=int, default=2000)
     parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--locks", type=int, default=3)
+    parser.add_argument("--workspace-samples", type=int, default=250_000)
+    parser.add_argument("--manipulability-samples", type=int, default=20_000)
+    parser.add_argument("--skip-locks", action="store_true")
+    parser.add_argument("--skip-configurations", action="store_true")
+    parser.add_argument("--table", metavar="J1,J2", help="also time a Panda table of these joints")
+    parser.add_argument("--values", type=int, default=9)
+    parser.add_argument("--workers", type=int, default=2)
     args = parser.parse_args()
     print(f"load average before: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
-    print(f"{'robot':6} {'pairs':>5} {'in coll.':>8} {'pin loop':>9} {'fta 1 thr':>9} "
-          f"{'fta 2 thr':>9} {'positions':>9}   (us per configuration)")
-    for name in ("panda", "ur5"):
-        _bench(name, args.samples, args.repeat)
+    print(f"{'robot':6} {'pairs':>5} {'in coll.':>8} {'pin loop':>9} {'whole pool':>10} "
+          f"{'fta':>9} {'positions':>9}   (us per configuration, 1 thread)")
+    for name in () if args.skip_configurations else ("panda", "ur5"):
+        _per_configuration(name, args.samples, args.repeat)
+    if not args.skip_locks:
+        print(f"Panda joint 4 at {args.locks} locks, {args.manipulability_samples} "
+              f"manipulability and {args.workspace_samples} workspace samples:")
+        _per_lock(args.locks, args.workspace_samples, args.manipulability_samples)
+    if args.table:
+        _table(args.table, args.values, args.workers)
     print(f"load average after:  {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
 
 

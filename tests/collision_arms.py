@@ -87,3 +87,74 @@ def exact_manipulability_loss(q_max: float, lock: float) -> float:
     w = np.sqrt(minor(arms[0], arms[1]) ** 2 + minor(arms[0], arms[2]) ** 2
                 + minor(arms[1], arms[2]) ** 2)
     return float(np.mean(1.0 - np.abs(minor(arms[0], arms[1])) / w))
+
+
+#: The tip-ball arm: the same links, a sphere of radius RT at the end effector its only
+#: collision geometry, so a configuration collides with an obstacle exactly when the ee's
+#: ball meets it (no self-collision pair).
+RT = 0.02
+
+
+def tipball_urdf(axis: str = "0 0 1") -> str:
+    """A planar 3R arm (joints about ``axis``) with a ball on its end effector."""
+    def joint(name: str, parent: str, child: str, x: float) -> str:
+        return (f'  <joint name="{name}" type="revolute"><parent link="{parent}"/>'
+                f'<child link="{child}"/><origin xyz="{x} 0 0" rpy="0 0 0"/><axis xyz="{axis}"/>'
+                f'<limit lower="-{PI}" upper="{PI}" effort="1" velocity="1"/></joint>\n')
+    return (
+        '<?xml version="1.0"?>\n<robot name="tipball">\n  <link name="base"/>\n'
+        '  <link name="link1"/>\n  <link name="link2"/>\n  <link name="link3"/>\n'
+        f'  <link name="ee"><collision><geometry><sphere radius="{RT}"/></geometry>'
+        '</collision></link>\n'
+        + joint("joint1", "base", "link1", 0.0) + joint("joint2", "link1", "link2", L1)
+        + joint("joint3", "link2", "link3", L2)
+        + '  <joint name="ee_joint" type="fixed"><parent link="link3"/><child link="ee"/>'
+        f'<origin xyz="{L3} 0 0" rpy="0 0 0"/></joint>\n</robot>\n'
+    )
+
+
+def write_tipball(folder: Path, axis: str = "0 0 1") -> Path:
+    path = folder / f"tipball_{axis.replace(' ', '')}.urdf"
+    path.write_text(tipball_urdf(axis))
+    return path
+
+
+def disk_below(radius: float, c: float) -> float:
+    """Area of the disk of ``radius`` about the origin below the line y = c (c <= 0)."""
+    if -c >= radius:
+        return 0.0
+    return radius**2 * math.acos(-c / radius) + c * math.sqrt(radius**2 - c**2)
+
+
+def wall_areas(c: float, lock: float) -> tuple[float, float]:
+    """Workspace areas of the tip-ball arm whose ee must stay above y = c (c < 0): the full
+    arm, and joint 3 locked at ``lock`` (annuli about joint 1 cut by the line)."""
+    def cut(r_in: float, r_out: float) -> float:
+        return math.pi * (r_out**2 - r_in**2) - disk_below(r_out, c) + disk_below(r_in, c)
+
+    m = abs(L2 + L3 * np.exp(1j * lock))
+    return cut(L1 - L2 - L3, L1 + L2 + L3), cut(abs(L1 - m), L1 + m)
+
+
+def wall_manipulability_loss(c: float, lock: float) -> tuple[float, float]:
+    """1 - w_p / w of the tip-ball arm, joint 3 locked at ``lock``, averaged over the (q1, q2)
+    whose ee is above y = c: for each q2 the ee turns with q1 on a circle of radius rho(q2),
+    above the line on a share (pi - 2 asin(c / rho)) / (2 pi) of q1, so the 2-D mean is a 1-D
+    quadrature weighted by that share (midpoint rule, smooth integrand). Returns the loss and
+    the share of (q1, q2) in collision."""
+    n = 400_000
+    q2 = -math.pi + (np.arange(n) + 0.5) * (2 * math.pi / n)
+    p2 = np.array([L1, 0.0])
+    p3 = p2[:, None] + L2 * np.array([np.cos(q2), np.sin(q2)])
+    pe = p3 + L3 * np.array([np.cos(q2 + lock), np.sin(q2 + lock)])
+    arms = [pe, pe - p2[:, None], pe - p3]
+
+    def minor(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        return a[0] * b[1] - a[1] * b[0]
+
+    w = np.sqrt(minor(arms[0], arms[1]) ** 2 + minor(arms[0], arms[2]) ** 2
+                + minor(arms[1], arms[2]) ** 2)
+    rho = np.hypot(pe[0], pe[1])
+    share = (math.pi - 2 * np.arcsin(np.clip(c / rho, -1.0, 1.0))) / (2 * math.pi)
+    loss = 1.0 - np.abs(minor(arms[0], arms[1])) / w
+    return float(np.sum(loss * share) / np.sum(share)), float(1.0 - share.mean())

@@ -139,6 +139,14 @@ def test_manipulability_tolerance_json(capsys) -> None:
           "README.md", "--tolerance", "0.01"], "--measure reachability takes no --tolerance"),
         (["table", "planar3r", "--tolerance", "of", "--out", "x"],
          "argument --tolerance: 'of' is not a standard error in (0, 1)"),
+        (["workspace", "planar3r", "--lock", "joint2=0", "--scene", "x.toml"],
+         "--scene needs --collisions scene"),
+        (["workspace", "planar3r", "--lock", "joint2=0", "--collisions", "scene"],
+         "--collisions scene needs --scene FILE.toml"),
+        (["manipulability", "planar3r", "--lock", "joint2=0", "--collisions", "scene",
+          "--scene", "/nonexistent.toml"], "scene '/nonexistent.toml' not found"),
+        (["table", "planar3r", "--collisions", "scene", "--out", "x"],
+         "--collisions scene needs --scene FILE.toml"),
     ],
 )
 def test_bad_input_one_line_status_2(capsys, argv: list[str], message: str) -> None:

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import coal
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -120,9 +119,9 @@ def test_robot_without_collision_geometry_is_refused(planar3r: fta.Arm) -> None:
 
 def test_unknown_mode_and_srdf_without_self_are_refused(folding: fta.Arm) -> None:
     with pytest.raises(OptionError,
-                       match=r"^unknown collision mode 'scene'; modes are: off, self$"):
-        fta.collision.resolve(folding, "scene")
-    with pytest.raises(OptionError, match=r"^--srdf needs --collisions self$"):
+                       match=r"^unknown collision mode 'floor'; modes are: off, self, scene$"):
+        fta.collision.resolve(folding, "floor")
+    with pytest.raises(OptionError, match=r"^--srdf needs --collisions self or scene$"):
         fta.collision.resolve(folding, "off", srdf="x.srdf")
 
 
@@ -148,7 +147,7 @@ def test_bounding_spheres_hold_every_vertex_and_sit_where_pinocchio_places_them(
             far = np.linalg.norm(v - g.geometry.aabb_center, axis=1).max()
             assert far <= sphere.radius * (1 + 1e-12)
         else:  # the fingers' boxes: the half diagonal
-            assert isinstance(g.geometry, coal.Box)
+            assert isinstance(g.geometry, pin.coal.Box)
             half = np.asarray(g.geometry.halfSide)
             assert sphere.radius == pytest.approx(np.linalg.norm(half), rel=1e-12)
 

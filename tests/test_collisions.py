@@ -107,8 +107,8 @@ def test_cli_reports_the_shares_in_collision(capsys: pytest.CaptureFixture[str],
 @pytest.mark.parametrize("argv, message", [
     (["--collisions", "self", "--srdf", "/nonexistent.srdf"],
      "fta: error: SRDF '/nonexistent.srdf' not found\n"),
-    (["--collisions", "scene"], "fta: error: unknown collision mode 'scene'; modes are: off, "
-                                "self\n"),
+    (["--collisions", "floor"], "fta: error: unknown collision mode 'floor'; modes are: off, "
+                                "self, scene\n"),
 ])
 def test_cli_bad_collision_input_is_one_line(capsys: pytest.CaptureFixture[str],
                                              folding_path: Path, argv: list[str],

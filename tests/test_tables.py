@@ -31,7 +31,13 @@ from fta.measures import registry
 from fta.measures.manipulability import ManipulabilityStudy
 from fta.table import LockTable, TableInterrupted, build_table, cell_seed
 from fta.table.options import DEFAULT_TOLERANCE, table_options
-from tests.collision_arms import Q_STAR, exact_areas, exact_manipulability_loss, write_folding
+from tests.collision_arms import (
+    Q_STAR,
+    exact_areas,
+    exact_manipulability_loss,
+    write_folding,
+    write_tipball,
+)
 
 ROOT = Path(__file__).resolve().parents[1]
 SAMPLES = 1000
@@ -555,7 +561,7 @@ def test_collision_table_resumes_only_in_its_mode(tmp_path, collision_dir, foldi
 
 def test_collision_table_bad_options(tmp_path, folding_path, planar3r, capsys):
     arm = fta.load(folding_path, ee="ee")
-    with pytest.raises(OptionError, match=r"^--srdf needs --collisions self$"):
+    with pytest.raises(OptionError, match=r"^--srdf needs --collisions self or scene$"):
         build_table(arm, srdf="x.srdf", out=tmp_path / "a")
     with pytest.raises(OptionError, match=r"^measure 'reachability' does not take --collisions "
                                           r"yet \(manipulability, workspace do\); leave it out"):
@@ -564,8 +570,26 @@ def test_collision_table_bad_options(tmp_path, folding_path, planar3r, capsys):
     code = main(["table", "planar3r", "--collisions", "self", "--out", str(tmp_path / "c")])
     assert code == 2 and capsys.readouterr().err.startswith(
         "fta: error: 'planar3r' has no collision geometry")
-    code = main(["table", str(folding_path), "--ee", "ee", "--collisions", "scene",
+    code = main(["table", str(folding_path), "--ee", "ee", "--collisions", "floor",
                  "--out", str(tmp_path / "d")])
     assert code == 2 and capsys.readouterr().err == (
-        "fta: error: unknown collision mode 'scene'; modes are: off, self\n")
+        "fta: error: unknown collision mode 'floor'; modes are: off, self, scene\n")
     assert not any((tmp_path / x).exists() for x in "abcd")
+
+
+def test_scene_table_states_its_obstacles_and_resumes_only_with_them(tmp_path):
+    arm = fta.load(write_tipball(tmp_path), ee="ee")
+    wall, other = tmp_path / "wall.toml", tmp_path / "other.toml"
+    wall.write_text("[[halfspace]]\nnormal = [0, 1, 0]\noffset = 0.38\n")
+    other.write_text("[[halfspace]]\nnormal = [0, 1, 0]\noffset = 0.1\n")
+    opts = dict(joints=["joint3"], measures=["manipulability"], values=3, samples=2000,
+                progress=False, workers=1, out=tmp_path / "t")
+    table = build_table(arm, collisions="scene", scene=wall, **opts)
+    c = table.summary["collisions"]
+    assert c["mode"] == "scene" and c["pairs"] == 1 and "scene " in c["source"]
+    pairs = json.loads((tmp_path / "t" / "collision_pairs.json").read_text())
+    assert pairs["pairs"] == [["ee", "scene:halfspace1"]]
+    assert pairs["obstacles"][0]["shape"] == "halfspace"
+    assert 0.6 < c["full_fraction"] < 0.9  # the ee must stay above y = 0.4
+    with pytest.raises(TableMismatchError):
+        build_table(arm, collisions="scene", scene=other, **opts)

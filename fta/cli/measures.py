@@ -12,6 +12,7 @@ import numpy as np
 from fta.best_lock import BestLock, Optimum, best_lock
 from fta.cli.output import best_report, emit, lock_text, loss_text, plus_minus
 from fta.cli.sources import load_arm
+from fta.collision import resolve
 from fta.errors import OptionError
 from fta.gravity import FreeJoint, GravityBest, gravity_best, parse_gravity
 from fta.locking import lock, parse_lock
@@ -33,11 +34,20 @@ def loss(args: argparse.Namespace) -> None:
                         index=getattr(args, "index", "yoshikawa"), samples=args.samples,
                         seed=args.seed, points=getattr(args, "points", None),
                         length_scale=getattr(args, "length_scale", None),
-                        collisions=getattr(args, "collisions", "off"),
-                        srdf=getattr(args, "srdf", None),
+                        **collision_options(args, arm),
                         tolerance=getattr(args, "tolerance", None))
     result = study.result(locked.values)
     emit(result.to_dict(), loss_text(result, arm), args.json)
+
+
+def collision_options(args: argparse.Namespace, arm: Arm) -> dict[str, Any]:
+    """``collisions`` and ``srdf`` for a study: with ``--collisions scene`` the test itself,
+    built with the ``--scene`` file (the studies take a built test)."""
+    mode, srdf, scene = (getattr(args, "collisions", "off"), getattr(args, "srdf", None),
+                         getattr(args, "scene", None))
+    if mode != "scene" and scene is None:
+        return {"collisions": mode, "srdf": srdf}
+    return {"collisions": resolve(arm, mode, srdf=srdf, scene=scene) or "off", "srdf": None}
 
 
 def _note(study: Any, passive: Sequence[str], best: BestLock | None) -> dict[str, Any]:
@@ -73,7 +83,7 @@ def _collision_extras(study: Study, best: BestLock | None) -> dict[str, Any]:
     if filt is None or not filt.on:
         return {}
     if best is None:
-        return {"collisions": "self", "collision_source": filt.test.source,
+        return {"collisions": filt.test.mode, "collision_source": filt.test.source,
                 "collision_pairs": len(filt.test.pairs)}
     return filt.details(best.lock)
 
@@ -105,7 +115,7 @@ def best(args: argparse.Namespace) -> None:
                           "count); use --samples", option="--tolerance", value=args.tolerance)
     study = spec.create(arm, passive, task=args.task, index=args.index, samples=args.samples,
                         seed=args.seed, points=args.points, length_scale=args.length_scale,
-                        collisions=args.collisions, srdf=args.srdf, tolerance=args.tolerance)
+                        **collision_options(args, arm), tolerance=args.tolerance)
     extra: dict[str, Any] = {}
     if gravity is None:
         found = best_lock(study.losses, limits)

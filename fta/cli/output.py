@@ -56,9 +56,9 @@ def lock_text(lock: Mapping[str, float], arm: Arm | None = None) -> str:
 
 def collision_lines(d: Mapping[str, Any]) -> str:
     """The self-collision line of a result (empty without ``--collisions self``)."""
-    if d.get("collisions") != "self":
+    if d.get("collisions") not in ("self", "scene"):
         return ""
-    text = (f"\n  collisions: self, {d['collision_pairs']} link pairs checked "
+    text = (f"\n  collisions: {d['collisions']}, {d['collision_pairs']} link pairs checked "
             f"({d['collision_source']})")
     if "collision_fraction" in d:
         text += (f"; in collision: locked arm {100 * d['collision_fraction']:.1f}% +- "

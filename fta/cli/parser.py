@@ -140,11 +140,16 @@ def _add_common(p: argparse.ArgumentParser, *, index: bool = False,
 def _add_collisions(p: argparse.ArgumentParser) -> None:
     p.add_argument("--collisions", metavar="C", default="off",
                    help=f"{_either(COLLISIONS)}: 'self' leaves configurations in self-collision "
-                        "out of the workspace and the averages, for the full and the locked arm "
-                        "(default off)")
+                        "out of the workspace and the averages, for the full and the locked arm; "
+                        "'scene' also those in collision with the --scene obstacles (default off)")
     p.add_argument("--srdf", metavar="FILE",
                    help="SRDF whose disabled pairs are not checked (default: the one the arm's "
-                        "package ships, else an automatic list); needs --collisions self")
+                        "package ships, else an automatic list); needs --collisions self or scene")
+    p.add_argument("--scene", metavar="FILE.toml",
+                   help="obstacles in the world frame: [[box]] size, position, rpy; [[sphere]] "
+                        "radius, position; [[cylinder]] radius, length, position, rpy; "
+                        "[[halfspace]] normal, offset; [floor] height (docs/collisions.md); "
+                        "needs --collisions scene")
 
 
 def _add_lock(p: argparse.ArgumentParser) -> None:

@@ -38,7 +38,7 @@ def _table_text(table: LockTable, figures: list[str]) -> str:
     c = s.get("collisions")
     if c is not None:
         share = plus_minus(c["full_fraction"], c["full_fraction_stderr"])
-        lines.append(f"  collisions: self, {c['pairs']} link pairs checked ({c['source']}); "
+        lines.append(f"  collisions: {c['mode']}, {c['pairs']} link pairs checked ({c['source']}); "
                      f"full arm in collision: {share}; pairs in "
                      f"{', '.join(sorted(c['files']))}")
     for j in table.joints:
@@ -86,7 +86,7 @@ def table(args: argparse.Namespace) -> int:
             workers=args.workers,
             gravity=parse_gravity(args.gravity) if args.reach_by == "gravity" else None,
             reach_samples=args.reach_samples,
-            collisions=args.collisions, srdf=args.srdf,
+            collisions=args.collisions, srdf=args.srdf, scene=args.scene,
             scheduler=args.scheduler,
             force=args.force,
             progress=not (args.quiet or args.json),

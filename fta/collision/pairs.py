@@ -30,6 +30,8 @@ class _Sphere:
     held: tuple[float, ...]
     fixed: NDArray[np.float64]
     radius: float
+    #: a half-space fixed in the world: (normal, offset), every x with normal . x <= offset
+    plane: tuple[NDArray[np.float64], float] | None = None
 
 
 def _held_value(model: pin.Model, jid: int) -> float:
@@ -43,6 +45,12 @@ def _sphere(arm: Arm, g: pin.GeometryObject) -> _Sphere | None:
     """The bounding sphere of geometry ``g`` and how to place it; ``None`` when its joints are
     not all ones the compiled kinematics handles (the pair is then always checked)."""
     geo = g.geometry
+    if isinstance(geo, pin.coal.Halfspace):
+        if g.parentJoint != 0:
+            return None
+        n = np.asarray(g.placement.rotation @ np.asarray(geo.n, dtype=float))
+        d = float(geo.d) + float(n @ np.asarray(g.placement.translation))
+        return _Sphere(None, (), (), np.zeros(3), 0.0, (n, d))
     geo.computeLocalAABB()
     centre = np.asarray(g.placement.act(np.asarray(geo.aabb_center, dtype=float)), dtype=float)
     radius = float(geo.aabb_radius)
@@ -111,6 +119,15 @@ class PairChecker:
             a, b = self.pairs[k]
             sa, sb = self._spheres[a], self._spheres[b]
             if sa is None or sb is None:
+                continue
+            if sa.plane is not None and sb.plane is not None:
+                continue
+            if sa.plane is not None or sb.plane is not None:
+                half, ball, other = (sa, sb, b) if sa.plane is not None else (sb, sa, a)
+                assert half.plane is not None
+                n, d = half.plane
+                low = c[:, other] @ n - ball.radius * (1.0 + SPHERE_SLACK) - SPHERE_SLACK
+                out[:, col] = low <= d  # the sphere reaches into the half-space
                 continue
             reach = (sa.radius + sb.radius) * (1.0 + SPHERE_SLACK) + SPHERE_SLACK
             out[:, col] = np.sum((c[:, a] - c[:, b]) ** 2, axis=1) <= reach * reach

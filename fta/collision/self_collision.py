@@ -16,12 +16,13 @@ from numpy.typing import NDArray
 
 from fta.collision.geometry import collision_geometry
 from fta.collision.pairs import PairChecker
+from fta.collision.scene import Obstacle, read_scene
 from fta.collision.srdf import disabled_pairs, read_srdf, shipped_srdf
 from fta.errors import CollisionError, OptionError
 from fta.robot import Arm
 from fta.sampling import uniform
 
-Collisions = Literal["off", "self"]
+Collisions = Literal["off", "self", "scene"]
 COLLISIONS: tuple[Collisions, ...] = get_args(Collisions)
 #: Configurations per batched call: bounded memory.
 CHUNK = 4096
@@ -57,6 +58,9 @@ class SelfCollision:
         srdf: the SRDF whose disabled pairs were removed, or ``None`` (automatic list).
         workers: threads of the batched check (``None``: every core); answers do not depend
             on it.
+        scene: the scene file of ``--collisions scene`` (``None``: self-collision only); its
+            ``obstacles`` are checked against every link the chain moves, as well as the
+            link pairs.
     """
 
     arm: Arm
@@ -65,11 +69,22 @@ class SelfCollision:
     disabled: tuple[DisabledPair, ...]
     srdf: Path | None
     workers: int | None = None
+    scene: Path | None = None
+    obstacles: tuple[Obstacle, ...] = ()
+
+    @property
+    def mode(self) -> Collisions:
+        """``self`` or ``scene``."""
+        return "scene" if self.scene is not None else "self"
 
     @property
     def source(self) -> str:
-        """``srdf <path>`` or ``automatic``: where the disabled pairs came from."""
-        return f"srdf {self.srdf}" if self.srdf is not None else "automatic"
+        """``srdf <path>`` or ``automatic``: where the disabled pairs came from (and the scene
+        file with ``scene``)."""
+        source = f"srdf {self.srdf}" if self.srdf is not None else "automatic"
+        if self.scene is not None:
+            source += f"; scene {self.scene} ({len(self.obstacles)} obstacles)"
+        return source
 
     @cached_property
     def _checker(self) -> PairChecker:
@@ -115,9 +130,13 @@ class SelfCollision:
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready: the mode, where the disabled pairs came from, the pairs checked and
         the pairs left out with their reasons."""
-        return {"collisions": "self", "srdf": None if self.srdf is None else str(self.srdf),
+        return {"collisions": self.mode,
+                "srdf": None if self.srdf is None else str(self.srdf),
                 "pairs": [list(p) for p in self.pairs],
-                "disabled": [[d.link1, d.link2, d.reason] for d in self.disabled]}
+                "disabled": [[d.link1, d.link2, d.reason] for d in self.disabled],
+                **({} if self.scene is None else {
+                    "scene": str(self.scene),
+                    "obstacles": [o.to_dict() for o in self.obstacles]})}
 
     def summary(self) -> str:
         """One line: how many link pairs are checked and where the disabled ones came from."""
@@ -125,7 +144,8 @@ class SelfCollision:
         for d in self.disabled:
             reasons[d.reason] = reasons.get(d.reason, 0) + 1
         why = ", ".join(f"{k} {v}" for k, v in sorted(reasons.items()))
-        return (f"self-collision: {len(self.pairs)} link pairs checked, {len(self.disabled)} "
+        what = "self-collision" if self.scene is None else "collisions (self and scene)"
+        return (f"{what}: {len(self.pairs)} link pairs checked, {len(self.disabled)} "
                 f"disabled ({self.source}{': ' + why if why else ''})")
 
 
@@ -201,63 +221,76 @@ def _automatic(arm: Arm, geom: pin.GeometryModel,
 
 def self_collision(arm: Arm, *, srdf: str | Path | None = None,
                    package_dirs: Mapping[str, str | Path] | None = None,
-                   workers: int | None = None) -> SelfCollision:
-    """The self-collision test of ``arm``.
+                   workers: int | None = None,
+                   scene: str | Path | None = None) -> SelfCollision:
+    """The self-collision test of ``arm`` (with ``scene``: and against its obstacles).
 
     The pairs checked are every pair of collision geometries on two links that the chain moves
     relative to each other, minus the SRDF's ``<disable_collisions>`` pairs (``srdf``, or the
     one the arm's description package ships: ``<pkg>/srdf/<name>.srdf``), or without an SRDF
     an automatic list: adjacent links, pairs in collision at the neutral pose, pairs in
-    collision in at least 95% of 1000 random configurations.
+    collision in at least 95% of 1000 random configurations. With a scene file, also every
+    geometry the chain moves against every obstacle (none disabled).
 
     Raises:
-        CollisionError: a missing or malformed SRDF, a link it names that the robot lacks, a
-            missing mesh, a robot without collision geometry on the links its chain moves.
+        CollisionError: a missing or malformed SRDF or scene, a link the SRDF names that the
+            robot lacks, a missing mesh, a robot without collision geometry on the links its
+            chain moves.
     """
     geom = collision_geometry(arm, package_dirs)
     candidates = _candidates(arm, geom)
-    if not geom.ngeoms or not candidates:
+    model, objs = arm.model, geom.geometryObjects
+    names = [_link(model, g) for g in objs]
+    obstacles = read_scene(scene) if scene is not None else ()
+    moved = [i for i, g in enumerate(objs) if _movers(arm, g)]
+    if not candidates and not (obstacles and moved):
+        what = "self" if scene is None else "scene"
         raise CollisionError(
             f"'{arm.name}' has no collision geometry on links its chain moves relative to each "
-            "other (URDF <collision> elements), so --collisions self has nothing to check")
-    model, objs = arm.model, geom.geometryObjects
-    path = Path(srdf) if srdf is not None else shipped_srdf(arm.urdf_path)
-    links = [f.name for f in model.frames if f.type == pin.FrameType.BODY]
+            f"other (URDF <collision> elements), so --collisions {what} has nothing to check")
     reasons: dict[tuple[int, int], Reason] = {}
+    path = Path(srdf) if srdf is not None else shipped_srdf(arm.urdf_path)
     if path is not None:
+        links = [f.name for f in model.frames if f.type == pin.FrameType.BODY]
         entries = disabled_pairs(read_srdf(path), str(path), links)
         by_link = {frozenset((a, b)): why for a, b, why in entries}
         for i, j in candidates:
-            why = by_link.get(frozenset((_link(model, objs[i]), _link(model, objs[j]))))
+            why = by_link.get(frozenset((names[i], names[j])))
             if why is not None:
                 reasons[(i, j)] = why
-    else:
+    elif candidates:
         reasons = _automatic(arm, geom, candidates)
     kept = [p for p in candidates if p not in reasons]
+    for o in obstacles:
+        geom.addGeometryObject(o.object())
+        names.append(f"scene:{o.name}")
+        kept += [(i, len(names) - 1) for i in moved]
     for i, j in kept:
         geom.addCollisionPair(pin.CollisionPair(i, j))
     return SelfCollision(
         arm=arm, geometry=geom,
-        pairs=_link_pairs(model, objs, kept),
-        disabled=_disabled(model, objs, reasons),
+        pairs=_link_pairs(names, kept),
+        disabled=_disabled(names, reasons),
         srdf=None if path is None else path.resolve(),
         workers=workers,
+        scene=None if scene is None else Path(scene).resolve(),
+        obstacles=obstacles,
     )
 
 
-def _disabled(model: pin.Model, objs: Sequence[pin.GeometryObject],
+def _disabled(names: Sequence[str],
               reasons: Mapping[tuple[int, int], Reason]) -> tuple[DisabledPair, ...]:
     out = set()
     for (i, j), why in reasons.items():
-        a, b = sorted((_link(model, objs[i]), _link(model, objs[j])))
+        a, b = sorted((names[i], names[j]))
         out.add(DisabledPair(a, b, why))
     return tuple(sorted(out, key=lambda d: (d.link1, d.link2, d.reason)))
 
 
-def _link_pairs(model: pin.Model, objs: Sequence[pin.GeometryObject],
+def _link_pairs(names: Sequence[str],
                 pairs: Iterable[tuple[int, int]]) -> tuple[tuple[str, str], ...]:
-    names = {tuple(sorted((_link(model, objs[i]), _link(model, objs[j])))) for i, j in pairs}
-    return tuple(sorted((a, b) for a, b in names))
+    found = {tuple(sorted((names[i], names[j]))) for i, j in pairs}
+    return tuple(sorted((a, b) for a, b in found))
 
 
 def check_collisions(collisions: str) -> Collisions:
@@ -270,13 +303,15 @@ def check_collisions(collisions: str) -> Collisions:
 
 
 def resolve(arm: Arm, collisions: str | SelfCollision = "off", *,
-            srdf: str | Path | None = None,
-            workers: int | None = None) -> SelfCollision | None:
+            srdf: str | Path | None = None, workers: int | None = None,
+            scene: str | Path | None = None) -> SelfCollision | None:
     """The test a study uses: ``None`` for ``off``, the arm's :func:`self_collision` for
-    ``self``, or a :class:`SelfCollision` given (built once, shared by several studies).
+    ``self`` (with ``scene``: and the scene's obstacles), or a :class:`SelfCollision` given
+    (built once, shared by several studies).
 
     Raises:
-        OptionError: an unknown mode, or ``srdf`` with ``off``.
+        OptionError: an unknown mode, ``srdf`` with ``off``, ``scene`` without a scene file
+            or a scene file without ``scene``.
     """
     if isinstance(collisions, SelfCollision):
         if collisions.arm is not arm:
@@ -284,8 +319,13 @@ def resolve(arm: Arm, collisions: str | SelfCollision = "off", *,
                               option="collisions")
         return collisions
     mode = check_collisions(collisions)
+    if mode != "scene" and scene is not None:
+        raise OptionError("--scene needs --collisions scene", option="scene", value=str(scene))
+    if mode == "scene" and scene is None:
+        raise OptionError("--collisions scene needs --scene FILE.toml", option="scene")
     if mode == "off":
         if srdf is not None:
-            raise OptionError("--srdf needs --collisions self", option="srdf", value=str(srdf))
+            raise OptionError("--srdf needs --collisions self or scene", option="srdf",
+                              value=str(srdf))
         return None
-    return self_collision(arm, srdf=srdf, workers=workers)
+    return self_collision(arm, srdf=srdf, workers=workers, scene=scene)

@@ -78,7 +78,7 @@ class CollisionFilter:
             return {}
         lk = locked if locked is not None else self.share(values)
         full = self.share(None)
-        return {"collisions": "self", "collision_source": self.test.source,
+        return {"collisions": self.test.mode, "collision_source": self.test.source,
                 "collision_pairs": len(self.test.pairs),
                 "collision_fraction": lk[0], "collision_fraction_stderr": lk[1],
                 "full_collision_fraction": full[0], "full_collision_fraction_stderr": full[1]}

@@ -40,6 +40,7 @@ def build_table(
     reach_samples: int = REACH_SAMPLES,
     collisions: str = "off",
     srdf: str | Path | None = None,
+    scene: str | Path | None = None,
     out: str | Path,
     workers: int | None = None,
     scheduler: Any = None,
@@ -77,6 +78,8 @@ def build_table(
             ``collision_pairs.json`` and ``collision_pairs.srdf``, the shares in collision to
             ``summary.json`` (docs/collisions.md).
         srdf: the SRDF of ``self`` (default: the one the arm's package ships, else automatic).
+        scene: the scene file (TOML) of ``collisions="scene"``: self-collisions and collisions
+            with its obstacles are left out.
         out: the output folder (created if needed).
         workers: processes (``None``: every available core; 1: this process). The table does
             not depend on it.
@@ -102,7 +105,8 @@ def build_table(
                                  values=values, task=task, index=index, samples=samples,
                                  seed=seed, points=points, length_scale=length_scale,
                                  tolerance=tolerance, gravity=gravity,
-                                 reach_samples=reach_samples, collisions=collisions, srdf=srdf)
+                                 reach_samples=reach_samples, collisions=collisions, srdf=srdf,
+                                 scene=scene)
     workers = check_workers(workers, scheduler)
     with writer_lock(out):  # two runs on one folder would interleave their cells and files
         return _compute(arm, opts, points, out, workers, scheduler, force, progress)

@@ -88,7 +88,8 @@ def shared_full(arm: Arm, opts: TableOptions, cells: Sequence[Cell]) -> FullWork
 
 def table_collisions(arm: Arm, opts: TableOptions) -> SelfCollision | None:
     """The table's self-collision test in this process (``None``: collisions off)."""
-    return collision_test(arm, opts.collisions, opts.srdf, opts.collision_pairs_sha256)
+    return collision_test(arm, opts.collisions, opts.srdf, opts.scene,
+                          opts.collision_pairs_sha256)
 
 
 def _unnum(x: float | None) -> float:

@@ -20,32 +20,35 @@ from fta.robot import Arm
 
 PAIRS_JSON = "collision_pairs.json"
 PAIRS_SRDF = "collision_pairs.srdf"
-#: The tests built in this process: (arm, srdf) -> test (an arm's test is built once).
-_BUILT: list[tuple[Arm, str | None, SelfCollision]] = []
+#: The tests built in this process: (arm, srdf, scene) -> test (each built once).
+_BUILT: list[tuple[Arm, tuple[str | None, str | None], SelfCollision]] = []
 
 
 def pairs_sha256(test: SelfCollision) -> str:
     """SHA-256 of the pairs checked and disabled (with reasons): what a table's cells depend on."""
     d = test.to_dict()
-    text = json.dumps({"pairs": d["pairs"], "disabled": d["disabled"]}, sort_keys=True)
+    text = json.dumps({"pairs": d["pairs"], "disabled": d["disabled"],
+                       "obstacles": d.get("obstacles", [])}, sort_keys=True)
     return hashlib.sha256(text.encode()).hexdigest()
 
 
-def table_test(arm: Arm, srdf: str | None) -> SelfCollision:
-    """The self-collision test of ``arm`` with ``srdf`` (``None``: its own, else automatic),
-    built once per process."""
-    for a, s, test in _BUILT:
-        if a is arm and s == srdf:
+def table_test(arm: Arm, srdf: str | None, scene: str | None = None) -> SelfCollision:
+    """The collision test of ``arm`` with ``srdf`` (``None``: its own, else automatic) and
+    ``scene`` (``None``: self-collision only), built once per process."""
+    for a, key, test in _BUILT:
+        if a is arm and key == (srdf, scene):
             return test
-    test = self_collision(arm, srdf=srdf)
+    test = self_collision(arm, srdf=srdf, scene=scene)
     del _BUILT[:-3]  # a few arms at most
-    _BUILT.append((arm, srdf, test))
+    _BUILT.append((arm, (srdf, scene), test))
     return test
 
 
 def check_table_collisions(arm: Arm, measures: Sequence[str], collisions: str,
-                           srdf: str | Path | None) -> tuple[str, str | None, str | None]:
-    """The table's collision mode, SRDF (absolute path) and pair-list hash.
+                           srdf: str | Path | None, scene: str | Path | None = None,
+                           ) -> tuple[str, str | None, str | None, str | None]:
+    """The table's collision mode, SRDF and scene (absolute paths) and pair-list hash
+    (obstacles included).
 
     Raises:
         OptionError: an unknown mode, ``srdf`` without ``self``, a measure that does not take
@@ -53,20 +56,26 @@ def check_table_collisions(arm: Arm, measures: Sequence[str], collisions: str,
         CollisionError: a bad SRDF, a robot without collision geometry.
     """
     mode = check_collisions(collisions)
+    if mode != "scene" and scene is not None:
+        raise OptionError("--scene needs --collisions scene", option="scene", value=str(scene))
+    if mode == "scene" and scene is None:
+        raise OptionError("--collisions scene needs --scene FILE.toml", option="scene")
     if mode == "off":
         if srdf is not None:
-            raise OptionError("--srdf needs --collisions self", option="srdf", value=str(srdf))
-        return "off", None, None
+            raise OptionError("--srdf needs --collisions self or scene", option="srdf",
+                              value=str(srdf))
+        return "off", None, None, None
     lacking = [m for m in measures if not MEASURES[m].has_collisions]
     if lacking:
         takes = ", ".join(m for m in MEASURES if MEASURES[m].has_collisions)
         raise OptionError(f"measure '{lacking[0]}' does not take --collisions yet ({takes} do); "
                           "leave it out of --measures", option="collisions", value=mode)
     path = None if srdf is None else str(Path(srdf).resolve())
-    return mode, path, pairs_sha256(table_test(arm, path))
+    where = None if scene is None else str(Path(scene).resolve())
+    return mode, path, where, pairs_sha256(table_test(arm, path, where))
 
 
-def collision_test(arm: Arm, collisions: str, srdf: str | None,
+def collision_test(arm: Arm, collisions: str, srdf: str | None, scene: str | None,
                    sha256: str | None) -> SelfCollision | None:
     """The test a table's cells use (``None`` when off), checked against the table's pair list.
 
@@ -75,7 +84,7 @@ def collision_test(arm: Arm, collisions: str, srdf: str | None,
     """
     if collisions == "off":
         return None
-    test = table_test(arm, srdf)
+    test = table_test(arm, srdf, scene)
     if pairs_sha256(test) != sha256:
         raise TableError(f"the collision pairs of '{arm.name}' ({test.source}) are not those "
                          "this table was started with; use --force or another --out")
@@ -119,7 +128,7 @@ def collision_summary(arm: Arm, test: SelfCollision, seed: int, files: Mapping[s
                 continue
             p, se = share.share([b["value"]])
             at_best[joint][m] = {"fraction": p, "stderr": se}
-    return {"mode": "self", "source": test.source, "pairs": len(test.pairs),
+    return {"mode": test.mode, "source": test.source, "pairs": len(test.pairs),
             "disabled": len(test.disabled), "files": dict(files),
             "full_fraction": full[0], "full_fraction_stderr": full[1],
             "best_lock_fraction": at_best}

@@ -58,7 +58,10 @@ class TableOptions:
     #: the SRDF given (``None``: the arm's own, else the automatic list); not part of the
     #: fingerprint, the pairs it gives are
     srdf: str | None = None
-    #: SHA-256 of the pairs checked and disabled (collisions on)
+    #: the scene file of ``scene`` (not part of the fingerprint: its obstacles are, in the
+    #: pairs' hash)
+    scene: str | None = None
+    #: SHA-256 of the pairs checked and disabled and the obstacles (collisions on)
     collision_pairs_sha256: str | None = None
 
     def fingerprint(self) -> dict[str, Any]:
@@ -67,7 +70,7 @@ class TableOptions:
         d["measures"], d["joints"] = list(self.measures), list(self.joints)
         # the cells do not depend on gravity (summary.json's own entry records it): adding
         # --reach-by gravity to a finished table's command reuses every cell
-        del d["gravity"], d["reach_samples"], d["srdf"]
+        del d["gravity"], d["reach_samples"], d["srdf"], d["scene"]
         if self.collisions == "off":  # as before collisions existed: such tables resume
             del d["collisions"], d["collision_pairs_sha256"]
         return d
@@ -102,6 +105,8 @@ class TableOptions:
             parts += ["--collisions", self.collisions]
         if self.srdf is not None:
             parts += ["--srdf", self.srdf]
+        if self.scene is not None:
+            parts += ["--scene", self.scene]
         if self.gravity is not None:
             parts += ["--reach-by", "gravity", "--gravity=" + ",".join(map(repr, self.gravity)),
                       "--reach-samples", str(self.reach_samples)]
@@ -196,6 +201,7 @@ def table_options(arm: Arm, *, joints: Sequence[str] | str | None, pairs: bool,
                   tolerance: float | Literal["off"] | None = None,
                   gravity: Any = None, reach_samples: int = REACH_SAMPLES,
                   collisions: str = "off", srdf: str | Path | None = None,
+                  scene: str | Path | None = None,
                   ) -> tuple[TableOptions, NDArray[np.float64] | None]:
     """Check every option of :func:`fta.table.build_table` that the numbers depend on.
 
@@ -241,7 +247,8 @@ def table_options(arm: Arm, *, joints: Sequence[str] | str | None, pairs: bool,
         points = None
     index = check_index(index)  # even without manipulability: a typo is never ignored
     length_scale = check_length_scale(length_scale)
-    mode, srdf_path, pairs_sha = check_table_collisions(arm, measures, collisions, srdf)
+    mode, srdf_path, scene_path, pairs_sha = check_table_collisions(arm, measures, collisions,
+                                                                    srdf, scene)
     opts = TableOptions(
         robot=robot_spec(arm), urdf_sha256=arm.urdf_sha256, ee=arm.ee,
         task=arm.check_task(task), index=index, samples=samples, seed=int(seed),
@@ -250,7 +257,7 @@ def table_options(arm: Arm, *, joints: Sequence[str] | str | None, pairs: bool,
         tolerance=tolerance,
         gravity=check_table_gravity(arm, tuple(chosen), gravity),
         reach_samples=check_reach_samples(reach_samples),
-        collisions=mode, srdf=srdf_path, collision_pairs_sha256=pairs_sha,
+        collisions=mode, srdf=srdf_path, scene=scene_path, collision_pairs_sha256=pairs_sha,
     )
     return opts, points
 

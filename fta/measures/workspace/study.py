@@ -35,7 +35,7 @@ DEFAULT_SAMPLES = 1_000_000
 #: Lock values whose measured region a study keeps (loss, reachability, feasibility share one).
 REGION_CACHE = 8
 #: The note of a workspace measured without the configurations in self-collision.
-COLLISION_NOTE = ("configurations in self-collision are left out of both workspaces; the "
+COLLISION_NOTE = ("configurations in collision are left out of both workspaces; the "
                   "symmetric methods (annulus, meridian, sector) are off, since a collision "
                   "test is not invariant under the first joint's rotation in general, so both "
                   "are measured on the plane/voxel grid")
@@ -92,7 +92,7 @@ def measure_full(arm: Arm, *, task: str | None = None, samples: int = DEFAULT_SA
                             resolution=resolution,
                             exclude=test.in_collision if test.on else None)
     return FullWorkspace(box, region, t, samples, int(seed), resolution,
-                         "self" if test.on else "off")
+                         test.test.mode if test.test is not None else "off")
 
 
 class WorkspaceStudy(Study):
@@ -163,7 +163,8 @@ class WorkspaceStudy(Study):
             self.full = self.region_full()
         else:
             got = (full.task, full.samples, full.resolution, full.collisions)
-            want = (self.task, self.samples, resolution, "self" if self.collisions.on else "off")
+            mode = self.collisions.test.mode if self.collisions.test is not None else "off"
+            want = (self.task, self.samples, resolution, mode)
             if got != want:
                 raise OptionError(f"the shared full workspace was measured with (task, samples, "
                                   f"resolution, collisions) = {got}, this study needs {want}")

@@ -1,0 +1,196 @@
+"""Scene obstacles (``--collisions scene``): the checks against analytic distances, the
+workspace and manipulability of an arm whose collision-free region has a closed form, the
+lock-side cache with obstacles, the command line and bad scene files."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import fta
+from fta.cli import main
+from fta.collision import self_collision
+from fta.collision.scene import parse_scene
+from fta.errors import CollisionError, OptionError
+from fta.kinematics import pinocchio_positions
+from fta.measures.collisions import LockSideCache
+from fta.measures.manipulability import ManipulabilityStudy
+from fta.measures.workspace import WorkspaceStudy
+from fta.sampling import uniform
+from tests.collision_arms import RT, wall_areas, wall_manipulability_loss, write_tipball
+
+C = -0.3  # the ee's ball stays above y = C
+WALL = f"[[halfspace]]\nnormal = [0, 1, 0]\noffset = {C - RT!r}\n"
+
+
+@pytest.fixture(scope="module")
+def folder(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return tmp_path_factory.mktemp("scene")
+
+
+@pytest.fixture(scope="module")
+def tipball(folder: Path) -> fta.Arm:
+    return fta.load(write_tipball(folder), ee="ee")
+
+
+@pytest.fixture(scope="module")
+def wall(folder: Path) -> Path:
+    path = folder / "wall.toml"
+    path.write_text(WALL)
+    return path
+
+
+def _box_distance(p: np.ndarray, centre: np.ndarray, half: np.ndarray, yaw: float) -> np.ndarray:
+    """Distance of points p (N, 3) to a box turned by ``yaw`` about z (0 inside)."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    local = (p - centre) @ np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
+    return np.linalg.norm(np.maximum(np.abs(local) - half, 0.0), axis=1)
+
+
+# each scene: its TOML, the arm's axis, and the clearance of the ee ball from positions (N, 3)
+SCENES = {
+    "sphere": ("[[sphere]]\nradius = 0.15\nposition = [0.35, 0.2, 0]\n", "0 0 1",
+               lambda p: np.linalg.norm(p - [0.35, 0.2, 0.0], axis=1) - 0.15 - RT),
+    "box": ("[[box]]\nsize = [0.3, 0.2, 0.3]\nposition = [-0.3, 0.3, 0]\nrpy = [0, 0, 0.4]\n",
+            "0 0 1", lambda p: _box_distance(p, np.array([-0.3, 0.3, 0.0]),
+                                             np.array([0.15, 0.1, 0.15]), 0.4) - RT),
+    "cylinder": ("[[cylinder]]\nradius = 0.08\nlength = 1.0\nposition = [0.1, -0.4, 0]\n",
+                 "0 0 1", lambda p: np.hypot(p[:, 0] - 0.1, p[:, 1] + 0.4) - 0.08 - RT),
+    "halfspace": (WALL, "0 0 1", lambda p: p[:, 1] - RT - (C - RT)),
+    # an arm turning about y moves in the xz plane: the floor z <= -0.2 is in its plane
+    "floor": ("[floor]\nheight = -0.2\n", "0 1 0", lambda p: p[:, 2] - RT + 0.2),
+}
+
+
+@pytest.mark.parametrize("shape", list(SCENES))
+def test_answers_agree_with_the_analytic_distance(folder: Path, shape: str) -> None:
+    text, axis, clearance = SCENES[shape]
+    scene = folder / f"{shape}.toml"
+    scene.write_text(text)
+    arm = fta.load(write_tipball(folder, axis), ee="ee")
+    test = self_collision(arm, scene=scene, workers=1)
+    assert test.mode == "scene" and len(test.obstacles) == 1
+    theta = uniform(arm.limits, 3000, seed=7)
+    d = clearance(pinocchio_positions(arm, theta))
+    clear = np.abs(d) > 1e-6  # coal's own tolerance decides exact contact
+    hit = test.in_collision(theta)
+    assert 0.01 < hit.mean() < 0.6
+    np.testing.assert_array_equal(hit[clear], d[clear] < 0)
+    # the bounding-sphere test never hides a collision and spares most configurations
+    near = test._checker.near(theta, [0])[:, 0]
+    assert not (hit & ~near).any() and near.mean() < 0.8
+
+
+def test_workspace_areas_match_the_closed_form_of_the_cut_annuli(tipball: fta.Arm,
+                                                                  wall: Path) -> None:
+    lock = 0.7
+    full, locked = wall_areas(C, lock)
+    test = self_collision(tipball, scene=wall, workers=1)
+    r = WorkspaceStudy(tipball, ["joint3"], collisions=test, samples=200_000, resolution=128,
+                       seed=0).result([lock])
+    assert r.details["method"] == "plane" and "symmetric methods" in r.note
+    assert abs(r.details["full_size"] - full) <= 3 * r.details["full_stderr"] + 1e-3
+    assert abs(r.details["size"] - locked) <= 3 * r.details["size_stderr"] + 1e-3
+    assert abs(r.loss - (1 - locked / full)) <= 3 * r.stderr
+    assert r.details["collisions"] == "scene"
+    plain_full = math.pi * (0.75**2 - 0.05**2)
+    assert full < plain_full - 0.05  # the wall takes a part a check must see
+
+
+def test_manipulability_loss_matches_the_weighted_quadrature(tipball: fta.Arm,
+                                                              folder: Path) -> None:
+    # a wall above: the ee must stay above y = 0.4, which most configurations miss and which
+    # leaves the stretched ones, of larger loss
+    c, lock, n = 0.4, 1.9, 60_000
+    high = folder / "high.toml"
+    high.write_text(f"[[halfspace]]\nnormal = [0, 1, 0]\noffset = {c - RT!r}\n")
+    test = self_collision(tipball, scene=high, workers=1)
+    r = ManipulabilityStudy(tipball, ["joint3"], collisions=test, samples=n, seed=3).result(
+        [lock])
+    exact, share = wall_manipulability_loss(c, lock)
+    plain, _ = wall_manipulability_loss(-10.0, lock)  # out of reach: every configuration
+    assert abs(r.loss - exact) <= 3 * r.stderr
+    assert abs(plain - exact) > 10 * r.stderr
+    hits = r.details["collision_samples"] / n
+    assert abs(hits - share) <= 4 * math.sqrt(share * (1 - share) / n)
+
+
+def test_obstacle_pairs_straddle_exactly_the_joints_that_move_the_link(tipball: fta.Arm,
+                                                                        wall: Path) -> None:
+    test = self_collision(tipball, scene=wall, workers=1)
+    for p in range(3):  # every joint moves the ee's ball relative to the world
+        assert test.sides([p]) == ([], [0])
+    cache = LockSideCache(test, [2])
+    active = uniform(tipball.limits, 500, seed=1)
+    for v in (-1.0, 0.4):
+        theta = active.copy()
+        theta[:, 2] = v
+        np.testing.assert_array_equal(cache.in_collision(theta), test.in_collision(theta))
+
+
+def test_scene_line_and_json(capsys: pytest.CaptureFixture[str], folder: Path,
+                             wall: Path) -> None:
+    urdf = write_tipball(folder)
+    assert main(["manipulability", str(urdf), "--ee", "ee", "--lock", "joint3=1.9",
+                 "--collisions", "scene", "--scene", str(wall), "--samples", "4000",
+                 "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["collisions"] == "scene" and d["collision_pairs"] == 1
+    assert f"scene {wall.resolve()} (1 obstacles)" in d["collision_source"]
+    assert 0.05 < d["collision_fraction"] < 0.3
+
+
+BAD = [
+    ("[[sphere]\nradius = 1", "not valid TOML"),
+    ("[[cone]]\nradius = 1\n", "unknown shape 'cone'; shapes are: box, sphere, cylinder, "
+                               "halfspace, floor"),
+    ("[[sphere]]\nradius = 0.1\nposition = [0, 0, 0]\ncolour = 'red'\n",
+     "sphere 1 has an unknown key 'colour'; its keys are: radius, position, name"),
+    ("[[sphere]]\nradius = -0.1\nposition = [0, 0, 0]\n",
+     "sphere 1 radius must be positive; got -0.1"),
+    ("[[box]]\nsize = [0.1, 0.0, 0.1]\nposition = [0, 0, 0]\n",
+     "box 1 size[1] must be positive; got 0.0"),
+    ("[[box]]\nsize = [0.1, 0.1, 0.1]\nposition = [0, nan, 0]\n",
+     "box 1 position[1] must be a finite number within +-1e+06; got nan"),
+    ("[[cylinder]]\nradius = 0.1\nlength = inf\nposition = [0, 0, 0]\n",
+     "cylinder 1 length must be a finite number within +-1e+06; got inf"),
+    ("[[sphere]]\nradius = 0.1\n", "sphere 1 lacks 'position'"),
+    ("[[sphere]]\nradius = 0.1\nposition = [0, 0]\n",
+     "sphere 1 position must be a list of 3 numbers; got [0, 0]"),
+    ("[[halfspace]]\nnormal = [0, 0, 0]\noffset = 0\n",
+     "halfspace 1 normal must not be zero; got [0.0, 0.0, 0.0]"),
+    ("[floor]\nheight = 'low'\n", "floor 1 height must be a number; got 'low'"),
+    ("", "no obstacle; shapes are:"),
+    ("[[sphere]]\nradius = 1\nposition = [0,0,0]\nname = 'a'\n[[box]]\nsize = [1,1,1]\n"
+     "position = [0,0,0]\nname = 'a'\n", "two obstacles are named 'a'"),
+]
+
+
+@pytest.mark.parametrize("text, message", BAD)
+def test_bad_scene_is_one_line_exit_2(capsys: pytest.CaptureFixture[str], folder: Path,
+                                      text: str, message: str) -> None:
+    path = folder / "bad.toml"
+    path.write_text(text)
+    with pytest.raises(CollisionError) as err:
+        parse_scene(text, str(path))
+    assert str(err.value).startswith(f"scene '{path}': ") and message in str(err.value)
+    code = main(["workspace", str(write_tipball(folder)), "--ee", "ee", "--lock", "joint3=0",
+                 "--collisions", "scene", "--scene", str(path)])
+    out, err_text = capsys.readouterr()
+    assert (code, out) == (2, "") and err_text.count("\n") == 1
+    assert err_text.startswith(f"fta: error: scene '{path}': ") and message in err_text
+
+
+def test_scene_options_need_each_other(tipball: fta.Arm, wall: Path) -> None:
+    with pytest.raises(OptionError, match=r"^--scene needs --collisions scene$"):
+        fta.collision.resolve(tipball, "self", scene=wall)
+    with pytest.raises(OptionError, match=r"^--collisions scene needs --scene FILE.toml$"):
+        fta.collision.resolve(tipball, "scene")
+    with pytest.raises(CollisionError, match=r"^scene '/nowhere.toml' not found$"):
+        fta.collision.resolve(tipball, "scene", scene="/nowhere.toml")
+    with pytest.raises(CollisionError, match=r"has no collision geometry on links its chain"):
+        fta.collision.resolve(fta.load("planar3r"), "scene", scene=wall)
