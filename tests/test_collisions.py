@@ -199,3 +199,20 @@ def test_lazy_check_occupies_the_cells_a_check_of_every_sample_does(folding: fta
     again = checked_coords(chain, grid, x, before.reshape(tuple(dims)), dims)
     assert cells(again) | set(np.flatnonzero(before).tolist()) == every
     assert not cells(again) & set(np.flatnonzero(before).tolist())
+
+
+def test_part_of_the_loss_due_to_collisions_matches_the_quadratures(folding: fta.Arm) -> None:
+    exact = (exact_manipulability_loss(Q_STAR, LOCK)
+             - exact_manipulability_loss(math.pi, LOCK))
+    test = self_collision(folding, workers=1)  # built once for the 13 studies
+    r = ManipulabilityStudy(folding, ["joint3"], collisions=test, samples=40_000,
+                            seed=4).result([LOCK])
+    part, err = r.details["collision_part"], r.details["collision_part_stderr"]
+    assert abs(part - exact) <= 3 * err and abs(exact) > 8 * err
+    assert err < r.stderr  # one set of samples: far tighter than two losses' errors
+    # the error bar is the size of the spread over seeds
+    parts = [ManipulabilityStudy(folding, ["joint3"], collisions=test, samples=4000,
+                                 seed=s).result([LOCK]).details for s in range(12)]
+    spread = float(np.std([d["collision_part"] for d in parts], ddof=1))
+    bars = float(np.mean([d["collision_part_stderr"] for d in parts]))
+    assert 0.6 < spread / bars < 1.6

@@ -65,6 +65,9 @@ def collision_lines(d: Mapping[str, Any]) -> str:
                  f"{100 * d['collision_fraction_stderr']:.1f}%, full arm "
                  f"{100 * d['full_collision_fraction']:.1f}% +- "
                  f"{100 * d['full_collision_fraction_stderr']:.1f}%")
+    if "collision_part" in d:
+        text += (f"; loss due to collisions {number(d['collision_part'], '+.4f')} +- "
+                 f"{number(d['collision_part_stderr'], '.4f')}")
     return text
 
 

@@ -134,6 +134,32 @@ def ratios(
     return np.where(singular, np.nan, out)
 
 
+def _spread(m: Mean) -> float:
+    """The population variance of the values pushed into ``m`` (0 for fewer than two)."""
+    if m.count < 2:
+        return 0.0
+    return max(m.total_sq - m.total**2 / m.count, 0.0) / m.count
+
+
+def collision_part(free: Mean, colliding: Mean) -> tuple[float, float]:
+    """The part of the loss due to collisions, and its standard error, from one set of samples.
+
+    ``d = m_F - m_A``: the mean loss of the collision-free samples ``free`` minus that of every
+    (non-singular) sample, collisions included (``colliding``: those in collision). With
+    ``p_F, p_C`` the two shares, ``d = p_C (m_F - m_C)``; its variance (delta method on the
+    paired samples) is ``(p_C^2 / p_F) v_F + p_C v_C + d^2 p_F / p_C`` over the sample count,
+    ``v_F, v_C`` the variances within each group.
+    """
+    n_f, n_c = free.count, colliding.count
+    if n_c == 0 or n_f == 0:
+        return (0.0, 0.0) if n_c == 0 else (float("nan"), float("nan"))
+    n = n_f + n_c
+    p_f, p_c = n_f / n, n_c / n
+    d = p_c * (free.mean - colliding.mean)
+    var = (p_c**2 / p_f) * _spread(free) + p_c * _spread(colliding) + d**2 * p_f / p_c
+    return float(d), float(np.sqrt(var / n))
+
+
 class ManipulabilityStudy(Study):
     """Averaged manipulability loss (Eq. 3, 11) of one passive-joint set over many lock values.
 
@@ -210,8 +236,9 @@ class ManipulabilityStudy(Study):
 
     def _mean(self, values: NDArray[np.float64]) -> tuple[Mean, int]:
         """The loss averaged over the sample stream at one lock (blocks: bounded memory), and
-        the samples left out in self-collision; :attr:`_drawn` is how many were drawn."""
-        acc, hits, drawn = Mean(), 0, 0
+        the samples left out in collision; :attr:`_drawn` is how many were drawn, and
+        :attr:`_colliding` the mean loss of those left out (see :func:`collision_part`)."""
+        acc, hits, drawn, colliding = Mean(), 0, 0, Mean()
         for theta_active in self.stream:
             theta = np.empty((len(theta_active), self.arm.n))
             theta[:, self.active] = theta_active
@@ -220,13 +247,14 @@ class ManipulabilityStudy(Study):
             if self.collisions.on:
                 hit = self.collisions.in_collision(theta)
                 hits += int(hit.sum())
+                colliding.push(loss[hit])
                 loss[hit] = np.nan  # left out, as singular configurations are
             acc.push(loss)
             drawn += len(theta)
             if (self.tolerance is not None and drawn >= 2 * TOLERANCE_BATCH
                     and acc.count >= 2 and acc.stderr <= self.tolerance):
                 break
-        self._drawn = drawn
+        self._drawn, self._colliding = drawn, colliding
         return acc, hits
 
     def jacobians(self, theta: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -301,6 +329,8 @@ class ManipulabilityStudy(Study):
             details["collision_samples"] = hits
             details.update(self.collisions.details(
                 values, locked=(p, float(np.sqrt(p * (1 - p) / drawn)))))
+            part, err = collision_part(acc, self._colliding)
+            details["collision_part"], details["collision_part_stderr"] = part, err
         return Evaluation(acc.mean, acc.stderr, drawn, note, details)
 
 
