@@ -20,12 +20,14 @@ Q_STAR = math.pi - math.asin((RC + RS) / L2)
 PI = f"{math.pi:.17g}"
 
 
+def _joint(name: str, parent: str, child: str, x: float, axis: str = "0 0 1") -> str:
+    return (f'  <joint name="{name}" type="revolute"><parent link="{parent}"/>'
+            f'<child link="{child}"/><origin xyz="{x} 0 0" rpy="0 0 0"/><axis xyz="{axis}"/>'
+            f'<limit lower="-{PI}" upper="{PI}" effort="1" velocity="1"/></joint>\n')
+
+
 def folding_urdf(sphere_offset: float = 0.0) -> str:
     """The URDF; ``sphere_offset`` moves the sphere along link 3 (then q3 matters too)."""
-    def joint(name: str, parent: str, child: str, x: float) -> str:
-        return (f'  <joint name="{name}" type="revolute"><parent link="{parent}"/>'
-                f'<child link="{child}"/><origin xyz="{x} 0 0" rpy="0 0 0"/><axis xyz="0 0 1"/>'
-                f'<limit lower="-{PI}" upper="{PI}" effort="1" velocity="1"/></joint>\n')
     return (
         '<?xml version="1.0"?>\n<robot name="folding">\n  <link name="base"/>\n'
         '  <link name="link1"><collision><origin xyz="0.2 0 0" rpy="0 1.5707963267948966 0"/>'
@@ -34,8 +36,8 @@ def folding_urdf(sphere_offset: float = 0.0) -> str:
         f'  <link name="link3"><collision><origin xyz="{sphere_offset} 0 0" rpy="0 0 0"/>'
         f'<geometry><sphere radius="{RS}"/></geometry></collision></link>\n'
         '  <link name="ee"/>\n'
-        + joint("joint1", "base", "link1", 0.0) + joint("joint2", "link1", "link2", L1)
-        + joint("joint3", "link2", "link3", L2)
+        + _joint("joint1", "base", "link1", 0.0) + _joint("joint2", "link1", "link2", L1)
+        + _joint("joint3", "link2", "link3", L2)
         + '  <joint name="ee_joint" type="fixed"><parent link="link3"/><child link="ee"/>'
         f'<origin xyz="{L3} 0 0" rpy="0 0 0"/></joint>\n</robot>\n'
     )
@@ -97,17 +99,14 @@ RT = 0.02
 
 def tipball_urdf(axis: str = "0 0 1") -> str:
     """A planar 3R arm (joints about ``axis``) with a ball on its end effector."""
-    def joint(name: str, parent: str, child: str, x: float) -> str:
-        return (f'  <joint name="{name}" type="revolute"><parent link="{parent}"/>'
-                f'<child link="{child}"/><origin xyz="{x} 0 0" rpy="0 0 0"/><axis xyz="{axis}"/>'
-                f'<limit lower="-{PI}" upper="{PI}" effort="1" velocity="1"/></joint>\n')
     return (
         '<?xml version="1.0"?>\n<robot name="tipball">\n  <link name="base"/>\n'
         '  <link name="link1"/>\n  <link name="link2"/>\n  <link name="link3"/>\n'
         f'  <link name="ee"><collision><geometry><sphere radius="{RT}"/></geometry>'
         '</collision></link>\n'
-        + joint("joint1", "base", "link1", 0.0) + joint("joint2", "link1", "link2", L1)
-        + joint("joint3", "link2", "link3", L2)
+        + _joint("joint1", "base", "link1", 0.0, axis)
+        + _joint("joint2", "link1", "link2", L1, axis)
+        + _joint("joint3", "link2", "link3", L2, axis)
         + '  <joint name="ee_joint" type="fixed"><parent link="link3"/><child link="ee"/>'
         f'<origin xyz="{L3} 0 0" rpy="0 0 0"/></joint>\n</robot>\n'
     )

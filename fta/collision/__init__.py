@@ -8,6 +8,7 @@ from fta.collision.self_collision import (
     DisabledPair,
     SelfCollision,
     check_collisions,
+    check_options,
     resolve,
     self_collision,
 )
@@ -19,6 +20,7 @@ __all__ = [
     "DisabledPair",
     "SelfCollision",
     "check_collisions",
+    "check_options",
     "collision_geometry",
     "disabled_pairs",
     "read_srdf",

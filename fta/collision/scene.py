@@ -13,8 +13,8 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from fta.errors import CollisionError, FileTooLargeError
-from fta.files import read_capped
+from fta.collision.srdf import read_text
+from fta.errors import CollisionError
 
 coal = pin.coal  # the collision library Pinocchio's wheel ships
 
@@ -173,18 +173,4 @@ def read_scene(path: str | Path) -> tuple[Obstacle, ...]:
     Raises:
         CollisionError: the file is missing, unreadable, too large, not UTF-8, or bad.
     """
-    where = str(path)
-    try:
-        text = read_capped(Path(path), MAX_SCENE_BYTES)
-    except FileNotFoundError:
-        raise CollisionError(f"scene '{where}' not found", path=where) from None
-    except IsADirectoryError:
-        raise CollisionError(f"scene '{where}' is a directory, not a file", path=where) from None
-    except FileTooLargeError:
-        raise _bad(where, f"more than {MAX_SCENE_BYTES // 2**20} MiB") from None
-    except UnicodeDecodeError:
-        raise _bad(where, "not UTF-8 text") from None
-    except OSError as exc:
-        raise CollisionError(f"cannot read scene '{where}': {exc.strerror}",
-                             path=where) from None
-    return parse_scene(text, where)
+    return parse_scene(read_text(path, "scene", MAX_SCENE_BYTES), str(path))

@@ -318,14 +318,25 @@ def resolve(arm: Arm, collisions: str | SelfCollision = "off", *,
             raise OptionError("the self-collision test given belongs to another arm",
                               option="collisions")
         return collisions
+    if check_options(collisions, srdf, scene) == "off":
+        return None
+    return self_collision(arm, srdf=srdf, workers=workers, scene=scene)
+
+
+def check_options(collisions: str, srdf: str | Path | None,
+                  scene: str | Path | None) -> Collisions:
+    """The collision mode, if ``srdf`` and ``scene`` go with it.
+
+    Raises:
+        OptionError: an unknown mode, ``srdf`` with ``off``, ``scene`` without a scene file
+            or a scene file without ``scene``.
+    """
     mode = check_collisions(collisions)
     if mode != "scene" and scene is not None:
         raise OptionError("--scene needs --collisions scene", option="scene", value=str(scene))
     if mode == "scene" and scene is None:
         raise OptionError("--collisions scene needs --scene FILE.toml", option="scene")
-    if mode == "off":
-        if srdf is not None:
-            raise OptionError("--srdf needs --collisions self or scene", option="srdf",
-                              value=str(srdf))
-        return None
-    return self_collision(arm, srdf=srdf, workers=workers, scene=scene)
+    if mode == "off" and srdf is not None:
+        raise OptionError("--srdf needs --collisions self or scene", option="srdf",
+                          value=str(srdf))
+    return mode

@@ -16,6 +16,30 @@ MAX_SRDF_BYTES = 8 * 2**20
 _DOCTYPE = re.compile(r"<!DOCTYPE|<!ENTITY", re.IGNORECASE)
 
 
+def read_text(path: str | Path, what: str, cap: int) -> str:
+    """The text of the ``what`` file (``SRDF``, ``scene``) at ``path``, at most ``cap`` bytes.
+
+    Raises:
+        CollisionError: the file is missing, unreadable, too large or not UTF-8.
+    """
+    where = str(path)
+    try:
+        return read_capped(Path(path), cap)
+    except FileNotFoundError:
+        raise CollisionError(f"{what} '{where}' not found", path=where) from None
+    except IsADirectoryError:
+        raise CollisionError(f"{what} '{where}' is a directory, not a file",
+                             path=where) from None
+    except FileTooLargeError:
+        raise CollisionError(f"{what} '{where}' holds more than {cap // 2**20} MiB",
+                             path=where) from None
+    except UnicodeDecodeError:
+        raise CollisionError(f"{what} '{where}' is not UTF-8 text", path=where) from None
+    except OSError as exc:
+        raise CollisionError(f"cannot read {what} '{where}': {exc.strerror}",
+                             path=where) from None
+
+
 def read_srdf(path: str | Path) -> str:
     """The text of SRDF file ``path``, capped and without DTD or entities.
 
@@ -23,19 +47,7 @@ def read_srdf(path: str | Path) -> str:
         CollisionError: the file is missing, unreadable, too large, not UTF-8 or declares a DTD.
     """
     where = str(path)
-    try:
-        text = read_capped(Path(path), MAX_SRDF_BYTES)
-    except FileNotFoundError:
-        raise CollisionError(f"SRDF '{where}' not found", path=where) from None
-    except IsADirectoryError:
-        raise CollisionError(f"SRDF '{where}' is a directory, not a file", path=where) from None
-    except FileTooLargeError:
-        raise CollisionError(f"SRDF '{where}' holds more than {MAX_SRDF_BYTES // 2**20} MiB",
-                             path=where) from None
-    except UnicodeDecodeError:
-        raise CollisionError(f"SRDF '{where}' is not UTF-8 text", path=where) from None
-    except OSError as exc:
-        raise CollisionError(f"cannot read SRDF '{where}': {exc.strerror}", path=where) from None
+    text = read_text(path, "SRDF", MAX_SRDF_BYTES)
     if _DOCTYPE.search(text):
         raise CollisionError(f"SRDF '{where}': DOCTYPE/ENTITY declarations are refused",
                              path=where)

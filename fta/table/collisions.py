@@ -11,7 +11,7 @@ from pathlib import Path
 from typing import Any
 from xml.sax.saxutils import quoteattr
 
-from fta.collision import SelfCollision, check_collisions, self_collision
+from fta.collision import SelfCollision, check_options, self_collision
 from fta.errors import OptionError, TableError
 from fta.files import atomic_write
 from fta.measures.collisions import CollisionFilter
@@ -55,15 +55,8 @@ def check_table_collisions(arm: Arm, measures: Sequence[str], collisions: str,
             collisions.
         CollisionError: a bad SRDF, a robot without collision geometry.
     """
-    mode = check_collisions(collisions)
-    if mode != "scene" and scene is not None:
-        raise OptionError("--scene needs --collisions scene", option="scene", value=str(scene))
-    if mode == "scene" and scene is None:
-        raise OptionError("--collisions scene needs --scene FILE.toml", option="scene")
+    mode = check_options(collisions, srdf, scene)
     if mode == "off":
-        if srdf is not None:
-            raise OptionError("--srdf needs --collisions self or scene", option="srdf",
-                              value=str(srdf))
         return "off", None, None, None
     lacking = [m for m in measures if not MEASURES[m].has_collisions]
     if lacking:
