@@ -179,3 +179,11 @@ def test_pair_sides_of_a_lock(folding: fta.Arm) -> None:
             if "panda_link0" in (objs[p.first].name[:11], objs[p.second].name[:11])]
     same, straddling = panda.sides([0])  # joint 1 moves everything but the base
     assert straddling == base and sorted(same + straddling) == list(range(44))
+
+
+def test_answers_do_not_depend_on_the_thread_count(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(fta.collision.pairs, "PARALLEL_MIN", 1)  # every pair on 2 threads
+    arm = fta.load("ur5")
+    theta = uniform(arm.limits, 500, seed=8)
+    one, two = self_collision(arm, workers=1), self_collision(arm, workers=2)
+    np.testing.assert_array_equal(one.in_collision(theta), two.in_collision(theta))

@@ -16,6 +16,8 @@ from numpy.typing import NDArray
 from fta.kinematics import Chain, UnsupportedChain, engine
 from fta.robot import Arm
 
+#: Fewest configurations per thread for which a pair's check runs on several threads.
+PARALLEL_MIN = 2048
 #: Relative slack of the sphere test (round-off in the placements; the test stays conservative).
 SPHERE_SLACK = 1e-9
 
@@ -158,5 +160,8 @@ class PairChecker:
             idx = np.flatnonzero(near[:, col] & ~hit)
             if idx.size:
                 qs = np.asfortranarray(q[idx].T)
-                hit[idx] = pin.computeCollisionsInParallel(self.threads, self._pool(k), qs, True)
+                # a parallel region per pair: worth its fork and join only for many
+                # configurations (on a busy machine a join waits for a descheduled thread)
+                threads = self.threads if idx.size >= PARALLEL_MIN * self.threads else 1
+                hit[idx] = pin.computeCollisionsInParallel(threads, self._pool(k), qs, True)
         return hit

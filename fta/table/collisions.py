@@ -11,6 +11,8 @@ from pathlib import Path
 from typing import Any
 from xml.sax.saxutils import quoteattr
 
+import numba
+
 from fta.collision import SelfCollision, check_options, self_collision
 from fta.errors import OptionError, TableError
 from fta.files import atomic_write
@@ -38,7 +40,8 @@ def table_test(arm: Arm, srdf: str | None, scene: str | None = None) -> SelfColl
     for a, key, test in _BUILT:
         if a is arm and key == (srdf, scene):
             return test
-    test = self_collision(arm, srdf=srdf, scene=scene)
+    # as many threads as the process's kernels: a table's workers share the cores
+    test = self_collision(arm, srdf=srdf, scene=scene, workers=numba.get_num_threads())
     del _BUILT[:-3]  # a few arms at most
     _BUILT.append((arm, (srdf, scene), test))
     return test
