@@ -21,10 +21,12 @@ Run: ``python benchmarks/bench_collisions.py [--skip-locks]``.
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import statistics
 import time
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -127,7 +129,7 @@ def _per_lock(nlocks: int, ws_samples: int, mp_samples: int) -> None:
               f"{tw / off[2]:6.1f}x")
 
 
-def _table(joints: str, values: int, workers: int) -> None:
+def _table(joints: str, values: int, workers: int, samples: int | None) -> None:
     import tempfile  # lazy: only this part writes tables
 
     from fta.table import build_table
@@ -139,12 +141,15 @@ def _table(joints: str, values: int, workers: int) -> None:
         t = time.perf_counter()
         with tempfile.TemporaryDirectory() as out:
             table = build_table(arm, joints=joints, values=values, collisions=mode, out=out,
-                                workers=workers, progress=False)
+                                workers=workers, progress=False, samples=samples)
+            evaluations = sum(len(json.loads(p.read_text())["grid"]) for p in
+                              Path(out, ".fta-checkpoint").glob("j*.json"))
             best = {j: {m: round(table.best(j, m)["loss"], 4) for m in table.measures}
                     for j in table.joints}
         times[mode] = time.perf_counter() - t
-        print(f"  table {joints} x {values} values, collisions {mode:4}: {times[mode]:8.1f} s "
-              f"wall (load {load:.1f} at start); best losses {best}", flush=True)
+        print(f"  table {joints} x {values} values, samples {samples or 'default'}, collisions "
+              f"{mode:4}: {times[mode]:8.1f} s wall (load {load:.1f} at start; {evaluations} "
+              f"grid values); best losses {best}", flush=True)
     print(f"  ratio self / off: {times['self'] / times['off']:.1f}x")
 
 
@@ -160,6 +165,8 @@ def main() -> None:
     parser.add_argument("--table", metavar="J1,J2", help="also time a Panda table of these joints")
     parser.add_argument("--values", type=int, default=9)
     parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--table-samples", type=int, default=None,
+                        help="a fixed budget per lock (default: the table's tolerance)")
     args = parser.parse_args()
     print(f"load average before: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
     print(f"{'robot':6} {'pairs':>5} {'in coll.':>8} {'pin loop':>9} {'whole pool':>10} "
@@ -171,7 +178,7 @@ def main() -> None:
               f"manipulability and {args.workspace_samples} workspace samples:")
         _per_lock(args.locks, args.workspace_samples, args.manipulability_samples)
     if args.table:
-        _table(args.table, args.values, args.workers)
+        _table(args.table, args.values, args.workers, args.table_samples)
     print(f"load average after:  {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
 
 
