@@ -12,9 +12,17 @@ import pytest
 
 import fta
 from fta.cli import main
+from fta.collision import self_collision
+from fta.measures.collisions import LockSideCache
 from fta.measures.manipulability import ManipulabilityStudy
 from fta.measures.workspace import WorkspaceStudy
-from tests.collision_arms import L1, L2, L3, Q_STAR, write_folding
+from fta.sampling import uniform
+from tests.collision_arms import (
+    Q_STAR,
+    exact_areas,
+    exact_manipulability_loss,
+    write_folding,
+)
 
 LOCK = 0.5  # joint 3
 
@@ -29,37 +37,8 @@ def folding(folding_path: Path) -> fta.Arm:
     return fta.load(folding_path, ee="ee")
 
 
-def exact_areas() -> tuple[float, float]:
-    """Collision-free workspace areas, full arm and joint 3 locked at LOCK: annuli about joint 1
-    (a full turn) whose radii come from |q2| <= Q_STAR (see tests/collision_arms.py)."""
-    r_in = math.sqrt(L1**2 + L2**2 + 2 * L1 * L2 * math.cos(Q_STAR)) - L3  # >= 0: L3 is short
-    full = math.pi * ((L1 + L2 + L3) ** 2 - r_in**2)
-    b = L2 + L3 * np.exp(1j * LOCK)  # joint 2 to the ee, joint 3 locked
-    m, phi = abs(b), abs(float(np.angle(b)))
-    locked = math.pi * ((L1 + m) ** 2 - (L1**2 + m**2 + 2 * L1 * m * math.cos(Q_STAR + phi)))
-    return full, locked
-
-
-def exact_manipulability_loss(q_max: float) -> float:
-    """1 - w_p / w averaged over q2 in [-q_max, q_max] (q1 does not matter), joint 3 locked
-    at LOCK, by a fine midpoint rule on the planar Jacobian's 2x2 minors (Cauchy-Binet)."""
-    n = 400_000
-    q2 = -q_max + (np.arange(n) + 0.5) * (2 * q_max / n)
-    p2 = np.array([L1, 0.0])
-    p3 = p2[:, None] + L2 * np.array([np.cos(q2), np.sin(q2)])
-    pe = p3 + L3 * np.array([np.cos(q2 + LOCK), np.sin(q2 + LOCK)])
-    arms = [pe, pe - p2[:, None], pe - p3]  # joint i's column is z x (pe - p_i)
-
-    def minor(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        return a[0] * b[1] - a[1] * b[0]
-
-    w = np.sqrt(minor(arms[0], arms[1]) ** 2 + minor(arms[0], arms[2]) ** 2
-                + minor(arms[1], arms[2]) ** 2)
-    return float(np.mean(1.0 - np.abs(minor(arms[0], arms[1])) / w))
-
-
 def test_workspace_areas_match_the_collision_free_closed_form(folding: fta.Arm) -> None:
-    full, locked = exact_areas()
+    full, locked = exact_areas(LOCK)
     study = WorkspaceStudy(folding, ["joint3"], collisions="self", samples=200_000,
                            resolution=128, seed=0)
     r = study.result([LOCK])
@@ -84,7 +63,7 @@ def test_manipulability_loss_matches_a_quadrature_of_the_collision_free_region(
     n = 80_000
     study = ManipulabilityStudy(folding, ["joint3"], collisions="self", samples=n, seed=1)
     r = study.result([LOCK])
-    exact, plain = exact_manipulability_loss(Q_STAR), exact_manipulability_loss(math.pi)
+    exact, plain = exact_manipulability_loss(Q_STAR, LOCK), exact_manipulability_loss(math.pi, LOCK)
     assert abs(r.loss - exact) <= 3 * r.stderr
     assert abs(plain - exact) > 6 * r.stderr  # the folds beyond Q_STAR weigh on the plain mean
     off = ManipulabilityStudy(folding, ["joint3"], samples=n, seed=1).result([LOCK])
@@ -128,8 +107,8 @@ def test_cli_reports_the_shares_in_collision(capsys: pytest.CaptureFixture[str],
 @pytest.mark.parametrize("argv, message", [
     (["--collisions", "self", "--srdf", "/nonexistent.srdf"],
      "fta: error: SRDF '/nonexistent.srdf' not found\n"),
-    (["--collisions", "scene"], "fta: error: unknown collision mode 'scene'; modes are: off, "
-                                "self\n"),
+    (["--collisions", "floor"], "fta: error: unknown collision mode 'floor'; modes are: off, "
+                                "self, scene\n"),
 ])
 def test_cli_bad_collision_input_is_one_line(capsys: pytest.CaptureFixture[str],
                                              folding_path: Path, argv: list[str],
@@ -147,3 +126,93 @@ def test_cli_refuses_collisions_where_not_supported(capsys: pytest.CaptureFixtur
                        "joint1", "--points", "x.csv", "--collisions", "self")
     assert code == 2 and err == ("fta: error: measure 'reachability' does not take --collisions "
                                  "or --srdf yet (manipulability and workspace do)\n")
+
+
+def test_lock_side_cache_gives_the_plain_answers_and_rechecks_only_straddling_pairs() -> None:
+    panda = fta.load("panda")
+    test = self_collision(panda, workers=1)
+    cache = LockSideCache(test, [3])  # joint 4: 8 of 44 pairs on one side of it
+    calls: list[tuple[int, int]] = []
+    check = test._checker.check
+
+    def spy(theta: np.ndarray, which: list[int] | None = None) -> np.ndarray:
+        calls.append((len(theta), len(which) if which is not None else 44))
+        return check(theta, which)
+
+    active = uniform(panda.limits, 600, seed=6)
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(test._checker, "check", spy)
+        for v in (-2.5, -1.0, -0.1):
+            theta = active.copy()
+            theta[:, 3] = v
+            got = cache.in_collision(theta)
+            np.testing.assert_array_equal(got, check(theta))  # the original: no call recorded
+    same, straddling = len(cache.same), len(cache.straddling)
+    assert (same, straddling) == (8, 36)
+    assert [w for _, w in calls] == [same, straddling, straddling, straddling]
+    assert calls[0][0] == 600  # every configuration once for the lock-independent pairs
+
+
+def test_cache_leaves_a_study_unchanged_bit_for_bit(folding: fta.Arm) -> None:
+    # joint 1 passive: the only pair is on one side of it, so every lock after the first is
+    # answered from the cache
+    locks = np.array([[0.3], [-1.2], [2.0]])
+    cached = ManipulabilityStudy(folding, ["joint1"], collisions="self", samples=3000, seed=2)
+    plain = ManipulabilityStudy(folding, ["joint1"], collisions="self", samples=3000, seed=2)
+    plain.collisions._cache = None
+    plain.collisions.in_collision = plain.collisions.test.in_collision  # type: ignore
+    np.testing.assert_array_equal(cached.losses(locks)[0], plain.losses(locks)[0])
+
+
+def test_lazy_check_occupies_the_cells_a_check_of_every_sample_does(folding: fta.Arm) -> None:
+    from fta.measures.workspace.fused import CARTESIAN, GridMap
+    from fta.measures.workspace.geometry import FreeJoints
+    from fta.measures.workspace.occupancy import checked_coords
+
+    test = self_collision(folding, workers=1)
+    checked: list[int] = []
+
+    def exclude(theta: np.ndarray, rows: np.ndarray | None) -> np.ndarray:
+        rows = np.arange(len(theta)) if rows is None else rows
+        checked.append(len(rows))
+        return test.in_collision(theta[rows])
+
+    chain = FreeJoints(folding, [0, 1], {2: LOCK}, exclude)
+    dims = np.array([40, 40])
+    grid = GridMap(CARTESIAN, 0.04, 2, origin=np.array([-0.8, -0.8]))
+    x = uniform(chain.limits, 20_000, seed=3)
+
+    def cells(coords: np.ndarray) -> set[int]:
+        ok = np.isfinite(coords).all(axis=1)
+        c = np.floor(coords[ok]).astype(int)
+        return set(np.ravel_multi_index(c.T, tuple(dims)).tolist())
+
+    every = cells(grid(chain.positions(x)))  # every sample checked
+    assert checked == [20_000]
+    lazy = checked_coords(chain, grid, x, np.zeros(tuple(dims), bool), dims)
+    assert cells(lazy) == every and sum(checked[1:]) < 20_000 / 2
+    theta = chain.theta(x[np.isfinite(lazy).all(axis=1)])
+    assert not test.in_collision(theta).any()  # what is kept was checked
+    # cells occupied before are not checked again
+    before = np.zeros(tuple(dims), bool).ravel()
+    before[sorted(every)[::2]] = True
+    again = checked_coords(chain, grid, x, before.reshape(tuple(dims)), dims)
+    assert cells(again) | set(np.flatnonzero(before).tolist()) == every
+    assert not cells(again) & set(np.flatnonzero(before).tolist())
+
+
+def test_part_of_the_loss_due_to_collisions_matches_the_quadratures(folding: fta.Arm) -> None:
+    exact = (exact_manipulability_loss(Q_STAR, LOCK)
+             - exact_manipulability_loss(math.pi, LOCK))
+    test = self_collision(folding, workers=1)  # built once for the 13 studies
+    r = ManipulabilityStudy(folding, ["joint3"], collisions=test, samples=40_000,
+                            seed=4).result([LOCK])
+    part, err = r.details["collision_part"], r.details["collision_part_stderr"]
+    assert abs(part - exact) <= 3 * err and abs(exact) > 8 * err
+    assert err < r.stderr  # one set of samples: far tighter than two losses' errors
+    # the error bar is the size of the spread over seeds
+    parts = [ManipulabilityStudy(folding, ["joint3"], collisions=test, samples=4000,
+                                 seed=s).result([LOCK]).details for s in range(12)]
+    spread = float(np.std([d["collision_part"] for d in parts], ddof=1))
+    bars = float(np.mean([d["collision_part_stderr"] for d in parts]))
+    assert 0.6 < spread / bars < 1.6

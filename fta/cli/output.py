@@ -56,15 +56,18 @@ def lock_text(lock: Mapping[str, float], arm: Arm | None = None) -> str:
 
 def collision_lines(d: Mapping[str, Any]) -> str:
     """The self-collision line of a result (empty without ``--collisions self``)."""
-    if d.get("collisions") != "self":
+    if d.get("collisions") not in ("self", "scene"):
         return ""
-    text = (f"\n  collisions: self, {d['collision_pairs']} link pairs checked "
+    text = (f"\n  collisions: {d['collisions']}, {d['collision_pairs']} link pairs checked "
             f"({d['collision_source']})")
     if "collision_fraction" in d:
         text += (f"; in collision: locked arm {100 * d['collision_fraction']:.1f}% +- "
                  f"{100 * d['collision_fraction_stderr']:.1f}%, full arm "
                  f"{100 * d['full_collision_fraction']:.1f}% +- "
                  f"{100 * d['full_collision_fraction_stderr']:.1f}%")
+    if "collision_part" in d:
+        text += (f"; loss due to collisions {number(d['collision_part'], '+.4f')} +- "
+                 f"{number(d['collision_part_stderr'], '.4f')}")
     return text
 
 

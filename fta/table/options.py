@@ -18,6 +18,7 @@ from fta.measures.manipulability import check_index, check_length_scale
 from fta.measures.registry import MEASURES, slowest
 from fta.robot import Arm, builtin_robots, load
 from fta.sampling import check_tolerance, generator
+from fta.table.collisions import check_table_collisions
 from fta.table.gravity import REACH_SAMPLES, check_reach_samples, check_table_gravity
 from fta.table.tolerance import TOLERANCE, split_measures
 
@@ -55,6 +56,16 @@ class TableOptions:
     reach_samples: int = REACH_SAMPLES
     #: ``--measures ...,tolerance``: summary.json also holds the arm's fault-tolerance measures
     fault_tolerance: bool = False
+    #: ``off`` or ``self`` (configurations in self-collision left out)
+    collisions: str = "off"
+    #: the SRDF given (``None``: the arm's own, else the automatic list); not part of the
+    #: fingerprint, the pairs it gives are
+    srdf: str | None = None
+    #: the scene file of ``scene`` (not part of the fingerprint: its obstacles are, in the
+    #: pairs' hash)
+    scene: str | None = None
+    #: SHA-256 of the pairs checked and disabled and the obstacles (collisions on)
+    collision_pairs_sha256: str | None = None
 
     def fingerprint(self) -> dict[str, Any]:
         """The options as JSON-ready values (what ``options.json`` and ``summary.json`` store)."""
@@ -62,8 +73,10 @@ class TableOptions:
         d["measures"], d["joints"] = list(self.measures), list(self.joints)
         # the cells do not depend on gravity (summary.json's own entry records it): adding
         # --reach-by gravity to a finished table's command reuses every cell
-        del d["gravity"], d["reach_samples"]
+        del d["gravity"], d["reach_samples"], d["srdf"], d["scene"]
         del d["fault_tolerance"]  # the same for --measures ...,tolerance (its own entry)
+        if self.collisions == "off":  # as before collisions existed: such tables resume
+            del d["collisions"], d["collision_pairs_sha256"]
         return d
 
     def effective_length_scale(self, arm: Arm) -> float | None:
@@ -93,6 +106,12 @@ class TableOptions:
             parts += ["--length-scale", repr(self.length_scale)]
         if self.pairs:
             parts.append("--pairs")
+        if self.collisions != "off":
+            parts += ["--collisions", self.collisions]
+        if self.srdf is not None:
+            parts += ["--srdf", self.srdf]
+        if self.scene is not None:
+            parts += ["--scene", self.scene]
         if self.gravity is not None:
             parts += ["--reach-by", "gravity", "--gravity=" + ",".join(map(repr, self.gravity)),
                       "--reach-samples", str(self.reach_samples)]
@@ -197,6 +216,8 @@ def table_options(arm: Arm, *, joints: Sequence[str] | str | None, pairs: bool,
                   length_scale: float | None = None,
                   tolerance: float | Literal["off"] | None = None,
                   gravity: Any = None, reach_samples: int = REACH_SAMPLES,
+                  collisions: str = "off", srdf: str | Path | None = None,
+                  scene: str | Path | None = None,
                   ) -> tuple[TableOptions, NDArray[np.float64] | None]:
     """Check every option of :func:`fta.table.build_table` that the numbers depend on.
 
@@ -206,6 +227,7 @@ def table_options(arm: Arm, *, joints: Sequence[str] | str | None, pairs: bool,
     Raises:
         OptionError: a bad option (the message names it and the valid values).
         RobotError: an unknown joint.
+        CollisionError: a bad SRDF, a robot without collision geometry for ``self``.
     """
     measures, fault_tolerance = split_measures(check_measures(measures))
     if isinstance(values, bool) or not isinstance(values, (int, np.integer)) or not (
@@ -241,6 +263,8 @@ def table_options(arm: Arm, *, joints: Sequence[str] | str | None, pairs: bool,
         points = None
     index = check_index(index)  # even without manipulability: a typo is never ignored
     length_scale = check_length_scale(length_scale)
+    mode, srdf_path, scene_path, pairs_sha = check_table_collisions(arm, measures, collisions,
+                                                                    srdf, scene)
     opts = TableOptions(
         robot=robot_spec(arm), urdf_sha256=arm.urdf_sha256, ee=arm.ee,
         task=arm.check_task(task), index=index, samples=samples, seed=int(seed),
@@ -250,6 +274,7 @@ def table_options(arm: Arm, *, joints: Sequence[str] | str | None, pairs: bool,
         gravity=check_table_gravity(arm, tuple(chosen), gravity),
         reach_samples=check_reach_samples(reach_samples),
         fault_tolerance=fault_tolerance,
+        collisions=mode, srdf=srdf_path, scene=scene_path, collision_pairs_sha256=pairs_sha,
     )
     return opts, points
 

@@ -374,6 +374,6 @@ def cut_cells_missed(surface: Surface, mask: NDArray[np.bool_]) -> NDArray[np.bo
     reached, conf = nearest_reachable(plain, x0, box_lo + INSET, box_lo + 1.0 - INSET)
     hit = np.all((reached >= box_lo) & (reached <= box_lo + 1.0), axis=1)
     if chain.exclude is not None and hit.any():
-        hit[hit] = ~chain.exclude(chain.theta(conf[hit]))
+        hit[hit] = ~chain.exclude(chain.theta(conf[hit]), None)
     out.ravel()[cand[hit.reshape(len(cand), k).any(axis=1)]] = True
     return out
