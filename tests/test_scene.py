@@ -75,7 +75,8 @@ def test_answers_agree_with_the_analytic_distance(folder: Path, shape: str) -> N
     test = self_collision(arm, scene=scene, workers=1)
     assert test.mode == "scene" and len(test.obstacles) == 1
     theta = uniform(arm.limits, 3000, seed=7)
-    d = clearance(pinocchio_positions(arm, theta))
+    # the positions in the world frame (an arm turning about y is modelled in its plane's frame)
+    d = clearance(arm.to_world(pinocchio_positions(arm, theta)))
     clear = np.abs(d) > 1e-6  # coal's own tolerance decides exact contact
     hit = test.in_collision(theta)
     assert 0.01 < hit.mean() < 0.6

@@ -64,10 +64,14 @@ class Obstacle:
         """The pose in the world frame."""
         return pin.SE3(pin.rpy.rpyToMatrix(*self.rpy), np.array(self.position))
 
-    def object(self) -> pin.GeometryObject:
-        """A Pinocchio geometry object attached to the world (joint 0, frame 0)."""
-        return pin.GeometryObject(f"scene:{self.name}", 0, 0, self.placement(),
-                                  self.geometry())
+    def object(self, rotation: Any = None) -> pin.GeometryObject:
+        """A Pinocchio geometry object attached to the world (joint 0, frame 0); ``rotation``:
+        the arm's world -> model rotation (:attr:`fta.robot.Arm.rotation`, a planar arm
+        outside the xy plane), applied to the pose given in the world frame."""
+        placement = self.placement()
+        if rotation is not None:
+            placement = pin.SE3(np.asarray(rotation, dtype=float), np.zeros(3)) * placement
+        return pin.GeometryObject(f"scene:{self.name}", 0, 0, placement, self.geometry())
 
     def to_dict(self) -> dict[str, Any]:
         return {"shape": self.shape, "name": self.name, "sizes": list(self.sizes),

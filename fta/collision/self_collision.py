@@ -262,7 +262,7 @@ def self_collision(arm: Arm, *, srdf: str | Path | None = None,
         reasons = _automatic(arm, geom, candidates)
     kept = [p for p in candidates if p not in reasons]
     for o in obstacles:
-        geom.addGeometryObject(o.object())
+        geom.addGeometryObject(o.object(arm.rotation))
         names.append(f"scene:{o.name}")
         kept += [(i, len(names) - 1) for i in moved]
     for i, j in kept:
