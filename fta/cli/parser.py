@@ -213,9 +213,9 @@ def _add_table(sub: _Subparsers) -> None:
     p.add_argument("--pairs", action="store_true", help="also every pair of joints (N x N grid)")
     needs = "".join(f"; {m} needs --points" for m in _points_measures())
     p.add_argument("--measures", metavar="M1,M2", default=TABLE_MEASURES,
-                   help=f"measures, comma-separated: {', '.join(MEASURES)}, and tolerance "
-                        "beside them (each joint's relative manipulability before a failure, "
-                        f"in summary.json) (default {TABLE_MEASURES}{needs})")
+                   help=f"measures, comma-separated: {', '.join(MEASURES)} (default "
+                        f"{TABLE_MEASURES}{needs}); 'tolerance' beside them adds each joint's "
+                        "relative manipulability before a failure to summary.json")
     p.add_argument("--values", metavar="N", type=_whole_number, default=73,
                    help="lock values per joint, over its limits (default 73)")
     _add_points(p, f"task points CSV ({', '.join(_points_measures())})")
