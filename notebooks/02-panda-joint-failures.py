@@ -251,3 +251,36 @@ for j, entry in spg.summary["gravity"]["joints"].items():
                  "its loss": a["loss"], "note": a["note"]})
 display(pd.DataFrame(rows).set_index("joint"))
 print(f"reachable locks of {len(rows)} joints in {time.time() - t0:.0f} s")
+
+# %% [markdown]
+# ## Self-collisions: the best locks the real arm can use
+#
+# Every number above counts configurations in which the arm passes through itself. With
+# `collisions="self"` (`--collisions self` on the command line) a configuration in self-collision
+# is left out of the averages, for the full and the locked arm alike; the pairs checked are those
+# the Panda's SRDF does not disable (docs/collisions.md). Below, the best manipulability lock of
+# the shoulder (2), the elbow (4) and the wrist (6) with and without that filter, on the same
+# samples, with the share of the locked arm's configurations in collision at the best lock and the
+# part of the loss due to collisions (the loss with the filter minus the loss without, same
+# samples).
+
+# %%
+t0 = time.time()
+rows = []
+for j in ("panda_joint2", "panda_joint4", "panda_joint6"):
+    limits = arm.limits[[arm.index(j)]]
+    for mode in ("off", "self"):
+        study = fta.ManipulabilityStudy(arm, [j], task="spatial", samples=M_SAMPLES, seed=0,
+                                        collisions=mode)
+        b = fta.best_lock(study.losses, limits, points=VALUES)
+        r = study.result(list(b.lock))
+        rows.append({"joint": j, "collisions": mode, "best lock (deg)": plots.deg_text(b.lock[0]),
+                     "loss": b.loss, "± stderr": b.stderr,
+                     "in collision at it": r.details.get("collision_fraction"),
+                     "loss part due to collisions": r.details.get("collision_part")})
+        if mode == "self":
+            assert 0 <= r.details["collision_fraction"] <= 1
+            full_share = r.details["full_collision_fraction"]
+display(pd.DataFrame(rows).set_index(["joint", "collisions"]))
+print(f"full arm in self-collision in {100 * full_share:.1f}% of uniform configurations; "
+      f"{len(rows)} best locks in {time.time() - t0:.0f} s")
