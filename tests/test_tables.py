@@ -29,8 +29,12 @@ from fta.errors import (
 )
 from fta.measures import registry
 from fta.measures.manipulability import ManipulabilityStudy
+from fta.measures.workspace import WorkspaceStudy
 from fta.table import LockTable, TableInterrupted, build_table, cell_seed
+from fta.table.cells import cell_locks, compute_part, shared_full, table_cells
+from fta.table.formats import prepare_checkpoint
 from fta.table.options import DEFAULT_TOLERANCE, table_options
+from fta.table.schedule import PART_LOCKS, plan
 
 ROOT = Path(__file__).resolve().parents[1]
 SAMPLES = 1000
@@ -486,3 +490,82 @@ def test_default_is_a_tolerance_and_samples_a_fixed_budget(planar3r):
     assert (off.tolerance, off.samples) == (None, None)  # each measure's default budget
     with pytest.raises(OptionError, match=r"tolerance must be a standard error in \(0, 1\)"):
         table_options(planar3r, samples=None, tolerance=0.0, **common)
+
+
+# --------------------------------------------------------------------------- split cells
+
+#: A Panda workspace table small enough for a test: one wrist joint (split into parts on a
+#: pool) and the first joint (never split), 5 values, a fixed small budget.
+SPLIT_OPTS = dict(joints="panda_joint1,panda_joint4", measures=["workspace"], values=5,
+                  samples=20_000, seed=3, progress=False)
+
+
+@pytest.fixture(scope="module")
+def split_reference(tmp_path_factory, panda) -> Path:
+    """The table computed cell by cell in this process (no parts)."""
+    out = tmp_path_factory.mktemp("split") / "serial"
+    build_table(panda, out=out, workers=1, **SPLIT_OPTS)
+    return out
+
+
+def _same_files(a: Path, b: Path) -> None:
+    """The same table (two runs: creation times and folders differ)."""
+    assert (a / "table.csv").read_bytes() == (b / "table.csv").read_bytes()
+    sa, sb = (json.loads((d / "summary.json").read_text()) for d in (a, b))
+    for key in ("best", "cells", "files", "options"):
+        assert sa[key] == sb[key]
+
+
+def test_the_plan_splits_workspace_cells_and_keeps_the_rest_whole(tmp_path, panda):
+    opts, _ = table_options(panda, joints="panda_joint1,panda_joint4", pairs=False,
+                            measures="manipulability,workspace", values=5, task=None,
+                            index="yoshikawa", samples=1000, seed=0, points=None)
+    cells = table_cells(panda, opts)
+    jobs, waiting = plan(panda, cells, opts, tmp_path)
+    names = [(j.cell.joints[0], j.cell.measure, j.part) for j in jobs]
+    locks = cell_locks(panda, cells[3], opts)  # panda_joint4's workspace
+    lo, hi = panda.limits[3]
+    grids = {(float(v),) for v in np.linspace(lo, hi, 5)} | {
+        (float(v),) for v in np.linspace(lo, hi, 73)}  # the table's and the best lock's
+    assert len(locks) == len(grids) and set(map(tuple, locks)) == grids
+    np.testing.assert_array_equal(locks[:5, 0], np.linspace(lo, hi, 5))  # table grid first
+    parts = -(-len(locks) // PART_LOCKS)
+    assert names == ([("panda_joint1", "workspace", None)]
+                     + [("panda_joint4", "workspace", k) for k in range(parts)]
+                     + [("panda_joint1", "manipulability", None),
+                        ("panda_joint4", "manipulability", None)])
+    assert waiting == {cells[3].key: parts}
+    shares = np.vstack([j.locks for j in jobs if j.part is not None])
+    assert sorted(map(tuple, shares)) == sorted(map(tuple, locks))  # each value once
+
+
+def test_a_split_table_is_the_unsplit_one(tmp_path, panda, split_reference):
+    out = tmp_path / "pool"
+    build_table(panda, out=out, workers=2, **SPLIT_OPTS)
+    _same_files(split_reference, out)
+    assert not list((out / ".fta-checkpoint").glob("*.part*.json"))  # parts removed
+
+
+def test_a_cell_resumes_from_its_parts(tmp_path, panda, split_reference, monkeypatch):
+    """An interrupted pool run leaves part files: a rerun (any runner) evaluates only the
+    lock values they do not hold, and writes the same table."""
+    out = tmp_path / "resumed"
+    opts, _ = table_options(panda, pairs=False, task=None, index="yoshikawa", points=None,
+                            **{k: v for k, v in SPLIT_OPTS.items() if k != "progress"})
+    folder, _ = prepare_checkpoint(out, opts, force=False)
+    cell = table_cells(panda, opts)[1]  # panda_joint4's workspace
+    locks = cell_locks(panda, cell, opts)
+    compute_part(panda, cell, opts, None, folder, shared_full(panda, opts, [cell]), 0,
+                 locks[0::5])
+    seen: list[tuple[float, ...]] = []
+    real = WorkspaceStudy.losses
+
+    def counting(self, values):
+        seen.extend(tuple(map(float, v)) for v in np.atleast_2d(values))
+        return real(self, values)
+
+    monkeypatch.setattr(WorkspaceStudy, "losses", counting)
+    build_table(panda, out=out, workers=1, **SPLIT_OPTS)
+    assert not set(seen) & set(map(tuple, locks[0::5]))
+    assert set(map(tuple, locks[1::5])) <= set(seen)
+    _same_files(split_reference, out)

@@ -19,6 +19,7 @@ from fta.table.gravity import REACH_SAMPLES, gravity_summary
 from fta.table.lock_table import LockTable
 from fta.table.options import TableOptions, check_workers, table_options
 from fta.table.runners import Runner, process_pool, run_cells, run_serial
+from fta.table.schedule import splits
 
 
 def build_table(
@@ -108,8 +109,8 @@ def _compute(arm: Arm, opts: TableOptions, points: NDArray[np.float64] | None, o
     runner: Runner = run_serial
     if scheduler is not None:
         runner = cluster(scheduler)
-    elif workers > 1 and len(todo) > 1:
-        runner = process_pool(min(workers, len(todo)))
+    elif workers > 1 and (len(todo) > 1 or any(splits(c) for c in todo)):
+        runner = process_pool(workers)
     run_cells(runner, todo, cells, arm, opts, points, folder, out, progress=progress)
     groups: dict[tuple[str, ...], dict[str, Record]] = {}
     for c in cells:

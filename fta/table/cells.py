@@ -18,13 +18,13 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from fta.best_lock import BestLock, best_lock, lock_grid
+from fta.best_lock import BestLock, best_lock, default_points, lock_grid
 from fta.files import atomic_write, json_safe
 from fta.measures import registry
 from fta.measures.base import Study
 from fta.measures.workspace import DEFAULT_SAMPLES, FullWorkspace, measure_full
 from fta.robot import Arm
-from fta.table.formats import FORMAT, Record, cell_path, partial_path
+from fta.table.formats import FORMAT, Record, cell_path, part_path, partial_path
 from fta.table.options import TableOptions
 
 #: A cell in progress saves the lock values evaluated so far at most this often (seconds).
@@ -87,6 +87,21 @@ def _unnum(x: float | None) -> float:
     return float("nan") if x is None else float(x)
 
 
+def saved_evaluations(path: Path, header: dict[str, Any]
+                      ) -> dict[tuple[float, ...], tuple[float, float]]:
+    """The lock values evaluated in ``path`` (a partial or part file) if its header matches
+    ``header`` (format, cell, joints, measure, seed), else none."""
+    done: dict[tuple[float, ...], tuple[float, float]] = {}
+    try:
+        old = json.loads(path.read_text())
+        if {k: old.get(k) for k in header} == header:
+            for lock, loss, err in zip(old["locks"], old["loss"], old["stderr"], strict=True):
+                done[tuple(float(v) for v in lock)] = (_unnum(loss), _unnum(err))
+    except (OSError, ValueError, KeyError, TypeError):
+        return {}  # nothing saved yet (or unreadable): evaluate from scratch
+    return done
+
+
 class Evaluations:
     """The cell's objective with memory: every lock value evaluated once, saved as it goes.
 
@@ -95,18 +110,14 @@ class Evaluations:
     uninterrupted one.
     """
 
-    def __init__(self, study: Study, path: Path, header: dict[str, Any]) -> None:
+    def __init__(self, study: Study, path: Path, header: dict[str, Any],
+                 parts: Sequence[Path] = ()) -> None:
         self.study, self.path, self.header = study, path, header
         self.done: dict[tuple[float, ...], tuple[float, float]] = {}
         self.dirty = False
         self.saved_at = time.monotonic()
-        try:
-            old = json.loads(path.read_text())
-            if {k: old.get(k) for k in header} == header:
-                for lock, loss, err in zip(old["locks"], old["loss"], old["stderr"], strict=True):
-                    self.done[tuple(float(v) for v in lock)] = (_unnum(loss), _unnum(err))
-        except (OSError, ValueError, KeyError, TypeError):
-            pass  # nothing saved yet (or unreadable): evaluate from scratch
+        for saved in (*parts, path):  # the parts of a split cell, then its own partial file
+            self.done.update(saved_evaluations(saved, header))
 
     def __call__(
         self, locks: NDArray[np.float64]
@@ -150,26 +161,69 @@ def _best_entry(best: BestLock | None, joints: tuple[str, ...]) -> dict[str, Any
             "flat": bool(best.flat), "feasible": True}
 
 
+def cell_locks(arm: Arm, cell: Cell, opts: TableOptions) -> NDArray[np.float64]:
+    """Every lock value a cell evaluates before its best-lock refinement: the table's grid,
+    then the best-lock search's grid values not on it (in grid order)."""
+    limits = arm.limits[list(cell.indices)]
+    grid = lock_grid(limits, opts.values)
+    seen = {tuple(float(v) for v in row) for row in grid}
+    search = [row for row in lock_grid(limits, default_points(len(cell.indices)))
+              if tuple(float(v) for v in row) not in seen]
+    return np.vstack([grid, *search]) if search else grid
+
+
+def cell_header(cell: Cell) -> dict[str, Any]:
+    """What a cell's files (finished, partial, parts) start with and are checked against."""
+    return {"format": FORMAT, "cell": cell.key, "joints": list(cell.joints),
+            "measure": cell.measure, "seed": cell.seed}
+
+
+def cell_study(arm: Arm, cell: Cell, opts: TableOptions, points: NDArray[np.float64] | None,
+               full: FullWorkspace | None) -> Study:
+    """The cell's Study: its measure, joints and seed, the table's options."""
+    return registry.measure(cell.measure).create(
+        arm, list(cell.joints), task=opts.task, index=opts.index, samples=opts.samples,
+        seed=cell.seed, points=points, length_scale=opts.length_scale, full=full,
+        tolerance=opts.tolerance)
+
+
+def compute_part(arm: Arm, cell: Cell, opts: TableOptions,
+                 points: NDArray[np.float64] | None, folder: Path, full: FullWorkspace | None,
+                 part: int, locks: NDArray[np.float64]) -> None:
+    """Evaluate ``locks``, part ``part`` of a split cell's :func:`cell_locks`, into its part
+    file in ``folder`` (resuming what that file holds). The cell's Study and seed, so every
+    value is the one the unsplit cell computes: :func:`compute_cell` then reads the parts."""
+    header = cell_header(cell)
+    evaluate = Evaluations(cell_study(arm, cell, opts, points, full),
+                           part_path(folder, cell.key, part), {**header, "part": part})
+    try:
+        evaluate(locks)
+    finally:  # on Ctrl-C too
+        evaluate.save()
+
+
+def cell_parts(folder: Path, cell: Cell) -> list[Path]:
+    """The part files of ``cell`` in ``folder`` (a split cell's shares of its lock values)."""
+    return sorted(folder.glob(f"{cell.key}.part[0-9][0-9][0-9].json"))
+
+
 def compute_cell(arm: Arm, cell: Cell, opts: TableOptions,
                  points: NDArray[np.float64] | None, folder: Path,
                  full: FullWorkspace | None = None) -> Record:
     """Compute one cell (grid losses and best lock) and save it atomically in ``folder``.
 
     ``full`` is the table's shared full-arm workspace (:func:`shared_full`), for the measures
-    that use one.
+    that use one. The lock values already evaluated by parts of the cell
+    (:func:`compute_part`) or by an interrupted run are read, not evaluated again.
 
     The best lock is :func:`fta.best_lock.best_lock` with its default grid, so it equals
     ``fta best`` on the same study. On Ctrl-C the evaluations so far are saved first.
     """
-    study = registry.measure(cell.measure).create(
-        arm, list(cell.joints), task=opts.task, index=opts.index, samples=opts.samples,
-        seed=cell.seed, points=points, length_scale=opts.length_scale, full=full,
-        tolerance=opts.tolerance)
+    study = cell_study(arm, cell, opts, points, full)
     limits = arm.limits[list(cell.indices)]
-    header = {"format": FORMAT, "cell": cell.key, "joints": list(cell.joints),
-              "measure": cell.measure, "seed": cell.seed}
-    partial = partial_path(folder, cell.key)
-    evaluate = Evaluations(study, partial, header)
+    header = cell_header(cell)
+    partial, parts = partial_path(folder, cell.key), cell_parts(folder, cell)
+    evaluate = Evaluations(study, partial, header, parts)
     try:
         grid = lock_grid(limits, opts.values)
         loss, err = evaluate(grid)
@@ -189,7 +243,8 @@ def compute_cell(arm: Arm, cell: Cell, opts: TableOptions,
         "best": _best_entry(best, cell.joints),
     })
     atomic_write(cell_path(folder, cell.key), json.dumps(record, allow_nan=False))
-    partial.unlink(missing_ok=True)
+    for p in (partial, *parts):
+        p.unlink(missing_ok=True)
     return record
 
 

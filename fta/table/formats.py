@@ -42,6 +42,11 @@ def partial_path(folder: Path, key: str) -> Path:
     return folder / f"{key}.partial.json"
 
 
+def part_path(folder: Path, key: str, part: int) -> Path:
+    """The file of one part of a split cell (its share of the lock values, evaluated so far)."""
+    return folder / f"{key}.part{part:03d}.json"
+
+
 def measure_columns(measures: Sequence[str]) -> list[str]:
     """The CSV columns of ``measures``: loss and stderr, and feasibility for points measures."""
     cols = []

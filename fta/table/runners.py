@@ -11,8 +11,9 @@ import os
 import signal
 import sys
 import threading
+from collections import deque
 from collections.abc import Callable, Sequence
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from pathlib import Path
 from typing import Any, Protocol
 
@@ -24,8 +25,9 @@ from tqdm.auto import tqdm
 from fta.errors import TableInterrupted
 from fta.measures.workspace import FullWorkspace
 from fta.robot import Arm
-from fta.table.cells import Cell, compute_cell, read_cell, shared_full
+from fta.table.cells import Cell, compute_cell, compute_part, read_cell, shared_full
 from fta.table.options import TableOptions
+from fta.table.schedule import Job, plan
 
 
 class Progress(Protocol):
@@ -67,30 +69,33 @@ def _worker_init(arm: Arm, points: NDArray[np.float64] | None, full: FullWorkspa
     _WORKER["arm"], _WORKER["points"], _WORKER["full"] = arm, points, full
 
 
-def _worker_cell(cell: Cell, opts: TableOptions, folder: str) -> str:
-    compute_cell(_WORKER["arm"], cell, opts, _WORKER["points"], Path(folder), _WORKER["full"])
-    return cell.key
+def _worker_job(job: Job, opts: TableOptions, folder: str) -> Job:
+    arm, points, full = _WORKER["arm"], _WORKER["points"], _WORKER["full"]
+    if job.part is None:
+        compute_cell(arm, job.cell, opts, points, Path(folder), full)
+    else:
+        assert job.locks is not None, "a part has its lock values"
+        compute_part(arm, job.cell, opts, points, Path(folder), full, job.part, job.locks)
+    return job
 
 
 def process_pool(workers: int) -> Runner:
-    """A runner computing the cells on ``workers`` local processes (an error in one surfaces
-    as that error; Ctrl-C terminates them, their cells in progress saved)."""
+    """A runner computing the cells on ``workers`` local processes, workspace cells split into
+    parts (:mod:`fta.table.schedule`); an error in one surfaces as that error; Ctrl-C
+    terminates them, their work in progress saved."""
 
     def run(todo: Sequence[Cell], arm: Arm, opts: TableOptions,
             points: NDArray[np.float64] | None, full: FullWorkspace | None, folder: Path,
             progress: Progress) -> None:
+        jobs, waiting = plan(arm, todo, opts, folder)
+        n = min(workers, len(jobs))
         ctx = multiprocessing.get_context("spawn")  # no fork of a process holding threads
-        threads = max(1, (os.cpu_count() or 1) // workers)
-        pool = ProcessPoolExecutor(workers, mp_context=ctx, initializer=_worker_init,
+        threads = max(1, (os.cpu_count() or 1) // n)
+        pool = ProcessPoolExecutor(n, mp_context=ctx, initializer=_worker_init,
                                    initargs=(arm, points, full, threads))
         clean = False
         try:
-            pending = {pool.submit(_worker_cell, c, opts, str(folder)) for c in todo}
-            while pending:
-                done, pending = wait(pending, return_when=FIRST_COMPLETED)
-                for f in done:
-                    f.result()  # a worker's FtaError surfaces here
-                    progress.update()
+            _drain(pool, n, jobs, waiting, opts, folder, progress)
             clean = True
         finally:
             if clean:
@@ -99,6 +104,25 @@ def process_pool(workers: int) -> Runner:
                 _stop_pool(pool)
 
     return run
+
+
+def _drain(pool: ProcessPoolExecutor, workers: int, jobs: list[Job], waiting: dict[str, int],
+           opts: TableOptions, folder: Path, progress: Progress) -> None:
+    """Run ``jobs`` in order, ``workers`` at a time; a split cell's finishing job goes first in
+    the queue once its ``waiting`` parts are done."""
+    queue, running = deque(jobs), set[Future[Job]]()
+    while queue or running:
+        while queue and len(running) < workers:
+            running.add(pool.submit(_worker_job, queue.popleft(), opts, str(folder)))
+        done, running = wait(running, return_when=FIRST_COMPLETED)
+        for f in done:
+            job = f.result()  # a worker's FtaError surfaces here
+            if job.part is None:
+                progress.update()
+                continue
+            waiting[job.cell.key] -= 1
+            if waiting[job.cell.key] == 0:
+                queue.appendleft(Job(job.cell))
 
 
 def _stop_pool(pool: ProcessPoolExecutor) -> None:
