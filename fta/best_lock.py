@@ -28,6 +28,10 @@ REFINE_NOISE = 1.0
 #: budget for several is MAX_REFINE_ND).
 MAX_REFINE = 8
 MAX_REFINE_ND = 24
+#: A grid minimum whose lower neighbour lies more than SHARP standard errors above it is one
+#: the grid resolves poorly (a kink or a dip narrower than a step, where a parabola through
+#: grid points is no model): it is refined by bounded Brent, at most MAX_REFINE evaluations.
+SHARP = 10.0
 #: A gain below this relative size is round-off, even for a loss without noise.
 ROUNDOFF = 1e-12
 
@@ -211,13 +215,17 @@ class _Search:
         if not all(np.isfinite(q[1]) for q in pts):
             return self.at(i)  # next to an infeasible lock: no parabola through it
         best = pts[i - j + 1]
+        noise = max(q[2] for q in pts)
+        rise = min(q[1] for q in pts if q is not best) - best[1]
+        if noise > 0 and rise > SHARP * noise:
+            return self._brent(i)
         for _ in range(MAX_REFINE):
             u, gain = _vertex(pts)
             if u is None:
                 break
             u = min(max(u, self.limits[0, 0]), self.limits[0, 1])
-            noise = REFINE_NOISE * max(q[2] for q in pts)
-            if gain <= max(noise, ROUNDOFF * max(1.0, abs(best[1]))) or min(
+            noise = max(q[2] for q in pts)
+            if gain <= max(REFINE_NOISE * noise, ROUNDOFF * max(1.0, abs(best[1]))) or min(
                     abs(u - q[0]) for q in pts) <= self.xtol:
                 break
             fu, eu = self.evaluate(np.array([u]))
@@ -230,6 +238,26 @@ class _Search:
             if pts[1] is not best:
                 break  # the minimum sits at the end of the grid bracket: stays there
         return Optimum((best[0],), best[1], best[2])
+
+    def _brent(self, i: int) -> Optimum:
+        """Bounded Brent within one grid step of grid minimum ``i``, at most MAX_REFINE
+        evaluations: for a minimum the grid resolves poorly (a kink, a dip narrower than a
+        step), which no parabola through grid points predicts."""
+        x0, lo, hi = self.grid[i, 0], self.limits[0, 0], self.limits[0, 1]
+        tried = [self.at(i)]
+
+        def scalar(t: float) -> float:
+            loss, err = self.evaluate(np.array([t]))
+            if not np.isfinite(loss):
+                return 1e9  # infeasible: a wall for the local search
+            tried.append(Optimum((float(t),), loss, err))
+            return loss
+
+        optimize.minimize_scalar(scalar, bounds=(max(x0 - self.steps[0], lo),
+                                                 min(x0 + self.steps[0], hi)),
+                                 method="bounded",
+                                 options={"xatol": self.xtol, "maxiter": MAX_REFINE})
+        return min(tried, key=lambda o: o.loss)
 
     def _nelder_mead(self, i: int) -> Optimum:
         """From grid minimum ``i``, if a quadratic through its grid neighbourhood predicts a gain

@@ -93,3 +93,17 @@ def test_two_joints_refined_only_above_the_noise_and_within_the_budget():
     noisy = Counted(lambda q: (q[:, 0] - 0.13) ** 2 + 2 * (q[:, 1] + 0.27) ** 2, stderr=0.01)
     b = best_lock(noisy, limits)
     assert b.evaluations == 0  # the grid (step 1/12) is within 3 / 2 (1/24)^2 = 0.0026 < 0.01
+
+
+def test_a_dip_narrower_than_the_grid_step_is_found():
+    # a V of half-width 0.05 < STEP at 0.31 (bottom 0.1): no grid point lies within 0.039 of
+    # it, so the grid's best is 0.412, far above its neighbours' noise; no parabola through
+    # grid points sees the dip, bounded Brent does
+    f = Counted(lambda q: 0.5 - 0.4 * np.maximum(0.0, 1 - np.abs(q[:, 0] - 0.31) / 0.05),
+                stderr=1e-3)
+    b = best_lock(f, LIMITS)
+    nearest = abs(-math.pi + 40 * STEP - 0.31)  # the grid point nearest the dip
+    assert float(np.min(b.curve)) == pytest.approx(0.5 - 0.4 * (1 - nearest / 0.05), abs=1e-9)
+    assert b.lock[0] == pytest.approx(0.31, abs=0.005)
+    assert b.loss < 0.1 + 0.4 * 0.005 / 0.05 + 1e-9
+    assert b.evaluations <= MAX_REFINE
