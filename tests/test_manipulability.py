@@ -167,3 +167,29 @@ def test_tolerance_shares_its_batches_across_locks(planar3r: fta.Arm) -> None:
     theta = np.concatenate(list(tol.stream))[: r.samples]
     full = np.column_stack([theta, np.full(len(theta), 1.0)])
     assert r.loss == pytest.approx(float(np.nanmean(1 - tol.ratios(full))), abs=1e-12)
+
+
+@pytest.mark.parametrize(("robot", "joint", "task", "invariant"), [
+    ("panda", "panda_joint1", "spatial", True),  # first joint: the arm turns rigidly
+    ("panda", "panda_joint7", "spatial", True),  # last joint, its axis through the TCP
+    ("panda", "panda_joint4", "spatial", False),
+    ("ur5", "shoulder_pan_joint", "translation", True),
+    ("planar3r", "joint1", "planar", True),  # a vertical first axis keeps the planar rows
+    ("planar3r", "joint3", "planar", False),  # the end effector is off the last axis
+])
+def test_a_lock_invariant_study_evaluates_once_with_the_per_lock_numbers(
+        robot: str, joint: str, task: str, invariant: bool) -> None:
+    """Where the kinematics make every lock of a joint give the same index, one evaluation
+    serves every lock; truth: the same study evaluating each lock value itself."""
+    arm = fta.load(robot)
+    shared = ManipulabilityStudy(arm, [joint], task=task, samples=2000, seed=4)
+    assert shared._invariant is invariant
+    own = ManipulabilityStudy(arm, [joint], task=task, samples=2000, seed=4)
+    own._invariant = False  # every lock sampled at its own value
+    locks = np.linspace(*arm.limits[arm.index(joint)], 4)[:, None]
+    loss, err = shared.losses(locks)
+    ref, ref_err = own.losses(locks)
+    np.testing.assert_allclose(loss, ref, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(err, ref_err, rtol=0, atol=1e-12)
+    if not invariant:
+        assert np.ptp(ref) > 1e-3  # a control: this joint's lock does matter

@@ -18,7 +18,7 @@ from numpy.typing import NDArray
 
 from fta.collision import SelfCollision
 from fta.errors import InternalError, OptionError
-from fta.kinematics import engine, generic_rank, jacobians, unit_free
+from fta.kinematics import engine, generic_rank, jacobians, joint_axis, positions, unit_free
 from fta.locking import LockedArm
 from fta.measures.base import Evaluation, LossResult, Study
 from fta.measures.collisions import CollisionFilter
@@ -42,6 +42,35 @@ SINGULAR_RTOL = 1e-8
 DET_RTOL = 1e-12
 #: A ratio outside [-RATIO_TOL, 1 + RATIO_TOL] breaks interlacing beyond round-off: a bug.
 RATIO_TOL = 1e-9
+#: An end-effector point within this share of the arm's characteristic length of a joint's
+#: axis lies on it.
+ON_AXIS_RTOL = 1e-9
+
+
+def lock_invariant(arm: Arm, passive: Sequence[int], rows: Sequence[int]) -> bool:
+    """Whether every index of the locked arm is exactly the same at every lock value of the
+    ``passive`` joints (by symmetry), so one evaluation serves them all. Each passive joint is
+    revolute and either
+
+    - the chain's first joint: a lock turns the whole arm rigidly about an axis fixed in the
+      world, which turns the Jacobian's linear and angular rows by one rotation, keeping the
+      singular values of 3-D task rows (of the planar rows when the axis is vertical); or
+    - the chain's last joint with the end-effector point on its axis: a lock moves neither
+      that point nor any joint axis, so the Jacobian does not change at all.
+    """
+    theta = np.zeros(arm.n)
+    tip = positions(arm, theta[None])[0]
+    for i in passive:
+        if i in arm.prismatic or i not in (0, arm.n - 1):
+            return False
+        c, u = joint_axis(arm, theta, i)
+        vertical = abs(u[0]) <= 1e-12 and abs(u[1]) <= 1e-12
+        turns_rigidly = i == 0 and (set(rows) in ({0, 1, 2}, set(range(6))) or vertical)
+        on_axis = i == arm.n - 1 and float(np.linalg.norm(np.cross(tip - c, u))) <= (
+            ON_AXIS_RTOL * arm.characteristic_length)
+        if not (turns_rigidly or on_axis):
+            return False
+    return True
 
 
 def check_length_scale(length_scale: float | None) -> float | None:
@@ -207,6 +236,11 @@ class ManipulabilityStudy(Study):
         if self._scaled and self._chain is not None:
             self._chain = self._chain.scaled(self.length_scale)
         self._check_ranks()
+        #: a lock-invariant study evaluates once, at the middle of the limits (any order of
+        #: locks gives the same numbers)
+        self._invariant = not self.collisions.on and lock_invariant(arm, self.passive,
+                                                                    self.rows)
+        self._shared: Evaluation | None = None
 
     def _mean(self, values: NDArray[np.float64]) -> tuple[Mean, int]:
         """The loss averaged over the sample stream at one lock (blocks: bounded memory), and
@@ -286,6 +320,14 @@ class ManipulabilityStudy(Study):
             )
 
     def _evaluate(self, values: NDArray[np.float64]) -> Evaluation:
+        if self._invariant:
+            if self._shared is None:
+                self._shared = self._measure(self.arm.limits[list(self.passive)].mean(axis=1))
+            return self._shared
+        return self._measure(values)
+
+    def _measure(self, values: NDArray[np.float64]) -> Evaluation:
+        """The loss at lock ``values``, sampled."""
         acc, hits = self._mean(values)
         note = self.note
         if acc.count == 0 and hits == self._drawn:
