@@ -17,13 +17,19 @@
     and JIT-cache loading cancel), for the engine and for the Pinocchio loop
     (``FTA_KINEMATICS=pinocchio``).
 
-Run: ``python benchmarks/bench_table.py [--workers 2] [--skip-table] [--pairs] [--skip-cli]``.
+With ``--baseline TREE`` every table is also timed with the fta of another source tree (a
+checkout of main), right after this tree's run, so the ratio between them is measured at the same
+load. The CPU time is the table's processes' (the command and its workers).
+
+Run: ``python benchmarks/bench_table.py [--workers 2] [--skip-table] [--pairs] [--skip-cli]
+[--baseline TREE]``.
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import resource
 import shutil
 import subprocess
 import sys
@@ -56,14 +62,23 @@ def slice_time(arm: fta.Arm, joint: str, values: int, samples_m: int, samples_w:
     return time.perf_counter() - t
 
 
-def run_table(robot: str, workers: int, extra: list[str], values: int = 73) -> tuple[float, str]:
-    """Wall time of one ``fta table`` run, and the median/max stderr of each measure."""
+def run_table(robot: str, workers: int, extra: list[str], values: int = 73,
+              tree: str | None = None) -> tuple[float, float, str]:
+    """Wall and CPU time (s, the table's processes) of one ``fta table`` run, and the
+    median/max stderr of each measure; ``tree``: run the fta package of that source tree."""
     out = Path(tempfile.mkdtemp(prefix="fta-bench-table-"))
-    cmd = ["fta", "table", robot, "--measures", "workspace,manipulability", "--values",
-           str(values), "--workers", str(workers), "--quiet", "--out", str(out / "t"), *extra]
+    cmd = [sys.executable, "-m", "fta.cli", "table", robot, "--measures",
+           "workspace,manipulability", "--values", str(values), "--workers", str(workers),
+           "--quiet", "--out", str(out / "t"), *extra]
+    env = dict(os.environ)
+    if tree is not None:
+        env["PYTHONPATH"] = os.pathsep.join([tree, env.get("PYTHONPATH", "")])
+    cpu = resource.getrusage(resource.RUSAGE_CHILDREN)
     t = time.perf_counter()
-    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
+    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, env=env)
     elapsed = time.perf_counter() - t
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    used = (after.ru_utime - cpu.ru_utime) + (after.ru_stime - cpu.ru_stime)
     stats = []
     for name in ("table.csv", "pairs.csv"):
         if not (out / "t" / name).exists():
@@ -73,7 +88,21 @@ def run_table(robot: str, workers: int, extra: list[str], values: int = 73) -> t
             e = frame[f"{m}_stderr"].dropna()
             stats.append(f"{name[:-4]} {m} stderr median {e.median():.4f} max {e.max():.4f}")
     shutil.rmtree(out)
-    return elapsed, "; ".join(stats)
+    return elapsed, used, "; ".join(stats)
+
+
+def warm(tree: str | None) -> None:
+    """Compile (or load) the kernels of ``tree``'s fta into its numba cache with a tiny table,
+    so no timed run pays the JIT."""
+    out = Path(tempfile.mkdtemp(prefix="fta-bench-warm-"))
+    env = dict(os.environ)
+    if tree is not None:
+        env["PYTHONPATH"] = os.pathsep.join([tree, env.get("PYTHONPATH", "")])
+    subprocess.run([sys.executable, "-m", "fta.cli", "table", "panda", "--joints",
+                    "panda_joint4", "--values", "2", "--samples", "2000", "--workers", "1",
+                    "--quiet", "--out", str(out / "t")], check=True, stdout=subprocess.DEVNULL,
+                   env=env)
+    shutil.rmtree(out)
 
 
 def workspace_per_sample(arm: fta.Arm, joint: str, value: float) -> tuple[float, float]:
@@ -124,13 +153,18 @@ def main() -> None:
     ap.add_argument("--pairs", action="store_true", help="also the UR5 and Panda pair tables")
     ap.add_argument("--skip-fixed", action="store_true",
                     help="only the default tables, not the fixed-budget ones")
+    ap.add_argument("--skip-e", action="store_true", help="no workspace cost per sample (e)")
+    ap.add_argument("--baseline", metavar="TREE",
+                    help="also time each table with the fta package of this source tree (e.g. "
+                         "`git worktree add /tmp/main main`), right after this tree's run")
     args = ap.parse_args()
     print(f"load average at start: {_load()} (2-core machine)")
 
     panda = fta.load("panda")
-    per, pos = workspace_per_sample(panda, "panda_joint4", -1.5)
-    print(f"(e) workspace per sample {per * 1e9:5.0f} ns, position kernel {pos * 1e9:5.0f} ns: "
-          f"ratio {per / pos:4.2f} (target <= 2); load {_load()}")
+    if not args.skip_e:
+        per, pos = workspace_per_sample(panda, "panda_joint4", -1.5)
+        print(f"(e) workspace per sample {per * 1e9:5.0f} ns, position kernel {pos * 1e9:5.0f} "
+              f"ns: ratio {per / pos:4.2f} (target <= 2); load {_load()}", flush=True)
     if not args.skip_slice:
         slow = _pinocchio_only(panda)
         v = args.baseline_values
@@ -140,6 +174,8 @@ def main() -> None:
         print(f"    Pinocchio loop {base_s:7.2f} s   fta {fast_s:6.2f} s   "
               f"ratio {base_s / fast_s:5.1f}x")
     runs = [] if args.skip_table else [("panda", 73, [])]
+    for tree in [None, args.baseline] if args.baseline else [None]:
+        warm(tree)
     if args.pairs:
         runs += [("ur5", 13, ["--pairs"]), ("panda", 13, ["--pairs"])]
     for robot, values, extra in runs:
@@ -147,10 +183,19 @@ def main() -> None:
         if not args.skip_fixed:
             settings.append(("fixed budget (--tolerance off)", ["--tolerance", "off"]))
         for label, opt in settings:
-            wall, stats = run_table(robot, args.workers, [*extra, *opt], values)
             what = "pair table" if extra else "single-failure table"
-            print(f"(c) {robot} {what}, {values} values, {args.workers} workers, {label}: "
-                  f"{wall:.1f} s wall (load {_load()})\n    {stats}")
+            trees = [("this tree", None)] + ([("baseline", args.baseline)] if args.baseline
+                                             else [])
+            walls = {}
+            for name, tree in trees:  # one after the other: the same load for both
+                wall, cpu, stats = run_table(robot, args.workers, [*extra, *opt], values, tree)
+                walls[name] = wall
+                print(f"(c) {robot} {what}, {values} values, {args.workers} workers, {label}, "
+                      f"{name}: {wall:.1f} s wall, {cpu:.1f} s CPU (load {_load()})\n"
+                      f"    {stats}", flush=True)
+            if args.baseline:
+                print(f"    baseline / this tree: {walls['baseline'] / walls['this tree']:.2f}x "
+                      "wall")
     if args.skip_cli:
         return
 
