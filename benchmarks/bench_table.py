@@ -75,7 +75,8 @@ def run_table(robot: str, workers: int, extra: list[str], values: int = 73,
         env["PYTHONPATH"] = os.pathsep.join([tree, env.get("PYTHONPATH", "")])
     cpu = resource.getrusage(resource.RUSAGE_CHILDREN)
     t = time.perf_counter()
-    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, env=env)
+    # cwd: `python -m` puts the working directory first on sys.path, before PYTHONPATH
+    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, env=env, cwd=out)
     elapsed = time.perf_counter() - t
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     used = (after.ru_utime - cpu.ru_utime) + (after.ru_stime - cpu.ru_stime)
@@ -101,7 +102,7 @@ def warm(tree: str | None) -> None:
     subprocess.run([sys.executable, "-m", "fta.cli", "table", "panda", "--joints",
                     "panda_joint4", "--values", "2", "--samples", "2000", "--workers", "1",
                     "--quiet", "--out", str(out / "t")], check=True, stdout=subprocess.DEVNULL,
-                   env=env)
+                   env=env, cwd=out)
     shutil.rmtree(out)
 
 
