@@ -235,7 +235,9 @@ def test_cli_not_fault_tolerant(capsys, tmp_path):
 # (fta.measures.workspace.distance). Truth: closed-form boundaries (annulus, spherical shell,
 # box). `exclude` that leaves nothing out forces the plane/voxel grid on a symmetric arm.
 
-NOTHING = staticmethod(lambda theta: np.zeros(len(theta), bool))
+def NOTHING(theta, rows=None):  # noqa: N802 - a constant-like hook: nothing is left out
+    """The exclusion hook (configurations, optional rows of them) that leaves nothing out."""
+    return np.zeros(len(theta) if rows is None else len(rows), bool)
 
 
 def grid_errors(arm, passive, values, task, points, exact, *, force):
@@ -245,7 +247,7 @@ def grid_errors(arm, passive, values, task, points, exact, *, force):
 
     region = measure_region(arm, [arm.index(j) for j in passive], values, task,
                             box=BoundingBox.of(arm, 0), samples=250_000, seed=3,
-                            exclude=NOTHING.__func__ if force else None)
+                            exclude=NOTHING if force else None)
     inside, dist, err = region.boundary_distances(points)
     truth = exact(points)
     h = region.size.resolution

@@ -17,7 +17,7 @@ from hypothesis import HealthCheck, given, settings
 import fta
 from fta.cli import tolerance as _cli_tolerance
 from fta.errors import FtaError, LockError, OptionError
-from fta.measures.manipulability import ManipulabilityStudy, manipulability_loss
+from fta.measures.manipulability import DET_RTOL, ManipulabilityStudy, manipulability_loss
 from fta.measures.tolerance import (
     relative_manipulability,
     velocity_jumps,
@@ -64,8 +64,12 @@ def check_identities(arm: fta.Arm, rows: tuple[int, ...], seed: int, samples: in
     m, n = len(rows), arm.n
     s = np.linalg.svd(Jp, compute_uv=False)
     singular = np.isnan(rho[:, 0])
-    # left out exactly where the full arm is (numerically) singular
-    assert not np.any(singular & (s[:, -1] > 1e-5 * s[:, 0]))
+    # left out exactly where the full arm is singular by the documented rule (det(J J^T) below
+    # DET_RTOL times its Hadamard bound), here on Pinocchio's Jacobians, away from the threshold
+    det = np.linalg.det(np.einsum("kij,klj->kil", Jp, Jp))
+    ratio = det / np.prod(np.sum(Jp * Jp, axis=2), axis=1)
+    clear = (ratio > 10 * DET_RTOL) | (ratio < 0.1 * DET_RTOL)
+    np.testing.assert_array_equal(singular[clear], (ratio <= DET_RTOL)[clear])
     assert not np.any(~singular & (s[:, -1] < 1e-14 * s[:, 0]))
     np.testing.assert_allclose((rho[~singular] ** 2).sum(axis=1), n - m, atol=1e-9)
     for k in np.flatnonzero(~singular):
@@ -85,7 +89,8 @@ def test_identities_ur5_translation(ur5: fta.Arm) -> None:
     check_identities(ur5, TASK_ROWS["translation"], seed=4)
 
 
-@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow],
+          derandomize=True)
 @given(urdf=random_arm_urdf(min_joints=4, max_joints=7))
 def test_identities_random_chains(urdf: str, tmp_path_factory: pytest.TempPathFactory) -> None:
     path = tmp_path_factory.mktemp("arm") / "arm.urdf"
