@@ -514,7 +514,11 @@ def test_tolerance_entry_against_the_closed_form_and_reused_cells(tmp_path, plan
     plain = build_table(planar3r, out=out, measures=["manipulability"], values=5,
                         tolerance=0.01, progress=False, workers=1)
     before = (out / "table.csv").read_bytes()
-    assert plain.tolerance is None
+    # summary.json's "tolerance" is the target stderr: the text of a table without the entry
+    assert main(["table", "planar3r", "--measures", "manipulability", "--values", "5",
+                 "--tolerance", "0.01", "--quiet", "--out", str(out)]) == 0
+    assert "before a failure" not in capsys.readouterr().out
+    assert plain.fault_tolerance is None and plain.summary["tolerance"] == 0.01
 
     def no_cell(*args, **kwargs):
         raise AssertionError("a cell was recomputed")
@@ -525,7 +529,8 @@ def test_tolerance_entry_against_the_closed_form_and_reused_cells(tmp_path, plan
     assert (out / "table.csv").read_bytes() == before
     assert tab.measures == ("manipulability",)
     assert "--measures manipulability,tolerance" in tab.summary["command"]
-    t = tab.tolerance
+    t = tab.fault_tolerance
+    assert tab.summary["tolerance"] == 0.01  # the target stderr, beside the entry
     g = np.linspace(-np.pi, np.pi, 401)[:-1] + np.pi / 400
     q2, q3 = np.meshgrid(g, g, indexing="ij")
     rho = planar_closed_form(np.stack([np.zeros(q2.size), q2.ravel(), q3.ravel()], axis=1))

@@ -48,7 +48,7 @@ def _table_text(table: LockTable, figures: list[str]) -> str:
                 lines.append(f"  {j:24s} {m:15s} best {b['value']:+.4f} rad "
                              f"({math.degrees(b['value']):+.1f} deg), loss {number(b['loss'])}"
                              f"{flat}")
-    lines += _tolerance_lines(s.get("tolerance"))
+    lines += _tolerance_lines(s.get("fault_tolerance"))
     g = s.get("gravity")
     if g is not None:
         lines.append("  under gravity (" + ", ".join(f"{v:g}" for v in g["vector"]) +

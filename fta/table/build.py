@@ -144,8 +144,9 @@ def _compute(arm: Arm, opts: TableOptions, points: NDArray[np.float64] | None, o
              for j, recs in singles.items()},
             opts.gravity, opts.seed, opts.reach_samples)
     if opts.fault_tolerance:
-        extra["tolerance"] = tolerance_summary(arm, opts.task, cell_seed(opts.seed, (), TOLERANCE),
-                                               opts.tolerance, opts.joints)
+        seed = cell_seed(opts.seed, (), TOLERANCE)
+        extra["fault_tolerance"] = tolerance_summary(arm, opts.task, seed, opts.tolerance,
+                                                     opts.joints)
     test = table_collisions(arm, opts)
     if test is not None:
         files = write_pairs(test, out)

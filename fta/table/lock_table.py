@@ -54,11 +54,11 @@ class LockTable:
         return tuple(self.summary["measures"])
 
     @property
-    def tolerance(self) -> dict[str, Any] | None:
+    def fault_tolerance(self) -> dict[str, Any] | None:
         """The arm's fault-tolerance measures (``--measures ...,tolerance``): the JSON of
         ``fta tolerance`` for the table's task (per joint ``rho_mean``, ``rho_stderr``,
         ``rho_p05``, ...), or ``None`` when the table was computed without them."""
-        t = self.summary.get("tolerance")
+        t = self.summary.get("fault_tolerance")
         return t if isinstance(t, dict) else None
 
     def __repr__(self) -> str:

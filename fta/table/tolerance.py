@@ -27,7 +27,7 @@ def split_measures(measures: tuple[str, ...]) -> tuple[tuple[str, ...], bool]:
 
 def tolerance_summary(arm: Arm, task: str, seed: int, tolerance: float | None,
                       joints: Sequence[str]) -> dict[str, Any]:
-    """``summary.json``'s ``tolerance`` entry: the result of ``fta tolerance`` (its JSON keys)
+    """``summary.json``'s ``fault_tolerance`` entry: the result of ``fta tolerance`` (its JSON keys)
     for the table's task, sampled until every standard error is within the table's
     ``tolerance`` (or :data:`DEFAULT_SAMPLES` configurations without one), plus ``table_joints``,
     the table's chosen joints."""
