@@ -284,3 +284,10 @@ for j in ("panda_joint2", "panda_joint4", "panda_joint6"):
 display(pd.DataFrame(rows).set_index(["joint", "collisions"]))
 print(f"full arm in self-collision in {100 * full_share:.1f}% of uniform configurations; "
       f"{len(rows)} best locks in {time.time() - t0:.0f} s")
+
+# %% [markdown]
+# (Full run.) The Panda's SRDF leaves few pairs to check and only 4 % of uniform configurations
+# collide, so the filter changes little: the elbow (joint 4) at its best lock never collides and
+# keeps its loss; the shoulder's best lock moves to its mirror optimum (+95° instead of −90°, a
+# loss within 0.003 of the other); the wrist (6) moves by 6° and loses 0.005 more, the part due to
+# configurations where the hand folds onto the forearm.

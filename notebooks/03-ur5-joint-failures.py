@@ -244,3 +244,9 @@ for j in ("shoulder_lift_joint", "elbow_joint"):
 display(pd.DataFrame(rows).set_index(["joint", "collisions"]))
 print(f"full arm in self-collision in {100 * full_share:.1f}% of uniform configurations; "
       f"{len(rows)} best locks in {time.time() - t0:.0f} s")
+
+# %% [markdown]
+# (Full run.) The UR5 collides far more often (13 % of uniform configurations, its long links
+# fold onto each other). With the shoulder lift locked, 14 % of the configurations at the old best
+# lock collide: the best lock moves from 360° to −40° and costs 5 points more (0.73 instead of
+# 0.68), all of it due to collisions. The elbow keeps its best lock (0°) and its loss.
