@@ -783,3 +783,14 @@ def test_loss_estimates_are_never_clipped():
     with pytest.raises(InternalError, match=r"workspace 2\.1 \(plane\) of a full 2\.0: loss "
                                             r"-0\.05\d* \+- 0\.00\d+ lies outside \[0, 1\]"):
         relative_loss(WorkspaceSize(2.1, 0.002, 1000, 0.01, "plane", 2), full)
+
+
+def test_a_negative_estimate_says_what_it_means():
+    """Panda joint 5 near 0 loses nothing measurable: at 200k samples the unclipped estimate is
+    below 0 (within its error) and the result says so."""
+    from fta.measures.base import with_estimate_note
+
+    assert with_estimate_note("x", 0.0) == "x" and with_estimate_note(None, 0.2) is None
+    r = fta.workspace_loss(fta.lock(fta.load("panda"), {"panda_joint5": 0.08}), samples=200_000)
+    assert -3 * r.stderr < r.loss < 0.0
+    assert r.note.startswith("a negative estimate: this lock loses nothing measurable")

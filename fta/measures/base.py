@@ -119,6 +119,16 @@ def estimated_loss(ratio: float, stderr: float, context: str) -> float:
     return loss
 
 
+def with_estimate_note(note: str | None, loss: float) -> str | None:
+    """``note``, and what a negative loss estimate means (it is not clipped: see
+    :func:`estimated_loss`)."""
+    if not loss < 0.0:
+        return note
+    said = ("a negative estimate: this lock loses nothing measurable (the loss is an unbiased "
+            "estimate, never clipped to [0, 1]; 0 lies within its error)")
+    return said if note is None else f"{note}; {said}"
+
+
 def passive_indices(arm: Arm, passive: Sequence[str]) -> tuple[int, ...]:
     """Chain indices (ascending) of the passive joints named; at least one joint stays active.
 

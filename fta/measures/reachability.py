@@ -15,7 +15,13 @@ from numpy.typing import NDArray
 
 from fta.errors import OptionError, PointsError
 from fta.locking import LockedArm
-from fta.measures.base import Evaluation, LossResult, Study, estimated_loss
+from fta.measures.base import (
+    Evaluation,
+    LossResult,
+    Study,
+    estimated_loss,
+    with_estimate_note,
+)
 from fta.measures.points import PointsSource, load_points, task_points
 from fta.measures.workspace import (
     DEFAULT_SAMPLES,
@@ -128,7 +134,7 @@ class ReachabilityStudy(Study):
         region, inside, dist, dist_err = self._reach(values)
         loss, err = self._loss(region, inside, dist, dist_err)
         unreachable = [int(i) for i in np.flatnonzero(~inside)]
-        note = region.size.note
+        note = with_estimate_note(region.size.note, loss)
         if unreachable:
             note = (f"infeasible lock: task point(s) {', '.join(map(str, unreachable))} (0-based) "
                     "lie outside the locked workspace")

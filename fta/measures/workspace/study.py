@@ -21,7 +21,13 @@ from fta.collision import SelfCollision
 from fta.errors import OptionError
 from fta.kinematics import joint_axis
 from fta.locking import LockedArm
-from fta.measures.base import Evaluation, LossResult, Study, estimated_loss
+from fta.measures.base import (
+    Evaluation,
+    LossResult,
+    Study,
+    estimated_loss,
+    with_estimate_note,
+)
 from fta.measures.collisions import CollisionFilter
 from fta.measures.workspace.geometry import BoundingBox, task_dim
 from fta.measures.workspace.methods import (
@@ -295,7 +301,7 @@ class WorkspaceStudy(Study):
                 "unit": "m^2" if self.dim == 2 else "m^3", **self.collisions.details(values)})
         s = self.size(values)
         loss, err = relative_loss(s, f)
-        note = s.note
+        note = with_estimate_note(s.note, loss)
         if self.collisions.on:
             note = COLLISION_NOTE if note is None else f"{note}; {COLLISION_NOTE}"
         return Evaluation(loss, err, s.samples, note, {
