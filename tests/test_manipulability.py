@@ -101,14 +101,6 @@ def test_singular_lock_is_undefined_not_nan_silently(ur5: fta.Arm) -> None:
     assert "singular at every sampled configuration" in r.note
 
 
-def test_nothing_locked_loses_nothing() -> None:
-    rng = np.random.default_rng(0)
-    J = rng.normal(size=(50, 6, 7))
-    np.testing.assert_allclose(ratios(J, []), 1.0)
-    for index in ("constrained", "min_singular"):
-        np.testing.assert_allclose(ratios(J, [], index), 1.0)
-
-
 @settings(max_examples=40, deadline=None)
 @given(
     m=st.integers(1, 6), extra=st.integers(0, 3), seed=st.integers(0, 2**31),

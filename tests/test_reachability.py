@@ -67,8 +67,9 @@ def test_example2_feasible_interval(example2):
     assert math.degrees(lo) == pytest.approx(107.1, abs=0.05)
     assert math.degrees(hi) == pytest.approx(162.9, abs=0.05)
     (got,) = feasible_intervals(example2)
-    assert math.degrees(got[0]) == pytest.approx(math.degrees(lo), abs=1.0)
-    assert math.degrees(got[1]) == pytest.approx(math.degrees(hi), abs=1.0)
+    # the interval search's tolerance is 1e-3 rad (its measured error 0.005 deg)
+    assert got[0] == pytest.approx(lo, abs=1e-3)
+    assert got[1] == pytest.approx(hi, abs=1e-3)
 
 
 def test_example2_best_lock(example2, planar3r):

@@ -430,8 +430,9 @@ def test_workspace_table_reproduces_table1(tmp_path, planar3r):
     tab = build_table(planar3r, measures=["workspace"], values=5, out=tmp_path / "ws",
                       progress=False)
     rows = tab.frame[tab.frame.joint == "joint1"]["workspace_loss"].to_numpy()
-    np.testing.assert_allclose(rows, 1 - 4 * 0.3 * 0.3 / 0.81, atol=0.01)
-    assert tab.lookup("joint2", 0.0)["workspace"].loss == pytest.approx(1 - 0.72 / 0.81, abs=0.01)
+    # the annulus method is exact (its error bars are ~1e-8): the closed forms to 1e-6
+    np.testing.assert_allclose(rows, 1 - 4 * 0.3 * 0.3 / 0.81, atol=1e-6)
+    assert tab.lookup("joint2", 0.0)["workspace"].loss == pytest.approx(1 - 0.72 / 0.81, abs=1e-6)
     assert abs(tab.best("joint3", "workspace")["value"]) < 0.05
 
 

@@ -496,6 +496,7 @@ def test_error_estimate_covers_true_error(yawpitch_study, q):
     l12 = chord(0.4, 0.3, q)
     expect = 1 - shell(abs(l12 - 0.2), l12 + 0.2) / shell(0.0, 0.9)
     r = yawpitch_study.result([q])
+    assert r.stderr < 0.005  # an error bar that could cover anything is no estimate
     assert abs(r.loss - expect) <= 2 * r.stderr + 1e-4
 
 
