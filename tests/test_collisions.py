@@ -48,6 +48,8 @@ def test_workspace_areas_match_the_collision_free_closed_form(folding: fta.Arm) 
     assert abs(r.details["size"] - locked) <= 3 * r.details["size_stderr"] + 1e-3
     assert abs(r.loss - (1 - locked / full)) <= 3 * r.stderr
     assert r.stderr < 0.01
+    # error bars that could cover anything would make the three lines above unable to fail
+    assert r.details["full_stderr"] < 0.004 * full and r.details["size_stderr"] < 0.004 * full
     # the collision-free answer differs: the fold-back beyond Q_STAR is gone
     off = WorkspaceStudy(folding, ["joint3"], samples=200_000, resolution=128, seed=0)
     assert off.result([LOCK]).details["full_size"] > full + 0.1
@@ -56,6 +58,8 @@ def test_workspace_areas_match_the_collision_free_closed_form(folding: fta.Arm) 
         "collision_fraction_stderr"]
     assert abs(r.details["full_collision_fraction"] - share) <= 4 * r.details[
         "full_collision_fraction_stderr"]
+    assert max(r.details["collision_fraction_stderr"],
+               r.details["full_collision_fraction_stderr"]) < 0.01  # binomial, 4096 samples
 
 
 def test_manipulability_loss_matches_a_quadrature_of_the_collision_free_region(
@@ -64,7 +68,7 @@ def test_manipulability_loss_matches_a_quadrature_of_the_collision_free_region(
     study = ManipulabilityStudy(folding, ["joint3"], collisions="self", samples=n, seed=1)
     r = study.result([LOCK])
     exact, plain = exact_manipulability_loss(Q_STAR, LOCK), exact_manipulability_loss(math.pi, LOCK)
-    assert abs(r.loss - exact) <= 3 * r.stderr
+    assert abs(r.loss - exact) <= 3 * r.stderr and r.stderr < 0.002
     assert abs(plain - exact) > 6 * r.stderr  # the folds beyond Q_STAR weigh on the plain mean
     off = ManipulabilityStudy(folding, ["joint3"], samples=n, seed=1).result([LOCK])
     assert abs(off.loss - plain) <= 3 * off.stderr
