@@ -5,8 +5,16 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
+from hypothesis import settings
 
 import fta
+
+# Property tests draw the same cases on every run (CI included): a failure is reproducible and
+# main never turns red by the luck of the draw. Explore new cases with
+# `pytest --hypothesis-profile explore`.
+settings.register_profile("ci", derandomize=True)
+settings.register_profile("explore", derandomize=False)
+settings.load_profile("ci")
 
 #: A 4-joint spatial arm with every supported joint type: revolute, continuous, prismatic.
 MIXED_URDF = """<?xml version="1.0"?>

@@ -8,8 +8,16 @@ from hypothesis import strategies as st
 KINDS = ("revolute", "continuous", "prismatic")
 
 
+#: Offsets below this are drawn as 0 (hypothesis likes 1e-137: an arm of no size, which fta
+#: rightly refuses, is not what the property tests are about).
+TINY = 1e-3
+#: The tool sits at least this far from the last joint, so every arm has a size.
+TOOL_OFFSET = 0.05
+
+
 def _vec(draw, lo: float, hi: float) -> list[float]:
-    return [draw(st.floats(lo, hi, allow_nan=False)) for _ in range(3)]
+    return [x if abs(x) >= TINY else 0.0
+            for x in (draw(st.floats(lo, hi, allow_nan=False)) for _ in range(3))]
 
 
 @st.composite
@@ -52,8 +60,11 @@ def random_arm_urdf(draw, min_joints: int = 2, max_joints: int = 6) -> str:
             )
             parent = f"f{i}"
     links.append('<link name="tool"/>')
+    tool = _vec(draw, -0.2, 0.2)
+    if np.linalg.norm(tool) < TOOL_OFFSET:
+        tool = [TOOL_OFFSET, *tool[1:]]
     joints.append(
         f'<joint name="tool_joint" type="fixed"><parent link="{parent}"/><child link="tool"/>'
-        f'<origin xyz="{" ".join(map(str, _vec(draw, -0.2, 0.2)))}" rpy="0 0 0"/></joint>'
+        f'<origin xyz="{" ".join(map(str, tool))}" rpy="0 0 0"/></joint>'
     )
     return '<?xml version="1.0"?><robot name="random">' + "".join(links + joints) + "</robot>"

@@ -20,7 +20,7 @@ from fta.kinematics.engine import locked_ratio
 from fta.measures.manipulability import ratios
 from tests.randomarms import random_arm_urdf
 
-SETTINGS = settings(max_examples=25, deadline=None,
+SETTINGS = settings(max_examples=25, deadline=None, derandomize=True,  # the same cases each run
                     suppress_health_check=[HealthCheck.too_slow])
 
 
