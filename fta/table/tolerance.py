@@ -12,7 +12,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
-from fta.measures.tolerance_study import DEFAULT_SAMPLES, ToleranceStudy
+from fta.measures.tolerance_study import fault_tolerance
 from fta.robot import Arm
 
 #: The name of the table measure (it is no loss over lock values: it has no cells).
@@ -29,9 +29,7 @@ def tolerance_summary(arm: Arm, task: str, seed: int, tolerance: float | None,
                       joints: Sequence[str]) -> dict[str, Any]:
     """``summary.json``'s ``fault_tolerance`` entry: the result of ``fta tolerance`` (its JSON keys)
     for the table's task, sampled until every standard error is within the table's
-    ``tolerance`` (or :data:`DEFAULT_SAMPLES` configurations without one), plus ``table_joints``,
-    the table's chosen joints."""
-    study = ToleranceStudy(arm, task=task, seed=seed, workers=1)
-    result = study.run(tolerance=tolerance) if tolerance is not None else study.run(
-        samples=DEFAULT_SAMPLES)
+    ``tolerance`` (or :data:`~fta.measures.tolerance_study.DEFAULT_SAMPLES` configurations
+    without one), plus ``table_joints``, the table's chosen joints."""
+    result = fault_tolerance(arm, task=task, tolerance=tolerance, seed=seed, workers=1)
     return {**result.to_dict(), "table_joints": list(joints)}
