@@ -40,6 +40,11 @@ def number(x: float | None, spec: str = ".4f") -> str:
     return format(x, spec) if x is not None and math.isfinite(x) else "undefined"
 
 
+def percent(x: float | None) -> str:
+    """A share as '12.3 %'; NaN/None (a share that does not exist) is 'undefined'."""
+    return "undefined" if x is None or not math.isfinite(x) else f"{100 * x:.1f} %"
+
+
 def plus_minus(loss: float | None, stderr: float | None) -> str:
     """'loss +- stderr', or 'undefined' for a loss that does not exist."""
     text = number(loss)

@@ -9,7 +9,7 @@ import signal
 import sys
 from typing import Any
 
-from fta.cli.output import emit, number, plus_minus
+from fta.cli.output import emit, number, percent, plus_minus
 from fta.cli.sources import load_arm
 from fta.errors import TableInterrupted
 from fta.gravity import parse_gravity
@@ -67,10 +67,6 @@ def _table_text(table: LockTable, figures: list[str]) -> str:
     return "\n".join(lines)
 
 
-def _percent(x: float | None) -> str:
-    return "undefined" if x is None or not math.isfinite(x) else f"{100 * x:.1f}%"
-
-
 def _tolerance_lines(t: dict[str, Any] | None) -> list[str]:
     """The ``tolerance`` entry of a table's summary: rho per chosen joint, worst case, note."""
     if t is None:
@@ -81,7 +77,7 @@ def _tolerance_lines(t: dict[str, Any] | None) -> list[str]:
         if j["joint"] in t["table_joints"]:
             lines.append(f"  {j['joint']:24s} rho {plus_minus(j['rho_mean'], j['rho_stderr'])}, "
                          f"5th percentile {number(j['rho_p05'])}, below {t['intolerant']:g} in "
-                         f"{_percent(j['intolerant_fraction'])} of configurations")
+                         f"{percent(j['intolerant_fraction'])} of configurations")
     lines.append(f"  {'worst joint':24s} rho {plus_minus(t['worst_mean'], t['worst_stderr'])}")
     if t.get("note"):
         lines.append(f"  note: {t['note']}")

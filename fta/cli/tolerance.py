@@ -9,6 +9,7 @@ import math
 import sys
 from typing import Any
 
+from fta.cli.output import percent
 from fta.cli.sources import add_source_arguments, load_arm
 from fta.files import json_safe
 from fta.measures.tolerance_study import DEFAULT_INTOLERANT, ToleranceResult, fault_tolerance
@@ -67,8 +68,7 @@ def text(result: ToleranceResult, robot: str, ee: str) -> str:
              f"  {'joint':24s} {'rho mean +- stderr':>19s} {'p05':>7s} {'intolerant':>10s} "
              f"{'jump mean':>9s} {'jump p95':>9s}"]
     for j in r.joints:
-        frac = "undefined" if not math.isfinite(j.intolerant_fraction) \
-            else f"{100 * j.intolerant_fraction:.1f} %"
+        frac = percent(j.intolerant_fraction)
         lines.append(f"  {j.joint:24s} {_pm(j.rho_mean, j.rho_stderr, '.4f'):>19s} "
                      f"{_num(j.rho_p05, '.4f'):>7s} {frac:>10s} {_num(j.jump_mean, '.3g'):>9s} "
                      f"{_num(j.jump_p95, '.3g'):>9s}")
