@@ -48,6 +48,11 @@ class CollisionFilter:
     def on(self) -> bool:
         return self.test is not None
 
+    @property
+    def mode(self) -> str:
+        """``off``, ``self`` or ``scene``."""
+        return "off" if self.test is None else self.test.mode
+
     def in_collision(self, theta: NDArray[np.float64],
                      rows: NDArray[np.int64] | None = None) -> NDArray[np.bool_]:
         """Whether each chain configuration ``theta`` (N, n) is left out: (N,), or for the
@@ -105,7 +110,7 @@ class LockSideCache:
         self.test, self.passive = test, list(passive)
         self.same, self.straddling = test.sides(self.passive)
         limits = test.arm.limits[self.passive]
-        self._middle = limits.mean(axis=1) if len(self.passive) else np.empty(0)
+        self._middle = limits.mean(axis=1)
         self._other = [i for i in range(test.arm.n) if i not in self.passive]
         self._blocks: OrderedDict[bytes, NDArray[np.int8]] = OrderedDict()
         self._kept = 0

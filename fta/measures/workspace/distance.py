@@ -79,6 +79,16 @@ class Surface:
         """A k-d tree of :attr:`centres` (built once)."""
         return spatial.cKDTree(self.centres)
 
+    @cached_property
+    def _searched(self) -> tuple[NDArray[np.float64], spatial.cKDTree]:
+        """The centres :meth:`nearest` searches (with :attr:`mirror`, the mirrored ones too)
+        and their k-d tree, built once."""
+        if not self.mirror:
+            return self.centres, self.tree
+        c = self.centres
+        c = np.concatenate([c, c * np.r_[-1.0, np.ones(c.shape[1] - 1)]])
+        return c, spatial.cKDTree(c)
+
     @property
     def dim(self) -> int:
         """Dimension of the grid."""
@@ -90,11 +100,9 @@ class Surface:
         NEIGHBOURS nearest whose direction from ``x`` differs from its direction by more than
         45 degrees (the nearest itself if none does): starts toward two sheets of the
         boundary."""
-        c = self.centres
-        if self.mirror:
-            c = np.concatenate([c, c * np.r_[-1.0, np.ones(c.shape[1] - 1)]])
+        c, tree = self._searched
         k = min(NEIGHBOURS, len(c))
-        _, idx = spatial.cKDTree(c).query(x, k=k)
+        _, idx = tree.query(x, k=k)
         cand = c[np.asarray(idx).reshape(len(x), k)]  # (P, k, d)
         v = cand - x[:, None, :]
         v /= np.maximum(np.linalg.norm(v, axis=2, keepdims=True), 1e-9)

@@ -150,8 +150,8 @@ class Region:
         origin3 = np.asarray(surf.to_grid.origin, dtype=np.float64)  # type: ignore[attr-defined]
         x3 = (p3[at] - origin3) / g.cell
         half = g.mask.shape[0]
-        mirrored = np.concatenate([g.mask[::-1], g.mask], axis=0)
-        if not self._edt:
+        if not self._edt:  # the mirrored mask's transform, once per region
+            mirrored = np.concatenate([g.mask[::-1], g.mask], axis=0)
             self._edt.append(ndimage.distance_transform_edt(mirrored, return_indices=True))
         _, near = self._edt[0]
         idx = np.floor((x[at] - [-half * g.cell, g.origin[1]]) / g.cell).astype(np.int64)

@@ -109,8 +109,7 @@ def measure_full(arm: Arm, *, task: str | None = None, samples: int = DEFAULT_SA
     region = measure_region(arm, (), (), t, box=box, samples=samples, seed=seed,
                             resolution=resolution,
                             exclude=test.in_collision if test.on else None)
-    return FullWorkspace(box, region, t, samples, int(seed), resolution,
-                         test.test.mode if test.test is not None else "off")
+    return FullWorkspace(box, region, t, samples, int(seed), resolution, test.mode)
 
 
 class WorkspaceStudy(Study):
@@ -180,7 +179,9 @@ class WorkspaceStudy(Study):
         # collides does depend on them
         found = () if self.collisions.on else invariant_joints(arm, self.dim)
         self.invariant = tuple(i for i in self.passive if i in found)
-        if len(self.invariant) == len(self.passive):
+        #: every passive joint is invariant: the locked workspace is the full one
+        self.all_invariant = len(self.invariant) == len(self.passive)
+        if self.all_invariant:
             self.note = invariance_note([arm.joint_names[i] for i in self.invariant])
         self._regions: dict[tuple[float, ...], Region] = {}
         self._radii: dict[Any, tuple[float, float, int]] = {}
@@ -189,8 +190,7 @@ class WorkspaceStudy(Study):
             self.full = self.region_full()
         else:
             got = (full.task, full.samples, full.resolution, full.collisions)
-            mode = self.collisions.test.mode if self.collisions.test is not None else "off"
-            want = (self.task, self.samples, resolution, mode)
+            want = (self.task, self.samples, resolution, self.collisions.mode)
             if got != want:
                 raise OptionError(f"the shared full workspace was measured with (task, samples, "
                                   f"resolution, collisions) = {got}, this study needs {want}")
@@ -215,7 +215,7 @@ class WorkspaceStudy(Study):
         ``samples`` (see :data:`TOLERANCE_RUNGS`), skipping those the last error predicts to
         miss (:func:`next_rung`). A lock of joints that all leave the end-effector position
         unchanged (:attr:`invariant`) is the full arm's region."""
-        if len(self.invariant) == len(self.passive):
+        if self.all_invariant:
             return self.full
         key = self._canonical(values)
         if key in self._regions:
@@ -259,7 +259,7 @@ class WorkspaceStudy(Study):
         grid (the same grid about the axis) share the size measured at the middle of the
         passive joints' limits, measured once (a tolerance study may spend up to four times
         ``samples`` on it, see :data:`ORBIT_RUNGS`)."""
-        if len(self.invariant) == len(self.passive):
+        if self.all_invariant:
             return self.full.size
         values = np.asarray(self._canonical(values))
         key = self._orbit_key(values)
@@ -293,7 +293,7 @@ class WorkspaceStudy(Study):
 
     def _evaluate(self, values: NDArray[np.float64]) -> Evaluation:
         f = self.full.size
-        if len(self.invariant) == len(self.passive):  # exactly the full workspace
+        if self.all_invariant:  # exactly the full workspace
             return Evaluation(0.0, 0.0, 0, self.note, {
                 "size": f.value, "size_stderr": f.stderr, "method": "invariant",
                 "resolution": f.resolution, "full_size": f.value, "full_stderr": f.stderr,
