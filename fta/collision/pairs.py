@@ -100,8 +100,7 @@ class PairChecker:
         out = np.full((len(theta), len(self._spheres), 3), np.nan)
         for k in range(len(self._spheres)) if geometries is None else geometries:
             s = self._spheres[k]
-            if s is None:
-                out[:, k] = np.nan
+            if s is None:  # unknown placement: stays NaN
                 continue
             if s.chain is None:
                 out[:, k] = s.fixed

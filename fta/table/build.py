@@ -135,11 +135,11 @@ def _compute(arm: Arm, opts: TableOptions, points: NDArray[np.float64] | None, o
                              "rerun", path=str(folder))
         groups.setdefault(c.joints, {})[c.measure] = rec
     extra: dict[str, Any] = {}
+    singles = {c.joints[0]: groups[c.joints] for c in cells if len(c.joints) == 1}
+    best = {j: {m: r["best"] for m, r in recs.items()} for j, recs in singles.items()}
     if opts.gravity is not None:
-        singles = {c.joints[0]: groups[c.joints] for c in cells if len(c.joints) == 1}
         extra["gravity"] = gravity_summary(
-            arm, opts.joints, opts.measures,
-            {j: {m: r["best"] for m, r in recs.items()} for j, recs in singles.items()},
+            arm, opts.joints, opts.measures, best,
             {j: {m: (r["grid"], r["loss"], r["stderr"]) for m, r in recs.items()}
              for j, recs in singles.items()},
             opts.gravity, opts.seed, opts.reach_samples)
@@ -150,8 +150,6 @@ def _compute(arm: Arm, opts: TableOptions, points: NDArray[np.float64] | None, o
     test = table_collisions(arm, opts)
     if test is not None:
         files = write_pairs(test, out)
-        best = {c.joints[0]: {m: r["best"] for m, r in groups[c.joints].items()}
-                for c in cells if len(c.joints) == 1}
         extra["collisions"] = collision_summary(arm, test, opts.seed, files, best)
     write_table(arm, opts, groups, out, created, extra)
     return LockTable.load(out)

@@ -26,7 +26,7 @@ from fta.measures.base import Study
 from fta.measures.workspace import DEFAULT_SAMPLES, FullWorkspace, measure_full
 from fta.robot import Arm
 from fta.table.collisions import collision_test
-from fta.table.formats import FORMAT, Record, cell_path, part_path, partial_path
+from fta.table.formats import FORMAT, Record, cell_path, part_path, part_paths, partial_path
 from fta.table.options import TableOptions
 
 #: A cell in progress saves the lock values evaluated so far at most this often (seconds).
@@ -213,7 +213,7 @@ def compute_part(arm: Arm, cell: Cell, opts: TableOptions,
 
 def cell_parts(folder: Path, cell: Cell) -> list[Path]:
     """The part files of ``cell`` in ``folder`` (a split cell's shares of its lock values)."""
-    return sorted(folder.glob(f"{cell.key}.part[0-9][0-9][0-9].json"))
+    return part_paths(folder, cell.key)
 
 
 def compute_cell(arm: Arm, cell: Cell, opts: TableOptions,

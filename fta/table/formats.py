@@ -48,6 +48,11 @@ def part_path(folder: Path, key: str, part: int) -> Path:
     return folder / f"{key}.part{part:03d}.json"
 
 
+def part_paths(folder: Path, key: str) -> list[Path]:
+    """Every :func:`part_path` of cell ``key`` in ``folder``, in part order."""
+    return sorted(folder.glob(f"{key}.part[0-9][0-9][0-9].json"))
+
+
 def measure_columns(measures: Sequence[str]) -> list[str]:
     """The CSV columns of ``measures``: loss and stderr, and feasibility for points measures."""
     cols = []
