@@ -11,6 +11,7 @@ from __future__ import annotations
 import itertools
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -225,7 +226,7 @@ class _Search:
                 break
             u = min(max(u, self.limits[0, 0]), self.limits[0, 1])
             noise = max(q[2] for q in pts)
-            if gain <= max(REFINE_NOISE * noise, ROUNDOFF * max(1.0, abs(best[1]))) or min(
+            if _negligible(gain, noise, best[1]) or min(
                     abs(u - q[0]) for q in pts) <= self.xtol:
                 break
             fu, eu = self.evaluate(np.array([u]))
@@ -239,20 +240,27 @@ class _Search:
                 break  # the minimum sits at the end of the grid bracket: stays there
         return Optimum((best[0],), best[1], best[2])
 
+    def _tracked(self, tried: list[Optimum]) -> Callable[[Any], float]:
+        """The local searches' objective: the loss at a lock (a scalar or an array), each
+        feasible evaluation appended to ``tried``; an infeasible lock is a wall (1e9)."""
+
+        def scalar(x: Any) -> float:
+            lock = np.atleast_1d(np.asarray(x, dtype=float))
+            loss, err = self.evaluate(lock)
+            if not np.isfinite(loss):
+                return 1e9  # infeasible: a wall for the local search
+            tried.append(Optimum(tuple(float(v) for v in lock), loss, err))
+            return loss
+
+        return scalar
+
     def _brent(self, i: int) -> Optimum:
         """Bounded Brent within one grid step of grid minimum ``i``, at most MAX_REFINE
         evaluations: for a minimum the grid resolves poorly (a kink, a dip narrower than a
         step), which no parabola through grid points predicts."""
         x0, lo, hi = self.grid[i, 0], self.limits[0, 0], self.limits[0, 1]
         tried = [self.at(i)]
-
-        def scalar(t: float) -> float:
-            loss, err = self.evaluate(np.array([t]))
-            if not np.isfinite(loss):
-                return 1e9  # infeasible: a wall for the local search
-            tried.append(Optimum((float(t),), loss, err))
-            return loss
-
+        scalar = self._tracked(tried)
         optimize.minimize_scalar(scalar, bounds=(max(x0 - self.steps[0], lo),
                                                  min(x0 + self.steps[0], hi)),
                                  method="bounded",
@@ -267,18 +275,11 @@ class _Search:
         lo = np.maximum(x0 - self.steps, self.limits[:, 0])
         hi = np.minimum(x0 + self.steps, self.limits[:, 1])
         gain, noise, xm = _quadratic_gain(self.grid, self.curve, self.err, self.shape, i, lo, hi)
-        if gain <= max(REFINE_NOISE * noise, ROUNDOFF * max(1.0, abs(self.curve[i]))):
+        if _negligible(gain, noise, self.curve[i]):
             return self.at(i)
         tried: list[Optimum] = [self.at(i)]
         spent = self.evaluations
-
-        def scalar(x: NDArray[np.float64]) -> float:
-            loss, err = self.evaluate(x)
-            if not np.isfinite(loss):
-                return 1e9  # infeasible: a wall for the local search
-            tried.append(Optimum(tuple(float(v) for v in np.ravel(x)), loss, err))
-            return loss
-
+        scalar = self._tracked(tried)
         if xm is not None:
             scalar(xm)
             if self.curve[i] - min(o.loss for o in tried) <= REFINE_NOISE * noise:
@@ -353,6 +354,12 @@ def _quadratic_gain(grid: NDArray[np.float64], curve: NDArray[np.float64],
     model = features(fine) @ coef
     k = int(np.argmin(model))
     return float(curve[i] - model[k]), noise, fine[k]
+
+
+def _negligible(gain: float, noise: float, loss: float) -> bool:
+    """Whether a predicted gain is not worth an evaluation: below :data:`REFINE_NOISE` times
+    the noise, or below round-off of the loss."""
+    return gain <= max(REFINE_NOISE * noise, ROUNDOFF * max(1.0, abs(loss)))
 
 
 def _simplex(x0: NDArray[np.float64], step: NDArray[np.float64], lo: NDArray[np.float64],
