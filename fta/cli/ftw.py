@@ -10,6 +10,8 @@ import math
 import sys
 from typing import Any
 
+from fta.cli.measures import collision_options
+from fta.cli.output import collision_lines
 from fta.cli.sources import add_source_arguments, load_arm
 from fta.cli.tolerance import whole_number
 from fta.errors import OptionError
@@ -82,7 +84,20 @@ def text(r: TolerantWorkspace) -> str:
     ]
     if r.note:
         lines.append(f"  note: {r.note}")
-    return "\n".join(lines)
+    return "\n".join(lines) + _collision_text(r)
+
+
+def _collision_text(r: TolerantWorkspace) -> str:
+    """The collision line: the test, the full arm's share in collision and each failing joint's
+    mean share over its locks (empty when off)."""
+    c = r.collisions
+    if not c:
+        return ""
+    shares = ", ".join(f"{k} {100 * v:.1f}%" for k, v in c["collision_fraction"].items())
+    return (collision_lines({k: v for k, v in c.items() if k != "collision_fraction"})
+            + f"; full arm {100 * c['full_collision_fraction']:.1f}% +- "
+            f"{100 * c['full_collision_fraction_stderr']:.1f}% in collision, locked (mean over "
+            f"the locks) {shares}")
 
 
 def payload(r: TolerantWorkspace) -> dict[str, Any]:
@@ -96,7 +111,7 @@ def run(args: argparse.Namespace) -> int | None:
     arm = load_arm(args)
     result = failure_tolerant_workspace(
         arm, joints=_joints(args.joints), ranges=parse_ranges(args.range), task=args.task,
-        samples=args.samples, locks=args.locks, seed=args.seed)
+        samples=args.samples, locks=args.locks, seed=args.seed, **collision_options(args, arm))
     if args.plot:
         from fta.plots.ftw import plot_failure_tolerant_workspace  # lazy: matplotlib for --plot
 

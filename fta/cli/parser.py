@@ -280,12 +280,14 @@ def build_parser() -> argparse.ArgumentParser:
     _add_lock(p)
     p.add_argument("--out", metavar="FILE.urdf", required=True, help="URDF file to write")
     _add_json(p)
-    tolerance.add_arguments(_command(
-        sub, "tolerance", tolerance.run,
-        "fault tolerance before any failure: relative manipulability per joint, worst case"))
-    ftw.add_arguments(_command(
-        sub, "ftw", ftw.run,
-        "failure-tolerant workspace: what every locked failure still reaches"))
+    p = _command(sub, "tolerance", tolerance.run,
+                 "fault tolerance before any failure: relative manipulability per joint, worst case")
+    tolerance.add_arguments(p)
+    _add_collisions(p)
+    p = _command(sub, "ftw", ftw.run,
+                 "failure-tolerant workspace: what every locked failure still reaches")
+    ftw.add_arguments(p)
+    _add_collisions(p)
     settle.add_arguments(_command(
         sub, "settle", settle.run,
         "where a free-swinging (unbraked) joint settles under gravity, and which locks it reaches"))

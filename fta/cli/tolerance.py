@@ -9,7 +9,8 @@ import math
 import sys
 from typing import Any
 
-from fta.cli.output import percent
+from fta.cli.measures import collision_options
+from fta.cli.output import collision_lines, percent
 from fta.cli.sources import add_source_arguments, load_arm
 from fta.files import json_safe
 from fta.measures.tolerance_study import DEFAULT_INTOLERANT, ToleranceResult, fault_tolerance
@@ -84,7 +85,17 @@ def text(result: ToleranceResult, robot: str, ee: str) -> str:
         lines.append(f"  {r.singular_samples} singular configuration{s} left out (measure zero)")
     if r.note:
         lines.append(f"  note: {r.note}")
-    return "\n".join(lines)
+    return "\n".join(lines) + collision_lines(r.collisions) + _collision_parts(r)
+
+
+def _collision_parts(r: ToleranceResult) -> str:
+    """With collisions: per joint, the part of rho mean due to them (empty when off)."""
+    parts = [(j.joint, j.rho_collision_part, j.rho_collision_part_stderr) for j in r.joints
+             if j.rho_collision_part is not None]
+    if not parts:
+        return ""
+    return ("\n  rho mean due to collisions: "
+            + ", ".join(f"{name} {_num(p, '+.4f')} +- {_num(e, '.4f')}" for name, p, e in parts))
 
 
 def payload(result: ToleranceResult, robot: str, ee: str) -> dict[str, Any]:
@@ -96,7 +107,8 @@ def run(args: argparse.Namespace) -> int | None:
     """Print the study of ``args.robot``; bad input raises an :class:`fta.errors.FtaError`."""
     arm = load_arm(args)
     result = fault_tolerance(arm, task=args.task, samples=args.samples,
-                             tolerance=args.tolerance, intolerant=args.intolerant, seed=args.seed)
+                             tolerance=args.tolerance, intolerant=args.intolerant, seed=args.seed,
+                             **collision_options(args, arm))
     if args.json:
         out = json.dumps(json_safe(payload(result, arm.name, arm.ee)), indent=2, allow_nan=False)
     else:

@@ -307,14 +307,16 @@ def resolve(arm: Arm, collisions: str | SelfCollision = "off", *,
             scene: str | Path | None = None) -> SelfCollision | None:
     """The test a study uses: ``None`` for ``off``, the arm's :func:`self_collision` for
     ``self`` (with ``scene``: and the scene's obstacles), or a :class:`SelfCollision` given
-    (built once, shared by several studies).
+    (built once, shared by several studies; also by the arm with narrowed limits of ``fta ftw``,
+    whose ``original`` it was built for).
 
     Raises:
         OptionError: an unknown mode, ``srdf`` with ``off``, ``scene`` without a scene file
             or a scene file without ``scene``.
     """
     if isinstance(collisions, SelfCollision):
-        if collisions.arm is not arm:
+        # an arm with narrowed limits (fta ftw's ranges) keeps its original's model and chain
+        if collisions.arm is not arm and getattr(arm, "original", None) is not collisions.arm:
             raise OptionError("the self-collision test given belongs to another arm",
                               option="collisions")
         return collisions

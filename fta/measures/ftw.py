@@ -12,14 +12,17 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
+from fta.collision import SelfCollision, resolve
 from fta.errors import LockError, OptionError
 from fta.locking import parse_value
+from fta.measures.collisions import CollisionFilter
 from fta.measures.ftw_grid import CommonGrid, region_inside
 from fta.measures.workspace import (
     BoundingBox,
@@ -72,6 +75,10 @@ class TolerantWorkspace:
         note: why the region is empty, when it is, naming the joint.
         grid: the region's mask on the common grid; ``full_grid`` the full workspace's;
             ``joint_masks`` each joint's own tolerant region. ``arm``: the arm with the ranges.
+        collisions: with collisions on, the test (``collisions``, ``collision_source``,
+            ``collision_pairs``), ``full_collision_fraction`` (and ``_stderr``: configurations
+            uniform within the ranges in collision) and ``collision_fraction`` (per failing
+            joint, the share in collision averaged over its lock values); empty when off.
     """
 
     size: float
@@ -97,6 +104,7 @@ class TolerantWorkspace:
     full_grid: WorkspaceGrid
     joint_masks: Mapping[str, NDArray[np.bool_]]
     arm: Arm
+    collisions: Mapping[str, Any] = field(default_factory=dict)
 
     @property
     def unit(self) -> str:
@@ -113,7 +121,7 @@ class TolerantWorkspace:
             "ranges": {k: list(v) for k, v in self.ranges.items()},
             "joint_sizes": dict(self.joint_sizes), "errors": dict(self.errors),
             "locks": self.locks, "task": self.task, "samples": self.samples, "seed": self.seed,
-            "note": self.note,
+            "note": self.note, **self.collisions,
         }
 
 
@@ -235,6 +243,8 @@ def failure_tolerant_workspace(
     locks: int = DEFAULT_LOCKS,
     seed: int = 0,
     resolution: int | None = None,
+    collisions: str | SelfCollision = "off",
+    srdf: str | Path | None = None,
 ) -> TolerantWorkspace:
     r"""The failure-tolerant workspace :math:`W_F` (module docstring), its size and fraction.
 
@@ -254,6 +264,10 @@ def failure_tolerant_workspace(
         locks: lock intervals per failing joint (even; the error uses every other value).
         seed: random seed.
         resolution: common grid cells along the longest side.
+        collisions: ``off`` (default), ``self``, ``scene`` or a built
+            :class:`~fta.collision.SelfCollision`: configurations in collision are left out of
+            the full and every locked workspace (measured on the plane/voxel grid then).
+        srdf: the SRDF of ``self`` (default: the arm's own, else an automatic list).
 
     Raises:
         RobotError: an unknown joint. OptionError, LockError: bad ranges or options.
@@ -290,7 +304,10 @@ def failure_tolerant_workspace(
     fine = CommonGrid.over(frame.lo[:dim], frame.hi[:dim], res)
     coarse = CommonGrid.over(frame.lo[:dim], frame.hi[:dim], res // 2)
     kw: dict[str, Any] = {"box": frame, "samples": samples, "seed": int(seed)}
-    full = measure_region(ranged, (), (), t, **kw)
+    test = resolve(arm, collisions, srdf=srdf)
+    filters = {i: CollisionFilter(ranged, (i,) if i >= 0 else (), test or "off", None, int(seed))
+               for i in [-1, *failing]}
+    full = measure_region(ranged, (), (), t, exclude=_exclusion(filters[-1]), **kw)
     unit = "area" if dim == 2 else "volume"
     if full.size.value <= 0:
         raise OptionError(f"the full arm's workspace has zero {unit} in task '{t}' "
@@ -303,7 +320,8 @@ def failure_tolerant_workspace(
         m_half, m_coarse = m_all.copy(), np.ones(coarse.shape, bool)
         cache: dict = {}  # annulus radii: the same for every lock of joint i
         for k, v in enumerate(lock_values(ranged, i, locks)):
-            region = measure_region(ranged, (i,), (float(v),), t, cache=cache, **kw)
+            region = measure_region(ranged, (i,), (float(v),), t, cache=cache,
+                                    exclude=_exclusion(filters[i]), **kw)
             s = region.size
             methods.add(s.method)
             if s.value <= 0:
@@ -341,4 +359,27 @@ def failure_tolerant_workspace(
         task=t, dim=dim, samples=samples, seed=int(seed), locks=locks, grid=grid,
         full_grid=WorkspaceGrid(kind, full_mask, full_mask.astype(np.int64), fine.origin,
                                 fine.cell),
-        joint_masks={arm.joint_names[i]: m for i, m in masks.items()}, arm=ranged)
+        joint_masks={arm.joint_names[i]: m for i, m in masks.items()}, arm=ranged,
+        collisions=_collision_details(ranged, filters, locks))
+
+
+def _exclusion(filt: CollisionFilter) -> Any:
+    """The ``exclude`` of :func:`measure_region` for a collision filter (``None``: off)."""
+    return filt.in_collision if filt.on else None
+
+
+def _collision_details(arm: Arm, filters: Mapping[int, CollisionFilter],
+                       locks: int) -> dict[str, Any]:
+    """The test, the full arm's share in collision (key -1 of ``filters``) and, per failing
+    joint, the mean share over its lock values (each from uniform configurations of the others);
+    empty when collisions are off."""
+    full = filters[-1]
+    if not full.on:
+        return {}
+    out = {k: v for k, v in full.details(()).items() if not k.startswith("collision_fraction")}
+    shares: dict[str, float] = {}
+    for i, filt in filters.items():
+        if i >= 0:
+            per = [filt.share([float(v)])[0] for v in lock_values(arm, i, locks)]
+            shares[arm.joint_names[i]] = float(np.mean(per))
+    return {**out, "collision_fraction": shares}

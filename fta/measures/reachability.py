@@ -9,10 +9,13 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
+from fta.collision import SelfCollision
 from fta.errors import OptionError, PointsError
 from fta.locking import LockedArm
 from fta.measures.base import (
@@ -29,6 +32,7 @@ from fta.measures.workspace import (
     Region,
     WorkspaceStudy,
 )
+from fta.measures.workspace.study import COLLISION_NOTE
 from fta.robot import Arm
 
 __all__ = ["ReachabilityStudy", "feasible_intervals", "load_points", "reachability_loss"]
@@ -51,7 +55,9 @@ class ReachabilityStudy(Study):
         points: a CSV path or a (P, dim) array in world coordinates (dim 2 for the planar task
             of an arm in xy, 3 otherwise: :func:`~fta.measures.points.task_points`).
         task: ``planar``, ``translation`` or ``spatial``; default per arm.
-        samples, seed, resolution, full: as for :class:`~fta.measures.workspace.WorkspaceStudy`.
+        samples, seed, resolution, full, collisions, srdf: as for
+            :class:`~fta.measures.workspace.WorkspaceStudy` (with collisions, the distances are
+            to the boundary of the collision-free workspace, full and locked).
 
     Raises:
         PointsError: bad points, a point outside the full arm's workspace, or ``d = 0``.
@@ -75,11 +81,15 @@ class ReachabilityStudy(Study):
         seed: int = 0,
         resolution: int | None = None,
         full: FullWorkspace | None = None,
+        collisions: str | SelfCollision = "off",
+        srdf: str | Path | None = None,
     ) -> None:
         super().__init__(arm, passive, task=task, samples=samples, seed=seed)
         self.points = task_points(points, arm, self.task)
         self.workspace = WorkspaceStudy(arm, passive, task=self.task, samples=self.samples,
-                                        seed=self.seed, resolution=resolution, full=full)
+                                        seed=self.seed, resolution=resolution, full=full,
+                                        collisions=collisions, srdf=srdf)
+        self.collisions = self.workspace.collisions
         inside, dist, err = self.workspace.full.boundary_distances(self.points)
         if not inside.all():
             out = ", ".join(str(i) for i in np.flatnonzero(~inside))
@@ -138,7 +148,7 @@ class ReachabilityStudy(Study):
         if unreachable:
             note = (f"infeasible lock: task point(s) {', '.join(map(str, unreachable))} (0-based) "
                     "lie outside the locked workspace")
-        return Evaluation(loss, err, region.size.samples, note, {
+        return Evaluation(loss, err, region.size.samples, self._collision_note(note), {
             "reachable": not unreachable,
             "unreachable": unreachable,
             "distances": [float(x) if ok else float("nan")
@@ -150,7 +160,20 @@ class ReachabilityStudy(Study):
             "resolution": region.size.resolution,
             "full_method": self.workspace.full.size.method,
             "full_resolution": self._res_full,
+            **self._collision_details(values),
         })
+
+    def _collision_note(self, note: str | None) -> str | None:
+        """``note`` with the workspace's collision note when collisions are on."""
+        if not self.collisions.on:
+            return note
+        return COLLISION_NOTE if note is None else f"{note}; {COLLISION_NOTE}"
+
+    def _collision_details(self, values: NDArray[np.float64]) -> dict[str, Any]:
+        """The collision test and the shares in collision of the full and the locked arm
+        (empty when off); no part of the loss due to collisions: a point the collision-free
+        workspace misses makes the loss without collisions and with them incomparable."""
+        return self.collisions.details(values)
 
 
 def sum_error(err: NDArray[np.float64], cell: float) -> float:
@@ -170,6 +193,7 @@ def reachability_loss(
     samples: int = DEFAULT_SAMPLES,
     seed: int = 0,
     resolution: int | None = None,
+    collisions: str | SelfCollision = "off",
 ) -> LossResult:
     r"""Relative reachability loss of a locked arm for task points, Eq. (7).
 
@@ -184,11 +208,12 @@ def reachability_loss(
         points: a CSV path or a (P, dim) array in world coordinates (dim 2 for the planar task
             of an arm in xy, 3 otherwise: :func:`~fta.measures.points.task_points`).
         task: ``planar``, ``translation`` or ``spatial``; default per arm.
-        samples, seed, resolution: as for :func:`~fta.measures.workspace.workspace_loss`.
+        samples, seed, resolution, collisions: as for
+            :func:`~fta.measures.workspace.workspace_loss`.
     """
     names = [locked.arm.joint_names[i] for i in locked.passive]
     study = ReachabilityStudy(locked.arm, names, points, task=task, samples=samples, seed=seed,
-                              resolution=resolution)
+                              resolution=resolution, collisions=collisions)
     return study.result(locked.values)
 
 

@@ -93,9 +93,8 @@ class MeasureSpec:
         if self.has_collisions:
             kwargs.update(collisions=collisions, srdf=srdf)
         elif collisions != "off" or srdf is not None:
-            raise OptionError(f"measure '{self.name}' does not take --collisions or --srdf yet "
-                              "(manipulability and workspace do)", option="collisions",
-                              value=collisions)
+            raise OptionError(f"measure '{self.name}' does not take --collisions or --srdf",
+                              option="collisions", value=collisions)
         if self.has_tolerance and tolerance is not None:
             kwargs["tolerance"] = tolerance
         if not self.needs_points:
@@ -128,7 +127,7 @@ MEASURES: Mapping[str, MeasureSpec] = MappingProxyType({s.name: s for s in (
           has_collisions=True, has_tolerance=True),
     _spec(ReachabilityStudy, title="reachability loss",
           summary="reachability loss of task points for a lock (Eq. 7)", needs_points=True,
-          uses_workspace=True),
+          uses_workspace=True, has_collisions=True),
 )})
 
 

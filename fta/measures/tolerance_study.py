@@ -5,15 +5,19 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
+from fta.collision import SelfCollision
 from fta.errors import OptionError, RobotError
 from fta.kinematics import generic_rank, jacobians
 from fta.locking import lock
+from fta.measures.collisions import CollisionFilter
+from fta.measures.manipulability import collision_part
 from fta.measures.tolerance import rho_factors, worst_singular_value
 from fta.robot import TASK_ROWS, Arm, Task
 from fta.sampling import Mean, SampleStream, check_samples, generator, uniform
@@ -47,6 +51,10 @@ class JointTolerance:
             (rho_i >= threshold; over all of them the mean diverges where rho_i has zeros).
         jump_p95: 95th percentile of the jump over all configurations: g(rho_p05), as the jump
             is g(rho_i) = sqrt(1 - rho_i^2) / rho_i, decreasing. Both NaN without redundancy.
+        rho_collision_part: with collisions, the part of ``rho_mean`` due to them: the mean over
+            the collision-free samples minus that over every non-singular one of the same draw
+            (``rho_collision_part_stderr``: see
+            :func:`~fta.measures.manipulability.collision_part`); ``None`` when off.
     """
 
     joint: str
@@ -56,6 +64,8 @@ class JointTolerance:
     intolerant_fraction: float
     jump_mean: float
     jump_p95: float
+    rho_collision_part: float | None = None
+    rho_collision_part_stderr: float | None = None
 
 
 @dataclass(frozen=True)
@@ -72,6 +82,10 @@ class ToleranceResult:
         length_scale: characteristic length of the task rows (``None``: raw units).
         fixed: joints held at given values (conditional averages), if any.
         note: what a user must know (no redundancy, every sample singular, budget reached).
+        collisions: with ``collisions`` on, the test and the shares in collision
+            (``collisions``, ``collision_source``, ``collision_pairs``, ``collision_samples``,
+            ``collision_fraction`` of the sampled (locked) arm, ``full_collision_fraction``,
+            each with ``_stderr``); empty when off.
     """
 
     joints: tuple[JointTolerance, ...]
@@ -88,6 +102,7 @@ class ToleranceResult:
     length_scale: float | None = None
     fixed: Mapping[str, float] | None = None
     note: str | None = None
+    collisions: Mapping[str, Any] = field(default_factory=dict)
 
     def joint(self, name: str) -> JointTolerance:
         """The entry of joint ``name``."""
@@ -100,7 +115,9 @@ class ToleranceResult:
     def to_dict(self) -> dict[str, Any]:
         """A JSON-ready dict (the CLI's ``--json``); NaN stays NaN (the writer makes it null)."""
         return {
-            "joints": [dict(vars(j)) for j in self.joints],
+            "joints": [{k: v for k, v in vars(j).items()
+                        if v is not None or not k.startswith("rho_collision")}
+                       for j in self.joints],
             "worst_mean": self.worst_mean, "worst_stderr": self.worst_stderr,
             "sigma_worst_mean": self.sigma_worst_mean,
             "sigma_worst_stderr": self.sigma_worst_stderr,
@@ -108,6 +125,7 @@ class ToleranceResult:
             "seed": self.seed, "task": self.task, "intolerant": self.intolerant,
             "tolerance": self.tolerance, "length_scale": self.length_scale,
             "fixed": dict(self.fixed) if self.fixed else None, "note": self.note,
+            **self.collisions,
         }
 
 
@@ -144,6 +162,17 @@ class _Tally:
         self.zeros = np.zeros(n, np.int64)  # rho = 0: arccos pi/2
         self.low = np.zeros(n, np.int64)
         self.samples = self.valid = 0
+        self.colliding = [Mean() for _ in range(n)]  # rho_i of the samples in collision
+        self.hits = 0
+
+    def push_colliding(self, rho: NDArray, singular: NDArray[np.bool_]) -> None:
+        """Samples left out in collision: counted, their rho_i kept for the collision part
+        (the singular ones among them are left out of it, as of the averages)."""
+        self.samples += len(singular)
+        self.hits += len(singular)
+        rho = np.minimum(rho[~singular], 1.0)
+        for i in range(rho.shape[1]):
+            self.colliding[i].push(rho[:, i])
 
     def push(self, rho: NDArray, a: NDArray, singular: NDArray[np.bool_],
              sigma: NDArray) -> None:
@@ -188,12 +217,16 @@ class ToleranceStudy:
     Every joint is sampled uniformly within its limits (or held at a ``fixed`` value, for
     averages conditional on it, e.g. a table row), in seeded batches of :data:`BATCH`: batch b
     comes from ``default_rng([seed, b])``, so a ``tolerance`` run that stops after S samples
-    gives exactly the numbers of ``samples=S``.
+    gives exactly the numbers of ``samples=S``. With ``collisions`` (``self``, ``scene`` or a
+    built :class:`~fta.collision.SelfCollision`) the configurations in collision are left out
+    of every average, quantile and share (docs/collisions.md).
     """
 
     def __init__(self, arm: Arm, *, task: str | None = None,
                  intolerant: float = DEFAULT_INTOLERANT, seed: int = 0,
-                 fixed: Mapping[str, float] | None = None, workers: int | None = None) -> None:
+                 fixed: Mapping[str, float] | None = None, workers: int | None = None,
+                 collisions: str | SelfCollision = "off",
+                 srdf: str | Path | None = None) -> None:
         self.arm = arm
         self.task: Task = arm.check_task(task)
         self.rows = TASK_ROWS[self.task]
@@ -207,6 +240,8 @@ class ToleranceStudy:
         self.locked = lock(arm, dict(fixed)) if fixed else None
         self.free = list(self.locked.active) if self.locked else list(range(arm.n))
         self.workers = workers
+        self.collisions = CollisionFilter(arm, self.locked.passive if self.locked else (),
+                                          collisions, srdf, self.seed)
         m, n = len(self.rows), arm.n
         J = jacobians(arm, uniform(arm.limits, 64, seed=12345), self.rows, workers=workers)
         rank = generic_rank(J)
@@ -248,8 +283,14 @@ class ToleranceStudy:
         stream = SampleStream(self.arm.limits[self.free], total, self.seed, block=BATCH)
         reached = tolerance is None
         for x in stream:
-            J = jacobians(self.arm, self._theta(x), self.rows, workers=self.workers)
+            theta = self._theta(x)
+            J = jacobians(self.arm, theta, self.rows, workers=self.workers)
             rho, a, singular = rho_factors(J)
+            if self.collisions.on:
+                hit = self.collisions.in_collision(theta)
+                tally.push_colliding(rho[hit], singular[hit])
+                keep = ~hit
+                J, rho, a, singular = J[keep], rho[keep], a[keep], singular[keep]
             sigma = worst_singular_value(J[~singular])
             tally.push(rho, a, singular, sigma)
             if tolerance is not None and (tally.valid == 0 or tally.stderr() <= tolerance):
@@ -259,7 +300,10 @@ class ToleranceStudy:
 
     def _result(self, t: _Tally, tolerance: float | None, reached: bool) -> ToleranceResult:
         notes = [self.note] if self.note else []
-        if t.valid == 0:
+        if t.valid == 0 and t.hits == t.samples:
+            notes.append("every sampled configuration is in collision, so the measures are "
+                         "undefined")
+        elif t.valid == 0:
             notes.append("the full arm is singular at every sampled configuration, so the "
                          "relative manipulability is undefined (0/0)")
         elif not reached:
@@ -268,24 +312,42 @@ class ToleranceStudy:
         joints = []
         for i, name in enumerate(self.arm.joint_names):
             p05, p95 = t.percentiles(i) if t.valid else (math.nan, math.nan)
+            part = collision_part(t.rho[i], t.colliding[i]) if self.collisions.on else None
             joints.append(JointTolerance(
                 joint=name, rho_mean=t.rho[i].mean, rho_stderr=t.rho[i].stderr, rho_p05=p05,
                 intolerant_fraction=float(t.low[i] / t.valid) if t.valid else math.nan,
-                jump_mean=t.jump[i].mean, jump_p95=p95))
+                jump_mean=t.jump[i].mean, jump_p95=p95,
+                rho_collision_part=None if part is None else part[0],
+                rho_collision_part_stderr=None if part is None else part[1]))
         names = self.arm.joint_names
         return ToleranceResult(
             joints=tuple(joints), worst_mean=t.worst.mean, worst_stderr=t.worst.stderr,
             sigma_worst_mean=t.sigma.mean, sigma_worst_stderr=t.sigma.stderr,
-            samples=t.samples, singular_samples=t.samples - t.valid, seed=self.seed,
+            samples=t.samples, singular_samples=t.samples - t.valid - t.hits, seed=self.seed,
             task=self.task, intolerant=self.intolerant, tolerance=tolerance,
             fixed=({names[i]: v for i, v in zip(self.locked.passive, self.locked.values)}
                    if self.locked else None),
-            note="; ".join(notes) or None)
+            note="; ".join(notes) or None, collisions=self._collision_details(t))
+
+    def _collision_details(self, t: _Tally) -> dict[str, Any]:
+        """The test and the shares in collision: of the sampled arm (counted exactly from the
+        study's own samples) and of the full arm (every joint uniform); empty when off."""
+        if not self.collisions.on:
+            return {}
+        p = t.hits / t.samples if t.samples else math.nan
+        se = math.sqrt(p * (1 - p) / t.samples) if t.samples else math.nan
+        out = {**self.collisions.details(self.locked.values if self.locked else (),
+                                         locked=(p, se)), "collision_samples": t.hits}
+        if not self.locked:  # the sampled arm is the full arm: its own count is the share
+            out.update(full_collision_fraction=p, full_collision_fraction_stderr=se)
+        return out
 
 
 def fault_tolerance(arm: Arm, *, task: str | None = None, samples: int | None = None,
                     tolerance: float | None = None, intolerant: float = DEFAULT_INTOLERANT,
-                    seed: int = 0, workers: int | None = None) -> ToleranceResult:
+                    seed: int = 0, workers: int | None = None,
+                    collisions: str | SelfCollision = "off",
+                    srdf: str | Path | None = None) -> ToleranceResult:
     r"""Fault-tolerance measures of ``arm`` averaged over its joints' limits.
 
     Per joint: the mean of :math:`\rho_i` (:func:`relative_manipulability`) with its standard
@@ -303,10 +365,14 @@ def fault_tolerance(arm: Arm, *, task: str | None = None, samples: int | None = 
         intolerant: the threshold on rho_i (default 0.05).
         seed: random seed.
         workers: threads for the kinematics (``None``: every core); results do not depend on it.
+        collisions: ``off`` (default), ``self``, ``scene`` or a built
+            :class:`~fta.collision.SelfCollision`: configurations in collision are left out.
+        srdf: the SRDF of ``self`` (default: the arm's own, else an automatic list).
 
     References:
         Roberts & Maciejewski 1996 (relative manipulability); Maciejewski 1990 (worst-case
         singular value).
     """
-    study = ToleranceStudy(arm, task=task, intolerant=intolerant, seed=seed, workers=workers)
+    study = ToleranceStudy(arm, task=task, intolerant=intolerant, seed=seed, workers=workers,
+                           collisions=collisions, srdf=srdf)
     return study.run(samples=samples, tolerance=tolerance)

@@ -52,6 +52,8 @@ INSET = 1e-6
 #: Levenberg-Marquardt iterations of one projection, and its initial relative damping.
 LM_STEPS = 40
 LM_DAMPING = 1e-3
+#: Halvings of a step that ends in a configuration left out (collision), to where it begins.
+BISECTIONS = 30
 
 
 @dataclass(frozen=True, eq=False)
@@ -235,6 +237,10 @@ def nearest_reachable(surface: Surface, x0: NDArray[np.float64], targets: NDArra
             dx = np.where(held, 0.0, _damped_step(np.where(held[:, None, :], 0.0, Jg), r, mu))
         trial = chain.project(xl + dx)
         gt = _grid_points(surface, trial)
+        if chain.exclude is not None:  # a step into collision stops where the collision begins
+            trial, gt = stop_at_exclusion(surface, xl, dx, trial, gt, lambda rows, held: (
+                _damped_step(np.where(held[:, None, :], 0.0, Jg[rows]), r[rows], mu[rows])),
+                lo[live], hi[live])
         ct = np.sum((np.clip(gt, lo[live], hi[live]) - gt) ** 2, axis=1)
         better = np.isfinite(ct) & (ct < cost[live])
         moved = np.linalg.norm(gt - gl, axis=1)
@@ -247,6 +253,53 @@ def nearest_reachable(surface: Surface, x0: NDArray[np.float64], targets: NDArra
         keep = (cost[live] > 0) & (mu < 1e12) & ~(better & (moved < 1e-9))
         live, Jg, mu = live[keep], Jg[keep], mu[keep]
     return np.where(np.isfinite(cost)[:, None], g, np.nan), x
+
+
+def stop_at_exclusion(surface: Surface, x: NDArray[np.float64], dx: NDArray[np.float64],
+                      trial: NDArray[np.float64], g: NDArray[np.float64],
+                      held_step: Callable[[NDArray[np.int64], NDArray[np.bool_]],
+                                          NDArray[np.float64]],
+                      lo: NDArray[np.float64], hi: NDArray[np.float64]
+                      ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Steps ``x -> trial = project(x + dx)`` (N, k) whose end the chain's ``exclude`` leaves
+    out (cell coordinates ``g`` NaN; ``x`` is kept): the best of the step cut back by bisection
+    to the last point kept (within 2^-BISECTIONS of the step) and of the steps with one joint
+    held (``held_step(rows, held)``, as a joint at its limit is held), by the distance of the
+    point to the target box [lo, hi]. So a descent ends on the boundary of the configurations
+    kept and slides along it, not stalls short of it on rejected steps.
+
+    Returns:
+        The trial configurations and their cell coordinates, those steps replaced.
+    """
+    cut = np.flatnonzero(~np.isfinite(g).all(axis=1))
+    if cut.size == 0:
+        return trial, g
+    chain = surface.chain
+    a, b = np.zeros(cut.size), np.ones(cut.size)
+    for _ in range(BISECTIONS):
+        mid = 0.5 * (a + b)
+        free = np.isfinite(_grid_points(surface, chain.project(
+            x[cut] + mid[:, None] * dx[cut]))).all(axis=1)
+        a, b = np.where(free, mid, a), np.where(free, b, mid)
+    best = chain.project(x[cut] + a[:, None] * dx[cut])
+    gb = _grid_points(surface, best)
+
+    def gap(p: NDArray[np.float64]) -> NDArray[np.float64]:
+        c = np.sum((np.clip(p, lo[cut], hi[cut]) - p) ** 2, axis=1)
+        return np.where(np.isfinite(c), c, np.inf)
+
+    cost = gap(gb)
+    for j in range(x.shape[1]):
+        held = np.zeros((cut.size, x.shape[1]), bool)
+        held[:, j] = True
+        t = chain.project(x[cut] + held_step(cut, held))
+        gt = _grid_points(surface, t)
+        ct = gap(gt)
+        take = ct < cost
+        best[take], gb[take], cost[take] = t[take], gt[take], ct[take]
+    trial, g = trial.copy(), g.copy()
+    trial[cut], g[cut] = best, gb
+    return trial, g
 
 
 def fit_plane(points: NDArray[np.float64], out: NDArray[np.float64]
