@@ -157,3 +157,37 @@ def wall_manipulability_loss(c: float, lock: float) -> tuple[float, float]:
     share = (math.pi - 2 * np.arcsin(np.clip(c / rho, -1.0, 1.0))) / (2 * math.pi)
     loss = 1.0 - np.abs(minor(arms[0], arms[1])) / w
     return float(np.sum(loss * share) / np.sum(share)), float(1.0 - share.mean())
+
+
+def exact_rho_means(q_max: float, n: int = 1500) -> list[float]:
+    """Mean relative manipulability rho_i of the folding arm (planar task) over q2 in
+    [-q_max, q_max] and q3 in [-pi, pi] (q1 does not matter), by a midpoint rule on the
+    Jacobian's 2x2 minors: rho_i = |minor of the other two columns| / w (Cauchy-Binet), not
+    the QR the code uses."""
+    q2 = -q_max + (np.arange(n) + 0.5) * (2 * q_max / n)
+    q3 = -math.pi + (np.arange(n) + 0.5) * (2 * math.pi / n)
+    Q2, Q3 = np.meshgrid(q2, q3, indexing="ij")
+    p2 = np.array([L1, 0.0])[:, None, None]
+    p3 = p2 + L2 * np.array([np.cos(Q2), np.sin(Q2)])
+    pe = p3 + L3 * np.array([np.cos(Q2 + Q3), np.sin(Q2 + Q3)])
+    c = [np.array([-v[1], v[0]]) for v in (pe, pe - p2, pe - p3)]  # z x (pe - p_i)
+
+    def minor(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        return a[0] * b[1] - a[1] * b[0]
+
+    m01, m02, m12 = minor(c[0], c[1]), minor(c[0], c[2]), minor(c[1], c[2])
+    w = np.sqrt(m01**2 + m02**2 + m12**2)
+    return [float(np.mean(np.abs(m) / w)) for m in (m12, m02, m01)]
+
+
+def locked_radii(lock: np.ndarray | float) -> tuple[np.ndarray, np.ndarray]:
+    """Inner and outer radii of the folding arm's collision-free workspace with joint 3 locked
+    at ``lock`` (an annulus about joint 1: |q2| <= Q_STAR, see exact_areas)."""
+    b = L2 + L3 * np.exp(1j * np.asarray(lock, dtype=float))
+    m, phi = np.abs(b), np.abs(np.angle(b))
+    return np.sqrt(L1**2 + m**2 + 2 * L1 * m * np.cos(Q_STAR + phi)), L1 + m
+
+
+def full_radii() -> tuple[float, float]:
+    """Inner and outer radii of the folding arm's collision-free workspace (full arm)."""
+    return math.sqrt(L1**2 + L2**2 + 2 * L1 * L2 * math.cos(Q_STAR)) - L3, L1 + L2 + L3

@@ -21,6 +21,9 @@ from tests.collision_arms import (
     Q_STAR,
     exact_areas,
     exact_manipulability_loss,
+    exact_rho_means,
+    full_radii,
+    locked_radii,
     write_folding,
 )
 
@@ -120,16 +123,19 @@ def test_cli_bad_collision_input_is_one_line(capsys: pytest.CaptureFixture[str],
     code, out, err = run(capsys, "workspace", str(folding_path), "--ee", "ee", "--lock",
                          "joint3=0.5", *argv)
     assert (code, out, err) == (2, "", message)
+    for command in (["tolerance"], ["ftw", "--joints", "joint3"]):
+        code, out, err = run(capsys, *command, str(folding_path), "--ee", "ee", *argv)
+        assert (code, out, err) == (2, "", message)
 
 
 def test_cli_refuses_collisions_where_not_supported(capsys: pytest.CaptureFixture[str]) -> None:
     code, _, err = run(capsys, "workspace", "planar3r", "--lock", "joint1=0", "--collisions",
                        "self")
     assert code == 2 and err.startswith("fta: error: 'planar3r' has no collision geometry")
-    code, _, err = run(capsys, "best", "planar3r", "--measure", "reachability", "--passive",
-                       "joint1", "--points", "x.csv", "--collisions", "self")
-    assert code == 2 and err == ("fta: error: measure 'reachability' does not take --collisions "
-                                 "or --srdf yet (manipulability and workspace do)\n")
+    for command in ("tolerance", "ftw"):
+        code, _, err = run(capsys, command, "planar3r", "--collisions", "self")
+        assert code == 2 and err.startswith("fta: error: 'planar3r' has no collision geometry")
+        assert err.count("\n") == 1
 
 
 def test_lock_side_cache_gives_the_plain_answers_and_rechecks_only_straddling_pairs() -> None:
@@ -220,3 +226,120 @@ def test_part_of_the_loss_due_to_collisions_matches_the_quadratures(folding: fta
     spread = float(np.std([d["collision_part"] for d in parts], ddof=1))
     bars = float(np.mean([d["collision_part_stderr"] for d in parts]))
     assert 0.6 < spread / bars < 1.6
+
+
+# --------------------------------------------------------------------------- reachability, tolerance, ftw
+
+#: Task points of the folding arm (polar: radius, angle), near the inner (collision) boundary
+#: and the outer one.
+RADII = np.array([0.45, 0.5, 0.6, 0.68])
+ANGLES = np.array([0.3, 2.0, -1.2, 4.0])
+
+
+def test_reachability_distances_match_the_collision_free_annuli(folding: fta.Arm) -> None:
+    from fta.measures.reachability import ReachabilityStudy
+
+    points = np.column_stack([RADII * np.cos(ANGLES), RADII * np.sin(ANGLES)])
+    study = ReachabilityStudy(folding, ["joint3"], points, collisions="self", samples=100_000,
+                              resolution=96, seed=0)
+    r = study.result([LOCK])
+    r_in, r_out = full_radii()
+    lo, hi = locked_radii(LOCK)
+    full = np.minimum(r_out - RADII, RADII - r_in)
+    locked = np.minimum(hi - RADII, RADII - lo)
+    cell = r.details["full_resolution"]
+    # sub-cell: the descents end on the collision boundary |q2| = Q_STAR (a grid distance is
+    # good to a cell only)
+    assert np.abs(np.array(r.details["full_distances"]) - full).max() < 0.02 * cell
+    assert np.abs(np.array(r.details["distances"]) - locked).max() < 0.02 * r.details[
+        "resolution"]
+    exact = 1 - locked.sum() / full.sum()
+    assert abs(r.loss - exact) <= 3 * r.stderr and r.stderr < 1e-3
+    assert r.details["collisions"] == "self" and "symmetric methods" in r.note
+    share = (math.pi - Q_STAR) / math.pi
+    assert abs(r.details["full_collision_fraction"] - share) <= 4 * r.details[
+        "full_collision_fraction_stderr"]
+    # without collisions the hole is that of the fold |q2| = pi (radius 0.05 m): the first
+    # point's nearest boundary is then the outer circle, 0.3 m away
+    off = ReachabilityStudy(folding, ["joint3"], points, samples=100_000, seed=0)
+    assert abs(off.full_distances[0] - 0.3) < 1e-3
+
+
+def test_tolerance_averages_match_a_quadrature_of_the_collision_free_region(
+        folding: fta.Arm) -> None:
+    from fta.measures.tolerance_study import fault_tolerance
+
+    r = fault_tolerance(folding, task="planar", samples=40_000, seed=1, collisions="self")
+    free, every = exact_rho_means(Q_STAR), exact_rho_means(math.pi)
+    for j, f, e in zip(r.joints, free, every, strict=True):
+        assert abs(j.rho_mean - f) <= 3.5 * j.rho_stderr and j.rho_stderr < 0.002
+        assert j.rho_collision_part is not None and j.rho_collision_part_stderr is not None
+        assert abs(j.rho_collision_part - (f - e)) <= 3.5 * j.rho_collision_part_stderr
+    assert abs(free[0] - every[0]) > 20 * r.joints[0].rho_collision_part_stderr  # can fail
+    c = r.collisions
+    share = (math.pi - Q_STAR) / math.pi
+    assert abs(c["collision_fraction"] - share) <= 4 * c["collision_fraction_stderr"]
+    assert c["collision_samples"] == round(c["collision_fraction"] * r.samples)
+    assert r.singular_samples == 0 and r.to_dict()["collisions"] == "self"
+    off = fault_tolerance(folding, task="planar", samples=40_000, seed=1)
+    assert off.collisions == {} and "rho_collision_part" not in off.to_dict()["joints"][0]
+
+
+def test_ftw_region_is_the_intersection_of_the_collision_free_annuli(folding: fta.Arm) -> None:
+    from fta.measures.ftw import failure_tolerant_workspace, lock_values
+
+    r = failure_tolerant_workspace(folding, joints=["joint3"], task="planar", samples=200_000,
+                                   seed=0, resolution=200, collisions="self")
+    lo, hi = locked_radii(lock_values(folding, 2, r.locks))
+    inner, outer = float(lo.max()), float(hi.min())  # every lock's annulus holds [inner, outer]
+    g = r.grid
+    x = g.origin[0] + g.cell * (np.arange(g.mask.shape[0]) + 0.5)
+    y = g.origin[1] + g.cell * (np.arange(g.mask.shape[1]) + 0.5)
+    rho = np.hypot(*np.meshgrid(x, y, indexing="ij"))
+    margin = 0.01  # m: a workspace grid cell (at 200,000 samples) and a half
+    assert g.mask[(rho > inner + margin) & (rho < outer - margin)].all()
+    assert not g.mask[(rho < inner - margin) | (rho > outer + margin)].any()
+    exact = math.pi * (outer**2 - inner**2)
+    # the plane grid measures this region low by a few tenths of a percent (holes where the
+    # sample density vanishes at the boundary): within 1 %, and far from the answer without
+    # collisions (the inner radius is then that of the fold, |L1 - m|)
+    assert abs(r.size - exact) < 0.01 * exact
+    off = failure_tolerant_workspace(folding, joints=["joint3"], task="planar",
+                                     samples=200_000, seed=0, resolution=200)
+    assert off.size > exact * 1.1 and off.collisions == {}
+    c = r.to_dict()
+    share = (math.pi - Q_STAR) / math.pi
+    assert c["collisions"] == "self" and abs(c["collision_fraction"]["joint3"] - share) < 0.03
+    assert abs(c["full_collision_fraction"] - share) <= 4 * c["full_collision_fraction_stderr"]
+
+
+def test_cli_tolerance_and_ftw_report_collisions(capsys: pytest.CaptureFixture[str],
+                                                 folding_path: Path) -> None:
+    code, out, _ = run(capsys, "tolerance", str(folding_path), "--ee", "ee", "--task",
+                       "planar", "--samples", "4000", "--collisions", "self")
+    assert code == 0 and "collisions: self, 1 link pairs checked (automatic)" in out
+    assert "rho mean due to collisions: joint1 -0.0" in out
+    code, out, _ = run(capsys, "ftw", str(folding_path), "--ee", "ee", "--joints", "joint3",
+                       "--samples", "20000", "--locks", "4", "--collisions", "self", "--json")
+    d = json.loads(out)
+    assert code == 0 and d["collisions"] == "self" and set(d["collision_fraction"]) == {
+        "joint3"}
+
+
+def test_workspace_part_due_to_collisions_matches_the_closed_forms(folding: fta.Arm) -> None:
+    from tests.collision_arms import L1, L2, L3
+
+    full, locked = exact_areas(LOCK)
+    m = abs(L2 + L3 * np.exp(1j * LOCK))
+    # without collisions: annuli of radii [L1 - L2 - L3, L1 + L2 + L3] and [L1 - m, L1 + m]
+    plain = 1 - 4 * math.pi * L1 * m / (math.pi * ((L1 + L2 + L3) ** 2 - (L1 - L2 - L3) ** 2))
+    exact = (1 - locked / full) - plain
+    test = self_collision(folding, workers=1)
+    parts = [WorkspaceStudy(folding, ["joint3"], collisions=test, samples=200_000,
+                            resolution=128, seed=s).result([LOCK]).details for s in range(6)]
+    part = np.array([d["collision_part"] for d in parts])
+    bars = np.array([d["collision_part_stderr"] for d in parts])
+    assert np.all(np.abs(part - exact) <= 3 * bars) and abs(exact) > 8 * bars.mean()
+    # the error bar is the size of the spread over seeds (measured 0.82; the loss without
+    # collisions is an exact annulus here, so the bar is the collision-aware loss's)
+    assert 0.5 < float(np.std(part, ddof=1)) / float(bars.mean()) < 1.6

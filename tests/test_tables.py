@@ -628,10 +628,6 @@ def test_collision_table_bad_options(tmp_path, folding_path, planar3r, capsys):
     arm = fta.load(folding_path, ee="ee")
     with pytest.raises(OptionError, match=r"^--srdf needs --collisions self or scene$"):
         build_table(arm, srdf="x.srdf", out=tmp_path / "a")
-    with pytest.raises(OptionError, match=r"^measure 'reachability' does not take --collisions "
-                                          r"yet \(manipulability, workspace do\); leave it out"):
-        build_table(arm, measures=["reachability"], points=np.zeros((1, 2)), collisions="self",
-                    out=tmp_path / "b")
     code = main(["table", "planar3r", "--collisions", "self", "--out", str(tmp_path / "c")])
     assert code == 2 and capsys.readouterr().err.startswith(
         "fta: error: 'planar3r' has no collision geometry")

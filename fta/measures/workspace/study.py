@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -167,6 +167,7 @@ class WorkspaceStudy(Study):
         self.collisions = CollisionFilter(arm, self.passive, collisions, srdf, self.seed)
         self._exclude = self.collisions.in_collision if self.collisions.on else None
         self.tolerance = check_tolerance(tolerance)
+        self._plain: WorkspaceStudy | None = None  # the same study without collisions
         self._orbit: dict[float, WorkspaceSize] = {}
         if resolution is not None and (isinstance(resolution, bool) or not isinstance(
                 resolution, (int, np.integer)) or not 8 <= resolution <= 4096):
@@ -290,6 +291,39 @@ class WorkspaceStudy(Study):
         theta[a0] = self.arm.joints[a0].lower
         c, _ = joint_axis(self.arm, theta, a0)
         return self.box.reach(c)
+
+    def result(self, values: Sequence[float]) -> LossResult:
+        """The loss at one lock as a :class:`LossResult`; with collisions on, ``details`` add
+        :meth:`collision_part` (measured only here, not for every lock of a table or a
+        best-lock search: it measures the lock once more without collisions)."""
+        r = super().result(values)
+        if not self.collisions.on:
+            return r
+        part, err = self.collision_part(values)
+        return replace(r, details={**r.details, "collision_part": part,
+                                   "collision_part_stderr": err})
+
+    def collision_part(self, values: Sequence[float] | NDArray[np.float64]
+                       ) -> tuple[float, float]:
+        """The part of the loss at lock ``values`` due to collisions: the loss with them minus
+        the loss without (a study of the same options without collisions, measured once, by
+        whatever method suits the arm: a symmetric one may serve it), and its standard error.
+        The two losses come from different measurements (other grids or methods), so their
+        errors, mostly discretization, are taken as independent: added in quadrature.
+
+        Returns:
+            ``(part, stderr)``; ``(0, 0)`` with collisions off.
+        """
+        if not self.collisions.on:
+            return 0.0, 0.0
+        if self._plain is None:
+            self._plain = WorkspaceStudy(self.arm, [self.arm.joint_names[i] for i in self.passive],
+                                         task=self.task, samples=self.samples, seed=self.seed,
+                                         resolution=self.resolution, tolerance=self.tolerance)
+        lock = np.asarray(values, dtype=float).reshape(1, -1)
+        with_c, err_c = self.losses(lock)
+        without, err_0 = self._plain.losses(lock)
+        return float(with_c[0] - without[0]), float(math.hypot(err_c[0], err_0[0]))
 
     def _evaluate(self, values: NDArray[np.float64]) -> Evaluation:
         f = self.full.size
