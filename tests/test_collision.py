@@ -3,6 +3,7 @@ own per-configuration loop, and bad input."""
 
 from __future__ import annotations
 
+import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import numpy as np
@@ -187,3 +188,110 @@ def test_answers_do_not_depend_on_the_thread_count(monkeypatch: pytest.MonkeyPat
     theta = uniform(arm.limits, 500, seed=8)
     one, two = self_collision(arm, workers=1), self_collision(arm, workers=2)
     np.testing.assert_array_equal(one.in_collision(theta), two.in_collision(theta))
+
+
+# --------------------------------------------------------------------------- collision models
+
+#: This checkout's robots/ (an installed fta.robots may be another checkout's copy).
+ROBOTS = Path(__file__).resolve().parents[1] / "robots"
+
+
+@pytest.fixture
+def registry(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The registry read from this checkout's robots/registry.toml."""
+    from fta.robot import registry as reg
+
+    monkeypatch.setattr(reg, "_robots_folder", lambda: ROBOTS)
+
+
+def _origin(el: ET.Element | None) -> pin.SE3:
+    """A URDF <origin> as a placement (identity when absent)."""
+    if el is None:
+        return pin.SE3.Identity()
+    xyz = np.array([float(v) for v in el.get("xyz", "0 0 0").split()])
+    rpy = [float(v) for v in el.get("rpy", "0 0 0").split()]
+    return pin.SE3(pin.rpy.rpyToMatrix(*rpy), xyz)
+
+
+def _outside(points: np.ndarray, shape: object, placement: pin.SE3) -> np.ndarray:
+    """Signed distance-like excess of world points beyond a sphere or a z-axis cylinder (< 0:
+    inside), from the shape's own radius and half length."""
+    local = (points - placement.translation) @ placement.rotation
+    if isinstance(shape, pin.coal.Sphere):
+        return np.linalg.norm(local, axis=1) - shape.radius
+    assert isinstance(shape, pin.coal.Cylinder)
+    return np.maximum(np.hypot(local[:, 0], local[:, 1]) - shape.radius,
+                      np.abs(local[:, 2]) - shape.halfLength)
+
+
+def test_primitive_model_is_placed_on_panda_s_links_as_its_urdf_says(registry: None) -> None:
+    from fta.collision import collision_models
+
+    arm = fta.load("panda")
+    models = collision_models(arm)
+    assert list(models) == ["urdf", "primitive"] and models["urdf"] is None
+    path = models["primitive"]
+    assert path is not None and path.name == "panda_collision.urdf"
+    geom = collision_geometry(arm, model="primitive")
+    # the file's <collision> elements, in order, each on the arm's link of the same name
+    expected = [(link.get("name"), c) for link in ET.parse(path).getroot().iter("link")
+                for c in link.findall("collision")]
+    assert len(geom.geometryObjects) == len(expected) == 39
+    data, gdata = arm.model.createData(), geom.createData()
+    q = arm.configuration(uniform(arm.limits, 1, seed=7))[0]
+    pin.framesForwardKinematics(arm.model, data, q)
+    pin.updateGeometryPlacements(arm.model, data, geom, gdata, q)
+    for k, (name, c) in enumerate(expected):
+        want = data.oMf[arm.model.getFrameId(name)] * _origin(c.find("origin"))
+        np.testing.assert_allclose(gdata.oMg[k].homogeneous, want.homogeneous, atol=1e-12)
+        size = c.find("geometry")[0]  # type: ignore[index]
+        assert geom.geometryObjects[k].geometry.radius == pytest.approx(
+            float(size.get("radius")))
+
+
+def test_primitive_model_holds_the_meshes_and_is_conservative(registry: None) -> None:
+    arm = fta.load("panda")
+    mesh, prim = collision_geometry(arm), collision_geometry(arm, model="primitive")
+    data, gm, gp = arm.model.createData(), mesh.createData(), prim.createData()
+    for q in arm.configuration(uniform(arm.limits, 3, seed=1)):
+        pin.updateGeometryPlacements(arm.model, data, mesh, gm, q)
+        pin.updateGeometryPlacements(arm.model, data, prim, gp, q)
+        for k, g in enumerate(mesh.geometryObjects):
+            if not hasattr(g.geometry, "vertices"):  # the fingers' boxes
+                continue
+            v = np.asarray(g.geometry.vertices())
+            world = v @ gm.oMg[k].rotation.T + gm.oMg[k].translation
+            out = np.min([_outside(world, h.geometry, gp.oMg[j])
+                          for j, h in enumerate(prim.geometryObjects)], axis=0)
+            # measured: the base's rim (link0) up to 10.5 mm and the hand's tip 6.5 mm stick
+            # out of the capsules; every other mesh lies at least 5 mm inside them
+            assert out.max() < 0.012 and (out > 0.005).mean() < 0.15, g.name
+    theta = uniform(arm.limits, 2000, seed=3)
+    a = self_collision(arm, workers=1).in_collision(theta)
+    b = self_collision(arm, workers=1, model="primitive").in_collision(theta)
+    assert not (a & ~b).any()  # every mesh collision is a capsule collision
+    # and the capsules collide more often: 3.8 % against 10.9 % on 4000 configurations
+    # (benchmarks/README.md), so the primitive model is a conservative, not a close, one
+    extra = float((b & ~a).mean())
+    assert 0.04 < extra < 0.11
+
+
+def test_collision_model_bad_input_is_one_line(registry: None, folding: fta.Arm,
+                                               capsys: pytest.CaptureFixture[str]) -> None:
+    from fta.cli import main
+
+    code = main(["workspace", "panda", "--lock", "panda_joint4=-1", "--collisions", "self",
+                 "--collision-model", "spheres"])
+    assert (code, capsys.readouterr().err) == (2, "fta: error: unknown collision model "
+                                                  "'spheres' for 'panda'; its models are: urdf, "
+                                                  "primitive\n")
+    code = main(["workspace", "panda", "--lock", "panda_joint4=-1", "--collision-model",
+                 "primitive"])
+    assert (code, capsys.readouterr().err) == (
+        2, "fta: error: --collision-model needs --collisions self or scene\n")
+    with pytest.raises(OptionError, match=r"^unknown collision model 'primitive' for "
+                                          r"'folding'; its models are: urdf$"):
+        self_collision(folding, model="primitive")
+    assert main(["info", "panda"]) == 0
+    assert ("collision models (--collision-model): urdf (the URDF's <collision> elements), "
+            "primitive (panda_collision.urdf)") in capsys.readouterr().out

@@ -228,7 +228,7 @@ def test_part_of_the_loss_due_to_collisions_matches_the_quadratures(folding: fta
     assert 0.6 < spread / bars < 1.6
 
 
-# --------------------------------------------------------------------------- reachability, tolerance, ftw
+# ------------------------------------------------------------- reachability, tolerance, ftw
 
 #: Task points of the folding arm (polar: radius, angle), near the inner (collision) boundary
 #: and the outer one.

@@ -12,7 +12,7 @@ import numpy as np
 from fta.best_lock import BestLock, Optimum, best_lock
 from fta.cli.output import best_report, emit, lock_text, loss_text, plus_minus
 from fta.cli.sources import load_arm
-from fta.collision import resolve
+from fta.collision import URDF_MODEL, resolve
 from fta.errors import OptionError
 from fta.gravity import FreeJoint, GravityBest, gravity_best, parse_gravity
 from fta.locking import lock, parse_lock
@@ -41,13 +41,16 @@ def loss(args: argparse.Namespace) -> None:
 
 
 def collision_options(args: argparse.Namespace, arm: Arm) -> dict[str, Any]:
-    """``collisions`` and ``srdf`` for a study: with ``--collisions scene`` the test itself,
-    built with the ``--scene`` file (the studies take a built test)."""
+    """``collisions`` and ``srdf`` for a study: with ``--collisions scene`` or another
+    ``--collision-model`` than ``urdf`` the test itself, built with the ``--scene`` file and
+    that model (the studies take a built test)."""
     mode, srdf, scene = (getattr(args, "collisions", "off"), getattr(args, "srdf", None),
                          getattr(args, "scene", None))
-    if mode != "scene" and scene is None:
+    model = getattr(args, "collision_model", None) or URDF_MODEL
+    if mode != "scene" and scene is None and model == URDF_MODEL:
         return {"collisions": mode, "srdf": srdf}
-    return {"collisions": resolve(arm, mode, srdf=srdf, scene=scene) or "off", "srdf": None}
+    return {"collisions": resolve(arm, mode, srdf=srdf, scene=scene, model=model) or "off",
+            "srdf": None}
 
 
 def _note(study: Any, passive: Sequence[str], best: BestLock | None) -> dict[str, Any]:

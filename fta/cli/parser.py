@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING, NoReturn
 
 from fta._version import __version__
 from fta.cli import ftw, measures, robots, settle, sources, tables, tolerance, view
-from fta.collision import COLLISIONS
+from fta.collision import COLLISIONS, URDF_MODEL
 from fta.errors import OptionError
 from fta.gravity import REACH_SAMPLES
 from fta.measures.manipulability import INDICES
@@ -137,7 +137,7 @@ def _add_common(p: argparse.ArgumentParser, *, index: bool = False,
     _add_json(p)
 
 
-def _add_collisions(p: argparse.ArgumentParser) -> None:
+def _add_collisions(p: argparse.ArgumentParser, model: bool = True) -> None:
     p.add_argument("--collisions", metavar="C", default="off",
                    help=f"{_either(COLLISIONS)}: 'self' leaves configurations in self-collision "
                         "out of the workspace and the averages, for the full and the locked arm; "
@@ -150,6 +150,11 @@ def _add_collisions(p: argparse.ArgumentParser) -> None:
                         "radius, position; [[cylinder]] radius, length, position, rpy; "
                         "[[halfspace]] normal, offset; [floor] height (docs/collisions.md); "
                         "needs --collisions scene")
+    if model:  # not on tables yet: the table's fingerprint does not hold a model
+        p.add_argument("--collision-model", metavar="M", default=URDF_MODEL,
+                       help=f"collision geometry: {URDF_MODEL} (default: the URDF's <collision> "
+                            "elements) or a lighter model the robot ships ('fta info' lists "
+                            "them: Panda's 'primitive' spheres and cylinders)")
 
 
 def _add_lock(p: argparse.ArgumentParser) -> None:
@@ -227,7 +232,7 @@ def _add_table(sub: _Subparsers) -> None:
                         "the table is the same")
     _add_gravity(p, "summary.json also says per joint whether the best lock is one gravity "
                     "can bring it to, and the best among those")
-    _add_collisions(p)
+    _add_collisions(p, model=False)
     p.add_argument("--force", action="store_true", help="discard what --out holds and start over")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--plot", action="store_true", help="also write the figures (PNG) into DIR")
@@ -280,8 +285,8 @@ def build_parser() -> argparse.ArgumentParser:
     _add_lock(p)
     p.add_argument("--out", metavar="FILE.urdf", required=True, help="URDF file to write")
     _add_json(p)
-    p = _command(sub, "tolerance", tolerance.run,
-                 "fault tolerance before any failure: relative manipulability per joint, worst case")
+    p = _command(sub, "tolerance", tolerance.run, "fault tolerance before any failure: "
+                 "relative manipulability per joint, worst case")
     tolerance.add_arguments(p)
     _add_collisions(p)
     p = _command(sub, "ftw", ftw.run,

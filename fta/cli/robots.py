@@ -7,6 +7,7 @@ import math
 
 from fta.cli.output import emit, lock_text
 from fta.cli.sources import load_arm
+from fta.collision import collision_models
 from fta.export import export_locked_urdf
 from fta.locking import parse_lock
 from fta.robot import builtin_robots
@@ -38,6 +39,8 @@ def info(args: argparse.Namespace) -> None:
             "normal": plane.normal.tolist(), "offset": plane.offset,
             "axes": plane.axes.tolist(), "rotated": arm.rotation is not None},
         "note": arm.ee_note,
+        "collision_models": {k: None if v is None else str(v)
+                             for k, v in collision_models(arm).items()},
     }
     lines = [f"{arm.name}: {arm.n} joints from the root to '{arm.ee}', default task "
              f"{arm.default_task}", f"  urdf {arm.urdf_path}"]
@@ -49,6 +52,10 @@ def info(args: argparse.Namespace) -> None:
         u, v = plane.axes
         lines.append(f"  moves in a plane: {plane.describe()}; plane coordinates u = "
                      f"{vector_text(u)}, v = {vector_text(v)}")
+    models = collision_models(arm)
+    own = "the URDF's <collision> elements"
+    lines.append("  collision models (--collision-model): " + ", ".join(
+        f"{k} ({own if v is None else v.name})" for k, v in models.items()))
     if arm.ee_note:
         lines.append(f"  note: {arm.ee_note}")
     emit(payload, "\n".join(lines), args.json)

@@ -52,7 +52,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", action="store_true", help="print one JSON object")
 
 
-def _num(x: float, spec: str) -> str:
+def _num(x: float | None, spec: str) -> str:
     return format(x, spec) if x is not None and math.isfinite(x) else "undefined"
 
 

@@ -1,7 +1,7 @@
 """Self-collision of an arm: its collision geometry, the link pairs checked (an SRDF's disabled
 pairs removed, or an automatic list) and a batched check (docs/collisions.md)."""
 
-from fta.collision.geometry import collision_geometry
+from fta.collision.geometry import URDF_MODEL, collision_geometry, collision_models
 from fta.collision.self_collision import (
     COLLISIONS,
     Collisions,
@@ -16,12 +16,14 @@ from fta.collision.srdf import disabled_pairs, read_srdf, shipped_srdf
 
 __all__ = [
     "COLLISIONS",
+    "URDF_MODEL",
     "Collisions",
     "DisabledPair",
     "SelfCollision",
     "check_collisions",
     "check_options",
     "collision_geometry",
+    "collision_models",
     "disabled_pairs",
     "read_srdf",
     "resolve",

@@ -9,8 +9,11 @@ from pathlib import Path
 
 import pinocchio as pin
 
-from fta.errors import CollisionError, FtaError
-from fta.robot import Arm, sources
+from fta.errors import CollisionError, FtaError, OptionError
+from fta.robot import Arm, builtin_robots, sources
+
+#: The collision model every arm has: its description's own ``<collision>`` elements.
+URDF_MODEL = "urdf"
 
 
 def _description(arm: Arm) -> tuple[str, Path]:
@@ -24,24 +27,83 @@ def _description(arm: Arm) -> tuple[str, Path]:
     return path.read_text(encoding="utf-8"), path.parent
 
 
-def collision_geometry(arm: Arm,
-                       package_dirs: Mapping[str, str | Path] | None = None) -> pin.GeometryModel:
+def collision_models(arm: Arm) -> dict[str, Path | None]:
+    """The collision models of ``arm`` by name: ``urdf`` (its description's own ``<collision>``
+    elements, ``None``) and those its registry entry lists (a built-in robot loaded from its
+    registry URDF: e.g. Panda's ``primitive`` sphere/cylinder model), each a URDF file."""
+    out: dict[str, Path | None] = {URDF_MODEL: None}
+    if arm.urdf_path is None:
+        return out
+    here = Path(arm.urdf_path).resolve()
+    for entry in builtin_robots().values():
+        if entry.urdf.resolve() == here:
+            out.update(entry.collision_models)
+    return out
+
+
+def model_file(arm: Arm, model: str) -> Path | None:
+    """The URDF of collision model ``model`` of ``arm`` (``None``: the arm's own).
+
+    Raises:
+        OptionError: a model the arm does not have, naming those it has.
+    """
+    models = collision_models(arm)
+    if model not in models:
+        raise OptionError(f"unknown collision model '{model}' for '{arm.name}'; its models "
+                          f"are: {', '.join(models)}", option="collision_model", value=model,
+                          choices=tuple(models))
+    return models[model]
+
+
+def collision_geometry(arm: Arm, package_dirs: Mapping[str, str | Path] | None = None,
+                       model: str = URDF_MODEL) -> pin.GeometryModel:
     """Pinocchio's collision geometry of ``arm`` (no collision pairs yet).
 
     Args:
         arm: the arm (URDF, xacro or MJCF).
         package_dirs: package name -> folder for ``package://`` references (default: the
             arm's own, as for a xacro, else the nearest folder of that name above the URDF).
+        model: ``urdf`` (the description's own ``<collision>`` elements) or another of
+            :func:`collision_models`: that URDF's ``<collision>`` elements, placed on the
+            arm's links of the same names (its joints are not read).
 
     Raises:
-        CollisionError: a mesh file is missing.
+        CollisionError: a mesh file is missing, a model's link the arm does not have.
+        OptionError: an unknown model.
     """
+    path = model_file(arm, model)
+    if path is not None:
+        return _model_geometry(arm, path, package_dirs)
     if arm.source is not None and arm.source.kind == "mjcf":
         return pin.buildGeomFromMJCF(arm.model, arm.source.path, pin.GeometryType.COLLISION)
     if package_dirs is None and arm.source is not None:
         package_dirs = dict(arm.source.package_dirs)
     text, base = _description(arm)
-    root = ET.fromstring(text)  # already parsed once safely by fta.robot.load
+    return _geometry(arm, text, base, package_dirs)
+
+
+def _model_geometry(arm: Arm, path: Path,
+                    package_dirs: Mapping[str, str | Path] | None) -> pin.GeometryModel:
+    """The ``<collision>`` elements of the model URDF ``path`` on the arm's links."""
+    try:
+        text = path.read_text(encoding="utf-8")
+        root = ET.fromstring(text)
+    except (OSError, ET.ParseError) as exc:
+        raise CollisionError(f"collision model '{path}' cannot be read: {exc}",
+                             path=str(path)) from None
+    links = {f.name for f in arm.model.frames if f.type == pin.FrameType.BODY}
+    for link in root.iter("link"):
+        if link.find("collision") is not None and link.get("name") not in links:
+            raise CollisionError(f"collision model '{path}' has geometry on link "
+                                 f"'{link.get('name')}', which '{arm.name}' does not have",
+                                 path=str(path))
+    return _geometry(arm, text, path.parent, package_dirs)
+
+
+def _geometry(arm: Arm, text: str, base: Path,
+              package_dirs: Mapping[str, str | Path] | None) -> pin.GeometryModel:
+    """The collision geometry of URDF ``text`` (meshes relative to ``base``) on ``arm``."""
+    root = ET.fromstring(text)  # already parsed once safely
     for link in root.iter("link"):
         for el in link.findall("visual"):  # never checked; spares loading their meshes
             link.remove(el)

@@ -14,7 +14,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from fta.collision.geometry import collision_geometry
+from fta.collision.geometry import URDF_MODEL, collision_geometry, model_file
 from fta.collision.pairs import PairChecker
 from fta.collision.scene import Obstacle, read_scene
 from fta.collision.srdf import disabled_pairs, read_srdf, shipped_srdf
@@ -61,6 +61,8 @@ class SelfCollision:
         scene: the scene file of ``--collisions scene`` (``None``: self-collision only); its
             ``obstacles`` are checked against every link the chain moves, as well as the
             link pairs.
+        model: the collision model (``urdf``: the description's own geometry; or one the
+            robot ships, such as Panda's ``primitive`` spheres and cylinders).
     """
 
     arm: Arm
@@ -71,6 +73,7 @@ class SelfCollision:
     workers: int | None = None
     scene: Path | None = None
     obstacles: tuple[Obstacle, ...] = ()
+    model: str = URDF_MODEL
 
     @property
     def mode(self) -> Collisions:
@@ -82,6 +85,8 @@ class SelfCollision:
         """``srdf <path>`` or ``automatic``: where the disabled pairs came from (and the scene
         file with ``scene``)."""
         source = f"srdf {self.srdf}" if self.srdf is not None else "automatic"
+        if self.model != URDF_MODEL:
+            source += f"; collision model {self.model}"
         if self.scene is not None:
             source += f"; scene {self.scene} ({len(self.obstacles)} obstacles)"
         return source
@@ -222,7 +227,8 @@ def _automatic(arm: Arm, geom: pin.GeometryModel,
 def self_collision(arm: Arm, *, srdf: str | Path | None = None,
                    package_dirs: Mapping[str, str | Path] | None = None,
                    workers: int | None = None,
-                   scene: str | Path | None = None) -> SelfCollision:
+                   scene: str | Path | None = None,
+                   model: str = URDF_MODEL) -> SelfCollision:
     """The self-collision test of ``arm`` (with ``scene``: and against its obstacles).
 
     The pairs checked are every pair of collision geometries on two links that the chain moves
@@ -230,17 +236,19 @@ def self_collision(arm: Arm, *, srdf: str | Path | None = None,
     one the arm's description package ships: ``<pkg>/srdf/<name>.srdf``), or without an SRDF
     an automatic list: adjacent links, pairs in collision at the neutral pose, pairs in
     collision in at least 95% of 1000 random configurations. With a scene file, also every
-    geometry the chain moves against every obstacle (none disabled).
+    geometry the chain moves against every obstacle (none disabled). ``model`` picks the
+    collision geometry (:func:`~fta.collision.geometry.collision_models`; the SRDF is the arm's
+    either way: the models share link names).
 
     Raises:
         CollisionError: a missing or malformed SRDF or scene, a link the SRDF names that the
             robot lacks, a missing mesh, a robot without collision geometry on the links its
             chain moves.
     """
-    geom = collision_geometry(arm, package_dirs)
+    geom = collision_geometry(arm, package_dirs, model)
     candidates = _candidates(arm, geom)
-    model, objs = arm.model, geom.geometryObjects
-    names = [_link(model, g) for g in objs]
+    kinematics, objs = arm.model, geom.geometryObjects
+    names = [_link(kinematics, g) for g in objs]
     obstacles = read_scene(scene) if scene is not None else ()
     moved = [i for i, g in enumerate(objs) if _movers(arm, g)]
     if not candidates and not (obstacles and moved):
@@ -251,7 +259,7 @@ def self_collision(arm: Arm, *, srdf: str | Path | None = None,
     reasons: dict[tuple[int, int], Reason] = {}
     path = Path(srdf) if srdf is not None else shipped_srdf(arm.urdf_path)
     if path is not None:
-        links = [f.name for f in model.frames if f.type == pin.FrameType.BODY]
+        links = [f.name for f in kinematics.frames if f.type == pin.FrameType.BODY]
         entries = disabled_pairs(read_srdf(path), str(path), links)
         by_link = {frozenset((a, b)): why for a, b, why in entries}
         for i, j in candidates:
@@ -275,6 +283,7 @@ def self_collision(arm: Arm, *, srdf: str | Path | None = None,
         workers=workers,
         scene=None if scene is None else Path(scene).resolve(),
         obstacles=obstacles,
+        model=model,
     )
 
 
@@ -304,7 +313,8 @@ def check_collisions(collisions: str) -> Collisions:
 
 def resolve(arm: Arm, collisions: str | SelfCollision = "off", *,
             srdf: str | Path | None = None, workers: int | None = None,
-            scene: str | Path | None = None) -> SelfCollision | None:
+            scene: str | Path | None = None,
+            model: str = URDF_MODEL) -> SelfCollision | None:
     """The test a study uses: ``None`` for ``off``, the arm's :func:`self_collision` for
     ``self`` (with ``scene``: and the scene's obstacles), or a :class:`SelfCollision` given
     (built once, shared by several studies; also by the arm with narrowed limits of ``fta ftw``,
@@ -321,8 +331,12 @@ def resolve(arm: Arm, collisions: str | SelfCollision = "off", *,
                               option="collisions")
         return collisions
     if check_options(collisions, srdf, scene) == "off":
+        if model != URDF_MODEL:
+            model_file(arm, model)  # an unknown model is refused even so
+            raise OptionError("--collision-model needs --collisions self or scene",
+                              option="collision_model", value=model)
         return None
-    return self_collision(arm, srdf=srdf, workers=workers, scene=scene)
+    return self_collision(arm, srdf=srdf, workers=workers, scene=scene, model=model)
 
 
 def check_options(collisions: str, srdf: str | Path | None,

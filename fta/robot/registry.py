@@ -5,7 +5,8 @@ from __future__ import annotations
 import importlib.metadata
 import importlib.resources
 import tomllib
-from dataclasses import dataclass
+from collections.abc import Mapping
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Literal, get_args
 
@@ -26,6 +27,9 @@ class BuiltinRobot:
         description: one line for ``fta robots``.
         source: ``fta`` (a file shipped with fta) or ``example-robot-data`` (a file of that
             package's installed robots folder).
+        collision_models: other collision models the robot ships, by name (``primitive``: a
+            sphere/cylinder model), each a URDF whose links carry the same names; the URDF's
+            own ``<collision>`` elements are the model ``urdf``, always there.
     """
 
     name: str
@@ -33,6 +37,7 @@ class BuiltinRobot:
     ee: str
     description: str
     source: Source = "fta"
+    collision_models: Mapping[str, Path] = field(default_factory=dict)
 
 
 def _erd_robots_dir() -> Path:
@@ -58,8 +63,9 @@ def _entry(name: str, entry: dict, folder: Path) -> BuiltinRobot:
         raise RobotError(f"built-in robot '{name}' has source {source!r}; sources are: "
                          f"{', '.join(SOURCES)}", robot=name)
     base = folder if source == "fta" else _erd_robots_dir()
+    models = {str(k): Path(str(base / v)) for k, v in entry.get("collision_models", {}).items()}
     return BuiltinRobot(name, Path(str(base / entry["urdf"])), entry["ee"], entry["description"],
-                        source)
+                        source, models)
 
 
 def builtin_robots() -> dict[str, BuiltinRobot]:

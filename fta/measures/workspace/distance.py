@@ -14,7 +14,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, replace
-from functools import cached_property
+from functools import cached_property, partial
 
 import numpy as np
 from numpy.typing import NDArray
@@ -238,9 +238,8 @@ def nearest_reachable(surface: Surface, x0: NDArray[np.float64], targets: NDArra
         trial = chain.project(xl + dx)
         gt = _grid_points(surface, trial)
         if chain.exclude is not None:  # a step into collision stops where the collision begins
-            trial, gt = stop_at_exclusion(surface, xl, dx, trial, gt, lambda rows, held: (
-                _damped_step(np.where(held[:, None, :], 0.0, Jg[rows]), r[rows], mu[rows])),
-                lo[live], hi[live])
+            trial, gt = stop_at_exclusion(surface, xl, dx, trial, gt,
+                                          partial(_held_step, Jg, r, mu), lo[live], hi[live])
         ct = np.sum((np.clip(gt, lo[live], hi[live]) - gt) ** 2, axis=1)
         better = np.isfinite(ct) & (ct < cost[live])
         moved = np.linalg.norm(gt - gl, axis=1)
@@ -253,6 +252,12 @@ def nearest_reachable(surface: Surface, x0: NDArray[np.float64], targets: NDArra
         keep = (cost[live] > 0) & (mu < 1e12) & ~(better & (moved < 1e-9))
         live, Jg, mu = live[keep], Jg[keep], mu[keep]
     return np.where(np.isfinite(cost)[:, None], g, np.nan), x
+
+
+def _held_step(Jg: NDArray[np.float64], r: NDArray[np.float64], mu: NDArray[np.float64],
+               rows: NDArray[np.int64], held: NDArray[np.bool_]) -> NDArray[np.float64]:
+    """The damped steps of ``rows`` with the joints ``held`` (rows, k) kept still."""
+    return _damped_step(np.where(held[:, None, :], 0.0, Jg[rows]), r[rows], mu[rows])
 
 
 def stop_at_exclusion(surface: Surface, x: NDArray[np.float64], dx: NDArray[np.float64],
