@@ -34,6 +34,12 @@ def _median(f: Callable[[], Any], repeat: int) -> float:
     return statistics.median(times)
 
 
+def _loop(arm: Any, geom: Any, q: Any) -> Callable[[], Any]:
+    """A plain Pinocchio loop over the configurations ``q`` (stop at the first collision)."""
+    data, gdata = arm.model.createData(), geom.createData()
+    return lambda: [pin.computeCollisions(arm.model, data, geom, gdata, x, True) for x in q]
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--samples", type=int, default=4000)
@@ -47,11 +53,9 @@ def main() -> None:
     for model in ("urdf", "primitive"):
         test = self_collision(arm, workers=1, model=model)
         geom = test.geometry
-        data, gdata = arm.model.createData(), geom.createData()
         test.in_collision(theta[:10])
-        loop = _median(lambda: [pin.computeCollisions(arm.model, data, geom, gdata, x, True)
-                                for x in q], args.repeat)
-        tf = _median(lambda: test.in_collision(theta), args.repeat)
+        loop = _median(_loop(arm, geom, q), args.repeat)
+        tf = _median(lambda t=test: t.in_collision(theta), args.repeat)
         hits[model] = test.in_collision(theta)
         p = float(hits[model].mean())
         print(f"{model:9s}: {len(geom.geometryObjects)} geometries, "

@@ -73,6 +73,24 @@ class Obstacle:
             placement = pin.SE3(np.asarray(rotation, dtype=float), np.zeros(3)) * placement
         return pin.GeometryObject(f"scene:{self.name}", 0, 0, placement, self.geometry())
 
+    def contains(self, points: Any, rotation: Any = None) -> Any:
+        """Whether each point (N, 3) lies in the obstacle (its boundary included), the points
+        and the obstacle in the frame of :meth:`object` (with ``rotation``: the arm's model
+        frame, where a planar arm's figures are drawn)."""
+        p = self.object(rotation).placement
+        local = (np.asarray(points, dtype=float) - p.translation) @ p.rotation
+        s = self.sizes
+        if self.shape == "box":
+            return np.all(np.abs(local) <= 0.5 * np.asarray(s), axis=1)
+        if self.shape == "sphere":
+            return np.linalg.norm(local, axis=1) <= s[0]
+        if self.shape == "cylinder":
+            return (np.hypot(local[:, 0], local[:, 1]) <= s[0]) & (np.abs(local[:, 2])
+                                                                   <= 0.5 * s[1])
+        if self.shape == "floor":
+            return local[:, 2] <= s[0]
+        return local @ np.asarray(s[:3]) <= s[3]
+
     def to_dict(self) -> dict[str, Any]:
         return {"shape": self.shape, "name": self.name, "sizes": list(self.sizes),
                 "position": list(self.position), "rpy": list(self.rpy)}

@@ -20,6 +20,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from fta.collision import SelfCollision, resolve
+from fta.collision.scene import Obstacle
 from fta.errors import LockError, OptionError
 from fta.locking import parse_value
 from fta.measures.collisions import CollisionFilter
@@ -79,6 +80,7 @@ class TolerantWorkspace:
             ``collision_pairs``), ``full_collision_fraction`` (and ``_stderr``: configurations
             uniform within the ranges in collision) and ``collision_fraction`` (per failing
             joint, the share in collision averaged over its lock values); empty when off.
+        obstacles: the scene's obstacles (``--collisions scene``), for the figure.
     """
 
     size: float
@@ -105,6 +107,7 @@ class TolerantWorkspace:
     joint_masks: Mapping[str, NDArray[np.bool_]]
     arm: Arm
     collisions: Mapping[str, Any] = field(default_factory=dict)
+    obstacles: tuple[Obstacle, ...] = ()
 
     @property
     def unit(self) -> str:
@@ -360,7 +363,8 @@ def failure_tolerant_workspace(
         full_grid=WorkspaceGrid(kind, full_mask, full_mask.astype(np.int64), fine.origin,
                                 fine.cell),
         joint_masks={arm.joint_names[i]: m for i, m in masks.items()}, arm=ranged,
-        collisions=_collision_details(ranged, filters, locks))
+        collisions=_collision_details(ranged, filters, locks),
+        obstacles=() if test is None else test.obstacles)
 
 
 def _exclusion(filt: CollisionFilter) -> Any:

@@ -3,10 +3,12 @@ written as PNG files into the table's folder."""
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
 
+from fta.collision import SelfCollision, self_collision
 from fta.measures.points import PointsSource, load_points, task_points, world_columns
 from fta.measures.registry import MEASURES
 from fta.plots.common import save_png
@@ -14,9 +16,7 @@ from fta.plots.curves import plot_curves, table_curves
 from fta.plots.heatmaps import pair_grid, plot_heatmap
 from fta.plots.workspace import (
     WorkspacePicture,
-    plane_axes,
-    plot_planar_workspaces,
-    plot_spatial_workspaces,
+    draw_workspaces,
     workspace_pictures,
 )
 from fta.robot import Arm
@@ -103,8 +103,9 @@ def table_workspace_figure(table: LockTable, out: Path | str, *,
         return None
     seed = int(s.get("seed") or 0)
     samples = samples or (s.get("samples") if "workspace" in s["measures"] else None)
+    test = table_collisions(table, arm)
     pics = workspace_pictures(arm, [{j: v} for j, _, v, _ in picks], task=s["task"],
-                              samples=samples, seed=seed)
+                              samples=samples, seed=seed, collisions=test or "off")
     for k, (_, m, _, loss) in enumerate(picks, start=1):
         pic = pics[k]
         head, _, rest = pic.title.partition("\n")
@@ -117,12 +118,28 @@ def table_workspace_figure(table: LockTable, out: Path | str, *,
     skipped = [j for j in table.joints if j not in {p[0] for p in picks}]
     if planar and skipped:
         title += f"; not drawn (loss flat or infeasible at every lock): {', '.join(skipped)}"
-    if planar:
-        fig = plot_planar_workspaces(pics, points=pts, suptitle=title, plane=plane_axes(arm))
-    else:
-        fig = plot_spatial_workspaces(pics, arm, seed=seed, points=pts,
-                                      suptitle=title + "\ntop: vertical section; bottom: top view")
+    if test is not None:  # the obstacles' names are added where they are drawn
+        title += "; collision-free workspaces"
+    if not planar:
+        title += "\ntop: vertical section; bottom: top view"
+    fig = draw_workspaces(pics, arm, s["task"], seed=seed, points=pts, suptitle=title, test=test)
     return save_png(fig, Path(out) / "workspace_best.png")
+
+
+def table_collisions(table: LockTable, arm: Arm) -> SelfCollision | None:
+    """The collision test a table was built with (``None``: collisions off), rebuilt from the
+    files it wrote: ``collision_pairs.srdf`` (the same pairs) and the scene file that
+    ``collision_pairs.json`` names.
+
+    Raises:
+        CollisionError: the scene file is gone or changed (its obstacles are then unknown).
+    """
+    mode = (table.summary.get("collisions") or {}).get("mode", "off")
+    if mode == "off":
+        return None
+    pairs = json.loads((table.folder / "collision_pairs.json").read_text())
+    return self_collision(arm, srdf=table.folder / "collision_pairs.srdf",
+                          scene=pairs.get("scene"))
 
 
 def write_figures(table: LockTable, out: Path | str | None = None, *,

@@ -4,7 +4,7 @@ over the full workspace; 3-D arms, a vertical section through the base and a hor
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import matplotlib.colors
 import numpy as np
@@ -14,6 +14,7 @@ from matplotlib.figure import Figure
 from numpy.typing import NDArray
 
 from fta.measures.ftw import TolerantWorkspace
+from fta.plots.workspace import OBSTACLE_COLOR, obstacle_height, obstacle_mask
 
 _FULL = "#d9d9d9"
 _REGION = "tab:blue"
@@ -92,6 +93,28 @@ def _base(r: TolerantWorkspace) -> NDArray[np.float64]:
     return data.oMi[arm.joints[0].id].translation.copy()
 
 
+def _obstacles(ax: Axes, r: TolerantWorkspace, extent: Sequence[float],
+               to_model: Callable[[NDArray, NDArray], tuple[NDArray, NDArray, NDArray]]) -> None:
+    """Fill the scene's obstacles (if any) where a panel's plane cuts them, on the common
+    grid's cells of that panel (``to_model``: panel coordinates -> model-frame x, y, z)."""
+    if not r.obstacles:
+        return
+    g = r.grid
+    nx = int(round((extent[1] - extent[0]) / g.cell))
+    ny = int(round((extent[3] - extent[2]) / g.cell))
+    a = extent[0] + g.cell * (np.arange(nx) + 0.5)
+    b = extent[2] + g.cell * (np.arange(ny) + 0.5)
+    A, B = np.meshgrid(a, b, indexing="ij")
+    pts = np.column_stack([c.ravel() for c in to_model(A, B)])
+    mask = obstacle_mask(r.obstacles, pts, r.arm.rotation).reshape(A.shape)
+    view = ax.get_xlim(), ax.get_ylim()
+    _draw(ax, mask, extent, OBSTACLE_COLOR, 1.0)
+    ax.set_xlim(*view[0])
+    ax.set_ylim(*view[1])
+    ax.plot([], [], "s", color=OBSTACLE_COLOR, label="obstacles: " + ", ".join(
+        o.name for o in r.obstacles))
+
+
 def plot_failure_tolerant_workspace(result: TolerantWorkspace) -> Figure:
     """The region over the full workspace, with each failing joint's own tolerant region
     outlined: one panel for a planar arm; for a 3-D arm, the vertical section y = y0 through
@@ -104,6 +127,7 @@ def plot_failure_tolerant_workspace(result: TolerantWorkspace) -> Figure:
         fig = Figure(figsize=(6.2, 6.4), layout="constrained")
         ax = fig.subplots()
         _panel(ax, r.full_grid.mask, g.mask, dict(r.joint_masks), ext, ("x (m)", "y (m)"), True)
+        _obstacles(ax, r, ext, lambda x, y: (x, y, np.full_like(x, obstacle_height(r.arm))))
         base = _base(r)
         ax.plot([base[0]], [base[1]], "k+", ms=9)
         ax.legend(loc="upper right", fontsize=7)
@@ -119,11 +143,13 @@ def plot_failure_tolerant_workspace(result: TolerantWorkspace) -> Figure:
     jm = dict(r.joint_masks)
     _panel(left, r.full_grid.mask[:, j], g.mask[:, j], {n: m[:, j] for n, m in jm.items()},
            ext[0:2] + ext[4:6], ("x (m)", "z (m)"), True)
+    _obstacles(left, r, ext[0:2] + ext[4:6], lambda x, z: (x, np.full_like(x, y0), z))
     left.plot([base[0]], [base[2]], "k+", ms=9)
     left.set_title(f"vertical section y = {y0:.2f} m", fontsize=9)
     left.legend(loc="upper right", fontsize=7)
     _panel(right, r.full_grid.mask[:, :, k], g.mask[:, :, k],
            {n: m[:, :, k] for n, m in jm.items()}, ext[0:4], ("x (m)", "y (m)"), False)
+    _obstacles(right, r, ext[0:4], lambda x, y: (x, y, np.full_like(x, z0)))
     right.plot([base[0]], [base[1]], "k+", ms=9)
     right.set_title(f"horizontal section z = {z0:.2f} m", fontsize=9)
     fig.suptitle(_title(r), fontsize=9)

@@ -4,7 +4,7 @@ as planar panels or, for a 3-D arm, vertical sections through the base and top v
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 
 import matplotlib
@@ -15,6 +15,8 @@ from matplotlib.figure import Figure
 from numpy.typing import NDArray
 
 from fta import kinematics
+from fta.collision import SelfCollision, resolve
+from fta.collision.scene import Obstacle
 from fta.locking import LockedArm
 from fta.locking import lock as make_lock
 from fta.measures.points import PointsSource, task_points
@@ -33,6 +35,10 @@ from fta.sampling import uniform
 
 _FULL_FILL = "#d9d9d9"
 _LOCK_COLOR = "tab:blue"
+#: Scene obstacles (``--collisions scene``), drawn over the workspaces.
+OBSTACLE_COLOR = "#b8860b"  # dark goldenrod: no workspace, joint or task-point colour
+#: Pixels along the longer side of the raster an obstacle's section is drawn from.
+_OBSTACLE_PIXELS = 400
 #: A 2-D view or image extent: (xmin, xmax, ymin, ymax) in metres.
 Extent = tuple[float, float, float, float]
 #: End-effector positions drawn for a workspace that collapses to a curve or surface.
@@ -81,19 +87,24 @@ def _trace(subject: Arm | LockedArm, seed: int) -> NDArray[np.float64]:
 
 def workspace_pictures(arm: Arm, locks: Sequence[Mapping[str, float]], *,
                        task: str | None = None, samples: int | None = None, seed: int = 0,
-                       full: bool = True) -> list[WorkspacePicture]:
+                       full: bool = True,
+                       collisions: str | SelfCollision = "off") -> list[WorkspacePicture]:
     """Measure the full workspace (if ``full``) and the locked one at each lock (Eq. 4).
 
     Every picture shares the full arm's grid bounds (same ``seed``), so they overlay exactly.
+    With ``collisions`` (a mode or a built test) every picture is the collision-free workspace
+    (docs/collisions.md).
     """
     samples = samples or DEFAULT_SAMPLES
+    test = resolve(arm, collisions) or "off"
     unit = "m²" if arm.check_task(task) == "planar" else "m³"
     out = []
     base = None
     targets: list[Mapping[str, float] | None] = ([None] if full else []) + list(locks)
     for lk in targets:
         subject = arm if not lk else make_lock(arm, lk)
-        size, grid = measured_grid(subject, task=task, samples=samples, seed=seed)
+        size, grid = measured_grid(subject, task=task, samples=samples, seed=seed,
+                                   collisions=test)
         if lk is None:
             base = size
             title = f"full arm: {size.value:.3g} {unit}"
@@ -117,6 +128,38 @@ def plane_axes(arm: Arm) -> Plane | None:
     """The plane whose coordinates (u, v) a planar arm outside xy is drawn in; None for an arm
     drawn in world coordinates."""
     return None if arm.rotation is None else arm.plane
+
+
+def obstacle_height(arm: Arm) -> float:
+    """The height (model z) of the plane a planar arm's panels are drawn in: its end effector's
+    at the zero configuration (the arm moves in a plane z = const of its model frame)."""
+    return float(kinematics.positions(arm, np.zeros((1, arm.n)))[0, 2])
+
+
+def obstacle_mask(obstacles: Sequence[Obstacle], points: NDArray[np.float64],
+                  rotation: NDArray[np.float64] | None) -> NDArray[np.bool_]:
+    """Whether each point (N, 3, model frame) lies in any of the obstacles."""
+    out = np.zeros(len(points), bool)
+    for o in obstacles:
+        out |= o.contains(points, rotation)
+    return out
+
+
+def _draw_obstacles(ax: Axes, obstacles: Sequence[Obstacle], view: Extent,
+                    to_model: Callable[[NDArray, NDArray], NDArray],
+                    rotation: NDArray[np.float64] | None) -> None:
+    """Fill the obstacles' section in a panel: a raster of the view, each pixel centre
+    ``to_model(a, b)`` (its model-frame point) tested against every obstacle."""
+    if not obstacles:
+        return
+    span = max(view[1] - view[0], view[3] - view[2])
+    step = span / _OBSTACLE_PIXELS
+    a = view[0] + step * (np.arange(int(np.ceil((view[1] - view[0]) / step))) + 0.5)
+    b = view[2] + step * (np.arange(int(np.ceil((view[3] - view[2]) / step))) + 0.5)
+    A, B = np.meshgrid(a, b, indexing="ij")
+    mask = obstacle_mask(obstacles, to_model(A.ravel(), B.ravel()), rotation)
+    extent = (a[0] - step / 2, a[-1] + step / 2, b[0] - step / 2, b[-1] + step / 2)
+    _draw_mask(ax, mask.reshape(A.shape), extent, OBSTACLE_COLOR, 1.0, line="black")
 
 
 def _workspace_axes(ax: Axes, view: Extent, ylabel: str, xlabel: str = "x (m)") -> None:
@@ -174,12 +217,17 @@ def _grid_bbox(mask: NDArray[np.bool_], extent: Extent, pad: float = 0.05) -> Ex
 def plot_planar_workspaces(pictures: Sequence[WorkspacePicture], *, robot: str = "",
                            points: NDArray[np.float64] | None = None,
                            ncols: int | None = None, suptitle: str | None = None,
-                           plane: Plane | None = None) -> Figure:
+                           plane: Plane | None = None, obstacles: Sequence[Obstacle] = (),
+                           rotation: NDArray[np.float64] | None = None,
+                           height: float = 0.0) -> Figure:
     """Planar workspaces (the paper's Figures 3 and 5): one panel per picture, the full
     workspace in grey with its outline, the locked one in blue; a workspace that collapses to a
     curve is drawn as that curve. ``points`` (P, 2): task points in the panels' coordinates,
     marked reached or not. ``plane``: the panels are in that plane's coordinates (u, v), which
-    the axes and a caption say (:func:`plane_axes`); world x, y otherwise."""
+    the axes and a caption say (:func:`plane_axes`); world x, y otherwise. ``obstacles``: a
+    scene's obstacles, filled in gold where they cut the arm's plane (the panels' plane at
+    model height ``height``; ``rotation``: the arm's world -> model rotation, as the
+    collision test places them)."""
     full = next((p for p in pictures if not p.lock), None)
     n = len(pictures)
     ncols = ncols or (n if n <= 5 else 4)
@@ -199,6 +247,8 @@ def plot_planar_workspaces(pictures: Sequence[WorkspacePicture], *, robot: str =
             p3 = np.zeros((len(points), 3))
             p3[:, :2] = points[:, :2]
             _points_overlay(ax, p3, inside(pic.grid, p3), (0, 1))
+        _draw_obstacles(ax, obstacles, view, lambda a, b: np.column_stack(
+            [a, b, np.full(len(a), height)]), rotation)
         ax.plot([0], [0], "k+", ms=8)
         ax.set_title(pic.title, fontsize=9)
         if plane is None:
@@ -212,6 +262,8 @@ def plot_planar_workspaces(pictures: Sequence[WorkspacePicture], *, robot: str =
                    ncols=2, fontsize=8)
     title = suptitle or (f"{robot} workspace: full (grey, outlined) and locked (blue); + = "
                          + ("base" if plane is None else "world origin, projected"))
+    if obstacles:
+        title += "\nobstacles (gold): " + ", ".join(o.name for o in obstacles)
     if plane is not None:
         u, v = plane.axes
         title += (f"\nin the arm's plane ({plane.describe()}): "
@@ -228,13 +280,16 @@ def _base_point(arm: Arm) -> NDArray[np.float64]:
 
 def plot_spatial_workspaces(pictures: Sequence[WorkspacePicture], arm: Arm, *, seed: int = 0,
                             points: NDArray[np.float64] | None = None, cells: int = 140,
-                            suptitle: str | None = None) -> Figure:
+                            suptitle: str | None = None,
+                            obstacles: Sequence[Obstacle] = ()) -> Figure:
     """3-D workspaces, one column per picture: top row, the vertical cross-section through the
     base (the plane y = y0 of the first joint's axis); bottom row, the projection onto the xy
     plane (top view), shaded by how much of each vertical column the workspace fills.
 
     The full workspace is grey with its outline, the locked one blue. Voxel grids show their
     cells; meridian grids (solids of revolution) are exact to their fine cross-section grid.
+    ``obstacles``: a scene's obstacles, filled in gold: their section in the top row, their
+    projection (any height within the box) in the bottom one.
     """
     box = BoundingBox.of(arm, seed)
     lo, hi = box.lo, box.hi
@@ -252,6 +307,9 @@ def plot_spatial_workspaces(pictures: Sequence[WorkspacePicture], arm: Arm, *, s
 
     full = next((p for p in pictures if not p.lock), None)
     full_v = occupancy(full) if full else None
+    # the obstacles on the same cells (a 3-D arm's model frame is the world's)
+    blocked = (obstacle_mask(obstacles, vol, None).reshape(len(X), len(Y), len(Z))
+               if obstacles else None)
     n = len(pictures)
     fig, axes = plt.subplots(2, n, figsize=(3.1 * n, 6.6), squeeze=False, layout="constrained")
     v_xz = _grid_bbox(full_v[:, j0], ext_xz) if full_v is not None else ext_xz
@@ -284,6 +342,10 @@ def plot_spatial_workspaces(pictures: Sequence[WorkspacePicture], arm: Arm, *, s
                             alpha=0.3)
         if points is not None:
             _points_overlay(bottom, points, inside(pic.grid, points), (0, 1))
+        if blocked is not None:
+            _draw_mask(top, blocked[:, j], ext_xz, OBSTACLE_COLOR, 1.0, line="black")
+            _draw_mask(bottom, np.asarray(blocked.any(axis=2)), ext_xy, OBSTACLE_COLOR, 1.0,
+                       line="black")
         top.plot([base[0]], [base[2]], "k+", ms=8)
         bottom.plot([base[0]], [base[1]], "k+", ms=8)
         top.set_title(pic.title, fontsize=9)
@@ -294,23 +356,52 @@ def plot_spatial_workspaces(pictures: Sequence[WorkspacePicture], arm: Arm, *, s
     if points is not None:
         fig.legend(*axes[1, 0].get_legend_handles_labels(), loc="outside lower center",
                    ncols=2, fontsize=8)
-    fig.suptitle(suptitle or f"{arm.name} workspace, full (grey, outlined) and locked (blue).\n"
-                 "Top: vertical section (plane y = const); bottom: top view, darker = thicker",
-                 fontsize=10)
+    title = suptitle or (f"{arm.name} workspace, full (grey, outlined) and locked (blue).\n"
+                         "Top: vertical section (plane y = const); bottom: top view, darker = "
+                         "thicker")
+    if obstacles:
+        title += "\nobstacles (gold): " + ", ".join(o.name for o in obstacles)
+    fig.suptitle(title, fontsize=10)
     return fig
+
 
 
 def plot_workspaces(arm: Arm, locks: Sequence[Mapping[str, float]], *,
                     task: str | None = None, samples: int | None = None, seed: int = 0,
                     points: PointsSource | None = None,
-                    suptitle: str | None = None) -> Figure:
+                    suptitle: str | None = None,
+                    collisions: str | SelfCollision = "off") -> Figure:
     """The full workspace and the locked one at each of ``locks`` (joint -> value dicts), as
     planar panels (planar task) or 3-D sections and top views. ``points``: task points in world
-    coordinates (:func:`fta.measures.points.task_points`)."""
-    pics = workspace_pictures(arm, locks, task=task, samples=samples, seed=seed)
+    coordinates (:func:`fta.measures.points.task_points`). ``collisions``: the collision-free
+    workspaces, and a scene's obstacles drawn (:func:`draw_workspaces`)."""
+    test = resolve(arm, collisions)
+    pics = workspace_pictures(arm, locks, task=task, samples=samples, seed=seed,
+                              collisions=test or "off")
     checked = arm.check_task(task)
     pts = None if points is None else task_points(points, arm, checked)
-    if checked == "planar":
-        return plot_planar_workspaces(pics, robot=arm.name, points=pts, suptitle=suptitle,
-                                      plane=plane_axes(arm))
-    return plot_spatial_workspaces(pics, arm, seed=seed, points=pts, suptitle=suptitle)
+    return draw_workspaces(pics, arm, checked, seed=seed, points=pts, suptitle=suptitle,
+                           test=test)
+
+
+def draw_workspaces(pics: Sequence[WorkspacePicture], arm: Arm, task: str, *, seed: int = 0,
+                    points: NDArray[np.float64] | None = None, suptitle: str | None = None,
+                    test: SelfCollision | None = None) -> Figure:
+    """The pictures as planar panels (``task`` planar) or 3-D sections and top views, with the
+    obstacles of ``test``'s scene (if any) drawn where the panels cut them.
+
+    Args:
+        pics: from :func:`workspace_pictures`; arm: the full arm; task: its checked task.
+        seed: the pictures' seed (the 3-D views' box); points: task points, panel coordinates.
+        suptitle: the figure's title (default per kind); test: the collision test or None.
+
+    Returns:
+        The figure.
+    """
+    obstacles = () if test is None else test.obstacles
+    if task == "planar":
+        return plot_planar_workspaces(pics, robot=arm.name, points=points, suptitle=suptitle,
+                                      plane=plane_axes(arm), obstacles=obstacles,
+                                      rotation=arm.rotation, height=obstacle_height(arm))
+    return plot_spatial_workspaces(pics, arm, seed=seed, points=points, suptitle=suptitle,
+                                   obstacles=obstacles)

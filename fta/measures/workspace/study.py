@@ -422,6 +422,7 @@ def workspace_grid(
     samples: int = DEFAULT_SAMPLES,
     seed: int = 0,
     resolution: int | None = None,
+    collisions: str | SelfCollision = "off",
 ) -> WorkspaceGrid:
     """The workspace as an occupancy grid, for figures (e.g. the paper's Figure 3).
 
@@ -429,9 +430,12 @@ def workspace_grid(
     revolution, or the ``sector`` cross-section of a partial sweep (its mask: cells with any
     reachable azimuth; ``arcs``/``narcs``/``coverage``: which azimuths); an exact annulus is
     rasterized on a plane grid over the full arm's reach.
-    A degenerate (zero-measure) workspace gives an all-false plane/voxel mask.
+    A degenerate (zero-measure) workspace gives an all-false plane/voxel mask. With
+    ``collisions`` the configurations in collision are left out (the collision-free
+    workspace, on the plane or voxel grid).
     """
-    return measured_grid(arm, task=task, samples=samples, seed=seed, resolution=resolution)[1]
+    return measured_grid(arm, task=task, samples=samples, seed=seed, resolution=resolution,
+                         collisions=collisions)[1]
 
 
 def measured_grid(
@@ -441,13 +445,16 @@ def measured_grid(
     samples: int = DEFAULT_SAMPLES,
     seed: int = 0,
     resolution: int | None = None,
+    collisions: str | SelfCollision = "off",
 ) -> tuple[WorkspaceSize, WorkspaceGrid]:
     """:func:`workspace_grid` and the size from the same measurement (figures show both)."""
     full, passive, values = _parts(arm)
     t = full.check_task(task)
     box = BoundingBox.of(full, seed)
+    test = CollisionFilter(full, passive, collisions, None, int(seed))
     region = measure_region(full, passive, values, t, box=box, samples=_check_samples(samples),
-                            seed=seed, resolution=resolution)
+                            seed=seed, resolution=resolution,
+                            exclude=test.in_collision if test.on else None)
     if region.grid is not None:
         return region.size, region.grid
     dim = task_dim(t)
