@@ -191,3 +191,20 @@ def locked_radii(lock: np.ndarray | float) -> tuple[np.ndarray, np.ndarray]:
 def full_radii() -> tuple[float, float]:
     """Inner and outer radii of the folding arm's collision-free workspace (full arm)."""
     return math.sqrt(L1**2 + L2**2 + 2 * L1 * L2 * math.cos(Q_STAR)) - L3, L1 + L2 + L3
+
+
+def spatial_folding_urdf() -> str:
+    """The folding arm behind a first joint about z at the base (full turn): its three joints
+    turn about y, so it folds in a vertical plane that joint 0 turns. The one checked pair
+    (link1's cylinder, link3's sphere) is turned by joint 0 as a whole: no pair straddles it."""
+    planar = folding_urdf().replace('axis xyz="0 0 1"', 'axis xyz="0 1 0"')
+    planar = planar.replace('<link name="base"/>', '<link name="base"/>\n  <link name="turn"/>')
+    planar = planar.replace('<parent link="base"/><child link="link1"/>',
+                            '<parent link="turn"/><child link="link1"/>')
+    return planar.replace("</robot>", _joint("joint0", "base", "turn", 0.0) + "</robot>")
+
+
+def write_spatial_folding(folder: Path) -> Path:
+    path = folder / "spatial_folding.urdf"
+    path.write_text(spatial_folding_urdf())
+    return path

@@ -343,3 +343,30 @@ def test_workspace_part_due_to_collisions_matches_the_closed_forms(folding: fta.
     # the error bar is the size of the spread over seeds (measured 0.82; the loss without
     # collisions is an exact annulus here, so the bar is the collision-aware loss's)
     assert 0.5 < float(np.std(part, ddof=1)) / float(bars.mean()) < 1.6
+
+
+def test_meridian_stays_where_no_checked_pair_straddles_the_axis_joint(
+        tmp_path: Path) -> None:
+    from fta.measures.collisions import CollisionFilter
+    from tests.collision_arms import write_spatial_folding
+
+    arm = fta.load(write_spatial_folding(tmp_path), ee="ee")
+    # the folding arm turned about z by joint 0: its collision-free workspace is the annulus
+    # of the planar one (in the vertical plane) turned about z, a spherical shell
+    r_in, r_out = full_radii()
+    lo, hi = locked_radii(LOCK)
+    full = 4 / 3 * math.pi * (r_out**3 - r_in**3)
+    locked = 4 / 3 * math.pi * (hi**3 - lo**3)
+    r = WorkspaceStudy(arm, ["joint3"], collisions="self", samples=200_000,
+                       seed=0).result([LOCK])
+    d = r.details
+    assert d["method"] == d["full_method"] == "meridian" and "meridian method stays" in r.note
+    assert abs(d["full_size"] - full) <= 3 * d["full_stderr"] and d["full_stderr"] < 0.005
+    assert abs(d["size"] - locked) <= 3 * d["size_stderr"] and d["size_stderr"] < 0.006
+    assert abs(r.loss - (1 - locked / full)) <= 3 * r.stderr
+    # an obstacle against a link joint 0 turns straddles it: the grid method again
+    scene = tmp_path / "floor.toml"
+    scene.write_text("[floor]\nheight = -2.0\n")
+    with_scene = self_collision(arm, scene=scene, workers=1)
+    assert CollisionFilter(arm, (), with_scene, None, 0).turns_with(0) is False
+    assert CollisionFilter(arm, (), "self", None, 0).turns_with(0) is True

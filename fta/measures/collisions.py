@@ -53,6 +53,13 @@ class CollisionFilter:
         """``off``, ``self`` or ``scene``."""
         return "off" if self.test is None else self.test.mode
 
+    def turns_with(self, joint: int) -> bool:
+        """Whether the test gives the same answer at every angle of chain joint ``joint``:
+        no checked pair straddles it (both geometries before it, or both turned by it; a scene
+        obstacle against a link it turns straddles it). A symmetric workspace method about
+        that joint's axis then stays valid."""
+        return self.test is not None and not self.test.sides([joint])[1]
+
     def in_collision(self, theta: NDArray[np.float64],
                      rows: NDArray[np.int64] | None = None) -> NDArray[np.bool_]:
         """Whether each chain configuration ``theta`` (N, n) is left out: (N,), or for the

@@ -310,7 +310,7 @@ def failure_tolerant_workspace(
     test = resolve(arm, collisions, srdf=srdf)
     filters = {i: CollisionFilter(ranged, (i,) if i >= 0 else (), test or "off", None, int(seed))
                for i in [-1, *failing]}
-    full = measure_region(ranged, (), (), t, exclude=_exclusion(filters[-1]), **kw)
+    full = measure_region(ranged, (), (), t, **_exclusion(filters[-1]), **kw)
     unit = "area" if dim == 2 else "volume"
     if full.size.value <= 0:
         raise OptionError(f"the full arm's workspace has zero {unit} in task '{t}' "
@@ -324,7 +324,7 @@ def failure_tolerant_workspace(
         cache: dict = {}  # annulus radii: the same for every lock of joint i
         for k, v in enumerate(lock_values(ranged, i, locks)):
             region = measure_region(ranged, (i,), (float(v),), t, cache=cache,
-                                    exclude=_exclusion(filters[i]), **kw)
+                                    **_exclusion(filters[i]), **kw)
             s = region.size
             methods.add(s.method)
             if s.value <= 0:
@@ -367,9 +367,12 @@ def failure_tolerant_workspace(
         obstacles=() if test is None else test.obstacles)
 
 
-def _exclusion(filt: CollisionFilter) -> Any:
-    """The ``exclude`` of :func:`measure_region` for a collision filter (``None``: off)."""
-    return filt.in_collision if filt.on else None
+def _exclusion(filt: CollisionFilter) -> dict[str, Any]:
+    """The ``exclude`` and ``turns_with`` of :func:`measure_region` for a collision filter
+    (``None`` when off)."""
+    if not filt.on:
+        return {"exclude": None, "turns_with": None}
+    return {"exclude": filt.in_collision, "turns_with": filt.turns_with}
 
 
 def _collision_details(arm: Arm, filters: Mapping[int, CollisionFilter],

@@ -129,6 +129,7 @@ def measure_region(
     cache: dict[Any, tuple[float, float, int]] | None = None,
     exclude: Callable[[NDArray[np.float64], NDArray[np.int64] | None],
                       NDArray[np.bool_]] | None = None,
+    turns_with: Callable[[int], bool] | None = None,
 ) -> Region:
     """The workspace of ``arm`` with joints ``passive`` locked at ``values``, measured.
 
@@ -145,7 +146,10 @@ def measure_region(
         exclude: configurations left out (self-collision; full chain coordinates (N, n) and
             the rows to check (``None``: all) in, one boolean per row out). A collision test
             is not invariant under the first joint's rotation in general, so the symmetric
-            methods are off: ``plane`` or ``voxel``.
+            methods are off: ``plane`` or ``voxel``; unless ``turns_with(a0)`` says the test
+            is invariant under the axis joint ``a0``'s rotation (no checked pair straddles
+            it, no scene): then the ``meridian`` method stays (its cross-section's samples are
+            checked; the annulus's radii and the sector's arcs would not be).
     """
     dim = task_dim(task)
     passive = list(passive)
@@ -163,7 +167,8 @@ def measure_region(
     rng = generator(seed)
     a0 = symmetry_joint(arm, active, fixed, dim)
     method = choose_method(arm, a0, dim)
-    if exclude is not None:
+    if exclude is not None and not (method == "meridian" and a0 is not None
+                                    and turns_with is not None and turns_with(a0)):
         method = "plane" if dim == 2 else "voxel"
     if method == "plane" or method == "voxel":
         return _cartesian(FreeJoints(arm, active, fixed, exclude), method, dim, box, samples,
@@ -175,7 +180,7 @@ def measure_region(
     for i, v in fixed0.items():
         theta0[i] = v
     c, u = joint_axis(arm, theta0, a0)
-    chain = FreeJoints(arm, [i for i in active if i != a0], fixed0)
+    chain = FreeJoints(arm, [i for i in active if i != a0], fixed0, exclude)
     if method == "annulus":
         # the radii depend only on the joints after a0 (the axis carries the rest)
         key = (a0, tuple(sorted((i, v) for i, v in fixed.items() if i > a0)))

@@ -50,6 +50,12 @@ COLLISION_NOTE = ("configurations in collision are left out of both workspaces; 
                   "symmetric methods (annulus, meridian, sector) are off, since a collision "
                   "test is not invariant under the first joint's rotation in general, so both "
                   "are measured on the plane/voxel grid")
+#: The note of a workspace with collisions whose test turns with the axis joint (no checked
+#: pair straddles it): the meridian method stays (its cross-section's samples are checked).
+SYMMETRIC_COLLISION_NOTE = (
+    "configurations in collision are left out of both workspaces; no checked pair straddles "
+    "the first active joint, so the collision test turns with it and the meridian method stays "
+    "where it applies (the annulus and sector methods are off: plane/voxel grids)")
 #: A ``tolerance`` study measures a lock at samples / 4, samples / 2, then samples, stopping at
 #: the first whose loss stderr is within the tolerance, or within STALL_LIMIT times it while
 #: having fallen by less than the factor STALLED from the previous budget's (discretization,
@@ -108,7 +114,8 @@ def measure_full(arm: Arm, *, task: str | None = None, samples: int = DEFAULT_SA
     test = CollisionFilter(arm, (), collisions, None, int(seed))
     region = measure_region(arm, (), (), t, box=box, samples=samples, seed=seed,
                             resolution=resolution,
-                            exclude=test.in_collision if test.on else None)
+                            exclude=test.in_collision if test.on else None,
+                            turns_with=test.turns_with if test.on else None)
     return FullWorkspace(box, region, t, samples, int(seed), resolution, test.mode)
 
 
@@ -166,6 +173,7 @@ class WorkspaceStudy(Study):
         super().__init__(arm, passive, task=task, samples=samples, seed=seed)
         self.collisions = CollisionFilter(arm, self.passive, collisions, srdf, self.seed)
         self._exclude = self.collisions.in_collision if self.collisions.on else None
+        self._turns_with = self.collisions.turns_with if self.collisions.on else None
         self.tolerance = check_tolerance(tolerance)
         self._plain: WorkspaceStudy | None = None  # the same study without collisions
         self._orbit: dict[float, WorkspaceSize] = {}
@@ -206,7 +214,7 @@ class WorkspaceStudy(Study):
         """The full arm's workspace, measured (on the study's grid bounds and seed)."""
         return measure_region(self.arm, (), (), self.task, box=self.box,
                               samples=self.samples, seed=self.seed, resolution=self.resolution,
-                              exclude=self._exclude)
+                              exclude=self._exclude, turns_with=self._turns_with)
 
     def region(self, values: Sequence[float] | NDArray[np.float64], *,
                longest: int = TOLERANCE_RUNGS) -> Region:
@@ -230,7 +238,8 @@ class WorkspaceStudy(Study):
             n = budgets[rung]
             region = measure_region(self.arm, self.passive, key, self.task, box=self.box,
                                     samples=n, seed=self.seed, resolution=self.resolution,
-                                    cache=self._radii, exclude=self._exclude)
+                                    cache=self._radii, exclude=self._exclude,
+                                    turns_with=self._turns_with)
             err = relative_loss(region.size, self.full.size)[1]
             if self.tolerance is None or rung == len(budgets) - 1 or err <= self.tolerance or (
                     err > STALLED * previous and err <= STALL_LIMIT * self.tolerance):
@@ -337,7 +346,9 @@ class WorkspaceStudy(Study):
         loss, err = relative_loss(s, f)
         note = with_estimate_note(s.note, loss)
         if self.collisions.on:
-            note = COLLISION_NOTE if note is None else f"{note}; {COLLISION_NOTE}"
+            kept = SYMMETRIC_COLLISION_NOTE if "meridian" in (s.method, f.method) else None
+            extra = kept or COLLISION_NOTE
+            note = extra if note is None else f"{note}; {extra}"
         return Evaluation(loss, err, s.samples, note, {
             "size": s.value, "size_stderr": s.stderr, "method": s.method,
             "resolution": s.resolution, "full_size": f.value, "full_stderr": f.stderr,
@@ -454,7 +465,8 @@ def measured_grid(
     test = CollisionFilter(full, passive, collisions, None, int(seed))
     region = measure_region(full, passive, values, t, box=box, samples=_check_samples(samples),
                             seed=seed, resolution=resolution,
-                            exclude=test.in_collision if test.on else None)
+                            exclude=test.in_collision if test.on else None,
+                            turns_with=test.turns_with if test.on else None)
     if region.grid is not None:
         return region.size, region.grid
     dim = task_dim(t)
