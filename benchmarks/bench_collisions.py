@@ -14,8 +14,12 @@ configuration checked with the whole pool: no lock-side cache, no lazy workspace
 accuracy, workspace + manipulability, ``--workers``) with ``--collisions off`` and ``self``,
 one after the other, wall time and ratio.
 
-Medians over ``--repeat`` runs for (1); the load average is printed, since the machine is shared.
-Run: ``python benchmarks/bench_collisions.py [--skip-locks]``.
+(4) With ``--models``: Panda's two collision models (``urdf`` meshes, ``primitive`` capsules,
+``--collision-model``) on the same configurations: the Pinocchio loop, fta's check, the share in
+collision of each, and how often they disagree.
+
+Medians over ``--repeat`` runs for (1) and (4); the load average is printed, since the machine
+is shared. Run: ``python benchmarks/bench_collisions.py [--skip-locks] [--models]``.
 """
 
 from __future__ import annotations
@@ -153,6 +157,36 @@ def _table(joints: str, values: int, workers: int, samples: int | None) -> None:
     print(f"  ratio self / off: {times['self'] / times['off']:.1f}x")
 
 
+def _loop(arm: Any, geom: Any, q: Any) -> Callable[[], Any]:
+    """A plain Pinocchio loop over the configurations ``q`` (stop at the first collision)."""
+    data, gdata = arm.model.createData(), geom.createData()
+    return lambda: [pin.computeCollisions(arm.model, data, geom, gdata, x, True) for x in q]
+
+
+def _models(n: int, repeat: int) -> None:
+    """(4): Panda's ``urdf`` and ``primitive`` collision models on the same configurations."""
+    arm = fta.load("panda")
+    theta = uniform(arm.limits, n, seed=0)
+    q = arm.configuration(theta)
+    hits = {}
+    for model in ("urdf", "primitive"):
+        test = self_collision(arm, workers=1, model=model)
+        geom = test.geometry
+        test.in_collision(theta[:10])
+        loop = _median(_loop(arm, geom, q), repeat)
+        tf = _median(lambda t=test: t.in_collision(theta), repeat)
+        hits[model] = test.in_collision(theta)
+        p = float(hits[model].mean())
+        print(f"{model:9s}: {len(geom.geometryObjects)} geometries, "
+              f"{len(geom.collisionPairs)} geometry pairs ({len(test.pairs)} link pairs); "
+              f"pinocchio loop {1e6 * loop / len(q):.1f} us, fta {1e6 * tf / len(q):.1f} us per "
+              f"configuration; in collision {100 * p:.2f} % "
+              f"+- {100 * (p * (1 - p) / len(q)) ** 0.5:.2f} %")
+    a, b = hits["urdf"], hits["primitive"]
+    print(f"in collision with the meshes only: {int((a & ~b).sum())}, with the primitives "
+          f"only: {int((~a & b).sum())} of {len(a)}")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--samples", type=int, default=2000)
@@ -162,6 +196,8 @@ def main() -> None:
     parser.add_argument("--manipulability-samples", type=int, default=20_000)
     parser.add_argument("--skip-locks", action="store_true")
     parser.add_argument("--skip-configurations", action="store_true")
+    parser.add_argument("--models", action="store_true",
+                        help="also compare Panda's collision models (urdf, primitive)")
     parser.add_argument("--table", metavar="J1,J2", help="also time a Panda table of these joints")
     parser.add_argument("--values", type=int, default=9)
     parser.add_argument("--workers", type=int, default=2)
@@ -179,6 +215,8 @@ def main() -> None:
         _per_lock(args.locks, args.workspace_samples, args.manipulability_samples)
     if args.table:
         _table(args.table, args.values, args.workers, args.table_samples)
+    if args.models:
+        _models(args.samples, args.repeat)
     print(f"load average after:  {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
 
 

@@ -233,36 +233,68 @@ def test_primitive_model_is_placed_on_panda_s_links_as_its_urdf_says(registry: N
     path = models["primitive"]
     assert path is not None and path.name == "panda_collision.urdf"
     geom = collision_geometry(arm, model="primitive")
-    # the file's <collision> elements, in order, each on the arm's link of the same name
-    expected = [(link.get("name"), c) for link in ET.parse(path).getroot().iter("link")
-                for c in link.findall("collision")]
-    assert len(geom.geometryObjects) == len(expected) == 39
+    # Pinocchio names the k-th <collision> of a link "<link>_<k>"; a cylinder with a sphere of
+    # its radius on each end is one capsule of its name (11 of the file's 13: on panda_link7's
+    # second and panda_hand's, the spheres sit 4.5 and 60 um off the ends, so the three shapes
+    # stay), everything else as the file gives it
+    elements = {f"{link.get('name')}_{k}": (link.get("name"), c)
+                for link in ET.parse(path).getroot().iter("link")
+                for k, c in enumerate(link.findall("collision"))}
+    kinds = [type(g.geometry).__name__ for g in geom.geometryObjects]
+    assert (kinds.count("Capsule"), kinds.count("Cylinder"), kinds.count("Sphere")) == (11, 2, 4)
     data, gdata = arm.model.createData(), geom.createData()
     q = arm.configuration(uniform(arm.limits, 1, seed=7))[0]
     pin.framesForwardKinematics(arm.model, data, q)
     pin.updateGeometryPlacements(arm.model, data, geom, gdata, q)
-    for k, (name, c) in enumerate(expected):
+    for k, g in enumerate(geom.geometryObjects):
+        name, c = elements[g.name]
         want = data.oMf[arm.model.getFrameId(name)] * _origin(c.find("origin"))
         np.testing.assert_allclose(gdata.oMg[k].homogeneous, want.homogeneous, atol=1e-12)
         size = c.find("geometry")[0]  # type: ignore[index]
-        assert geom.geometryObjects[k].geometry.radius == pytest.approx(
-            float(size.get("radius")))
+        assert g.geometry.radius == float(size.get("radius", "nan"))
+        if kinds[k] != "Sphere":
+            assert 2 * g.geometry.halfLength == pytest.approx(float(size.get("length", "nan")))
+
+
+def test_capsules_answer_as_pinocchio_on_the_file_s_cylinders_and_spheres(
+        registry: None) -> None:
+    from fta.collision import collision_models
+
+    arm = fta.load("panda")
+    path = collision_models(arm)["primitive"]
+    raw = pin.buildGeomFromUrdf(arm.model, str(path), pin.GeometryType.COLLISION)
+    assert len(raw.geometryObjects) == 39  # 13 capsules as a cylinder and two spheres each
+    raw.addAllCollisionPairs()
+    test = self_collision(arm, workers=1, model="primitive")
+    assert test.srdf is not None
+    pin.removeCollisionPairs(arm.model, raw, str(test.srdf))
+    theta = uniform(arm.limits, 300, seed=8)
+    data, gdata = arm.model.createData(), raw.createData()
+    loop = np.array([pin.computeCollisions(arm.model, data, raw, gdata, q, True)
+                     for q in arm.configuration(theta)])
+    np.testing.assert_array_equal(test.in_collision(theta), loop)
+    assert 0.03 < loop.mean() < 0.3
 
 
 def test_primitive_model_holds_the_meshes_and_is_conservative(registry: None) -> None:
+    from fta.collision import collision_models
+
     arm = fta.load("panda")
-    mesh, prim = collision_geometry(arm), collision_geometry(arm, model="primitive")
-    data, gm, gp = arm.model.createData(), mesh.createData(), prim.createData()
+    mesh = collision_geometry(arm)
+    # the file's own spheres and cylinders (a capsule is their union)
+    raw = pin.buildGeomFromUrdf(arm.model, str(collision_models(arm)["primitive"]),
+                                pin.GeometryType.COLLISION)
+    data, gm, gp = arm.model.createData(), mesh.createData(), raw.createData()
     for q in arm.configuration(uniform(arm.limits, 3, seed=1)):
         pin.updateGeometryPlacements(arm.model, data, mesh, gm, q)
-        pin.updateGeometryPlacements(arm.model, data, prim, gp, q)
+        pin.updateGeometryPlacements(arm.model, data, raw, gp, q)
         for k, g in enumerate(mesh.geometryObjects):
             if not hasattr(g.geometry, "vertices"):  # the fingers' boxes
                 continue
             v = np.asarray(g.geometry.vertices())
             world = v @ gm.oMg[k].rotation.T + gm.oMg[k].translation
             out = np.min([_outside(world, h.geometry, gp.oMg[j])
-                          for j, h in enumerate(prim.geometryObjects)], axis=0)
+                          for j, h in enumerate(raw.geometryObjects)], axis=0)
             # measured: the base's rim (link0) up to 10.5 mm and the hand's tip 6.5 mm stick
             # out of the capsules; every other mesh lies at least 5 mm inside them
             assert out.max() < 0.012 and (out > 0.005).mean() < 0.15, g.name

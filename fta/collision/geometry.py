@@ -7,6 +7,7 @@ import xml.etree.ElementTree as ET
 from collections.abc import Mapping
 from pathlib import Path
 
+import numpy as np
 import pinocchio as pin
 
 from fta.errors import CollisionError, FtaError, OptionError
@@ -14,6 +15,8 @@ from fta.robot import Arm, builtin_robots, sources
 
 #: The collision model every arm has: its description's own ``<collision>`` elements.
 URDF_MODEL = "urdf"
+#: How closely (m) a sphere must sit on a cylinder's end and match its radius to make a capsule.
+CAPSULE_TOLERANCE = 1e-9
 
 
 def _description(arm: Arm) -> tuple[str, Path]:
@@ -97,7 +100,43 @@ def _model_geometry(arm: Arm, path: Path,
             raise CollisionError(f"collision model '{path}' has geometry on link "
                                  f"'{link.get('name')}', which '{arm.name}' does not have",
                                  path=str(path))
-    return _geometry(arm, text, path.parent, package_dirs)
+    return capsules(_geometry(arm, text, path.parent, package_dirs))
+
+
+def capsules(geom: pin.GeometryModel) -> pin.GeometryModel:
+    """``geom`` with each cylinder whose two end caps are spheres of its radius on the same
+    frame (a URDF's way of writing a capsule) replaced by one coal capsule: the same set of
+    points, so the same answers, with one geometry where there were three (a link pair's 9
+    geometry pairs become 1). Other geometries are kept, in order."""
+    objs = list(geom.geometryObjects)
+    merged: dict[int, set[int]] = {}
+    used: set[int] = set()
+    for i, c in enumerate(objs):
+        if not isinstance(c.geometry, pin.coal.Cylinder):
+            continue
+        r, h = c.geometry.radius, c.geometry.halfLength
+        ends = [c.placement.act(np.array([0.0, 0.0, z])) for z in (h, -h)]
+        caps = set()
+        for end in ends:
+            for j, s in enumerate(objs):
+                if (j not in used and j not in caps and isinstance(s.geometry, pin.coal.Sphere)
+                        and s.parentFrame == c.parentFrame and s.parentJoint == c.parentJoint
+                        and abs(s.geometry.radius - r) <= CAPSULE_TOLERANCE
+                        and np.linalg.norm(s.placement.translation - end) <= CAPSULE_TOLERANCE):
+                    caps.add(j)
+                    break
+        if len(caps) == 2:
+            merged[i] = caps
+            used |= caps | {i}
+    out = pin.GeometryModel()
+    for i, g in enumerate(objs):
+        if i in merged:
+            capsule = g.copy()
+            capsule.geometry = pin.coal.Capsule(g.geometry.radius, 2 * g.geometry.halfLength)
+            out.addGeometryObject(capsule)
+        elif i not in used:
+            out.addGeometryObject(g)
+    return out
 
 
 def _geometry(arm: Arm, text: str, base: Path,
