@@ -370,3 +370,17 @@ def test_meridian_stays_where_no_checked_pair_straddles_the_axis_joint(
     with_scene = self_collision(arm, scene=scene, workers=1)
     assert CollisionFilter(arm, (), with_scene, None, 0).turns_with(0) is False
     assert CollisionFilter(arm, (), "self", None, 0).turns_with(0) is True
+
+
+def test_a_collision_table_s_tolerance_entry_leaves_collisions_out(folding: fta.Arm,
+                                                                     tmp_path: Path) -> None:
+    from fta.table import build_table
+
+    table = build_table(folding, joints=["joint3"], values=3, samples=4000,
+                        measures=["manipulability", "tolerance"], collisions="self",
+                        out=tmp_path / "t", progress=False, workers=1)
+    ft = table.summary["fault_tolerance"]
+    assert ft["collisions"] == "self" and ft["task"] == "planar"
+    free = exact_rho_means(Q_STAR)
+    for j, f in zip(ft["joints"], free, strict=True):
+        assert abs(j["rho_mean"] - f) <= 3.5 * j["rho_stderr"]

@@ -143,11 +143,11 @@ def _compute(arm: Arm, opts: TableOptions, points: NDArray[np.float64] | None, o
             {j: {m: (r["grid"], r["loss"], r["stderr"]) for m, r in recs.items()}
              for j, recs in singles.items()},
             opts.gravity, opts.seed, opts.reach_samples)
+    test = table_collisions(arm, opts)
     if opts.fault_tolerance:
         seed = cell_seed(opts.seed, (), TOLERANCE)
         extra["fault_tolerance"] = tolerance_summary(arm, opts.task, seed, opts.tolerance,
-                                                     opts.joints)
-    test = table_collisions(arm, opts)
+                                                     opts.joints, test)
     if test is not None:
         files = write_pairs(test, out)
         extra["collisions"] = collision_summary(arm, test, opts.seed, files, best)

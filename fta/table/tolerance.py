@@ -12,6 +12,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
+from fta.collision import SelfCollision
 from fta.measures.tolerance_study import fault_tolerance
 from fta.robot import Arm
 
@@ -26,10 +27,13 @@ def split_measures(measures: tuple[str, ...]) -> tuple[tuple[str, ...], bool]:
 
 
 def tolerance_summary(arm: Arm, task: str, seed: int, tolerance: float | None,
-                      joints: Sequence[str]) -> dict[str, Any]:
+                      joints: Sequence[str],
+                      collisions: SelfCollision | None = None) -> dict[str, Any]:
     """``summary.json``'s ``fault_tolerance`` entry: the result of ``fta tolerance`` (its JSON keys)
     for the table's task, sampled until every standard error is within the table's
     ``tolerance`` (or :data:`~fta.measures.tolerance_study.DEFAULT_SAMPLES` configurations
-    without one), plus ``table_joints``, the table's chosen joints."""
-    result = fault_tolerance(arm, task=task, tolerance=tolerance, seed=seed, workers=1)
+    without one), plus ``table_joints``, the table's chosen joints; with the table's collision
+    test, the configurations in collision left out (as ``fta tolerance --collisions``)."""
+    result = fault_tolerance(arm, task=task, tolerance=tolerance, seed=seed, workers=1,
+                             collisions=collisions or "off")
     return {**result.to_dict(), "table_joints": list(joints)}
