@@ -11,8 +11,10 @@ import pinocchio as pin
 import pytest
 
 import fta
-from fta.collision import collision_geometry, self_collision, shipped_srdf
+from fta.cli import main
+from fta.collision import collision_geometry, collision_models, self_collision, shipped_srdf
 from fta.errors import CollisionError, OptionError
+from fta.robot import registry as reg
 from fta.sampling import uniform
 from tests.collision_arms import Q_STAR, sphere_cylinder_distance, write_folding
 
@@ -199,8 +201,6 @@ ROBOTS = Path(__file__).resolve().parents[1] / "robots"
 @pytest.fixture
 def registry(monkeypatch: pytest.MonkeyPatch) -> None:
     """The registry read from this checkout's robots/registry.toml."""
-    from fta.robot import registry as reg
-
     monkeypatch.setattr(reg, "_robots_folder", lambda: ROBOTS)
 
 
@@ -225,8 +225,6 @@ def _outside(points: np.ndarray, shape: object, placement: pin.SE3) -> np.ndarra
 
 
 def test_primitive_model_is_placed_on_panda_s_links_as_its_urdf_says(registry: None) -> None:
-    from fta.collision import collision_models
-
     arm = fta.load("panda")
     models = collision_models(arm)
     assert list(models) == ["urdf", "primitive"] and models["urdf"] is None
@@ -258,8 +256,6 @@ def test_primitive_model_is_placed_on_panda_s_links_as_its_urdf_says(registry: N
 
 def test_capsules_answer_as_pinocchio_on_the_file_s_cylinders_and_spheres(
         registry: None) -> None:
-    from fta.collision import collision_models
-
     arm = fta.load("panda")
     path = collision_models(arm)["primitive"]
     raw = pin.buildGeomFromUrdf(arm.model, str(path), pin.GeometryType.COLLISION)
@@ -277,8 +273,6 @@ def test_capsules_answer_as_pinocchio_on_the_file_s_cylinders_and_spheres(
 
 
 def test_primitive_model_holds_the_meshes_and_is_conservative(registry: None) -> None:
-    from fta.collision import collision_models
-
     arm = fta.load("panda")
     mesh = collision_geometry(arm)
     # the file's own spheres and cylinders (a capsule is their union)
@@ -310,8 +304,6 @@ def test_primitive_model_holds_the_meshes_and_is_conservative(registry: None) ->
 
 def test_collision_model_bad_input_is_one_line(registry: None, folding: fta.Arm,
                                                capsys: pytest.CaptureFixture[str]) -> None:
-    from fta.cli import main
-
     code = main(["workspace", "panda", "--lock", "panda_joint4=-1", "--collisions", "self",
                  "--collision-model", "spheres"])
     assert (code, capsys.readouterr().err) == (2, "fta: error: unknown collision model "

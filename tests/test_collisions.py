@@ -13,11 +13,18 @@ import pytest
 import fta
 from fta.cli import main
 from fta.collision import self_collision
-from fta.measures.collisions import LockSideCache
+from fta.measures.collisions import CollisionFilter, LockSideCache
+from fta.measures.ftw import failure_tolerant_workspace, lock_values
 from fta.measures.manipulability import ManipulabilityStudy
+from fta.measures.reachability import ReachabilityStudy
+from fta.measures.tolerance_study import fault_tolerance
 from fta.measures.workspace import WorkspaceStudy
 from fta.sampling import uniform
+from fta.table import build_table
 from tests.collision_arms import (
+    L1,
+    L2,
+    L3,
     Q_STAR,
     exact_areas,
     exact_manipulability_loss,
@@ -25,6 +32,7 @@ from tests.collision_arms import (
     full_radii,
     locked_radii,
     write_folding,
+    write_spatial_folding,
 )
 
 LOCK = 0.5  # joint 3
@@ -237,8 +245,6 @@ ANGLES = np.array([0.3, 2.0, -1.2, 4.0])
 
 
 def test_reachability_distances_match_the_collision_free_annuli(folding: fta.Arm) -> None:
-    from fta.measures.reachability import ReachabilityStudy
-
     points = np.column_stack([RADII * np.cos(ANGLES), RADII * np.sin(ANGLES)])
     study = ReachabilityStudy(folding, ["joint3"], points, collisions="self", samples=100_000,
                               resolution=96, seed=0)
@@ -267,8 +273,6 @@ def test_reachability_distances_match_the_collision_free_annuli(folding: fta.Arm
 
 def test_tolerance_averages_match_a_quadrature_of_the_collision_free_region(
         folding: fta.Arm) -> None:
-    from fta.measures.tolerance_study import fault_tolerance
-
     r = fault_tolerance(folding, task="planar", samples=40_000, seed=1, collisions="self")
     free, every = exact_rho_means(Q_STAR), exact_rho_means(math.pi)
     for j, f, e in zip(r.joints, free, every, strict=True):
@@ -286,8 +290,6 @@ def test_tolerance_averages_match_a_quadrature_of_the_collision_free_region(
 
 
 def test_ftw_region_is_the_intersection_of_the_collision_free_annuli(folding: fta.Arm) -> None:
-    from fta.measures.ftw import failure_tolerant_workspace, lock_values
-
     r = failure_tolerant_workspace(folding, joints=["joint3"], task="planar", samples=200_000,
                                    seed=0, resolution=200, collisions="self")
     lo, hi = locked_radii(lock_values(folding, 2, r.locks))
@@ -327,8 +329,6 @@ def test_cli_tolerance_and_ftw_report_collisions(capsys: pytest.CaptureFixture[s
 
 
 def test_workspace_part_due_to_collisions_matches_the_closed_forms(folding: fta.Arm) -> None:
-    from tests.collision_arms import L1, L2, L3
-
     full, locked = exact_areas(LOCK)
     m = abs(L2 + L3 * np.exp(1j * LOCK))
     # without collisions: annuli of radii [L1 - L2 - L3, L1 + L2 + L3] and [L1 - m, L1 + m]
@@ -347,9 +347,6 @@ def test_workspace_part_due_to_collisions_matches_the_closed_forms(folding: fta.
 
 def test_meridian_stays_where_no_checked_pair_straddles_the_axis_joint(
         tmp_path: Path) -> None:
-    from fta.measures.collisions import CollisionFilter
-    from tests.collision_arms import write_spatial_folding
-
     arm = fta.load(write_spatial_folding(tmp_path), ee="ee")
     # the folding arm turned about z by joint 0: its collision-free workspace is the annulus
     # of the planar one (in the vertical plane) turned about z, a spherical shell
@@ -374,8 +371,6 @@ def test_meridian_stays_where_no_checked_pair_straddles_the_axis_joint(
 
 def test_a_collision_table_s_tolerance_entry_leaves_collisions_out(folding: fta.Arm,
                                                                      tmp_path: Path) -> None:
-    from fta.table import build_table
-
     table = build_table(folding, joints=["joint3"], values=3, samples=4000,
                         measures=["manipulability", "tolerance"], collisions="self",
                         out=tmp_path / "t", progress=False, workers=1)

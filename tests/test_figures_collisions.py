@@ -18,6 +18,9 @@ from matplotlib.figure import Figure  # noqa: E402
 import fta  # noqa: E402
 from fta.cli import main  # noqa: E402
 from fta.collision import self_collision  # noqa: E402
+from fta.measures.ftw import failure_tolerant_workspace  # noqa: E402
+from fta.measures.workspace import workspace_grid  # noqa: E402
+from fta.plots.ftw import plot_failure_tolerant_workspace  # noqa: E402
 from fta.plots.workspace import OBSTACLE_COLOR, plot_workspaces  # noqa: E402
 from tests.collision_arms import RT, write_tipball  # noqa: E402
 
@@ -59,8 +62,6 @@ def test_workspace_figure_draws_the_obstacle_and_the_collision_free_workspace(
         "crate" in t.get_text() for t in fig.texts)
     # the workspace drawn is the collision-free one: no sample's ee inside the box (less
     # the ball's radius and a cell)
-    from fta.measures.workspace import workspace_grid
-
     grid = workspace_grid(arm, samples=40_000, collisions=test)
     off = workspace_grid(arm, samples=40_000)
     def at(g: object) -> bool:
@@ -78,9 +79,6 @@ def test_ftw_plot_draws_the_obstacle(scene: tuple[fta.Arm, Path], tmp_path: Path
                  "20000", "--locks", "4", "--collisions", "scene", "--scene", str(path),
                  "--plot", str(out)])
     assert code == 0 and out.stat().st_size > 0
-    from fta.measures.ftw import failure_tolerant_workspace
-    from fta.plots.ftw import plot_failure_tolerant_workspace
-
     r = failure_tolerant_workspace(arm, joints=["joint3"], samples=20_000, locks=4,
                                    collisions=self_collision(arm, scene=path, workers=1))
     assert [o.name for o in r.obstacles] == ["crate"]

@@ -31,9 +31,16 @@ def _description(arm: Arm) -> tuple[str, Path]:
 
 
 def collision_models(arm: Arm) -> dict[str, Path | None]:
-    """The collision models of ``arm`` by name: ``urdf`` (its description's own ``<collision>``
-    elements, ``None``) and those its registry entry lists (a built-in robot loaded from its
-    registry URDF: e.g. Panda's ``primitive`` sphere/cylinder model), each a URDF file."""
+    """The collision models of ``arm`` by name.
+
+    Args:
+        arm: the arm; a built-in robot's models are found by its URDF path.
+
+    Returns:
+        ``{"urdf": None, ...}``: ``urdf`` is the description's own ``<collision>`` elements;
+        the others, those its registry entry lists (Panda's ``primitive`` capsules), each a
+        URDF file.
+    """
     out: dict[str, Path | None] = {URDF_MODEL: None}
     if arm.urdf_path is None:
         return out
@@ -45,7 +52,13 @@ def collision_models(arm: Arm) -> dict[str, Path | None]:
 
 
 def model_file(arm: Arm, model: str) -> Path | None:
-    """The URDF of collision model ``model`` of ``arm`` (``None``: the arm's own).
+    """The URDF of collision model ``model`` of ``arm``.
+
+    Args:
+        arm: the arm; model: a name of :func:`collision_models`.
+
+    Returns:
+        The model's URDF file, or ``None`` for ``urdf`` (the arm's own description).
 
     Raises:
         OptionError: a model the arm does not have, naming those it has.
@@ -107,7 +120,14 @@ def capsules(geom: pin.GeometryModel) -> pin.GeometryModel:
     """``geom`` with each cylinder whose two end caps are spheres of its radius on the same
     frame (a URDF's way of writing a capsule) replaced by one coal capsule: the same set of
     points, so the same answers, with one geometry where there were three (a link pair's 9
-    geometry pairs become 1). Other geometries are kept, in order."""
+    geometry pairs become 1). Other geometries are kept, in order.
+
+    Args:
+        geom: a collision geometry (no collision pairs yet).
+
+    Returns:
+        A new geometry model, the capsules in their cylinder's place and name.
+    """
     objs = list(geom.geometryObjects)
     merged: dict[int, set[int]] = {}
     used: set[int] = set()

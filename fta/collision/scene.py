@@ -74,9 +74,17 @@ class Obstacle:
         return pin.GeometryObject(f"scene:{self.name}", 0, 0, placement, self.geometry())
 
     def contains(self, points: Any, rotation: Any = None) -> Any:
-        """Whether each point (N, 3) lies in the obstacle (its boundary included), the points
-        and the obstacle in the frame of :meth:`object` (with ``rotation``: the arm's model
-        frame, where a planar arm's figures are drawn)."""
+        """Whether each point lies in the obstacle (its boundary included).
+
+        Args:
+            points: (N, 3) in the frame of :meth:`object`: the world's, or with ``rotation``
+                (the arm's world -> model rotation) the arm's model frame, where a planar
+                arm's figures are drawn.
+            rotation: as for :meth:`object`.
+
+        Returns:
+            (N,) booleans.
+        """
         p = self.object(rotation).placement
         local = (np.asarray(points, dtype=float) - p.translation) @ p.rotation
         s = self.sizes

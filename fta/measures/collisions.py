@@ -57,7 +57,14 @@ class CollisionFilter:
         """Whether the test gives the same answer at every angle of chain joint ``joint``:
         no checked pair straddles it (both geometries before it, or both turned by it; a scene
         obstacle against a link it turns straddles it). A symmetric workspace method about
-        that joint's axis then stays valid."""
+        that joint's axis then stays valid.
+
+        Args:
+            joint: a chain index.
+
+        Returns:
+            ``False`` with collisions off (nothing to keep invariant).
+        """
         return self.test is not None and not self.test.sides([joint])[1]
 
     def in_collision(self, theta: NDArray[np.float64],

@@ -131,6 +131,12 @@ def table_collisions(table: LockTable, arm: Arm) -> SelfCollision | None:
     files it wrote: ``collision_pairs.srdf`` (the same pairs) and the scene file that
     ``collision_pairs.json`` names.
 
+    Args:
+        table: the lock table; arm: its arm, loaded.
+
+    Returns:
+        The test, or ``None``.
+
     Raises:
         CollisionError: the scene file is gone or changed (its obstacles are then unknown).
     """

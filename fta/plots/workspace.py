@@ -131,14 +131,28 @@ def plane_axes(arm: Arm) -> Plane | None:
 
 
 def obstacle_height(arm: Arm) -> float:
-    """The height (model z) of the plane a planar arm's panels are drawn in: its end effector's
-    at the zero configuration (the arm moves in a plane z = const of its model frame)."""
+    """The height of the plane a planar arm's panels are drawn in.
+
+    Args:
+        arm: a planar arm (it moves in a plane z = const of its model frame).
+
+    Returns:
+        Its end effector's model z at the zero configuration (m).
+    """
     return float(kinematics.positions(arm, np.zeros((1, arm.n)))[0, 2])
 
 
 def obstacle_mask(obstacles: Sequence[Obstacle], points: NDArray[np.float64],
                   rotation: NDArray[np.float64] | None) -> NDArray[np.bool_]:
-    """Whether each point (N, 3, model frame) lies in any of the obstacles."""
+    """Whether each point lies in any of the obstacles.
+
+    Args:
+        obstacles: a scene's obstacles; points: (N, 3) in the arm's model frame;
+        rotation: the arm's world -> model rotation (``None``: the world frame).
+
+    Returns:
+        (N,) booleans.
+    """
     out = np.zeros(len(points), bool)
     for o in obstacles:
         out |= o.contains(points, rotation)

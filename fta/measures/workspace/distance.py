@@ -273,6 +273,11 @@ def stop_at_exclusion(surface: Surface, x: NDArray[np.float64], dx: NDArray[np.f
     point to the target box [lo, hi]. So a descent ends on the boundary of the configurations
     kept and slides along it, not stalls short of it on rejected steps.
 
+    Args:
+        surface: the grid's surface (its chain's ``exclude`` set); x, dx: the steps' starts
+            and steps (N, k); trial, g: their projected ends and cell coordinates (N, k),
+            (N, d); held_step: steps with some joints held; lo, hi: the target boxes (N, d).
+
     Returns:
         The trial configurations and their cell coordinates, those steps replaced.
     """
