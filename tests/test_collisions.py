@@ -302,9 +302,9 @@ def test_ftw_region_is_the_intersection_of_the_collision_free_annuli(folding: ft
     assert g.mask[(rho > inner + margin) & (rho < outer - margin)].all()
     assert not g.mask[(rho < inner - margin) | (rho > outer + margin)].any()
     exact = math.pi * (outer**2 - inner**2)
-    # the plane grid measures this region low by a few tenths of a percent (holes where the
-    # sample density vanishes at the boundary): within 1 %, and far from the answer without
-    # collisions (the inner radius is then that of the fold, |L1 - m|)
+    # the plane grid measures a collision-bounded region low by a few tenths of a percent,
+    # beyond its error bar (docs/collisions.md, Not done yet): within 1 %, and far from the
+    # answer without collisions (the inner radius is then that of the fold, |L1 - m|)
     assert abs(r.size - exact) < 0.01 * exact
     off = failure_tolerant_workspace(folding, joints=["joint3"], task="planar",
                                      samples=200_000, seed=0, resolution=200)
