@@ -49,15 +49,21 @@ def test_fraction_matches_a_plain_pinocchio_loop_with_the_srdf(name: str) -> Non
     arm = fta.load(name)
     test = self_collision(arm)
     assert test.srdf is not None and test.srdf.name == f"{name}.srdf"
-    ref = collision_geometry(arm)
-    ref.addAllCollisionPairs()
-    pin.removeCollisionPairs(arm.model, ref, str(test.srdf))
     theta = uniform(arm.limits, 300, seed=4)
-    data, gdata = arm.model.createData(), ref.createData()
-    loop = np.array([pin.computeCollisions(arm.model, data, ref, gdata, q, True)
-                     for q in arm.configuration(theta)])
+    loop = pinocchio_loop(arm, collision_geometry(arm), test.srdf, theta)
     np.testing.assert_array_equal(test.in_collision(theta), loop)
     assert 0.0 < loop.mean() < 0.3  # some, but not most, random configurations collide
+
+
+def pinocchio_loop(arm: fta.Arm, geom: pin.GeometryModel, srdf: Path,
+                   theta: np.ndarray) -> np.ndarray:
+    """Pinocchio's own answers: every pair of ``geom`` but the SRDF's disabled ones, checked
+    per configuration (stop at the first collision)."""
+    geom.addAllCollisionPairs()
+    pin.removeCollisionPairs(arm.model, geom, str(srdf))
+    data, gdata = arm.model.createData(), geom.createData()
+    return np.array([pin.computeCollisions(arm.model, data, geom, gdata, q, True)
+                     for q in arm.configuration(theta)])
 
 
 def test_automatic_list_disables_adjacent_and_default_pairs(tmp_path: Path) -> None:
@@ -260,14 +266,10 @@ def test_capsules_answer_as_pinocchio_on_the_file_s_cylinders_and_spheres(
     path = collision_models(arm)["primitive"]
     raw = pin.buildGeomFromUrdf(arm.model, str(path), pin.GeometryType.COLLISION)
     assert len(raw.geometryObjects) == 39  # 13 capsules as a cylinder and two spheres each
-    raw.addAllCollisionPairs()
     test = self_collision(arm, workers=1, model="primitive")
     assert test.srdf is not None
-    pin.removeCollisionPairs(arm.model, raw, str(test.srdf))
     theta = uniform(arm.limits, 300, seed=8)
-    data, gdata = arm.model.createData(), raw.createData()
-    loop = np.array([pin.computeCollisions(arm.model, data, raw, gdata, q, True)
-                     for q in arm.configuration(theta)])
+    loop = pinocchio_loop(arm, raw, test.srdf, theta)
     np.testing.assert_array_equal(test.in_collision(theta), loop)
     assert 0.03 < loop.mean() < 0.3
 
