@@ -14,6 +14,7 @@ from fta import kinematics
 from fta.errors import OptionError
 from fta.kinematics import joint_axis
 from fta.measures.workspace.annulus import annulus_radii
+from fta.measures.workspace.collision_boundary import FACES_NEEDED, collision_cells_missed
 from fta.measures.workspace.distance import cut_cells_missed
 from fta.measures.workspace.fused import CARTESIAN, MERIDIAN, SECTOR, GridMap
 from fta.measures.workspace.geometry import (
@@ -255,7 +256,11 @@ def _cartesian(chain: FreeJoints, kind: GridKind, dim: int, box: BoundingBox, sa
     occ = occupy(chain, to_grid, shape, cell, lever, samples, rng)
     surf = surface(occ, chain, to_grid, False)
     # voxels: cells the boundary cuts thinly at a corner or an edge, which sampling misses
-    missed = cut_cells_missed(surf, occ.counts.sum(0) > 0) if kind == "voxel" else None
+    missed = None
+    if chain.exclude is not None:  # and cells where collisions begin (collision_boundary.py)
+        missed = collision_cells_missed(surf, occ.counts.sum(0) > 0, FACES_NEEDED[kind])
+    elif kind == "voxel":
+        missed = cut_cells_missed(surf, occ.counts.sum(0) > 0)
     size, err, mask = grid_size(occ, cell, kind, missed)
     grid = WorkspaceGrid(kind, mask, occ.counts.sum(0), origin, cell)
     return Region(WorkspaceSize(size, err, occ.samples, cell, kind, dim), grid=grid,
