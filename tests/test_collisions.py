@@ -18,7 +18,7 @@ from fta.measures.ftw import failure_tolerant_workspace, lock_values
 from fta.measures.manipulability import ManipulabilityStudy
 from fta.measures.reachability import ReachabilityStudy
 from fta.measures.tolerance_study import fault_tolerance
-from fta.measures.workspace import WorkspaceStudy
+from fta.measures.workspace import WorkspaceStudy, measure_full
 from fta.sampling import uniform
 from fta.table import build_table
 from tests.collision_arms import (
@@ -55,8 +55,8 @@ def test_workspace_areas_match_the_collision_free_closed_form(folding: fta.Arm) 
     r = study.result([LOCK])
     assert r.details["method"] == "plane" and r.details["full_method"] == "plane"
     assert "symmetric methods (annulus, meridian, sector) are off" in r.note
-    assert abs(r.details["full_size"] - full) <= 3 * r.details["full_stderr"] + 1e-3
-    assert abs(r.details["size"] - locked) <= 3 * r.details["size_stderr"] + 1e-3
+    assert abs(r.details["full_size"] - full) <= 3 * r.details["full_stderr"]
+    assert abs(r.details["size"] - locked) <= 3 * r.details["size_stderr"]
     assert abs(r.loss - (1 - locked / full)) <= 3 * r.stderr
     assert r.stderr < 0.01
     # error bars that could cover anything would make the three lines above unable to fail
@@ -71,6 +71,42 @@ def test_workspace_areas_match_the_collision_free_closed_form(folding: fta.Arm) 
         "full_collision_fraction_stderr"]
     assert max(r.details["collision_fraction_stderr"],
                r.details["full_collision_fraction_stderr"]) < 0.01  # binomial, 4096 samples
+
+
+def test_collision_bounded_areas_are_calibrated_over_seeds(folding: fta.Arm) -> None:
+    # where collisions begin the pushes step into configurations that do not count; without
+    # the descents onto the cells there (collision_boundary.py) both areas came out 2-7
+    # error bars low on every seed
+    full, locked = exact_areas(LOCK)
+    test = self_collision(folding, workers=1)
+    z = []
+    for seed in range(5):
+        d = WorkspaceStudy(folding, ["joint3"], collisions=test, samples=200_000,
+                           resolution=128, seed=seed).result([LOCK]).details
+        z += [(d["full_size"] - full) / d["full_stderr"], (d["size"] - locked) / d["size_stderr"]]
+    z_arr = np.array(z)
+    assert np.all(np.abs(z_arr) <= 3), z_arr
+    assert 0.3 <= float(np.sqrt(np.mean(z_arr**2))) <= 1.5, z_arr  # neither too small nor large
+
+
+def test_collision_free_mask_is_the_closed_form_s_cell_by_cell(folding: fta.Arm) -> None:
+    # the cells the collision-free annulus meets, from its closed-form radii: the inner circle
+    # is where collisions begin (|q2| = Q_STAR), the outer one the arm's stretch (a fold)
+    test = self_collision(folding, workers=1)
+    g = measure_full(folding, task="planar", samples=200_000, seed=1, collisions=test).region.grid
+    assert g is not None and g.kind == "plane"
+    inner, outer = full_radii()
+    lo = [g.origin[a] + g.cell * np.arange(g.mask.shape[a]) for a in range(2)]
+    x0, y0 = np.meshgrid(*lo, indexing="ij")
+    x1, y1 = x0 + g.cell, y0 + g.cell
+    near = np.hypot(np.maximum(np.maximum(x0, -x1), 0), np.maximum(np.maximum(y0, -y1), 0))
+    far = np.hypot(np.maximum(abs(x0), abs(x1)), np.maximum(abs(y0), abs(y1)))
+    meets = (near < outer) & (far > inner)
+    # a cell cut by less than 1e-3 of its width may go either way (the descents stop 1e-6 of
+    # a cell inside the target box)
+    unsure = (abs(near - outer) < 1e-3 * g.cell) | (abs(far - inner) < 1e-3 * g.cell)
+    assert meets.sum() > 1000 and not ((g.mask != meets) & ~unsure).any(), (
+        int((meets & ~g.mask).sum()), int((g.mask & ~meets).sum()))
 
 
 def test_manipulability_loss_matches_a_quadrature_of_the_collision_free_region(
@@ -302,10 +338,9 @@ def test_ftw_region_is_the_intersection_of_the_collision_free_annuli(folding: ft
     assert g.mask[(rho > inner + margin) & (rho < outer - margin)].all()
     assert not g.mask[(rho < inner - margin) | (rho > outer + margin)].any()
     exact = math.pi * (outer**2 - inner**2)
-    # the plane grid measures a collision-bounded region low by a few tenths of a percent,
-    # beyond its error bar (docs/collisions.md, Not done yet): within 1 %, and far from the
-    # answer without collisions (the inner radius is then that of the fold, |L1 - m|)
-    assert abs(r.size - exact) < 0.01 * exact
+    # within its error bar, and far from the answer without collisions (the inner radius is
+    # then that of the fold, |L1 - m|)
+    assert abs(r.size - exact) <= 3 * r.stderr and r.stderr < 0.004 * exact
     off = failure_tolerant_workspace(folding, joints=["joint3"], task="planar",
                                      samples=200_000, seed=0, resolution=200)
     assert off.size > exact * 1.1 and off.collisions == {}

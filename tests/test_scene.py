@@ -91,12 +91,17 @@ def test_workspace_areas_match_the_closed_form_of_the_cut_annuli(tipball: fta.Ar
     lock = 0.7
     full, locked = wall_areas(C, lock)
     test = self_collision(tipball, scene=wall, workers=1)
-    r = WorkspaceStudy(tipball, ["joint3"], collisions=test, samples=200_000, resolution=128,
-                       seed=0).result([lock])
-    assert r.details["method"] == "plane" and "symmetric methods" in r.note
-    assert abs(r.details["full_size"] - full) <= 3 * r.details["full_stderr"] + 1e-3
-    assert abs(r.details["size"] - locked) <= 3 * r.details["size_stderr"] + 1e-3
-    assert abs(r.loss - (1 - locked / full)) <= 3 * r.stderr
+    z = []
+    for seed in range(5):
+        r = WorkspaceStudy(tipball, ["joint3"], collisions=test, samples=200_000,
+                           resolution=128, seed=seed).result([lock])
+        assert r.details["method"] == "plane" and "symmetric methods" in r.note
+        d = r.details
+        z += [(d["full_size"] - full) / d["full_stderr"], (d["size"] - locked) / d["size_stderr"]]
+        assert abs(r.loss - (1 - locked / full)) <= 3 * r.stderr
+    # calibrated over the seeds: each within 3 error bars, their root-mean-square near 1
+    z_arr = np.array(z)
+    assert np.all(np.abs(z_arr) <= 3) and 0.3 <= float(np.sqrt(np.mean(z_arr**2))) <= 1.5, z_arr
     assert r.details["collisions"] == "scene"
     plain_full = math.pi * (0.75**2 - 0.05**2)
     assert full < plain_full - 0.05  # the wall takes a part a check must see

@@ -13,20 +13,40 @@ step, so only those are (see docs/collisions.md)."""
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import replace
 
 import numpy as np
 from numpy.typing import NDArray
 from scipy import ndimage
 
-from fta.measures.workspace.distance import CELL_STARTS, INSET, Surface, nearest_reachable
+from fta.measures.workspace.distance import (
+    CELL_STARTS,
+    INSET,
+    LM_DAMPING,
+    LM_STEPS,
+    Surface,
+    _damped_step,
+    _grid_jacobian,
+    _grid_points,
+    nearest_reachable,
+)
 from fta.measures.workspace.geometry import FreeJoints
+
+#: A collision test: full chain coordinates (N, n) and the rows to check (None: all) in, one
+#: boolean per row out (True: left out).
+Exclude = Callable[[NDArray[np.float64], NDArray[np.int64] | None], NDArray[np.bool_]]
 
 #: Occupied face neighbours an empty cell needs to be tested, per grid kind: in 2-D also one
 #: (a boundary nearly along the grid's lines cuts a thin strip off a cell with one occupied
 #: neighbour); on voxels two, as :func:`~fta.measures.workspace.distance.cut_cells_missed`
 #: (one would test the whole outer shell of cells, with a descent each).
 FACES_NEEDED = {"plane": 1, "voxel": 2}
+#: A step that ends in collision is also tried cut to 2^-j of itself, j in CUTS, and with
+#: each joint held: every candidate of a descent step goes into one collision check.
+CUTS = (1, 2, 4, 8, 12)
+#: A descent whose last STUCK steps all failed to bring it nearer is given up.
+STUCK = 4
 
 
 def next_to_occupied(mask: NDArray[np.bool_], faces: int) -> NDArray[np.int64]:
@@ -79,9 +99,8 @@ def collision_cells_missed(surface: Surface, mask: NDArray[np.bool_],
         free[hit] = ~chain.exclude(chain.theta(conf[hit]), None)
     redo = np.flatnonzero(hit & ~free & ~_any_per_cell(free, k))
     if redo.size:
-        g, _ = nearest_reachable(surface, x0[redo], box_lo[redo] + INSET,
-                                 box_lo[redo] + 1.0 - INSET)
-        free[redo] = np.all((g >= box_lo[redo]) & (g <= box_lo[redo] + 1.0), axis=1)
+        free[redo] = slide_onto(plain, chain.exclude, x0[redo], box_lo[redo] + INSET,
+                                box_lo[redo] + 1.0 - INSET)
     out.ravel()[cand[free.reshape(len(cand), k).any(axis=1)]] = True
     return out
 
@@ -89,3 +108,109 @@ def collision_cells_missed(surface: Surface, mask: NDArray[np.bool_],
 def _any_per_cell(flags: NDArray[np.bool_], k: int) -> NDArray[np.bool_]:
     """Per descent, whether any of its cell's ``k`` descents has ``flags`` set."""
     return np.repeat(flags.reshape(-1, k).any(axis=1), k)
+
+
+def _first_per_cell(flags: NDArray[np.bool_], k: int) -> NDArray[np.int64]:
+    """Indices of the first descent of each cell (``k`` descents per cell, nearest start
+    first) that has ``flags`` set."""
+    f = flags.reshape(-1, k)
+    cells = np.flatnonzero(f.any(axis=1))
+    return cells * k + np.argmax(f[cells], axis=1)
+
+
+def slide_onto(plain: Surface, exclude: Exclude, x0: NDArray[np.float64],
+               lo: NDArray[np.float64], hi: NDArray[np.float64]) -> NDArray[np.bool_]:
+    """Whether Levenberg-Marquardt descents from ``x0`` (N, k) reach the boxes [lo, hi]
+    (N, d) of cell coordinates through configurations ``exclude`` keeps.
+
+    Each step is taken whole, cut to 2^-j of itself (j in :data:`CUTS`), or with one joint
+    held (as a joint at its limit is), whichever candidate kept by the collision test comes
+    nearest the box: the descent stops short of where collisions begin and slides along that
+    boundary. All candidates of a step are checked in one call of ``exclude`` (a call costs far
+    more than a row on a real arm's checker), so a descent costs at most two calls a step, not
+    a bisection's 30.
+
+    Args:
+        plain: the grid's surface with a chain that leaves nothing out (its positions are
+            those of every configuration).
+        exclude: the collision test (full chain coordinates (N, n) in, booleans out).
+        x0: collision-free starting configurations (N, k).
+        lo, hi: the target boxes (N, d).
+
+    Returns:
+        (N,) booleans: the descent ended inside its box at a configuration kept.
+    """
+    chain = plain.chain
+    x = chain.project(x0)
+    g = _grid_points(plain, x)
+    cost = _gap(g, lo, hi)
+    live = np.flatnonzero(cost > 0)
+    k = x.shape[1]
+    cuts = np.ldexp(1.0, -np.array(CUTS))
+    Jg = _grid_jacobian(plain, x[live])
+    mu = LM_DAMPING * (np.einsum("nij,nij->n", Jg, Jg) / k + 1e-12)
+    stuck = np.zeros(live.size, np.int64)
+    for _ in range(LM_STEPS):
+        if live.size == 0:
+            break
+        r = np.clip(g[live], lo[live], hi[live]) - g[live]
+        trial, gt, ct = _best_kept(plain, exclude, x[live], Jg, r, mu, cuts, lo[live], hi[live])
+        better = ct < cost[live]
+        up = live[better]
+        x[up], g[up], cost[up] = trial[better], gt[better], ct[better]
+        mu = np.where(better, mu / 3.0, np.minimum(mu * 4.0, 1e12))
+        stuck = np.where(better, 0, stuck + 1)
+        if better.any():
+            Jg[better] = _grid_jacobian(plain, x[up])
+        keep = (cost[live] > 0) & (mu < 1e12) & (stuck < STUCK)
+        live, Jg, mu, stuck = live[keep], Jg[keep], mu[keep], stuck[keep]
+    return cost == 0
+
+
+def _best_kept(plain: Surface, exclude: Exclude, x: NDArray[np.float64],
+               Jg: NDArray[np.float64], r: NDArray[np.float64], mu: NDArray[np.float64],
+               cuts: NDArray[np.float64], lo: NDArray[np.float64], hi: NDArray[np.float64]
+               ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """One descent step from ``x`` (n, k): the damped step, and where it ends in collision the
+    best kept of its candidates (:func:`_candidate_steps`, one collision check for all).
+
+    Returns:
+        The step ends (n, k), their cell coordinates (n, d) and squared distances to the
+        boxes (n,), infinite where no candidate is kept."""
+    chain, k = plain.chain, x.shape[1]
+    trial = chain.project(x + _damped_step(Jg, r, mu))
+    gt = _grid_points(plain, trial)
+    ct = np.where(exclude(chain.theta(trial), None), np.inf, _gap(gt, lo, hi))
+    cut = np.flatnonzero(~np.isfinite(ct))
+    if cut.size == 0:
+        return trial, gt, ct
+    steps = _candidate_steps(Jg[cut], r[cut], mu[cut], cuts)  # (C, m, k)
+    c, m = len(steps), cut.size
+    tc = chain.project((x[cut][None] + steps).reshape(-1, k))
+    gc = _grid_points(plain, tc)
+    cc = np.where(exclude(chain.theta(tc), None), np.inf,
+                  _gap(gc, np.tile(lo[cut], (c, 1)), np.tile(hi[cut], (c, 1)))).reshape(c, m)
+    best = np.argmin(cc, axis=0)
+    pick = best * m + np.arange(m)
+    trial[cut], gt[cut], ct[cut] = tc[pick], gc[pick], cc[best, np.arange(m)]
+    return trial, gt, ct
+
+
+def _candidate_steps(Jg: NDArray[np.float64], r: NDArray[np.float64], mu: NDArray[np.float64],
+                     cuts: NDArray[np.float64]) -> NDArray[np.float64]:
+    """A descent step's candidates (C, n, k): the damped step (which ends in collision) scaled
+    by each of ``cuts``, then the damped steps with each joint held."""
+    dx = _damped_step(Jg, r, mu)
+    out = [f * dx for f in cuts]
+    for j in range(Jg.shape[2]):
+        held = np.zeros(Jg.shape[2], bool)
+        held[j] = True
+        out.append(_damped_step(np.where(held[None, None, :], 0.0, Jg), r, mu))
+    return np.stack(out)
+
+
+def _gap(g: NDArray[np.float64], lo: NDArray[np.float64],
+         hi: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Squared distance (N,) of cell coordinates ``g`` (N, d) to the boxes [lo, hi]."""
+    c = np.sum((np.clip(g, lo, hi) - g) ** 2, axis=1)
+    return np.where(np.isfinite(c), c, np.inf)
