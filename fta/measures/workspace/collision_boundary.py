@@ -82,15 +82,11 @@ def collision_cells_missed(surface: Surface, mask: NDArray[np.bool_],
     """
     chain = surface.chain
     assert chain.exclude is not None, "only where a collision test leaves configurations out"
-    cand = next_to_occupied(mask, faces)
     out = np.zeros(mask.shape, bool)
+    cand = next_to_occupied(mask, faces)
     if cand.size == 0 or len(surface.centres) == 0:
         return out
-    lo = np.column_stack(np.unravel_index(cand, mask.shape)).astype(np.float64)
-    k = min(CELL_STARTS, len(surface.centres))
-    _, idx = surface.tree.query(lo + 0.5, k=k)
-    x0 = surface.configs[np.asarray(idx).reshape(len(cand), k).ravel()]
-    box_lo = np.repeat(lo, k, axis=0)
+    x0, box_lo, k = _starts(surface, cand, mask.shape)
     plain = replace(surface, chain=FreeJoints(chain.arm, chain.free, chain.fixed))
     reached, conf = nearest_reachable(plain, x0, box_lo + INSET, box_lo + 1.0 - INSET)
     hit = np.all((reached >= box_lo) & (reached <= box_lo + 1.0), axis=1)
@@ -103,6 +99,20 @@ def collision_cells_missed(surface: Surface, mask: NDArray[np.bool_],
                                 box_lo[redo] + 1.0 - INSET)
     out.ravel()[cand[free.reshape(len(cand), k).any(axis=1)]] = True
     return out
+
+
+def _starts(surface: Surface, cells: NDArray[np.int64], shape: tuple[int, ...]
+            ) -> tuple[NDArray[np.float64], NDArray[np.float64], int]:
+    """The descents onto ``cells`` (flat indices into a grid of ``shape``): from the
+    configurations of the k nearest boundary cells each (k = :data:`CELL_STARTS`, or fewer).
+
+    Returns:
+        The starts (len(cells) * k, n_free), each descent's cell corner (len(cells) * k, d)
+        and k."""
+    corner = np.column_stack(np.unravel_index(cells, shape)).astype(np.float64)
+    k = min(CELL_STARTS, len(surface.centres))
+    nearest = np.asarray(surface.tree.query(corner + 0.5, k=k)[1]).reshape(-1, k)
+    return surface.configs[nearest.ravel()], np.repeat(corner, k, axis=0), k
 
 
 def _any_per_cell(flags: NDArray[np.bool_], k: int) -> NDArray[np.bool_]:
