@@ -4,12 +4,11 @@ Where the workspace ends because collisions begin (not at a fold of the map or a
 the boundary pushes and perturbations step past the boundary into configurations that do not
 count, so the cells it cuts thinly are sampled more sparsely than a fold's: on the folding arm of
 ``tests/collision_arms.py`` (collisions exactly beyond a joint angle), without this, dozens of cut
-cells stayed empty and the collision-free area came out 4-7 standard errors low. Every empty cell
-next to an occupied one is tested by a descent onto it, as
+cells stayed empty and the collision-free area came out 3-7 standard errors low. Every empty cell
+next to an occupied one is tested by descents onto it, as
 :func:`~fta.measures.workspace.distance.cut_cells_missed` does on voxels; a descent that reaches
-the cell only through configurations in collision is redone sliding along the collision boundary
-(:func:`~fta.measures.workspace.distance.stop_at_exclusion`), which costs a collision test per
-step, so only those are (see docs/collisions.md)."""
+the cell only in collision is redone sliding along the collision boundary (:func:`slide_onto`),
+which costs one or two collision checks per step, so only those are (see docs/collisions.md)."""
 
 from __future__ import annotations
 
