@@ -124,8 +124,9 @@ def test_bad_options(planar3r: fta.Arm) -> None:
         fta.manipulability_loss(locked, index="foo")
     with pytest.raises(OptionError, match="samples must be a positive integer; got 0"):
         fta.manipulability_loss(locked, samples=0)
-    with pytest.raises(OptionError, match="has rank 3 on the 6 'spatial' rows"):
-        fta.manipulability_loss(locked, task="spatial")
+    with pytest.raises(OptionError, match="task 'spatial' needs motion in 3-D; 'planar3r' moves "
+                                          "in a plane"):
+        fta.manipulability_loss(locked, task="spatial", index="constrained")
 
 
 def test_tolerance_run_reaches_its_tolerance_with_calibrated_errors(planar3r: fta.Arm) -> None:

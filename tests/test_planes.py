@@ -336,23 +336,31 @@ def test_gravity_is_rotated_with_the_model(tmp_path) -> None:
     ["manipulability", "{p}", "--lock", "joint1=0.3", "--index", "constrained"],
     ["reachability", "{p}", "--lock", "joint1=0.3", "--points", "{pts}"],
     ["best", "{p}", "--measure", "workspace", "--passive", "joint1"],
+    ["best", "{p}", "--measure", "manipulability", "--passive", "joint1"],
     ["tolerance", "{p}"],
+    ["ftw", "{p}"],
+    ["table", "{p}", "--out", "{out}"],
 ])
+@pytest.mark.parametrize("task", ["translation", "spatial"])
 @pytest.mark.parametrize("name", ["xz", "xy"])
-def test_translation_on_a_planar_arm_is_refused(arms, argv, name, tmp_path, capsys) -> None:
+def test_a_3d_task_on_a_planar_arm_is_refused(arms, argv, task, name, tmp_path, capsys) -> None:
+    """Every command that takes a task refuses a 3-D one on a planar arm in one line (the
+    workspace has no volume, the task Jacobian zero rows), pointing to the planar task,
+    instead of each measure's own zero or rank error."""
     path = "planar3r" if name == "xy" else str(arms[name][0].urdf_path)
     normal = "(+0.0000, +0.0000, +1.0000)" if name == "xy" else "(+0.0000, -1.0000, +0.0000)"
     pts = tmp_path / "p.csv"
     pts.write_text("0.5,0.1,0\n")
-    args = [a.format(p=path, pts=pts) for a in argv] + ["--task", "translation"]
+    args = [a.format(p=path, pts=pts, out=tmp_path / "t") for a in argv] + ["--task", task]
     assert main(args) == 2
     out, err = capsys.readouterr()
     stem = "planar3r" if name == "xy" else "p3r_xz"
-    assert err == (f"fta: error: task 'translation' needs motion in 3-D; '{stem}' moves in a "
+    assert err == (f"fta: error: task '{task}' needs motion in 3-D; '{stem}' moves in a "
                    f"plane (normal {normal}, offset +0.0000 m), where its workspace has no "
                    "volume: use --task planar\n") and out == ""
+    assert not (tmp_path / "t").exists()
     with pytest.raises(OptionError):
-        arms["tilted"][0].check_task("translation")
+        arms["tilted"][0].check_task(task)
 
 
 def test_info_shows_the_plane(arms, capsys) -> None:

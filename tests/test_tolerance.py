@@ -202,8 +202,8 @@ def test_no_redundancy_reports_zeros(ur5: fta.Arm) -> None:
 
 
 def test_bad_inputs(planar3r: fta.Arm) -> None:
-    with pytest.raises(OptionError, match=r"^the full arm's Jacobian has rank 3 on the 6 "
-                                          r"'spatial' rows, so its manipulability is identically"):
+    with pytest.raises(OptionError, match=r"^task 'spatial' needs motion in 3-D; 'planar3r' "
+                                          r"moves in a plane"):
         ToleranceStudy(planar3r, task="spatial")
     with pytest.raises(OptionError, match=r"^intolerant must be a number in \(0, 1\); got 1.5$"):
         ToleranceStudy(planar3r, intolerant=1.5)

@@ -223,8 +223,7 @@ def _same_losses(a: fta.Arm, b: fta.Arm, tasks: dict[str, tuple[str, ...]], join
 
 def test_planar_rrp_same_in_mm(tmp_path: Path) -> None:
     m, mm = metres_and_mm(tmp_path, RRP_URDF, "rrp")
-    _same_losses(m, mm, {"planar": manip.INDICES, "spatial": ("constrained",)},
-                 ["j1", "j2", "j3"])
+    _same_losses(m, mm, {"planar": manip.INDICES}, ["j1", "j2", "j3"])
     # the example: joint 1 locked, yoshikawa (0.29 in m vs 0.99 in mm before)
     ra = fta.manipulability_loss(fta.lock(m, {"j1": 0.5}), samples=2000, seed=0)
     rb = fta.manipulability_loss(fta.lock(mm, {"j1": 0.5}), samples=2000, seed=0)

@@ -198,8 +198,8 @@ class Arm:
 
         Raises:
             OptionError: an unknown task, ``planar`` on an arm that is not planar, or
-                ``translation`` on one that is (its workspace has no volume, its translation
-                Jacobian a zero row).
+                ``translation`` or ``spatial`` on one that is (its workspace has no volume, its
+                task Jacobian zero rows: every measure would be 0 or undefined).
         """
         if task is None:
             return self.default_task
@@ -210,11 +210,11 @@ class Arm:
                 f"every prismatic axis perpendicular to it); '{self.name}' is not planar: use "
                 "--task translation or --task spatial", option="task", value=task,
             )
-        if checked == "translation" and self.plane is not None:
+        if checked != "planar" and self.plane is not None:
             raise OptionError(
-                f"task 'translation' needs motion in 3-D; '{self.name}' moves in a plane "
+                f"task '{checked}' needs motion in 3-D; '{self.name}' moves in a plane "
                 f"({self.plane.describe()}), where its workspace has no volume: use --task planar",
-                option="task", value=task, choices=("planar", "spatial"),
+                option="task", value=task, choices=("planar",),
             )
         return checked
 
