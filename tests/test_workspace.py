@@ -411,9 +411,31 @@ def test_zero_volume_locks(yawpitch):
     assert r.note.startswith("the workspace is a surface of zero volume: with only 2 active joints")
 
 
-def test_full_arm_without_volume_is_an_error(planar3r_arm):
+def test_a_sampled_size_of_zero_says_what_it_means(mixed, capsys):
+    """The mixed arm with its pitch locked keeps a volume (its position Jacobian has rank 3, so
+    no degenerate note), but 2000 samples put its thin shell in no grid cell: a size of 0 must
+    say that the region is thinner than the cells and to give more samples."""
+    r = fta.workspace_loss(fta.lock(mixed, {"pitch": 0.1}), samples=2000)
+    assert r.details["size"] == 0.0 and r.details["method"] == "meridian"
+    said = ("a measured volume of 0 within its error: the locked workspace is thinner than the "
+            f"grid's {r.details['resolution']:.3g} m cells resolve at {r.samples} samples, so "
+            "the loss is 1 within its error; give more --samples for a finer grid")
+    assert r.note == said
+    from fta.cli import main
+
+    assert main(["workspace", str(mixed.urdf_path), "--lock", "pitch=0.1", "--samples",
+                 "2000"]) == 0
+    assert f"note:   {said}" in capsys.readouterr().out
+
+
+def test_full_arm_without_volume_is_an_error(planar3r_arm, tmp_path):
+    # yaw + one pitch link: the ee moves on a sphere (not planar: the axes are not parallel)
+    sphere = fta.load(str(write(tmp_path, yaw_pitch_urdf([0.3]), "sphere")))
     with pytest.raises(fta.OptionError, match=r"^the full arm's workspace has zero volume in task "
-                       r"'spatial' \(the workspace is a surface"):
+                       r"'translation' \(the workspace is a surface"):
+        WorkspaceStudy(sphere, ["yaw"], task="translation", samples=1000)
+    with pytest.raises(fta.OptionError, match=r"^task 'spatial' needs motion in 3-D; "
+                       r"'planar3r' moves in a plane \(normal \(\+0.0000, \+0.0000, \+1.0000\)"):
         WorkspaceStudy(planar3r_arm, ["joint1"], task="spatial", samples=1000)
     with pytest.raises(fta.OptionError, match=r"^task 'translation' needs motion in 3-D; "
                        r"'planar3r' moves in a plane \(normal \(\+0.0000, \+0.0000, \+1.0000\)"):

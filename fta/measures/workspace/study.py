@@ -198,7 +198,8 @@ class WorkspaceStudy(Study):
         if self.full.size.value <= 0:
             raise OptionError(
                 f"the full arm's workspace has zero {'area' if self.dim == 2 else 'volume'} in "
-                f"task '{self.task}' ({self.full.size.note}); use a task of lower dimension"
+                f"task '{self.task}' ({zero_size_note(self.full.size)}); use a task of lower "
+                "dimension"
             )
 
     def region_full(self) -> Region:
@@ -301,7 +302,7 @@ class WorkspaceStudy(Study):
                 "unit": "m^2" if self.dim == 2 else "m^3", **self.collisions.details(values)})
         s = self.size(values)
         loss, err = relative_loss(s, f)
-        note = with_estimate_note(s.note, loss)
+        note = with_estimate_note(zero_size_note(s), loss)
         if self.collisions.on:
             note = COLLISION_NOTE if note is None else f"{note}; {COLLISION_NOTE}"
         return Evaluation(loss, err, s.samples, note, {
@@ -311,6 +312,25 @@ class WorkspaceStudy(Study):
             "unit": "m^2" if self.dim == 2 else "m^3",
             **self.collisions.details(values),
         })
+
+
+def zero_size_note(size: WorkspaceSize) -> str | None:
+    """``size.note``, or for a sampled size of 0 (no degenerate rank: the region has a volume
+    or area) what it means: the region is thinner than the grid resolves at this budget.
+
+    Args:
+        size: a locked arm's measured workspace size.
+
+    Returns:
+        The note to report, or None.
+    """
+    if size.value > 0 or size.method in ("degenerate", "annulus"):
+        return size.note
+    unit = "area" if size.dim == 2 else "volume"
+    said = (f"a measured {unit} of 0 within its error: the locked workspace is thinner than the "
+            f"grid's {size.resolution:.3g} m cells resolve at {size.samples} samples, so the loss "
+            "is 1 within its error; give more --samples for a finer grid")
+    return said if size.note is None else f"{size.note}; {said}"
 
 
 def next_rung(budgets: Sequence[int], rung: int, err: float, tolerance: float) -> int:
