@@ -13,10 +13,14 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
+import numpy as np
 from arms import chain_urdf, chord, planar_radii, planar_urdf, yaw_pitch_urdf
+from numpy.typing import NDArray
 from scipy import integrate
 
 TWO_PI = 2 * math.pi
+#: An exact boundary distance: points (P, dim) to distances (P,), -1 outside the region.
+Distance = Callable[[NDArray[np.float64]], NDArray[np.float64]]
 PI = f"{math.pi:.17g}"
 
 
@@ -234,6 +238,222 @@ def _spatial_cases() -> list[Case]:
     return out
 
 
+def _edge_cases() -> list[Case]:
+    """Losses at the ends of [0, 1], where an unclipped estimate may fall outside: a lock that
+    keeps the whole region without being invariant (four equal links, the second joint locked
+    straight: the first two links make one of twice the length, which still folds back onto
+    the first joint, so the disc or ball the four links reach stays whole), and locks that
+    leave a thin band or shell (a last link of 2 cm)."""
+    out = []
+    four = [0.3, 0.3, 0.3, 0.3]
+    out.append(Case("yaw+4 pitch p2=0 (keeps the ball)", yaw_pitch_urdf(four), {"p2": 0.0},
+                    "meridian", shell(0.0, 1.2), shell(0.0, 1.2)))
+    out.append(Case("yaw[-1,1]+4 pitch p2=0 (keeps the wedges)", yaw_limited(four, -1.0, 1.0),
+                    {"p2": 0.0}, "sector", shell(0.0, 1.2) * 2 / math.pi,
+                    shell(0.0, 1.2) * 2 / math.pi))
+    thin, q = [0.4, 0.3, 0.02], 2.3
+    c = chord(0.4, 0.3, q)
+    text = planar_urdf(thin, [(-1.0, 2.0), (-math.pi, math.pi), (-math.pi, math.pi)])
+    out.append(Case(f"3R partial j1, thin band j2={q}", text, {"j2": q}, "plane",
+                    planar_sweep(0.4, 0.28, 0.32, 3.0), planar_sweep(c, 0.02, 0.02, 3.0)))
+    out.append(Case(f"yawpitch thin shell p2={q}", yaw_pitch_urdf(thin), {"p2": q}, "meridian",
+                    shell(0.08, 0.72), shell(c - 0.02, c + 0.02)))
+    return out
+
+
+def known_biased() -> list[Case]:
+    """Cases where fta's estimate is known to miss its error bar (to be fixed, then moved into
+    :func:`cases`): joint 1 over [0, 1.5] carrying a sub-arm of links 0.3, 0.3, 0.6 (the disc
+    of 1.2 about the end of link 1, swept: pixels), its second joint locked straight (links
+    0.6, 0.6: the same disc, loss 0). The full arm's four joints rarely reach the stretched
+    outer rim, so its pixels there are missed more often than the locked arm's: the loss
+    reads -0.001 to -0.0016 with error bars of 0.0004 (seeds 0-2, half the default samples;
+    a 5-link version of the full arm is 1.3 % small at 500,000 samples, 0.2 % at 2 M)."""
+    text = planar_urdf([0.4, 0.3, 0.3, 0.6], [(0.0, 1.5)] + [(-math.pi, math.pi)] * 3)
+    return [Case("4R partial j1, j3=0 (keeps the region)", text, {"j3": 0.0}, "plane",
+                 planar_sweep(0.4, 0.0, 1.2, 1.5), planar_sweep(0.4, 0.0, 1.2, 1.5))]
+
+
 def cases() -> list[Case]:
-    """Every case of the battery (at least 20, every method)."""
-    return _planar_cases() + _spatial_cases()
+    """Every case of the battery (at least 20, every method, losses 0 and near 1)."""
+    return _planar_cases() + _spatial_cases() + _edge_cases()
+
+
+# --------------------------------------------------------------------------- reachability
+# Exact boundary distances of the same regions, for reachability losses (Eq. 6-7): a point's
+# distance to the boundary of an intersection or union is taken from its pieces' exact
+# distances (spheres, planes, a lens's rim), never from fta.
+
+
+def _rows(p: NDArray[np.float64], c: NDArray[np.float64]) -> NDArray[np.float64]:
+    return np.linalg.norm(np.asarray(p, dtype=float) - c, axis=1)
+
+
+def shell_distance(ri: float, ro: float, c: NDArray[np.float64]) -> Distance:
+    """Inside a shell (ball if ri = 0) about c: min(r - ri, ro - r); -1 outside."""
+    def exact(p: NDArray[np.float64]) -> NDArray[np.float64]:
+        r = _rows(p, c)
+        d = np.minimum(r - ri, ro - r) if ri > 0 else ro - r
+        return np.where((r < ri) | (r > ro), -1.0, d)
+    return exact
+
+
+def wedge_shell_distance(ri: float, ro: float, c: NDArray[np.float64], a: float) -> Distance:
+    """The shell within the azimuths [-a, a] and [pi - a, pi + a] about z through c (a yaw over
+    [-a, a] with a pitch arm bending both ways): the nearest of the spheres and of the four
+    half-plane faces (each face: the shell's cross-section in a half-plane, at the distance of
+    the point's projection onto the half-plane from that cross-section)."""
+    def beyond(r: NDArray[np.float64]) -> NDArray[np.float64]:
+        return np.where(r < ri, ri - r, np.where(r > ro, r - ro, 0.0))
+
+    def exact(p: NDArray[np.float64]) -> NDArray[np.float64]:
+        d = np.asarray(p, dtype=float) - c
+        rho, psi = np.hypot(d[:, 0], d[:, 1]), np.arctan2(d[:, 1], d[:, 0])
+        r = np.linalg.norm(d, axis=1)
+        wedge = (np.abs(psi) <= a) | (np.abs(np.mod(psi, TWO_PI) - math.pi) <= a)
+        best = np.minimum(r - ri, ro - r) if ri > 0 else ro - r
+        for face in (a, -a, math.pi - a, math.pi + a):
+            gap = np.abs(np.mod(psi - face + math.pi, TWO_PI) - math.pi)
+            perp = np.where(gap <= math.pi / 2, rho * np.sin(gap), rho)
+            along = np.where(gap <= math.pi / 2, rho * np.cos(gap), 0.0)
+            best = np.minimum(best, np.hypot(perp, beyond(np.hypot(along, d[:, 2]))))
+        return np.where(wedge & (r >= ri) & (r <= ro), best, -1.0)
+    return exact
+
+
+def lens_distance(p: NDArray[np.float64], a: NDArray[np.float64], b: NDArray[np.float64],
+                  r: float) -> NDArray[np.float64]:
+    """Distance from points outside it to the lens common to two balls (discs in 2-D) of
+    radius r about a and b: the nearest of each sphere's point toward p where it lies in the
+    other ball, and the rim (circle, or two points in 2-D) where the spheres meet."""
+    p = np.asarray(p, dtype=float)
+    best = np.full(len(p), np.inf)
+    for u, v in ((a, b), (b, a)):
+        du = _rows(p, u)
+        foot = u + r * (p - u) / np.maximum(du, 1e-300)[:, None]
+        best = np.where(_rows(foot, v) <= r, np.minimum(best, np.abs(du - r)), best)
+    m, axis = (a + b) / 2, (b - a) / np.linalg.norm(b - a)
+    rim = math.sqrt(max(r * r - float(np.sum((b - a) ** 2)) / 4, 0.0))
+    along = (p - m) @ axis
+    across = np.linalg.norm(p - m - along[:, None] * axis, axis=1)
+    return np.minimum(best, np.hypot(along, across - rim))
+
+
+def swept_distance(ri: float, ro: float, a: NDArray[np.float64], b: NDArray[np.float64]
+                   ) -> Distance:
+    """The shell (annulus in 2-D) of radii ri, ro swept along the segment a-b: the capsule
+    (stadium) of radius ro less the lens of the points within ri of both ends; -1 outside."""
+    def exact(p: NDArray[np.float64]) -> NDArray[np.float64]:
+        p = np.asarray(p, dtype=float)
+        t = np.clip((p - a) @ (b - a) / float(np.sum((b - a) ** 2)), 0.0, 1.0)
+        outer = ro - _rows(p, a + t[:, None] * (b - a))
+        hole = (_rows(p, a) < ri) & (_rows(p, b) < ri)
+        # no hole where the balls about the ends do not meet
+        meet = 2 * ri > float(np.linalg.norm(b - a))
+        inner = lens_distance(p, a, b, ri) if meet else np.full(len(p), np.inf)
+        return np.where(hole | (outer < 0), -1.0, np.minimum(outer, inner))
+    return exact
+
+
+def gantry_distance(rot: NDArray[np.float64], sides: tuple[float, float, float],
+                    disc: float, shift: tuple[float, float] = (0.0, 0.0)) -> Distance:
+    """The box [0, a] x [0, b] x [0, c] of slides along the columns of ``rot``, moved by
+    ``shift`` along the first two, swept by a disc of radius ``disc`` across the third (0: the
+    box itself): a rounded rectangle times [0, c]; -1 outside."""
+    a, b, c = sides
+
+    def exact(p: NDArray[np.float64]) -> NDArray[np.float64]:
+        q = np.asarray(p, dtype=float) @ rot - [shift[0], shift[1], 0.0]
+        gx = np.maximum(np.maximum(-q[:, 0], q[:, 0] - a), 0.0)
+        gy = np.maximum(np.maximum(-q[:, 1], q[:, 1] - b), 0.0)
+        inner = np.minimum.reduce([q[:, 0], a - q[:, 0], q[:, 1], b - q[:, 1]])
+        flat = np.where((gx > 0) | (gy > 0), disc - np.hypot(gx, gy), disc + inner)
+        d = np.minimum.reduce([flat, q[:, 2], c - q[:, 2]])
+        return np.where(d < 0, -1.0, d)
+    return exact
+
+
+@dataclass(frozen=True)
+class ReachCase:
+    """A locked arm, task points inside its locked workspace, and the exact boundary distances
+    of the full and the locked workspace (``-1`` outside); ``method`` is fta's."""
+
+    name: str
+    urdf: str
+    lock: dict[str, float]
+    method: str
+    task: str
+    full: Distance
+    locked: Distance
+    points: NDArray[np.float64]
+
+    @property
+    def loss(self) -> float:
+        """Eq. 7 from the exact distances."""
+        return float(1 - self.locked(self.points).sum() / self.full(self.points).sum())
+
+
+def inside_points(exact: Distance, lo: list[float], hi: list[float], n: int, margin: float,
+                  seed: int) -> NDArray[np.float64]:
+    """``n`` uniform points of the box [lo, hi] at least ``margin`` inside a region."""
+    rng = np.random.default_rng(seed)
+    p = rng.uniform(lo, hi, (40 * n, len(lo)))
+    return p[exact(p) >= margin][:n]
+
+
+def reach_cases() -> list[ReachCase]:
+    """Closed-form reachability losses on every grid method (plane, meridian, sector, voxel)
+    and the annulus, 8 task points each."""
+    out = []
+    c3 = np.array([0.0, 0.0, 0.1])
+    ball = shell_distance(0.0, 0.9, c3)
+    box3 = ([-0.9, -0.9, -0.8], [0.9, 0.9, 1.0])
+    for q in (0.6, 1.6):
+        l12 = chord(0.4, 0.3, q)
+        locked = shell_distance(abs(l12 - 0.2), l12 + 0.2, c3)
+        out.append(ReachCase(f"yawpitch p2={q}", yaw_pitch_urdf([0.4, 0.3, 0.2]), {"p2": q},
+                             "meridian", "translation", ball, locked,
+                             inside_points(locked, *box3, 8, 0.02, 1)))
+        a = 1.0
+        locked = wedge_shell_distance(abs(l12 - 0.2), l12 + 0.2, c3, a)
+        out.append(ReachCase(f"yaw[-1,1] p2={q}", yaw_limited([0.4, 0.3, 0.2], -a, a),
+                             {"p2": q}, "sector", "translation",
+                             wedge_shell_distance(0.0, 0.9, c3, a), locked,
+                             inside_points(locked, *box3, 8, 0.02, 2)))
+    # a prismatic first joint along x: the capsule (voxel) and the stadium (plane)
+    h = 0.35
+    seg3 = (np.array([0.0, 0.0, 0.1]), np.array([h, 0.0, 0.1]))
+    text = [c for c in _spatial_cases() if c.name.startswith("slide-x")][0].urdf
+    for q in (0.5, 1.8):
+        l12 = chord(0.4, 0.3, q)
+        locked = swept_distance(abs(l12 - 0.2), l12 + 0.2, *seg3)
+        out.append(ReachCase(f"slide-x yawpitch p2={q}", text, {"p2": q}, "voxel",
+                             "translation", swept_distance(0.0, 0.9, *seg3), locked,
+                             inside_points(locked, [-0.9, -0.9, -0.8], [1.25, 0.9, 1.0], 8,
+                                           0.03, 3)))
+    planar = [c for c in _planar_cases() if c.name.startswith("P+3R")][0].urdf
+    seg2 = (np.array([0.0, 0.0]), np.array([0.3, 0.0]))
+    for q in (0.5, 2.2):
+        cq = chord(0.4, 0.3, q)
+        locked = swept_distance(abs(cq - 0.2), cq + 0.2, *seg2)
+        out.append(ReachCase(f"P+3R j2={q}", planar, {"j2": q}, "plane", "planar",
+                             swept_distance(0.0, 0.9, *seg2), locked,
+                             inside_points(locked, [-0.9, -0.9], [1.2, 0.9], 8, 0.01, 4)))
+    # the gantry box with its wrist locked, inside the rounded box of the full arm (voxel)
+    gantry = [c for c in _spatial_cases() if c.name.startswith("gantry")][0].urdf
+    ca, sa, cb, sb = math.cos(0.5), math.sin(0.5), math.cos(0.4), math.sin(0.4)
+    rot = np.array([[ca, -sa * cb, sa * sb], [sa, ca * cb, -ca * sb], [0.0, sb, cb]])
+    tip = (0.2 * math.cos(0.7), 0.2 * math.sin(0.7))  # the wrist's ee offset at r = 0.7
+    locked = gantry_distance(rot, (0.5, 0.4, 0.3), 0.0, tip)
+    pts = inside_points(lambda p: locked(p @ rot.T), [tip[0], tip[1], 0.0],
+                        [0.5 + tip[0], 0.4 + tip[1], 0.3], 8, 0.02, 5)
+    out.append(ReachCase("gantry r=0.7", gantry, {"r": 0.7}, "voxel", "translation",
+                         gantry_distance(rot, (0.5, 0.4, 0.3), 0.2), locked, pts @ rot.T))
+    out.append(ReachCase("planar3r j3=1.0", planar_urdf([0.3, 0.3, 0.3]), {"j3": 1.0},
+                         "annulus", "planar", shell_distance(0.0, 0.9, np.zeros(2)),
+                         shell_distance(*planar_radii([0.3, chord(0.3, 0.3, 1.0)]),
+                                        np.zeros(2)),
+                         inside_points(shell_distance(*planar_radii(
+                             [0.3, chord(0.3, 0.3, 1.0)]), np.zeros(2)), [-0.9, -0.9],
+                             [0.9, 0.9], 8, 0.01, 6)))
+    return out

@@ -1,5 +1,6 @@
-"""Workspace losses against the closed forms of tests/battery.py: every method (annulus,
-meridian, sector, plane, voxel), accuracy and calibrated error bars.
+"""Workspace and reachability losses, and boundary distances, against the closed forms of
+tests/battery.py: every method (annulus, meridian, sector, plane, voxel), accuracy and
+calibrated error bars.
 
 The plane, meridian and sector cases run at half the default samples (their default grids
 coarsen with them, docs/workspace-methods.md): they meet the same 0.002 target there, and the
@@ -14,10 +15,18 @@ import math
 import numpy as np
 import pytest
 from arms import write
-from battery import Case, cases
+from battery import Case, ReachCase, cases, chord, known_biased, reach_cases, shell_distance
 
 import fta
-from fta.measures.workspace import DEFAULT_SAMPLES, FullWorkspace, WorkspaceStudy, measure_full
+from fta.measures.reachability import ReachabilityStudy
+from fta.measures.workspace import (
+    DEFAULT_SAMPLES,
+    BoundingBox,
+    FullWorkspace,
+    WorkspaceStudy,
+    measure_full,
+    measure_region,
+)
 
 CASES = cases()
 #: Samples per case: half the default where the 0.002 target holds with them.
@@ -65,6 +74,27 @@ def test_error_bars_calibrated(results):
     assert 0.3 <= rms <= 1.5
 
 
+def test_edge_losses_are_in_the_battery():
+    """Losses 0 (a lock that keeps the region, not invariant) and near 1 (a thin band or
+    shell) are among the cases above, so unclipped estimates at the ends of [0, 1] are held
+    to the closed form and their error bars like the others."""
+    assert any(c.loss == 0.0 and c.method in ("meridian", "sector") for c in CASES)
+    assert any(c.loss > 0.96 and c.method == "plane" for c in CASES)
+    assert any(c.loss > 0.96 and c.method == "meridian" for c in CASES)
+
+
+@pytest.mark.xfail(strict=True, reason="the plane grid misses more of a four-joint arm's "
+                   "stretched rim than of the locked arm's: tests/battery.py known_biased")
+@pytest.mark.parametrize("case", known_biased(), ids=lambda c: c.name)
+def test_known_biased_case(case, tmp_path):
+    arm = fta.load(str(write(tmp_path, case.urdf, "biased")))
+    for seed in SEEDS:
+        study = WorkspaceStudy(arm, list(case.lock), samples=HALF, seed=seed)
+        r = study.result(list(case.lock.values()))
+        assert r.details["method"] == case.method
+        assert abs(r.loss - case.loss) <= 3 * r.stderr
+
+
 def cells_meeting_ball(radius: float, offset: np.ndarray, n: int) -> np.ndarray:
     """The cells of an n^d unit grid that a ball of ``radius`` about n/2 + offset meets (the
     occupancy a perfect sampler would give), by the distance from the centre to each cell."""
@@ -90,3 +120,146 @@ def test_size_rule_unbiased_on_exact_balls(dim, radius):
                               "plane" if dim == 2 else "voxel")[0] / exact - 1
                     for _ in range(60 if dim == 2 else 25)])
     assert abs(rel.mean()) <= 3 * rel.std() / math.sqrt(len(rel)) + 1e-4
+
+
+# --------------------------------------------------------------------------- reachability
+
+ALL_REACH = reach_cases()
+#: The cases run here (every method; `benchmarks/workspace_accuracy.py --reach` runs all of
+#: them at default settings), at a quarter of the default samples (coarser grids, where the
+#: calibration criterion holds as well), seeds 0-2: 21 estimates.
+REACH = [c for c in ALL_REACH if c.name in (
+    "yawpitch p2=1.6", "yaw[-1,1] p2=0.6", "slide-x yawpitch p2=0.5", "slide-x yawpitch p2=1.8",
+    "P+3R j2=2.2", "gantry r=0.7", "planar3r j3=1.0")]
+REACH_SAMPLES = DEFAULT_SAMPLES // 4
+SEEDS = (0, 1, 2)
+
+
+@pytest.fixture(scope="module")
+def reach_results(tmp_path_factory):
+    """(case, seed, loss, stderr, method) for every reachability case and seed."""
+    tmp = tmp_path_factory.mktemp("reach")
+    out = []
+    fulls: dict[tuple[str, int], tuple[fta.Arm, FullWorkspace]] = {}
+    for k, case in enumerate(REACH):
+        for seed in SEEDS:
+            if (case.urdf, seed) not in fulls:
+                arm = fta.load(str(write(tmp, case.urdf, f"reach{k}")))
+                fulls[case.urdf, seed] = arm, measure_full(arm, task=case.task,
+                                                           samples=REACH_SAMPLES, seed=seed)
+            arm, full = fulls[case.urdf, seed]
+            study = ReachabilityStudy(arm, list(case.lock), case.points, task=case.task,
+                                      samples=REACH_SAMPLES, seed=seed, full=full)
+            r = study.result(list(case.lock.values()))
+            out.append((case, seed, r.loss, r.stderr, r.details["method"]))
+    return out
+
+
+def test_reach_battery_covers_every_method():
+    assert len(REACH) * len(SEEDS) >= 20
+    assert {c.method for c in REACH} == {"annulus", "meridian", "sector", "plane", "voxel"}
+    for c in ALL_REACH:  # the points lie inside both workspaces (the loss is defined)
+        assert len(c.points) == 8 and np.all(c.locked(c.points) > 0)
+        assert np.all(c.full(c.points) >= c.locked(c.points) - 1e-12)
+
+
+#: A reachability loss error below this is exact for every purpose: the refined distances'
+#: resolution (RESOLVED cells) over distances of a few cells, and far below any Monte-Carlo
+#: loss's error.
+EXACT_LOSS = 1e-6
+
+
+def test_reachability_losses_calibrated(reach_results):
+    """Eq. 7 against the exact distances on every method, seeds 0-2: |error| <= 3 stderr on
+    every case; the losses whose error bars exceed EXACT_LOSS (voxel grids, distances left at
+    the grid's value) have bars neither much smaller nor much larger than their errors (RMS of
+    error/stderr in [0.3, 1.5]); the others (plane, meridian and sector on these circles and
+    spheres, and the annulus) are exact to EXACT_LOSS. The bars are the refined distances' own
+    estimates (the descents' convergence, the curvature correction's error, a nearer sheet met)
+    and a cell for a distance left at the grid's value (docs/reachability.md)."""
+    measured = []
+    for case, seed, loss, stderr, method in reach_results:
+        assert isinstance(case, ReachCase) and method == case.method, (case.name, seed)
+        err = loss - case.loss
+        assert abs(err) <= 3 * stderr + 1e-12, (case.name, seed, loss, stderr)
+        assert stderr <= 0.07, (case.name, seed, stderr)  # the coarse voxel case: ~0.05
+        if stderr > EXACT_LOSS:
+            measured.append(err / stderr)
+        else:
+            assert abs(err) <= EXACT_LOSS, (case.name, seed, err)
+    # the voxel cases (the capsule's points left at the grid's value on its coarse grid, the
+    # rounded box): the per-distance criterion over many more points is
+    # test_distance_error_bars_calibrated
+    assert len(measured) >= 5
+    assert 0.3 <= math.sqrt(float(np.mean(np.square(measured)))) <= 1.5
+
+
+def forced(theta, rows=None):
+    """An exclusion hook that leaves nothing out: it turns the symmetric methods off, so the
+    plane or voxel grid measures a region whose boundary is a circle or sphere."""
+    return np.zeros(len(theta) if rows is None else len(rows), bool)
+
+
+def distance_cases() -> list[tuple[str, ReachCase, bool]]:
+    """(method, case, forced) for one locked region per grid method: the gantry's box (flat
+    faces), the shell on meridian cells, the wedges of a shell on a sector grid, and an
+    annulus and a shell forced onto pixels and voxels."""
+    by = {c.name: c for c in ALL_REACH}
+    l12 = chord(0.3, 0.3, 1.0)
+    annulus = ReachCase("planar3r j3=1.0 on pixels", by["planar3r j3=1.0"].urdf, {"j3": 1.0},
+                        "plane", "planar", by["planar3r j3=1.0"].full,
+                        shell_distance(abs(0.3 - l12), 0.3 + l12, np.zeros(2)), np.zeros((0, 2)))
+    return [("plane", annulus, True), ("meridian", by["yawpitch p2=0.6"], False),
+            ("voxel", by["yawpitch p2=0.6"], True), ("voxel", by["gantry r=0.7"], False),
+            ("sector", by["yaw[-1,1] p2=0.6"], False)]
+
+
+@pytest.fixture(scope="module")
+def distance_errors(tmp_path_factory):
+    """Per grid case and seed: (method, name, errors, error estimates) in cells of the points
+    inside the region (60 uniform points of a box about it; truth > 0 and fta's verdict)."""
+    tmp = tmp_path_factory.mktemp("dist")
+    out = []
+    for k, (method, case, force) in enumerate(distance_cases()):
+        arm = fta.load(str(write(tmp, case.urdf, f"dist{k}")))
+        dim = 2 if case.task == "planar" else 3
+        rng = np.random.default_rng(100 + k)
+        pts = rng.uniform(-0.95, 0.95, (60, dim)) + (0.0 if dim == 2 else [0.0, 0.0, 0.1])
+        if case.name.startswith("gantry"):
+            pts = case.points[0] + rng.uniform(-0.35, 0.35, (60, 3))
+        truth = case.locked(pts)
+        for seed in SEEDS:
+            region = measure_region(arm, [arm.index(j) for j in case.lock],
+                                    list(case.lock.values()), case.task,
+                                    box=BoundingBox.of(arm, 0), samples=REACH_SAMPLES,
+                                    seed=seed, exclude=forced if force else None)
+            assert region.size.method == method
+            inside, dist, err = region.boundary_distances(pts)
+            keep = inside & (truth > 0)
+            assert keep.sum() >= 10
+            h = region.size.resolution
+            out.append((method, case.name, (dist - truth)[keep] / h, err[keep] / h))
+    return out
+
+
+def test_distance_error_bars_calibrated(distance_errors):
+    """Each distance's error estimate against its actual error, on every grid method: within
+    3 estimates everywhere (a distance left at the grid's value: within 3 cells); the sum of a
+    region's distances (what a loss adds) within 3 of its estimate; and where an estimate is
+    more than the descents' resolution (RESOLVED: on these circles and spheres the curvature
+    correction leaves plane, meridian and sector distances exact to it, and flat faces are met
+    to round-off) the RMS of error/estimate in [0.3, 1.5]."""
+    from fta.measures.reachability import sum_error
+    from fta.measures.workspace.distance import RESOLVED
+
+    measured = []
+    for method, name, e, s in distance_errors:
+        assert np.all(np.abs(e) <= 3 * s), (method, name, float(np.max(np.abs(e) / s)))
+        assert abs(float(e.sum())) <= 3 * sum_error(s, 1.0), (method, name)
+        refined = s < 1.0
+        assert refined.mean() >= 0.9, (method, name)
+        if method != "voxel":
+            assert np.abs(e[refined]).max() <= 3 * RESOLVED, (method, name)
+        measured.extend((e / s)[refined & (s > 10 * RESOLVED)])
+    assert len(measured) >= 20
+    assert 0.3 <= math.sqrt(float(np.mean(np.square(measured)))) <= 1.5

@@ -29,6 +29,7 @@ from fta.measures.workspace import (
     Region,
     WorkspaceStudy,
 )
+from fta.measures.workspace.distance import RESOLVED
 from fta.robot import Arm
 
 __all__ = ["ReachabilityStudy", "feasible_intervals", "load_points", "reachability_loss"]
@@ -156,10 +157,14 @@ class ReachabilityStudy(Study):
 def sum_error(err: NDArray[np.float64], cell: float) -> float:
     """The error estimate of a sum of boundary distances with per-point errors ``err`` (m):
     refined distances (errors below a grid ``cell``) err independently, so they add in
-    quadrature; a distance left at the distance transform's value (error one cell) can be off
-    the same way as every other such one, so those add linearly."""
+    quadrature, but for the descents' resolution (RESOLVED cells), which errs inward for every
+    point alike (each boundary point found is reachable), so it adds linearly; a distance left
+    at the distance transform's value (error one cell) can be off the same way as every other
+    such one, so those add linearly."""
     coarse = (cell > 0) & (err >= cell)
-    return float(math.sqrt(float(np.sum(err[~coarse] ** 2))) + float(np.sum(err[coarse])))
+    fine = err[~coarse]
+    return float(math.sqrt(float(np.sum(fine**2))) + RESOLVED * cell * np.count_nonzero(fine)
+                 + float(np.sum(err[coarse])))
 
 
 def reachability_loss(

@@ -42,9 +42,11 @@ CONVERGED = 0.05
 TIE = 1e-2
 #: Boundary cells near a task point among which a second start is looked for.
 NEIGHBOURS = 16
-#: The smallest error estimate of a refined distance, in cells: the projections' residual
-#: (measured: a few thousandths of a cell on voxels, a few ten-thousandths on finer grids).
-FLOOR = 2e-3
+#: The smallest error estimate of a refined distance, in cells: how precisely the descents
+#: meet a fold of the map (measured on circles and spheres after the curvature correction:
+#: errors up to 2e-7 cell at 250,000 samples, 4e-7 at 125,000, 3e-8 RMS; a flat face is met
+#: to 1e-13).
+RESOLVED = 1e-6
 #: Boundary cells whose configurations each empty candidate cell is reached for from, and how
 #: far inside the cell (in cells) the target box is kept (a point on a face is in two cells).
 CELL_STARTS = 3
@@ -95,20 +97,25 @@ class Surface:
         return int(self.centres.shape[1])
 
     def nearest(self, x: NDArray[np.float64]) -> list[NDArray[np.float64]]:
-        """Two boundary-cell centres near each point ``x`` (P, d) (cell coordinates; with
-        :attr:`mirror`, the mirrored centres count too): the nearest, and the nearest of the
-        NEIGHBOURS nearest whose direction from ``x`` differs from its direction by more than
-        45 degrees (the nearest itself if none does): starts toward two sheets of the
-        boundary."""
+        """Boundary-cell centres near each point ``x`` (P, d) (cell coordinates; with
+        :attr:`mirror`, the mirrored centres count too), one per dimension: the nearest, then
+        each time the nearest of the NEIGHBOURS nearest whose direction from ``x`` differs from
+        the directions chosen so far by more than 45 degrees (the nearest itself if none does):
+        starts toward the sheets of the boundary that meet near ``x`` (up to three faces meet
+        at a box's corner)."""
         c, tree = self._searched
         k = min(NEIGHBOURS, len(c))
         _, idx = tree.query(x, k=k)
         cand = c[np.asarray(idx).reshape(len(x), k)]  # (P, k, d)
         v = cand - x[:, None, :]
         v /= np.maximum(np.linalg.norm(v, axis=2, keepdims=True), 1e-9)
-        apart = np.sum(v * v[:, :1], axis=2) < np.cos(np.pi / 4)
-        other = np.where(apart.any(axis=1), np.argmax(apart, axis=1), 0)
-        return [cand[:, 0], cand[np.arange(len(x)), other]]
+        at = np.arange(len(x))
+        chosen = [np.zeros(len(x), np.int64)]
+        for _ in range(1, self.dim):
+            apart = np.all([np.sum(v * v[at, i][:, None, :], axis=2) < np.cos(np.pi / 4)
+                            for i in chosen], axis=0)
+            chosen.append(np.where(apart.any(axis=1), np.argmax(apart, axis=1), 0))
+        return [cand[at, i] for i in chosen]
 
 
 @dataclass(frozen=True)
@@ -262,6 +269,54 @@ def fit_plane(points: NDArray[np.float64], out: NDArray[np.float64]
     return c, n, rms
 
 
+def curvature_offset(pts: NDArray[np.float64], n: NDArray[np.float64], x: NDArray[np.float64]
+                     ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """How much too long (cells) the distance of ``x`` (P, d) from the tangent plane (outward
+    normal ``n``) through the centre point ``pts[:, 0]`` of a round is where the boundary
+    curves, and that correction's own error estimate.
+
+    The centre point lies a lateral offset ``delta`` from the foot of ``x`` on the boundary; on
+    a sphere the plane then misses the nearest boundary point by ``delta^2 / 2 rho``, ``rho``
+    the distance from ``x`` to the centre of curvature, ``|1 / kappa - d|`` (too long where the
+    region is convex, ``kappa > 0``; too short where it is concave). ``kappa`` is the normal
+    curvature along the offset (Euler's formula on the lateral axes) from the bends of the
+    circles through the centre point and each lateral point ``pts[:, 1:]`` (at lateral distance
+    ``l`` a height ``-kappa l^2 / 2`` along ``n``), which come in pairs across the centre; the
+    pairs' asymmetry (the boundary's third-order change over the spread) is the curvature's
+    error.
+
+    Args:
+        pts: (P, J, d) the centre point and the lateral points (+-spread along each lateral
+            axis, in pairs) of the round (cells).
+        n: (P, d) unit outward normals of the plane fitted through them.
+        x: (P, d) the task points.
+
+    Returns:
+        (signed correction, its error estimate), each (P,); 0 on a flat face or a centred foot.
+    """
+    v = pts[:, 1:] - pts[:, :1]
+    h = np.sum(v * n[:, None, :], axis=2)
+    lat = v - h[:, :, None] * n[:, None, :]
+    l2 = np.sum(lat * lat, axis=2)
+    bend = np.where(l2 > 0, -2 * h / np.maximum(l2, 1e-300), 0.0)
+    off = pts[:, 0] - x
+    along = np.sum(off * n, axis=1)
+    side = off - along[:, None] * n
+    delta2 = np.sum(side * side, axis=1)
+    kappa = np.zeros(len(x))
+    spread = np.zeros(len(x))
+    for k in range(v.shape[1] // 2):
+        axis = lat[:, 2 * k] / np.sqrt(np.maximum(l2[:, 2 * k], 1e-300))[:, None]
+        share = np.sum(side * axis, axis=1) ** 2 / np.maximum(delta2, 1e-300)
+        kappa += share * 0.5 * (bend[:, 2 * k] + bend[:, 2 * k + 1])
+        spread += share * 0.5 * np.abs(bend[:, 2 * k] - bend[:, 2 * k + 1])
+    # near the centre of curvature of a convex region (rho -> 0) every direction is nearly as
+    # near: rho is held at half a radius there
+    rho = np.maximum(np.abs(1.0 - kappa * along), 0.5)
+    return (np.nan_to_num(0.5 * kappa * delta2 / rho, nan=0.0),
+            np.nan_to_num(0.5 * spread * delta2 / rho, nan=np.inf))
+
+
 def refine(surface: Surface, x: NDArray[np.float64], u: NDArray[np.float64],
            r: NDArray[np.float64]) -> Refined:
     """Signed distances (cells) from points ``x`` (P, d) to the boundary, starting from the
@@ -273,7 +328,13 @@ def refine(surface: Surface, x: NDArray[np.float64], u: NDArray[np.float64],
     normal is that of the line or plane through the points found, and the signed distance is
     that of ``x`` from the plane parallel to it through the centre point. One more target lies
     beyond that plane's foot of ``x`` (the foot may jump there). A foot whose targets were all
-    reachable moves out by TARGET_REACH instead."""
+    reachable moves out by TARGET_REACH instead.
+
+    The distance is corrected for the boundary's curvature (:func:`curvature_offset`: the
+    centre point off the foot of ``x`` on a curved boundary; on circles and spheres this takes
+    the error from 1e-3 to 3e-8 cell). Its error estimate (cells) is the last round's change of
+    the corrected distance (how far from settled it is) and the correction's own error, in
+    quadrature; both vanish on a flat face, which is met exactly."""
     P, d = x.shape
     if P == 0 or len(surface.centres) == 0:
         return Refined(r.astype(np.float64), np.full(P, np.inf), np.zeros(P, bool),
@@ -282,7 +343,8 @@ def refine(surface: Surface, x: NDArray[np.float64], u: NDArray[np.float64],
     foot = x + r[:, None] * u
     dist = r.astype(np.float64).copy()
     change = np.full(P, np.inf)
-    rms = np.zeros(P)
+    bias = np.zeros(P)
+    curve = np.full(P, np.inf)
     centred = np.zeros(P, bool)
     nearest = np.full(P, np.inf)
     met = np.full(P, np.inf)
@@ -299,7 +361,7 @@ def refine(surface: Surface, x: NDArray[np.float64], u: NDArray[np.float64],
         pts, gap = pts.reshape(P, J + 1, d), gap.reshape(P, J + 1)
         edge = gap > REACHED * TARGET_REACH  # targets beyond the boundary: points on it
         out = np.all(edge[:, :J], axis=1)
-        c, fn, fit = fit_plane(pts[:, :J], targets[:, :J] - pts[:, :J])
+        _, fn, _ = fit_plane(pts[:, :J], targets[:, :J] - pts[:, :J])
         # the distance of x from the tangent plane at the centre point, which lies on the
         # boundary (the centroid, on a chord, would be off by the curvature)
         new = np.where(out, np.sum((pts[:, 0] - x) * fn, axis=1), dist + TARGET_REACH)
@@ -317,10 +379,13 @@ def refine(surface: Surface, x: NDArray[np.float64], u: NDArray[np.float64],
         n = np.where(out[:, None], fn, n)
         jump = np.where(out[:, None], x + new[:, None] * fn, foot)
         change = np.abs(new - dist)
-        rms = np.where(out, fit, rms)
+        last = dist - bias
+        bias, curve = (np.where(out, a, b) for a, b in
+                       zip(curvature_offset(pts[:, :J], fn, x), (bias, curve), strict=True))
         dist = new
+        moved = np.abs(dist - bias - last)
     ok = np.isfinite(dist) & centred & (change <= CONVERGED)
-    return Refined(dist, np.hypot(np.hypot(change, rms), FLOOR), ok, met)
+    return Refined(dist - bias, np.hypot(moved, curve), ok, met)
 
 
 def nearest_boundary(surface: Surface, x: NDArray[np.float64],
@@ -331,7 +396,9 @@ def nearest_boundary(surface: Surface, x: NDArray[np.float64],
     nearest the boundary (a start may end on another sheet of it, farther away). ``bound``
     (P,): the distance (cells) to a point known to be outside (an empty cell's centre): a
     result beyond it, or beyond a boundary point any start met, by more than CONVERGED settled
-    on a farther sheet, and does not count."""
+    on a farther sheet, and does not count. The chosen result's error estimate adds, in
+    quadrature, how much nearer a boundary point was met (it may lie on a farther sheet about as
+    near) and RESOLVED."""
     P, d = x.shape
     C = len(toward)
     t = np.concatenate(toward)
@@ -340,9 +407,8 @@ def nearest_boundary(surface: Surface, x: NDArray[np.float64],
     r = np.linalg.norm(u, axis=1)
     u = np.where(r[:, None] > 1e-9, u / np.maximum(r, 1e-9)[:, None], np.eye(d)[0])
     every = refine(surface, xs, u, np.maximum(r - 0.5, 0.0))  # all starts at once
-    runs = [Refined(every.dist[i * P:(i + 1) * P], every.err[i * P:(i + 1) * P],
-                    every.ok[i * P:(i + 1) * P], every.met[i * P:(i + 1) * P])
-            for i in range(C)]
+    runs = [Refined(every.dist[s], every.err[s], every.ok[s], every.met[s])
+            for s in (slice(i * P, (i + 1) * P) for i in range(C))]
     # a settled result farther than a boundary point another start met, or than a point known
     # to be outside, lies on a farther sheet: it does not count
     met = np.min([f.met for f in runs], axis=0)
@@ -351,9 +417,12 @@ def nearest_boundary(surface: Surface, x: NDArray[np.float64],
                       for f in runs])
     pick = np.argmin(score, axis=0)
     at = np.arange(P)
-    return Refined(np.stack([f.dist for f in runs])[pick, at],
-                   np.stack([f.err for f in runs])[pick, at],
-                   np.isfinite(score[pick, at]), met)
+    dist = np.stack([f.dist for f in runs])[pick, at]
+    # a boundary point met nearer than the result (by less than CONVERGED): the result may
+    # have settled on the farther of two sheets about as near, by up to the difference
+    nearer = np.where(np.isfinite(met), np.maximum(np.abs(dist) - met, 0.0), 0.0)
+    err = np.hypot(np.hypot(np.stack([f.err for f in runs])[pick, at], nearer), RESOLVED)
+    return Refined(dist, err, np.isfinite(score[pick, at]), met)
 
 
 def cut_cells_missed(surface: Surface, mask: NDArray[np.bool_]) -> NDArray[np.bool_]:
