@@ -422,7 +422,27 @@ def nearest_boundary(surface: Surface, x: NDArray[np.float64],
     # have settled on the farther of two sheets about as near, by up to the difference
     nearer = np.where(np.isfinite(met), np.maximum(np.abs(dist) - met, 0.0), 0.0)
     err = np.hypot(np.hypot(np.stack([f.err for f in runs])[pick, at], nearer), RESOLVED)
-    return Refined(dist, err, np.isfinite(score[pick, at]), met)
+    counted = np.isfinite(score[pick, at])
+    return Refined(dist, np.where(counted, err, grid_error(runs, bound)), counted, met)
+
+
+def grid_error(runs: list[Refined], bound: NDArray[np.float64] | None) -> NDArray[np.float64]:
+    """The error (cells) of the grid's distance (``bound`` less half a cell) that a point no
+    start settled for keeps: a cell, or as far as a settled result that did not count (beyond
+    ``bound``: the grid's nearest outside point may be a gap in the sampling) lies from it.
+
+    Args:
+        runs: each start's refinement (P points each).
+        bound: (P,) the distance (cells) to the grid's nearest outside point, or None.
+
+    Returns:
+        (P,) at least 1.
+    """
+    settled = np.min([np.where(f.ok, np.abs(f.dist), np.inf) for f in runs], axis=0)
+    if bound is None:
+        return np.ones_like(settled)
+    off = np.abs(settled - np.maximum(bound - 0.5, 0.0))
+    return np.maximum(1.0, np.where(np.isfinite(off), off, 0.0))
 
 
 def cut_cells_missed(surface: Surface, mask: NDArray[np.bool_]) -> NDArray[np.bool_]:

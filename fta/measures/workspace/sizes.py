@@ -101,7 +101,11 @@ class WorkspaceGrid:
 def apply_refined(fine: Refined, at: NDArray[np.int64], cell: float, inside: NDArray[np.bool_],
                   dist: NDArray[np.float64], err: NDArray[np.float64]) -> None:
     """Put the settled refinements ``fine`` of the points ``at`` into ``dist`` and ``err``
-    (m), in place; a point refined to beyond the boundary is outside (distance 0)."""
+    (m), in place; a point refined to beyond the boundary is outside (distance 0). A point
+    left at the grid's distance keeps at least its error of one cell, more where a settled
+    result lay farther from it (:func:`~fta.measures.workspace.distance.grid_error`)."""
+    left = at[~fine.ok]
+    err[left] = np.maximum(err[left], fine.err[~fine.ok] * cell)
     good = at[fine.ok]
     dist[good] = fine.dist[fine.ok] * cell
     err[good] = fine.err[fine.ok] * cell
