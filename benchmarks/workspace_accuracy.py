@@ -1,8 +1,10 @@
 """Workspace loss at default settings: accuracy against closed forms and time per estimate.
 
-    PYTHONPATH=. python benchmarks/workspace_accuracy.py [--battery]
+    PYTHONPATH=. python benchmarks/workspace_accuracy.py [--battery | --reach]
 
-``--battery``: the 22 closed-form arms of tests/battery.py (every method) over three seeds.
+``--battery``: the closed-form arms of tests/battery.py (every method) over three seeds.
+``--reach``: its closed-form reachability losses (every method) over three seeds, with the
+largest per-point distance error (in cells) of the locked and the full arm.
 
 planar3r (Table 1) and a yaw + 3 pitch arm (ball / spherical shell) have closed forms, and so has
 the same arm with its yaw limited to [-a, a] (sector method: two wedges of the ball or shell,
@@ -23,7 +25,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
 from arms import chord, write, yaw_pitch_urdf  # noqa: E402
-from battery import cases  # noqa: E402
+from battery import cases, reach_cases  # noqa: E402
 
 import fta  # noqa: E402
 import fta.measures.workspace.methods as ws  # noqa: E402
@@ -65,9 +67,51 @@ def battery(seeds: tuple[int, ...] = (0, 1, 2)) -> None:
           f"max |z| = {float(np.abs(za).max()):.2f}")
 
 
+def reach_battery(seeds: tuple[int, ...] = (0, 1, 2)) -> None:
+    """The closed-form reachability losses of tests/battery.py at default settings over
+    several seeds: loss error, stderr, z, and the largest distance errors (cells)."""
+    import numpy as np
+
+    from fta.measures.reachability import ReachabilityStudy
+
+    tmp = Path(tempfile.mkdtemp())
+    z, exact = [], 0
+    print(f"{'case':26s} {'seed':>4s} {'method':9s} {'error':>10s} {'stderr':>9s} {'z':>6s} "
+          f"{'locked':>8s} {'full':>8s} {'time':>6s}")
+    for k, case in enumerate(reach_cases()):
+        arm = fta.load(str(write(tmp, case.urdf, f"reach{k}")))
+        for seed in seeds:
+            t = time.perf_counter()
+            study = ReachabilityStudy(arm, list(case.lock), case.points, task=case.task,
+                                      seed=seed)
+            r = study.result(list(case.lock.values()))
+            dt = time.perf_counter() - t
+            e = r.loss - case.loss
+            cells = []
+            for key, res, exact_d in (("distances", "resolution", case.locked),
+                                      ("full_distances", "full_resolution", case.full)):
+                h = r.details[res]
+                d = np.array(r.details[key]) - exact_d(case.points)
+                cells.append(float(np.abs(d).max() / h) if h > 0 else 0.0)
+            if r.stderr > 1e-6:
+                z.append(e / r.stderr)
+            else:
+                exact += 1
+            print(f"{case.name:26s} {seed:4d} {r.details['method']:9s} {e:+.3e} "
+                  f"{r.stderr:.2e} {e / r.stderr:+6.2f} {cells[0]:8.1e} {cells[1]:8.1e} "
+                  f"{dt:5.1f}s", flush=True)
+    za = np.array(z)
+    print(f"reachability: {len(za) + exact} estimates, {exact} with stderr <= 1e-6; over the "
+          f"others rms z = {math.sqrt(float(np.mean(za**2))):.2f}, "
+          f"max |z| = {float(np.abs(za).max()):.2f}")
+
+
 def main() -> None:
     if "--battery" in sys.argv:
         battery()
+        return
+    if "--reach" in sys.argv:
+        reach_battery()
         return
     print(f"{'arm':10s} {'joint':14s} {'lock':>5s} {'method':9s} {'loss':7s} {'stderr':7s} "
           f"{'error':>9s} {'time':>8s}")
