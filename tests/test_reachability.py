@@ -270,9 +270,9 @@ def random_ball(rng, n, dim, radius, centre):
 
 def assert_unbiased(e, within):
     """Every error below ``within`` cells, and their mean zero within 3 standard errors (or
-    1e-3 cell, the projections' own tolerance)."""
+    1e-6 cell, the descents' resolution)."""
     assert np.abs(e).max() <= within
-    assert abs(e.mean()) <= 3 * e.std() / math.sqrt(len(e)) + 1e-3
+    assert abs(e.mean()) <= 3 * e.std() / math.sqrt(len(e)) + 1e-6
 
 
 def test_plane_grid_distances_sub_cell(planar3r):
@@ -282,12 +282,12 @@ def test_plane_grid_distances_sub_cell(planar3r):
     e, err, verdict, region = grid_errors(planar3r, ["joint3"], [1.0], "planar", pts,
                                           annulus_distance(ri, ro, np.zeros(2)), force=True)
     assert region.size.method == "plane" and verdict.all()
-    assert_unbiased(e, 0.01)
+    assert_unbiased(e, 1e-5)  # the curvature correction: 1e-3 cell without it
     assert np.all(np.abs(e) <= 3 * err)
 
 
-@pytest.mark.parametrize(("force", "method", "within"), [(False, "meridian", 0.01),
-                                                         (True, "voxel", 0.05)])
+@pytest.mark.parametrize(("force", "method", "within"), [(False, "meridian", 1e-5),
+                                                         (True, "voxel", 0.01)])
 def test_shell_distances_sub_cell(tmp_path, force, method, within):
     """Yaw + pitch 0.4, 0.3, 0.2, p2 locked at 1: a spherical shell about (0, 0, 0.1), on its
     meridian grid and forced onto voxels; at least 90 % of the points refined to ``within``
@@ -330,8 +330,8 @@ def test_box_distances_sub_cell(tmp_path):
     # refinement that does not settle there)
     assert region.size.method == "voxel" and verdict.mean() >= 0.95
     # a point almost equidistant from two faces may settle on the farther one
-    assert np.mean(np.abs(e) <= 0.05) >= 0.9 and np.abs(e).max() <= 1.0
-    assert abs(np.median(e)) <= 0.01
+    assert np.mean(np.abs(e) <= 1e-9) >= 0.9 and np.abs(e).max() <= 1.0
+    assert abs(np.median(e)) <= 1e-9  # flat faces are met exactly
 
 
 def test_sector_distances_sub_cell(tmp_path):
@@ -367,5 +367,5 @@ def test_sector_distances_sub_cell(tmp_path):
     assert region.size.method == "sector" and verdict.mean() >= 0.95
     fine = err < 1.0
     assert fine.mean() >= 0.9
-    assert_unbiased(e[fine], 0.02)
+    assert_unbiased(e[fine], 1e-5)
     assert np.all(np.abs(e) <= 3 * err)
