@@ -279,5 +279,6 @@ def test_rho_beyond_round_off_is_a_bug_not_clipped(monkeypatch: pytest.MonkeyPat
     assert relative_manipulability(J)[0, 2] == pytest.approx(1.0, abs=1e-15)
     monkeypatch.setattr(np.linalg, "qr", stretched)
     from fta.errors import InternalError
-    with pytest.raises(InternalError, match=r"rho_2 = 1\.00\d+ of Jacobian 0 exceeds 1"):
+    with pytest.raises(InternalError, match=r"rho_2 = 1\.00\d+ of Jacobian 0 lies outside "
+                                            r"\[0, 1\]: a bug"):
         relative_manipulability(J)

@@ -804,7 +804,8 @@ def test_loss_estimates_are_never_clipped():
     assert loss == pytest.approx(-0.0015, abs=1e-12)
     assert err == pytest.approx(math.hypot(0.001, 2.003 / 2 * 0.001), rel=1e-12)
     with pytest.raises(InternalError, match=r"workspace 2\.1 \(plane\) of a full 2\.0: loss "
-                                            r"-0\.05\d* \+- 0\.00\d+ lies outside \[0, 1\]"):
+                                            r"-0\.05\d* \+- 0\.00\d+ \(beyond 8 standard "
+                                            r"errors\) lies outside \[0, 1\]"):
         relative_loss(WorkspaceSize(2.1, 0.002, 1000, 0.01, "plane", 2), full)
 
 

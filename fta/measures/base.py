@@ -4,7 +4,7 @@ passive-joint set at many lock values; :class:`LossResult` is what it reports fo
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import Any, ClassVar
@@ -100,6 +100,29 @@ class Evaluation:
 IMPOSSIBLE_SIGMAS = 8.0
 
 
+def check_unit_interval(values: NDArray[np.float64] | float, slack: float,
+                        describe: Callable[[tuple[int, ...]], str], *, lower: bool = True
+                        ) -> None:
+    """Stop on a value that must lie in [0, 1] (a ratio, a row norm of an orthonormal factor,
+    a loss) but lies outside it beyond ``slack``: a bug in fta, never clipped away.
+
+    Args:
+        values: the values (any shape; a scalar too).
+        slack: how far outside is round-off (or noise).
+        describe: what the first offending value is, from its index (``()`` for a scalar).
+        lower: check 0 as well as 1.
+
+    Raises:
+        InternalError: naming the value (``describe``).
+    """
+    v = np.asarray(values, dtype=np.float64)
+    out = (v > 1.0 + slack) | ((v < -slack) if lower else False)
+    if np.any(out):
+        context = describe(tuple(int(i) for i in np.argwhere(out)[0]))
+        raise InternalError(f"{context} lies outside [0, 1]: a bug in fta, please report it",
+                            context=context)
+
+
 def estimated_loss(ratio: float, stderr: float, context: str) -> float:
     """``1 - ratio``, a loss estimated from two Monte-Carlo sizes, **not clipped**.
 
@@ -112,10 +135,8 @@ def estimated_loss(ratio: float, stderr: float, context: str) -> float:
     """
     loss = 1.0 - float(ratio)
     slack = 1e-9 + (IMPOSSIBLE_SIGMAS * stderr if np.isfinite(stderr) else 0.0)
-    if not -slack <= loss <= 1.0 + slack:
-        what = f"{context}: loss {loss!r} +- {stderr!r}"
-        raise InternalError(f"{what} lies outside [0, 1] beyond {IMPOSSIBLE_SIGMAS:g} standard "
-                            "errors: a bug in fta, please report it", context=what)
+    check_unit_interval(loss, slack, lambda _: f"{context}: loss {loss!r} +- {stderr!r} (beyond "
+                        f"{IMPOSSIBLE_SIGMAS:g} standard errors)")
     return loss
 
 

@@ -17,10 +17,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from fta.collision import SelfCollision
-from fta.errors import InternalError, OptionError
+from fta.errors import OptionError
 from fta.kinematics import engine, generic_rank, jacobians, joint_axis, positions, unit_free
 from fta.locking import LockedArm
-from fta.measures.base import Evaluation, LossResult, Study
+from fta.measures.base import Evaluation, LossResult, Study, check_unit_interval
 from fta.measures.collisions import CollisionFilter
 from fta.robot import TASK_ROWS, Arm
 from fta.sampling import Mean, SampleStream, check_tolerance, uniform
@@ -316,15 +316,11 @@ class ManipulabilityStudy(Study):
                                        workers=self.workers)
         else:
             r = ratios(self.jacobians(theta), self.passive, self.index, self.rank)
-        bad = np.flatnonzero((r > 1.0 + RATIO_TOL) | (r < -RATIO_TOL))
-        if bad.size:
-            b = int(bad[0])
-            names = [self.arm.joint_names[i] for i in self.passive]
-            context = (f"{self.index} ratio {float(r[b])!r} at configuration "
-                       f"{theta[b].tolist()} of '{self.arm.name}' (passive {', '.join(names)}, "
-                       f"task {self.task}, length scale {self.length_scale!r} m)")
-            raise InternalError(f"{context} lies outside [0, 1]: a bug in fta, please report it",
-                                context=context)
+        names = [self.arm.joint_names[i] for i in self.passive]
+        check_unit_interval(r, RATIO_TOL, lambda b: (
+            f"{self.index} ratio {float(r[b])!r} at configuration {theta[b[0]].tolist()} of "
+            f"'{self.arm.name}' (passive {', '.join(names)}, task {self.task}, length scale "
+            f"{self.length_scale!r} m)"))
         return r
 
     def _check_ranks(self) -> None:

@@ -20,7 +20,7 @@ import numpy as np
 from numba import njit, prange
 from numpy.typing import NDArray
 
-from fta.errors import InternalError
+from fta.measures.base import check_unit_interval
 from fta.measures.manipulability import DET_RTOL, RATIO_TOL
 
 # --------------------------------------------------------------------------- core math
@@ -72,12 +72,9 @@ def _check_unit(rho: NDArray[np.float64]) -> None:
     """rho_i is the norm of a row of an orthonormal factor, so at most 1 up to round-off: a
     value beyond :data:`~fta.measures.manipulability.RATIO_TOL` above 1 is a bug, never
     clipped away."""
-    bad = np.argwhere(rho > 1.0 + RATIO_TOL)
-    if bad.size:
-        b, i = (int(v) for v in bad[0])
-        context = f"relative manipulability rho_{i} = {float(rho[b, i])!r} of Jacobian {b}"
-        raise InternalError(f"{context} exceeds 1: a bug in fta, please report it",
-                            context=context)
+    check_unit_interval(rho, RATIO_TOL, lambda bi: (
+        f"relative manipulability rho_{bi[1]} = {float(rho[bi])!r} of Jacobian {bi[0]}"),
+        lower=False)
 
 
 def velocity_jumps(J: NDArray[np.float64]) -> NDArray[np.float64]:
