@@ -259,7 +259,7 @@ class Region:
         err[inside] = g.cell
         if refine and self.surface is not None and inside.any():
             xc = (x[inside] - origin) / g.cell
-            # starts toward the nearest empty cell and two nearby boundary cells
+            # starts toward the nearest empty cell and one nearby boundary cell per dimension
             empty = np.stack([n[at] for n in near], axis=1) + 0.5
             if g.kind == "meridian":
                 xc[:, 0] -= mask.shape[0] // 2  # (rho, z) cell coordinates, mirrored at rho = 0
