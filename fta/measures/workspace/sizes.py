@@ -101,7 +101,11 @@ class WorkspaceGrid:
 def apply_refined(fine: Refined, at: NDArray[np.int64], cell: float, inside: NDArray[np.bool_],
                   dist: NDArray[np.float64], err: NDArray[np.float64]) -> None:
     """Put the settled refinements ``fine`` of the points ``at`` into ``dist`` and ``err``
-    (m), in place; a point refined to beyond the boundary is outside (distance 0)."""
+    (m), in place; a point refined to beyond the boundary is outside (distance 0). A point
+    left at the grid's distance keeps at least its error of one cell, more where a settled
+    result lay farther from it (:func:`~fta.measures.workspace.distance.grid_error`)."""
+    left = at[~fine.ok]
+    err[left] = np.maximum(err[left], fine.err[~fine.ok] * cell)
     good = at[fine.ok]
     dist[good] = fine.dist[fine.ok] * cell
     err[good] = fine.err[fine.ok] * cell
@@ -255,7 +259,7 @@ class Region:
         err[inside] = g.cell
         if refine and self.surface is not None and inside.any():
             xc = (x[inside] - origin) / g.cell
-            # starts toward the nearest empty cell and two nearby boundary cells
+            # starts toward the nearest empty cell and one nearby boundary cell per dimension
             empty = np.stack([n[at] for n in near], axis=1) + 0.5
             if g.kind == "meridian":
                 xc[:, 0] -= mask.shape[0] // 2  # (rho, z) cell coordinates, mirrored at rho = 0
