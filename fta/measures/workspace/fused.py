@@ -14,10 +14,10 @@ import numpy as np
 from numba import njit, prange
 from numpy.typing import NDArray
 
-from fta.kinematics.chain import REVOLUTE
 from fta.kinematics.fk import forward_kinematics
 from fta.kinematics.layout import FASTMATH, KERNEL_BLOCK
-from fta.kinematics.trig import TRIG_RANGE, block_trig, sincos
+from fta.kinematics.logexp import exp, log
+from fta.kinematics.trig import block_trig, sincos
 from fta.measures.workspace.geometry import FreeJoints
 from fta.measures.workspace.kernels import bin_range
 
@@ -68,7 +68,7 @@ class GridMap:
         """Cell coordinates of positions ``p`` (N, 3) (the numpy path)."""
         out = np.empty((len(p), self.columns))
         grid_coords(np.ascontiguousarray(p, dtype=np.float64).T.copy(), self.kind, self.dim,
-                    self.params(), out, 0, len(p))
+                    self.params(), out)
         return out
 
 
@@ -92,15 +92,21 @@ _ATAN_ONE, _ATAN_ONE_LO = 7.85398163397448278999e-01, 3.06161699786838301793e-17
 _PI_2, _PI = 1.57079632679489655800e00, 3.14159265358979311600e00
 
 
-@njit(cache=True, fastmath=FASTMATH, inline="always")
+@njit(cache=True, fastmath=FASTMATH, error_model="numpy", inline="always")
 def atan2(y, x):  # pragma: no cover - compiled
-    """atan2 to a few ulp, branch-free so that a loop over samples vectorizes (0 at 0, 0)."""
+    """atan2 to a few ulp, branch-free so that a loop over samples vectorizes (0 at 0, 0).
+
+    fdlibm's reduction of ``a = min / max`` in [0, 1]: ``a``, ``(2 a - 1) / (2 + a)`` or
+    ``(a - 1) / (a + 1)``, written as one quotient of selected terms (a loop with a choice
+    of three quotients evaluates all three)."""
     ax, ay = abs(x), abs(y)
     hi, lo = max(ax, ay), min(ax, ay)
     a = lo / hi if hi > 0.0 else 0.0  # in [0, 1]
     mid = a >= 0.4375
     top = a >= 0.6875
-    t = (a - 1.0) / (a + 1.0) if top else ((2.0 * a - 1.0) / (2.0 + a) if mid else a)
+    num = a - 1.0 if top else (2.0 * a - 1.0 if mid else a)
+    den = a + 1.0 if top else (2.0 + a if mid else 1.0)
+    t = num / den
     z = t * t
     w = z * z
     s1 = z * (_AT[0] + w * (_AT[2] + w * (_AT[4] + w * (_AT[6] + w * (_AT[8] + w * _AT[10])))))
@@ -113,59 +119,97 @@ def atan2(y, x):  # pragma: no cover - compiled
     return -r if y < 0.0 else r
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
 def atan2_array(y, x, out):  # pragma: no cover - compiled
     """Elementwise :func:`atan2` of 1-D arrays (exposed for tests)."""
     for i in range(y.shape[0]):
         out[i] = atan2(y[i], x[i])
 
 
-@njit(cache=True, fastmath=FASTMATH)
-def grid_coords(ee, kind, dim, prm, out, s0, cnt):  # pragma: no cover - compiled
-    """out[s0 + b] = the grid map of ee[:, b] (3, B) for b < cnt."""
-    cell, R = prm[15], prm[16]
-    for b in range(cnt):
-        if kind == CARTESIAN:
-            for a in range(dim):
-                out[s0 + b, a] = (ee[a, b] - prm[a]) / cell
-            continue
-        d0, d1, d2 = ee[0, b] - prm[3], ee[1, b] - prm[4], ee[2, b] - prm[5]
-        z = d0 * prm[6] + d1 * prm[7] + d2 * prm[8]
-        x = d0 * prm[9] + d1 * prm[10] + d2 * prm[11]
-        y = d0 * prm[12] + d1 * prm[13] + d2 * prm[14]
-        out[s0 + b, 0] = np.sqrt(x * x + y * y) / cell
-        out[s0 + b, 1] = (z + R) / cell
-        if kind == SECTOR:
-            out[s0 + b, 2] = atan2(y, x)
-
-
-@njit(cache=True, fastmath=FASTMATH)
-def fixed_trig(fixed_idx, fixed_val, kinds, th, sn, cs):  # pragma: no cover - compiled
-    """Fill the fixed joints' rows of th, sn, cs (n, KERNEL_BLOCK) with their values' angle,
-    sine and cosine, as :func:`~fta.kinematics.trig.block_trig` computes them."""
-    for a in range(fixed_idx.shape[0]):
-        fa, va = fixed_idx[a], fixed_val[a]
-        if abs(va) < TRIG_RANGE:
-            sv, cv = sincos(va)
-        else:
-            sv, cv = np.sin(va), np.cos(va)
+@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
+def block_coords(ee, kind, dim, prm, out):  # pragma: no cover - compiled
+    """out (3, KERNEL_BLOCK) = the grid map of the block's ee positions ee (3, KERNEL_BLOCK),
+    one row per column of the coordinates. Every sample of a block, padding included, runs
+    through the same vectorized loop, so a sample's coordinates do not depend on where it
+    sits in its block."""
+    cell = prm[15]
+    if kind == CARTESIAN:
+        for a in range(dim):
+            for b in range(KERNEL_BLOCK):
+                out[a, b] = (ee[a, b] - prm[a]) / cell
+    elif kind == MERIDIAN:
         for b in range(KERNEL_BLOCK):
-            th[fa, b] = va
-            if kinds[fa] == REVOLUTE:
-                sn[fa, b], cs[fa, b] = sv, cv
+            out[0, b], out[1, b], _, _ = _meridian(ee, b, prm)
+    else:
+        for b in range(KERNEL_BLOCK):
+            out[0, b], out[1, b], x, y = _meridian(ee, b, prm)
+            out[2, b] = atan2(y, x)
 
 
-@njit(cache=True, parallel=True, fastmath=FASTMATH)
+@njit(cache=True, fastmath=FASTMATH, error_model="numpy", inline="always")
+def _meridian(ee, b, prm):  # pragma: no cover - compiled
+    """(rho / cell, (z + R) / cell, x, y) of sample b about the axis (c, u), x along ref."""
+    d0, d1, d2 = ee[0, b] - prm[3], ee[1, b] - prm[4], ee[2, b] - prm[5]
+    z = d0 * prm[6] + d1 * prm[7] + d2 * prm[8]
+    x = d0 * prm[9] + d1 * prm[10] + d2 * prm[11]
+    y = d0 * prm[12] + d1 * prm[13] + d2 * prm[14]
+    return np.sqrt(x * x + y * y) / prm[15], (z + prm[16]) / prm[15], x, y
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def grid_coords(ee, kind, dim, prm, out):  # pragma: no cover - compiled
+    """out[s] = the grid map of ee[:, s] (3, N), block by block as :func:`draw` maps them."""
+    n = ee.shape[1]
+    cols = out.shape[1]
+    blk = np.zeros((3, KERNEL_BLOCK))
+    coords = np.empty((3, KERNEL_BLOCK))
+    for s0 in range(0, n, KERNEL_BLOCK):
+        cnt = min(KERNEL_BLOCK, n - s0)
+        for a in range(3):
+            for b in range(cnt):
+                blk[a, b] = ee[a, s0 + b]
+        block_coords(blk, kind, dim, prm, coords)
+        for b in range(cnt):
+            for a in range(cols):
+                out[s0 + b, a] = coords[a, b]
+
+
+@njit(cache=True, fastmath=FASTMATH, error_model="numpy", inline="always")
+def normal_pair(key, counter):  # pragma: no cover - compiled
+    """Two independent standard normals from the uniforms ``counter`` and ``counter + 1``
+    (Box-Muller, with the polynomial log and sin/cos: the loop over samples vectorizes)."""
+    r = np.sqrt(-2.0 * log(_uniform(key, counter)))
+    s, c = sincos(_TWO_PI * _uniform(key, counter + np.uint64(1)))
+    return r * c, r * s
+
+
+@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
+def normals_array(key, out):  # pragma: no cover - compiled
+    """out[2 i], out[2 i + 1] = :func:`normal_pair` of counter 2 i (exposed for tests)."""
+    for i in range(out.shape[0] // 2):
+        out[2 * i], out[2 * i + 1] = normal_pair(key, np.uint64(2 * i))
+
+
+@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
+def amplitudes_array(key, out):  # pragma: no cover - compiled
+    """out[i] = the perturbation amplitude 10^U(0, 1.5) of counter i (exposed for tests)."""
+    for i in range(out.shape[0]):
+        out[i] = exp(_LN10_15 * _uniform(key, np.uint64(i)))
+
+
+@njit(cache=True, parallel=True, fastmath=FASTMATH, error_model="numpy")
 def draw(key, first, count, lo, hi, periodic, seeds, ids, scale, free, fixed_idx, fixed_val,
-         n, kinds, free_kinds, rot, trans, ee_t, kind, dim, prm, xs,
+         n, kinds, free_kinds, fixed_kinds, rot, trans, ee_t, kind, dim, prm, xs,
          coords):  # pragma: no cover - compiled
     """Samples first..first+count-1 of the draw ``key``: free-joint values into xs (count, k)
     and their grid coordinates into coords (count, columns).
 
     Without seeds (``seeds.shape[0] == 0``) uniform in [lo, hi]; otherwise sample s perturbs
     seeds[ids[s]] by a normal step times ``scale`` times 10^U(0, 1.5), full-turn joints wrapped
-    into [lo, hi), the others clipped. ``free_kinds``: ``kinds`` with the fixed joints marked
-    -1, so the per-sample trigonometry skips them (theirs is computed once per thread).
+    into [lo, hi), the others clipped. ``free_kinds`` (``fixed_kinds``): ``kinds`` with the
+    fixed (free) joints marked -1: the per-sample trigonometry skips the fixed joints, whose
+    sines and cosines the same :func:`~fta.kinematics.trig.block_trig` computes once per
+    thread.
     """
     k = free.shape[0]
     perturb = seeds.shape[0] > 0
@@ -178,10 +222,15 @@ def draw(key, first, count, lo, hi, periodic, seeds, ids, scale, free, fixed_idx
         st = np.empty((12, KERNEL_BLOCK))
         ee = np.empty((3, KERNEL_BLOCK))
         jac = np.empty((6, 1, KERNEL_BLOCK))
+        cc = np.empty((3, KERNEL_BLOCK))
         amp = np.empty(KERNEL_BLOCK)
         g = np.empty(KERNEL_BLOCK)
         g2 = np.empty(KERNEL_BLOCK)
-        fixed_trig(fixed_idx, fixed_val, kinds, th, sn, cs)
+        row = np.empty(KERNEL_BLOCK, np.int64)
+        for a in range(fixed_idx.shape[0]):  # the fixed joints' rows, once per thread
+            for b in range(KERNEL_BLOCK):
+                th[fixed_idx[a], b] = fixed_val[a]
+        block_trig(th, fixed_kinds, sn, cs)
         for blk in range(chunk * nblocks // nchunks, (chunk + 1) * nblocks // nchunks):
             s0 = blk * KERNEL_BLOCK
             cnt = min(KERNEL_BLOCK, count - s0)
@@ -189,7 +238,8 @@ def draw(key, first, count, lo, hi, periodic, seeds, ids, scale, free, fixed_idx
             if perturb:
                 for b in range(KERNEL_BLOCK):
                     t = np.uint64(b * STRIDE + STRIDE - 1)
-                    amp[b] = np.exp(_LN10_15 * _uniform(key, c0 + t))  # 10^U(0, 1.5)
+                    amp[b] = exp(_LN10_15 * _uniform(key, c0 + t))  # 10^U(0, 1.5)
+                    row[b] = ids[min(s0 + b, count - 1)]
             for a in range(k):
                 fa, la, wa = free[a], lo[a], hi[a] - lo[a]
                 if not perturb:
@@ -198,17 +248,13 @@ def draw(key, first, count, lo, hi, periodic, seeds, ids, scale, free, fixed_idx
                 else:
                     if a % 2 == 0:  # Box-Muller: two normals from two uniforms
                         for b in range(KERNEL_BLOCK):
-                            t = c0 + np.uint64(b * STRIDE + a)
-                            r = np.sqrt(-2.0 * np.log(_uniform(key, t)))
-                            sv, cv = sincos(_TWO_PI * _uniform(key, t + np.uint64(1)))
-                            g[b] = r * cv
-                            g2[b] = r * sv
+                            g[b], g2[b] = normal_pair(key, c0 + np.uint64(b * STRIDE + a))
                     else:
                         for b in range(KERNEL_BLOCK):
                             g[b] = g2[b]
                     sa = scale[a]
                     for b in range(KERNEL_BLOCK):
-                        th[fa, b] = seeds[ids[min(s0 + b, count - 1)], a] + g[b] * sa * amp[b]
+                        th[fa, b] = seeds[row[b], a] + g[b] * sa * amp[b]
                     if periodic[a]:
                         for b in range(KERNEL_BLOCK):
                             v = th[fa, b] - la
@@ -220,7 +266,10 @@ def draw(key, first, count, lo, hi, periodic, seeds, ids, scale, free, fixed_idx
                     xs[s0 + b, a] = th[fa, b]
             block_trig(th, free_kinds, sn, cs)
             forward_kinematics(th, sn, cs, kinds, rot, trans, ee_t, st, ee, jac, False)
-            grid_coords(ee, kind, dim, prm, coords, s0, cnt)
+            block_coords(ee, kind, dim, prm, cc)
+            for b in range(cnt):
+                for a in range(coords.shape[1]):
+                    coords[s0 + b, a] = cc[a, b]
 
 
 @njit(cache=True, parallel=True)
@@ -256,6 +305,8 @@ class FusedDraw:
         self.kin = chain.arm.chain.z_aligned  # type: ignore[union-attr]  # see supports()
         self.free_kinds = self.kin[0].copy()
         self.free_kinds[chain._fixed_idx] = -1  # their trigonometry is computed once
+        self.fixed_kinds = np.full_like(self.kin[0], -1)
+        self.fixed_kinds[chain._fixed_idx] = self.kin[0][chain._fixed_idx]
         self.lo = np.ascontiguousarray(chain.limits[:, 0])
         self.hi = np.ascontiguousarray(chain.limits[:, 1])
         self.prm = grid.params()
@@ -280,7 +331,8 @@ class FusedDraw:
             i = self._ids if ids is None else np.ascontiguousarray(ids[start:start + m])
             xs, coords = self.xs[:m], self.coords[:m]
             draw(np.uint64(key), start, m, self.lo, self.hi, c.periodic, sd, i, sc, c._free,
-                 c._fixed_idx, c._fixed_val, c.arm.n, kinds, self.free_kinds, rot, trans, ee_t,
+                 c._fixed_idx, c._fixed_val, c.arm.n, kinds, self.free_kinds, self.fixed_kinds,
+                 rot, trans, ee_t,
                  self.grid.kind, self.grid.dim, self.prm, xs, coords)
             yield xs, coords
 
