@@ -17,6 +17,7 @@ from hypothesis import strategies as st
 from fta.kinematics import Chain, UnsupportedChain
 from fta.kinematics.engine import jacobians, locked_ratio, positions
 from fta.kinematics.layout import KERNEL_BLOCK
+from fta.kinematics.logexp import EXP_RANGE, exp_array, log_array
 from fta.kinematics.trig import sincos_array
 
 ROBOTS = importlib.metadata.distribution("example-robot-data").locate_file(
@@ -176,6 +177,43 @@ def test_polynomial_sincos_matches_libm():
     sincos_array(x, s, c)
     assert np.abs(s - np.sin(x)).max() <= 2.3e-16
     assert np.abs(c - np.cos(x)).max() <= 2.3e-16
+
+
+def _ulps(got, want):
+    """|got - want| in units of the spacing of want (glibc's math.log/exp: the truth)."""
+    return np.abs(got - want) / np.spacing(np.abs(want))
+
+
+def test_polynomial_log_matches_libm_over_every_binade():
+    """fdlibm's log to 1 ulp of glibc's (relative error <= 2.3e-16): the uniforms in (0, 1]
+    the Box-Muller normal takes, every power of two and random values over all binades,
+    around 1 (where log vanishes) and the reduction's sqrt(2)/2, sqrt(2) edges."""
+    rng = np.random.default_rng(7)
+    edges = np.array([2.0**-1022, 2.0**-53, 1 - 2.0**-53, 1.0, 1 + 2.0**-52,
+                      np.finfo(float).max, math.sqrt(0.5), math.sqrt(2.0)])
+    x = np.concatenate([rng.random(100_000), 2.0 ** rng.uniform(-1022, 1023, 100_000),
+                        np.exp2(np.arange(-1022.0, 1024.0)), 1 + rng.uniform(-1e-6, 1e-6, 5000),
+                        edges, np.nextafter(edges, 0.0), np.nextafter(edges, np.inf)[:-3]])
+    out = np.empty_like(x)
+    log_array(x, out)
+    want = np.array([math.log(v) for v in x])
+    assert np.all(out[x == 1.0] == 0.0)
+    assert _ulps(out, want).max() <= 1.0
+
+
+def test_polynomial_exp_matches_libm_over_its_range():
+    """fdlibm's exp to 1 ulp of glibc's on |x| <= EXP_RANGE (the amplitude's [0, 1.5 ln 10]
+    densely, tiny arguments of both signs, the ends)."""
+    rng = np.random.default_rng(8)
+    tiny = 10.0 ** rng.uniform(-300, 0, 20_000) * rng.choice([-1.0, 1.0], 20_000)
+    x = np.concatenate([rng.uniform(-EXP_RANGE, EXP_RANGE, 100_000),
+                        rng.uniform(0, 1.5 * math.log(10), 100_000), tiny,
+                        [0.0, -0.0, EXP_RANGE, -EXP_RANGE, 1.5 * math.log(10)]])
+    out = np.empty_like(x)
+    exp_array(x, out)
+    want = np.array([math.exp(v) for v in x])
+    assert np.all(out[x == 0.0] == 1.0)
+    assert _ulps(out, want).max() <= 1.0
 
 
 # ---------------------------------------------------------------------------------------------

@@ -17,7 +17,7 @@ import pytest
 from arms import chain_urdf, chord, planar_radii, planar_urdf, write, yaw_pitch_urdf
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from scipy import integrate, ndimage
+from scipy import integrate, ndimage, stats
 
 import fta
 from fta.best_lock import best_lock
@@ -31,7 +31,16 @@ from fta.measures.workspace import (
 )
 from fta.measures.workspace import study as study_module
 from fta.measures.workspace.boundary import outward_normals
-from fta.measures.workspace.fused import SECTOR, FusedDraw, GridMap, atan2_array, bin_parallel
+from fta.measures.workspace.fused import (
+    MERIDIAN,
+    SECTOR,
+    FusedDraw,
+    GridMap,
+    amplitudes_array,
+    atan2_array,
+    bin_parallel,
+    normals_array,
+)
 from fta.measures.workspace.geometry import FreeJoints
 from fta.measures.workspace.kernels import bin_cells, bin_sector
 from fta.measures.workspace.methods import invariant_joints
@@ -734,6 +743,56 @@ def test_a_fused_sample_depends_on_its_key_and_index_only(yawpitch, perturb):
         x2, c2 = run(chunk, threads)
         assert np.array_equal(xs, x2) and np.array_equal(coords, c2)
     assert np.all(xs >= chain.limits[:, 0]) and np.all(xs <= chain.limits[:, 1])
+
+
+def test_fused_normals_have_the_normal_distribution():
+    """The Box-Muller pairs of the fused draw (polynomial log and sin/cos), 2M of them, against
+    N(0, 1): mean, variance, third and fourth moments and the pair's correlation within 4
+    standard errors of theirs (0, 1, 0, 3, 0), the share beyond 4 sigma within 4 binomial
+    errors of 2 Phi(-4), and a Kolmogorov-Smirnov test against scipy's normal CDF."""
+    n = 2_000_000
+    g = np.empty(n)
+    normals_array(np.uint64(20261220), g)
+    moments = [(g.mean(), 0.0, 1.0), ((g**2).mean(), 1.0, 2.0), ((g**3).mean(), 0.0, 15.0),
+               ((g**4).mean(), 3.0, 96.0), ((g[0::2] * g[1::2]).mean() * 2, 0.0, 2.0)]
+    for got, want, var in moments:  # var: the variance of one term (of a pair product: 1)
+        assert abs(got - want) <= 4 * math.sqrt(var / n), (got, want)
+    p = 2 * stats.norm.sf(4.0)
+    assert abs(np.mean(np.abs(g) > 4.0) - p) <= 4 * math.sqrt(p * (1 - p) / n)
+    assert stats.kstest(g, "norm").pvalue > 1e-3
+
+
+def test_fused_amplitudes_are_log_uniform_over_a_decade_and_a_half():
+    """The perturbation amplitude 10^U(0, 1.5) by the polynomial exp: log10 / 1.5 uniform on
+    [0, 1] (Kolmogorov-Smirnov), every value in [1, 10^1.5] up to round-off."""
+    a = np.empty(500_000)
+    amplitudes_array(np.uint64(7), a)
+    assert a.min() >= 1.0 and a.max() <= 10**1.5 * (1 + 1e-15)
+    assert stats.kstest(np.log10(a) / 1.5, "uniform").pvalue > 1e-3
+
+
+@pytest.mark.parametrize("kind", [MERIDIAN, SECTOR])
+def test_fused_grid_coordinates_are_the_grid_map_of_the_positions(yawpitch, kind):
+    """A fused draw's coordinates equal the grid map of Pinocchio's ee positions of its
+    configurations (to 1e-9 of a cell: radius and height about the axis, the azimuth by
+    numpy's arctan2), and the numpy path's grid map of the engine's positions bit for bit."""
+    chain = FreeJoints(yawpitch, [1, 2, 3], {0: -0.5})
+    u = np.array([0.0, 0.6, 0.8])
+    ref = np.array([1.0, 0.0, 0.0])
+    c = np.array([0.05, -0.02, 0.1])
+    grid = GridMap(kind, 0.01, 3, c=c, u=u, ref=ref, side=np.cross(u, ref), R=1.0)
+    xs, coords = next(FusedDraw(chain, grid, 3_000).chunks(5, 3_000))
+    theta = chain.theta(xs)
+    data = yawpitch.model.createData()
+    p = []
+    for q in yawpitch.configuration(theta):
+        pin.forwardKinematics(yawpitch.model, data, q)
+        p.append(pin.updateFramePlacement(yawpitch.model, data, yawpitch.ee_frame_id).translation)
+    d = np.array(p) - c
+    x, y, z = d @ ref, d @ np.cross(u, ref), d @ u
+    want = np.column_stack([np.hypot(x, y) / 0.01, (z + 1.0) / 0.01, np.arctan2(y, x)])
+    np.testing.assert_allclose(coords, want[:, :grid.columns], rtol=0, atol=1e-9)
+    assert np.array_equal(coords, grid(chain.positions(xs)))
 
 
 @pytest.mark.parametrize("sector", [False, True])
