@@ -9,9 +9,11 @@
     kinematics call going through Pinocchio in a Python loop would take hours, so that baseline
     is measured in the same run on a slice (``--baseline-values`` lock values of one joint, both
     measures, best-lock refinement off) and the engine on the same slice.
-(e) The workspace measure's cost per sample against the position kernel's (both on every
-    core): one Panda lock measured at 2M and at 500k samples, the difference over the extra
-    samples (the per-lock grid work cancels), against ``positions`` of 1M configurations.
+(e) The workspace measure's CPU time per sample against the position kernel's, one kernel
+    thread each: one Panda lock measured at 2M and at 500k samples, the difference over the
+    extra samples, against ``positions`` of 1M configurations; with the default grid (finer
+    for the larger budget, so its work is in the difference) and with one grid for both
+    budgets (the per-lock grid work cancels).
 (d) CLI per-sample cost: ``fta manipulability`` and ``fta workspace`` run at a small and a large
     ``--samples``; the difference divided by the extra samples is the per-sample cost (start-up
     and JIT-cache loading cancel), for the engine and for the Pinocchio loop
@@ -37,6 +39,7 @@ import tempfile
 import time
 from pathlib import Path
 
+import numba
 import numpy as np
 import pandas as pd
 
@@ -106,29 +109,57 @@ def warm(tree: str | None) -> None:
     shutil.rmtree(out)
 
 
-def workspace_per_sample(arm: fta.Arm, joint: str, value: float) -> tuple[float, float]:
-    """Marginal workspace cost per sample and the position kernel's (s), best of 3."""
+#: Runs of each timing in (e), the fastest kept.
+REPEATS = 5
+
+
+def workspace_per_sample(arm: fta.Arm, joint: str, value: float,
+                         resolution: int | None = None) -> tuple[float, float]:
+    """Marginal workspace CPU time per sample and the position kernel's (s), the best of
+    :data:`REPEATS` runs of each (interference only adds time).
+
+    One kernel thread for both (``time.process_time``: a shared machine inflates wall time
+    several-fold, CPU time far less). The workspace's is the difference between one lock
+    measured at 2M and at 500k samples over the extra 1.5M; with the default ``resolution``
+    the larger budget also gets a finer grid (``RESOLUTION_SAMPLES``), so that difference
+    includes the finer grid's work; a fixed ``resolution`` makes the per-lock grid work
+    cancel. The position kernel's is ``positions`` of 1M configurations.
+    """
     theta = fta.sampling.uniform(arm.limits, 1_000_000, seed=0)
-    fta.kinematics.positions(arm, theta[:1000])
-    full = measure_full(arm, samples=500_000, seed=1)
-    small = WorkspaceStudy(arm, [joint], samples=500_000, seed=2, full=full)
-    big_full = measure_full(arm, samples=2_000_000, seed=1)
-    big = WorkspaceStudy(arm, [joint], samples=2_000_000, seed=2, full=big_full)
-    ws, pos = [], []
-    for _ in range(3):
-        t = time.perf_counter()
-        fta.kinematics.positions(arm, theta)
-        pos.append((time.perf_counter() - t) / len(theta))
-        t = time.perf_counter()
-        small.region([value])
-        a = time.perf_counter() - t
-        t = time.perf_counter()
-        big.region([value])
-        b = time.perf_counter() - t
-        small._regions.clear()
-        big._regions.clear()
-        ws.append((b - a) / 1_500_000)
-    return min(ws), min(pos)
+    threads = numba.get_num_threads()
+    numba.set_num_threads(1)
+    try:
+        fta.kinematics.positions(arm, theta[:1000], workers=1)
+        studies = []
+        for n in (500_000, 2_000_000):
+            full = measure_full(arm, samples=n, seed=1, resolution=resolution)
+            study = WorkspaceStudy(arm, [joint], samples=n, seed=2, full=full,
+                                   resolution=resolution)
+            study.region([value])  # warm-up: JIT cache, first calls
+            studies.append(study)
+        pos, cpu = [], [[], []]
+        for _ in range(REPEATS):
+            t = time.process_time()
+            fta.kinematics.positions(arm, theta, workers=1)
+            pos.append((time.process_time() - t) / len(theta))
+            for study, times in zip(studies, cpu, strict=True):
+                study._regions.clear()
+                t = time.process_time()
+                study.region([value])
+                times.append(time.process_time() - t)
+    finally:
+        numba.set_num_threads(threads)
+    return (min(cpu[1]) - min(cpu[0])) / 1_500_000, min(pos)
+
+
+def report_per_sample(arm: fta.Arm) -> None:
+    """(e): the workspace's CPU time per sample against the position kernel's, one thread,
+    with the default grid and with one grid for both budgets."""
+    for label, res in (("default grid", None), ("one grid (resolution 512)", 512)):
+        per, pos = workspace_per_sample(arm, "panda_joint4", -1.5, res)
+        print(f"(e) workspace per sample {per * 1e9:5.0f} ns CPU ({label}), position kernel "
+              f"{pos * 1e9:5.0f} ns CPU, 1 thread: ratio {per / pos:4.2f} (target <= 2); "
+              f"load {_load()}", flush=True)
 
 
 def cli_per_sample(command: list[str], small: int, large: int, env: dict[str, str]) -> float:
@@ -163,9 +194,7 @@ def main() -> None:
 
     panda = fta.load("panda")
     if not args.skip_e:
-        per, pos = workspace_per_sample(panda, "panda_joint4", -1.5)
-        print(f"(e) workspace per sample {per * 1e9:5.0f} ns, position kernel {pos * 1e9:5.0f} "
-              f"ns: ratio {per / pos:4.2f} (target <= 2); load {_load()}", flush=True)
+        report_per_sample(panda)
     if not args.skip_slice:
         slow = _pinocchio_only(panda)
         v = args.baseline_values
