@@ -97,8 +97,8 @@ def atan2(y, x):  # pragma: no cover - compiled
     """atan2 to a few ulp, branch-free so that a loop over samples vectorizes (0 at 0, 0).
 
     fdlibm's reduction of ``a = min / max`` in [0, 1]: ``a``, ``(2 a - 1) / (2 + a)`` or
-    ``(a - 1) / (a + 1)``, written as one quotient of selected terms (a loop with a choice
-    of three quotients evaluates all three)."""
+    ``(a - 1) / (a + 1)``, written as one quotient of selected terms: a vectorized loop
+    evaluates every branch, so this takes two divisions instead of three."""
     ax, ay = abs(x), abs(y)
     hi, lo = max(ax, ay), min(ax, ay)
     a = lo / hi if hi > 0.0 else 0.0  # in [0, 1]
