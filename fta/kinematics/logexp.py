@@ -9,6 +9,9 @@ each function states its domain, and a loop over samples then runs without a bra
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from typing import Any, cast
+
 import numpy as np
 from llvmlite import ir
 from numba import njit, types
@@ -31,20 +34,23 @@ _ROUND = 6755399441055744.0  # 1.5 * 2**52: (x + _ROUND) - _ROUND rounds x to an
 _MANTISSA = np.int64(0x000FFFFFFFFFFFFF)
 
 
-@intrinsic
-def _bits(typingctx, x):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
+def _bits_of(typingctx, x):  # pragma: no cover - compiled
     """The bits of a double as an int64 (an LLVM bitcast: free, and it vectorizes)."""
-    def codegen(context, builder, signature, args):  # type: ignore[no-untyped-def]
+    def codegen(context, builder, signature, args):
         return builder.bitcast(args[0], ir.IntType(64))
     return types.int64(types.float64), codegen
 
 
-@intrinsic
-def _double(typingctx, i):  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
-    """The double whose bits are the int64 ``i`` (the inverse of :func:`_bits`)."""
-    def codegen(context, builder, signature, args):  # type: ignore[no-untyped-def]
+def _double_of(typingctx, i):  # pragma: no cover - compiled
+    """The double whose bits are the int64 ``i`` (the inverse of :func:`_bits_of`)."""
+    def codegen(context, builder, signature, args):
         return builder.bitcast(args[0], ir.DoubleType())
     return types.float64(types.int64), codegen
+
+
+# numba intrinsics (callable in compiled code only), opaque to mypy
+_bits = cast(Callable[[Any], Any], intrinsic(_bits_of))
+_double = cast(Callable[[Any], Any], intrinsic(_double_of))
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model="numpy", inline="always")
