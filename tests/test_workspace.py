@@ -42,7 +42,7 @@ from fta.measures.workspace.fused import (
     normals_array,
 )
 from fta.measures.workspace.geometry import FreeJoints
-from fta.measures.workspace.kernels import bin_cells, bin_sector
+from fta.measures.workspace.kernels import arc_insert, bin_cells, bin_sector
 from fta.measures.workspace.methods import invariant_joints
 from fta.measures.workspace.occupancy import boundary_cells
 from fta.measures.workspace.study import next_rung
@@ -826,6 +826,43 @@ def test_parallel_binning_is_the_sequential_one(sector, nparts):
             np.zeros((1, 1, 2, 1)), 0.0, False, nparts))
     for a, b in zip(want, got, strict=True):
         assert np.array_equal(a, b)
+
+
+def test_sector_binning_shortcuts_are_the_arc_merge():
+    """bin_sector's inline cases (an azimuth inside an arc seen, a cell's first arc) leave the
+    counts, configurations, arcs and arc-end configurations that calling arc_insert for every
+    azimuth outside the arcs seen leaves (a Python loop over the samples)."""
+    rng = np.random.default_rng(3)
+    dims, K, delta, n = np.array([4, 3], np.int64), 3, 1.6, 3000
+    coords = np.column_stack([rng.uniform(-0.5, 4.5, n), rng.uniform(0, 3, n),
+                              rng.uniform(-np.pi, np.pi, n)])
+    x = rng.standard_normal((n, 2))
+
+    def state():
+        return (np.zeros((2, 12), np.int64), np.zeros((12, 2)), np.zeros((12, K, 3)),
+                np.zeros(12, np.int64), np.zeros((12, K, 2, 2)))
+
+    counts, rep, arcs, narcs, reps = state()
+    outside = bin_sector(coords, dims, x, 1, counts, rep, arcs, narcs, reps, delta)
+    want = state()
+    c, r, a, na, rp = want
+    for s in range(n):
+        i, j = np.floor(coords[s, :2]).astype(int)
+        if not (0 <= i < 4 and 0 <= j < 3):
+            continue
+        f = i * 3 + j
+        c[(1 + s) & 1, f] += 1
+        r[f] = x[s]
+        psi = coords[s, 2] % (2 * np.pi)
+        if na[f] >= 0 and not any((psi - a[f, q, 0]) % (2 * np.pi) <= a[f, q, 1]
+                                  for q in range(na[f])):
+            arc_insert(a, na, f, psi, 0.0, 1.0, delta, rp, x[s].copy(), x[s].copy(), True)
+        elif na[f] > 0:
+            q = next(q for q in range(na[f]) if (psi - a[f, q, 0]) % (2 * np.pi) <= a[f, q, 1])
+            a[f, q, 2] += 1.0
+    assert outside == np.sum(np.floor(coords[:, 0]) < 0) + np.sum(np.floor(coords[:, 0]) >= 4)
+    for got, ref in zip((counts, rep, arcs, narcs, reps), want, strict=True):
+        np.testing.assert_allclose(got, ref, rtol=0, atol=1e-12)
 
 
 def test_loss_estimates_are_never_clipped():

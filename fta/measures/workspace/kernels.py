@@ -61,9 +61,10 @@ def bin_range(coords, dims, x, n0, counts, rep, arcs, narcs, reps, delta, sector
     each sample's azimuth (coords column 2) to its cell's arcs (see :func:`bin_sector`).
     Returns the samples outside the grid if ``count_outside``, else 0.
 
-    The common case, an azimuth inside an arc seen before (or a whole ring), is tested here;
-    only a new azimuth calls :func:`arc_insert` (a call with array arguments costs more than
-    the test: numba counts references to each)."""
+    The common cases, an azimuth inside an arc seen before (or a whole ring) and a cell's
+    first arc, are handled here; only a new azimuth in a cell with arcs calls
+    :func:`arc_insert` (a call with array arguments costs more than the test: numba counts
+    references to each)."""
     d = 2 if sector else dims.size
     k = x.shape[1]
     lo = np.empty(k)
@@ -92,11 +93,21 @@ def bin_range(coords, dims, x, n0, counts, rep, arcs, narcs, reps, delta, sector
                 arcs[flat, i, 2] += 1.0
                 seen = True
                 break
-        if not seen:  # a new arc of one sample, its configuration at both ends
+        if seen:
+            continue
+        if n == 0 and delta < 2 * np.pi:  # a cell's first arc: what arc_insert would store
+            arcs[flat, 0, 0] = psi
+            arcs[flat, 0, 1] = 0.0
+            arcs[flat, 0, 2] = 1.0
             for a in range(k):
-                lo[a] = x[s, a]
-                hi[a] = x[s, a]
-            arc_insert(arcs, narcs, flat, psi, 0.0, 1.0, delta, reps, lo, hi, True)
+                reps[flat, 0, 0, a] = x[s, a]
+                reps[flat, 0, 1, a] = x[s, a]
+            narcs[flat] = 1
+            continue
+        for a in range(k):  # a new arc of one sample, its configuration at both ends
+            lo[a] = x[s, a]
+            hi[a] = x[s, a]
+        arc_insert(arcs, narcs, flat, psi, 0.0, 1.0, delta, reps, lo, hi, True)
     return outside
 
 
