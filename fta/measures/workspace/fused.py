@@ -197,6 +197,45 @@ def amplitudes_array(key, out):  # pragma: no cover - compiled
         out[i] = exp(_LN10_15 * _uniform(key, np.uint64(i)))
 
 
+@njit(cache=True, fastmath=FASTMATH, error_model="numpy", inline="always")
+def _uniform_block(key, c0, free, lo, hi, th):  # pragma: no cover - compiled
+    """th[free] = the block's uniform free-joint values in [lo, hi] (block counter c0)."""
+    for a in range(free.shape[0]):
+        fa, la, wa = free[a], lo[a], hi[a] - lo[a]
+        for b in range(KERNEL_BLOCK):
+            th[fa, b] = la + _uniform(key, c0 + np.uint64(b * STRIDE + a)) * wa
+
+
+@njit(cache=True, fastmath=FASTMATH, error_model="numpy", inline="always")
+def _perturbed_block(key, c0, s0, count, seeds, ids, scale, free, lo, hi, periodic, th, amp, g,
+                     g2, row):  # pragma: no cover - compiled
+    """th[free] = the block's perturbations of their seeds (samples s0.., block counter c0):
+    seeds[ids[s]] + a normal step times scale times 10^U(0, 1.5), wrapped or clipped into
+    [lo, hi]; amp, g, g2, row (KERNEL_BLOCK,) are scratch."""
+    for b in range(KERNEL_BLOCK):
+        t = np.uint64(b * STRIDE + STRIDE - 1)
+        amp[b] = exp(_LN10_15 * _uniform(key, c0 + t))  # 10^U(0, 1.5)
+        row[b] = ids[min(s0 + b, count - 1)]
+    for a in range(free.shape[0]):
+        fa, la, wa = free[a], lo[a], hi[a] - lo[a]
+        if a % 2 == 0:  # Box-Muller: two normals from two uniforms
+            for b in range(KERNEL_BLOCK):
+                g[b], g2[b] = normal_pair(key, c0 + np.uint64(b * STRIDE + a))
+        else:
+            for b in range(KERNEL_BLOCK):
+                g[b] = g2[b]
+        sa = scale[a]
+        for b in range(KERNEL_BLOCK):
+            th[fa, b] = seeds[row[b], a] + g[b] * sa * amp[b]
+        if periodic[a]:
+            for b in range(KERNEL_BLOCK):
+                v = th[fa, b] - la
+                th[fa, b] = la + v - wa * np.floor(v / wa)
+        else:
+            for b in range(KERNEL_BLOCK):
+                th[fa, b] = min(max(th[fa, b], la), la + wa)
+
+
 @njit(cache=True, parallel=True, fastmath=FASTMATH, error_model="numpy")
 def draw(key, first, count, lo, hi, periodic, seeds, ids, scale, free, fixed_idx, fixed_val,
          n, kinds, free_kinds, fixed_kinds, rot, trans, ee_t, kind, dim, prm, xs,
@@ -236,34 +275,13 @@ def draw(key, first, count, lo, hi, periodic, seeds, ids, scale, free, fixed_idx
             cnt = min(KERNEL_BLOCK, count - s0)
             c0 = np.uint64(first + s0) * np.uint64(STRIDE)  # counter of the block's sample 0
             if perturb:
-                for b in range(KERNEL_BLOCK):
-                    t = np.uint64(b * STRIDE + STRIDE - 1)
-                    amp[b] = exp(_LN10_15 * _uniform(key, c0 + t))  # 10^U(0, 1.5)
-                    row[b] = ids[min(s0 + b, count - 1)]
+                _perturbed_block(key, c0, s0, count, seeds, ids, scale, free, lo, hi, periodic,
+                                 th, amp, g, g2, row)
+            else:
+                _uniform_block(key, c0, free, lo, hi, th)
             for a in range(k):
-                fa, la, wa = free[a], lo[a], hi[a] - lo[a]
-                if not perturb:
-                    for b in range(KERNEL_BLOCK):
-                        th[fa, b] = la + _uniform(key, c0 + np.uint64(b * STRIDE + a)) * wa
-                else:
-                    if a % 2 == 0:  # Box-Muller: two normals from two uniforms
-                        for b in range(KERNEL_BLOCK):
-                            g[b], g2[b] = normal_pair(key, c0 + np.uint64(b * STRIDE + a))
-                    else:
-                        for b in range(KERNEL_BLOCK):
-                            g[b] = g2[b]
-                    sa = scale[a]
-                    for b in range(KERNEL_BLOCK):
-                        th[fa, b] = seeds[row[b], a] + g[b] * sa * amp[b]
-                    if periodic[a]:
-                        for b in range(KERNEL_BLOCK):
-                            v = th[fa, b] - la
-                            th[fa, b] = la + v - wa * np.floor(v / wa)
-                    else:
-                        for b in range(KERNEL_BLOCK):
-                            th[fa, b] = min(max(th[fa, b], la), la + wa)
                 for b in range(cnt):
-                    xs[s0 + b, a] = th[fa, b]
+                    xs[s0 + b, a] = th[free[a], b]
             block_trig(th, free_kinds, sn, cs)
             forward_kinematics(th, sn, cs, kinds, rot, trans, ee_t, st, ee, jac, False)
             block_coords(ee, kind, dim, prm, cc)
