@@ -191,9 +191,11 @@ def test_polynomial_log_matches_libm_over_every_binade():
     rng = np.random.default_rng(7)
     edges = np.array([2.0**-1022, 2.0**-53, 1 - 2.0**-53, 1.0, 1 + 2.0**-52,
                       np.finfo(float).max, math.sqrt(0.5), math.sqrt(2.0)])
+    # their neighbours that are normal doubles (the domain): none below 2^-1022, above max
+    near = np.concatenate([np.nextafter(edges[1:], 0.0), np.nextafter(np.delete(edges, 5), 3.0)])
     x = np.concatenate([rng.random(100_000), 2.0 ** rng.uniform(-1022, 1023, 100_000),
                         np.exp2(np.arange(-1022.0, 1024.0)), 1 + rng.uniform(-1e-6, 1e-6, 5000),
-                        edges, np.nextafter(edges, 0.0), np.nextafter(edges, np.inf)[:-3]])
+                        edges, near])
     out = np.empty_like(x)
     log_array(x, out)
     want = np.array([math.log(v) for v in x])
