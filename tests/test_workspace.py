@@ -17,7 +17,7 @@ import pytest
 from arms import chain_urdf, chord, planar_radii, planar_urdf, write, yaw_pitch_urdf
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from scipy import integrate, ndimage
+from scipy import integrate, ndimage, stats
 
 import fta
 from fta.best_lock import best_lock
@@ -31,9 +31,18 @@ from fta.measures.workspace import (
 )
 from fta.measures.workspace import study as study_module
 from fta.measures.workspace.boundary import outward_normals
-from fta.measures.workspace.fused import SECTOR, FusedDraw, GridMap, atan2_array, bin_parallel
+from fta.measures.workspace.fused import (
+    MERIDIAN,
+    SECTOR,
+    FusedDraw,
+    GridMap,
+    amplitudes_array,
+    atan2_array,
+    bin_parallel,
+    normals_array,
+)
 from fta.measures.workspace.geometry import FreeJoints
-from fta.measures.workspace.kernels import bin_cells, bin_sector
+from fta.measures.workspace.kernels import arc_insert, bin_cells, bin_sector
 from fta.measures.workspace.methods import invariant_joints
 from fta.measures.workspace.occupancy import boundary_cells
 from fta.measures.workspace.study import next_rung
@@ -758,6 +767,56 @@ def test_a_fused_sample_depends_on_its_key_and_index_only(yawpitch, perturb):
     assert np.all(xs >= chain.limits[:, 0]) and np.all(xs <= chain.limits[:, 1])
 
 
+def test_fused_normals_have_the_normal_distribution():
+    """The Box-Muller pairs of the fused draw (polynomial log and sin/cos), 2M of them, against
+    N(0, 1): mean, variance, third and fourth moments and the pair's correlation within 4
+    standard errors of theirs (0, 1, 0, 3, 0), the share beyond 4 sigma within 4 binomial
+    errors of 2 Phi(-4), and a Kolmogorov-Smirnov test against scipy's normal CDF."""
+    n = 2_000_000
+    g = np.empty(n)
+    normals_array(np.uint64(20261220), g)
+    moments = [(g.mean(), 0.0, 1.0), ((g**2).mean(), 1.0, 2.0), ((g**3).mean(), 0.0, 15.0),
+               ((g**4).mean(), 3.0, 96.0), ((g[0::2] * g[1::2]).mean() * 2, 0.0, 2.0)]
+    for got, want, var in moments:  # var: the variance of one term (of a pair product: 1)
+        assert abs(got - want) <= 4 * math.sqrt(var / n), (got, want)
+    p = 2 * stats.norm.sf(4.0)
+    assert abs(np.mean(np.abs(g) > 4.0) - p) <= 4 * math.sqrt(p * (1 - p) / n)
+    assert stats.kstest(g, "norm").pvalue > 1e-3
+
+
+def test_fused_amplitudes_are_log_uniform_over_a_decade_and_a_half():
+    """The perturbation amplitude 10^U(0, 1.5) by the polynomial exp: log10 / 1.5 uniform on
+    [0, 1] (Kolmogorov-Smirnov), every value in [1, 10^1.5] up to round-off."""
+    a = np.empty(500_000)
+    amplitudes_array(np.uint64(7), a)
+    assert a.min() >= 1.0 and a.max() <= 10**1.5 * (1 + 1e-15)
+    assert stats.kstest(np.log10(a) / 1.5, "uniform").pvalue > 1e-3
+
+
+@pytest.mark.parametrize("kind", [MERIDIAN, SECTOR])
+def test_fused_grid_coordinates_are_the_grid_map_of_the_positions(yawpitch, kind):
+    """A fused draw's coordinates equal the grid map of Pinocchio's ee positions of its
+    configurations (to 1e-9 of a cell: radius and height about the axis, the azimuth by
+    numpy's arctan2), and the numpy path's grid map of the engine's positions bit for bit."""
+    chain = FreeJoints(yawpitch, [1, 2, 3], {0: -0.5})
+    u = np.array([0.0, 0.6, 0.8])
+    ref = np.array([1.0, 0.0, 0.0])
+    c = np.array([0.05, -0.02, 0.1])
+    grid = GridMap(kind, 0.01, 3, c=c, u=u, ref=ref, side=np.cross(u, ref), R=1.0)
+    xs, coords = next(FusedDraw(chain, grid, 3_000).chunks(5, 3_000))
+    theta = chain.theta(xs)
+    data = yawpitch.model.createData()
+    p = []
+    for q in yawpitch.configuration(theta):
+        pin.forwardKinematics(yawpitch.model, data, q)
+        p.append(pin.updateFramePlacement(yawpitch.model, data, yawpitch.ee_frame_id).translation)
+    d = np.array(p) - c
+    x, y, z = d @ ref, d @ np.cross(u, ref), d @ u
+    want = np.column_stack([np.hypot(x, y) / 0.01, (z + 1.0) / 0.01, np.arctan2(y, x)])
+    np.testing.assert_allclose(coords, want[:, :grid.columns], rtol=0, atol=1e-9)
+    assert np.array_equal(coords, grid(chain.positions(xs)))
+
+
 @pytest.mark.parametrize("sector", [False, True])
 @pytest.mark.parametrize("nparts", [1, 3, 8])
 def test_parallel_binning_is_the_sequential_one(sector, nparts):
@@ -789,6 +848,43 @@ def test_parallel_binning_is_the_sequential_one(sector, nparts):
             np.zeros((1, 1, 2, 1)), 0.0, False, nparts))
     for a, b in zip(want, got, strict=True):
         assert np.array_equal(a, b)
+
+
+def test_sector_binning_shortcuts_are_the_arc_merge():
+    """bin_sector's inline cases (an azimuth inside an arc seen, a cell's first arc) leave the
+    counts, configurations, arcs and arc-end configurations that calling arc_insert for every
+    azimuth outside the arcs seen leaves (a Python loop over the samples)."""
+    rng = np.random.default_rng(3)
+    dims, K, delta, n = np.array([4, 3], np.int64), 3, 1.6, 3000
+    coords = np.column_stack([rng.uniform(-0.5, 4.5, n), rng.uniform(0, 3, n),
+                              rng.uniform(-np.pi, np.pi, n)])
+    x = rng.standard_normal((n, 2))
+
+    def state():
+        return (np.zeros((2, 12), np.int64), np.zeros((12, 2)), np.zeros((12, K, 3)),
+                np.zeros(12, np.int64), np.zeros((12, K, 2, 2)))
+
+    counts, rep, arcs, narcs, reps = state()
+    outside = bin_sector(coords, dims, x, 1, counts, rep, arcs, narcs, reps, delta)
+    want = state()
+    c, r, a, na, rp = want
+    for s in range(n):
+        i, j = np.floor(coords[s, :2]).astype(int)
+        if not (0 <= i < 4 and 0 <= j < 3):
+            continue
+        f = i * 3 + j
+        c[(1 + s) & 1, f] += 1
+        r[f] = x[s]
+        psi = coords[s, 2] % (2 * np.pi)
+        if na[f] >= 0 and not any((psi - a[f, q, 0]) % (2 * np.pi) <= a[f, q, 1]
+                                  for q in range(na[f])):
+            arc_insert(a, na, f, psi, 0.0, 1.0, delta, rp, x[s].copy(), x[s].copy(), True)
+        elif na[f] > 0:
+            q = next(q for q in range(na[f]) if (psi - a[f, q, 0]) % (2 * np.pi) <= a[f, q, 1])
+            a[f, q, 2] += 1.0
+    assert outside == np.sum(np.floor(coords[:, 0]) < 0) + np.sum(np.floor(coords[:, 0]) >= 4)
+    for got, ref in zip((counts, rep, arcs, narcs, reps), want, strict=True):
+        np.testing.assert_allclose(got, ref, rtol=0, atol=1e-12)
 
 
 def test_loss_estimates_are_never_clipped():
