@@ -30,7 +30,7 @@ from fta.measures.workspace import (
     workspace_size,
 )
 from fta.measures.workspace import study as study_module
-from fta.measures.workspace.boundary import outward_normals
+from fta.measures.workspace.boundary import face_neighbours, outward_normals
 from fta.measures.workspace.fused import SECTOR, FusedDraw, GridMap, atan2_array, bin_parallel
 from fta.measures.workspace.geometry import FreeJoints
 from fta.measures.workspace.kernels import bin_cells, bin_sector
@@ -686,6 +686,25 @@ def test_boundary_cells_are_those_a_binary_erosion_removes(shape, mirror0):
                                    border_value=0)
     want = mask & ~(inner[mask.shape[0]:] if mirror0 else inner)
     assert np.array_equal(boundary_cells(mask, mirror0), want)
+
+
+@pytest.mark.parametrize("shape", [(9, 11), (5, 6, 7)])
+@pytest.mark.parametrize("mirror0", [False, True])
+def test_face_neighbours_counted_cell_by_cell(shape, mirror0):
+    """Occupied face neighbours, counted by a loop over the cells and the 2 d faces (off the
+    grid: empty; mirror0: the neighbour below axis 0's start is the cell itself mirrored)."""
+    mask = np.random.default_rng(6).random(shape) < 0.6
+    want = np.zeros(shape, np.int64)
+    for c in np.ndindex(*shape):
+        for a in range(len(shape)):
+            for step in (-1, 1):
+                nb = list(c)
+                nb[a] += step
+                if mirror0 and a == 0 and nb[0] < 0:
+                    nb[0] = 0
+                if all(0 <= i < n for i, n in zip(nb, shape, strict=True)):
+                    want[c] += mask[tuple(nb)]
+    assert np.array_equal(face_neighbours(mask, mirror0), want)
 
 
 @pytest.mark.parametrize("shape", [(30, 40), (12, 10, 14)])

@@ -9,6 +9,7 @@ from collections.abc import Callable
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy import ndimage
 
 from fta import kinematics
 from fta.measures.workspace.geometry import FreeJoints
@@ -19,6 +20,16 @@ PUSH_STEPS = 6
 PUSH_REACH = 1.5
 #: Configurations per kinematics call.
 PUSH_CHUNK = 4096
+
+
+def face_neighbours(mask: NDArray[np.bool_], mirror0: bool = False) -> NDArray[np.int64]:
+    """How many of each cell's 2 d face neighbours are occupied (cells off the grid are not;
+    mirror0: axis 0 starts at an axis of symmetry, across which the mask continues mirrored)."""
+    m = np.concatenate([mask[::-1], mask], axis=0) if mirror0 else mask
+    cross = ndimage.generate_binary_structure(m.ndim, 1).astype(np.int64)
+    cross[(1,) * m.ndim] = 0
+    nb = ndimage.convolve(m.astype(np.int64), cross, mode="constant", cval=0)
+    return nb[mask.shape[0]:] if mirror0 else nb
 
 
 def outward_normals(mask: NDArray[np.bool_], cells: NDArray[np.int64],

@@ -18,9 +18,10 @@ from functools import cached_property
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy import ndimage, spatial
+from scipy import spatial
 
 from fta import kinematics
+from fta.measures.workspace.boundary import face_neighbours
 from fta.measures.workspace.fused import CARTESIAN
 from fta.measures.workspace.geometry import FreeJoints
 
@@ -363,10 +364,7 @@ def cut_cells_missed(surface: Surface, mask: NDArray[np.bool_]) -> NDArray[np.bo
     Levenberg-Marquardt descent from the nearby boundary cells' configurations onto the cell
     reaches (:func:`nearest_reachable` with the cell as the target box) at a configuration
     the region keeps (not left out by the chain's ``exclude``)."""
-    m = mask.astype(np.int8)
-    nb = ndimage.convolve(m, ndimage.generate_binary_structure(mask.ndim, 1).astype(np.int8),
-                          mode="constant", cval=0) - m
-    cand = np.flatnonzero(~mask & (nb >= 2))
+    cand = np.flatnonzero(~mask & (face_neighbours(mask) >= 2))
     out = np.zeros(mask.shape, bool)
     if cand.size == 0 or len(surface.centres) == 0:
         return out

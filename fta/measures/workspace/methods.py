@@ -219,7 +219,7 @@ def _section(chain: FreeJoints, kind: GridKind, c: NDArray[np.float64], u: NDArr
     if sector:
         occ = occupy(chain, to_grid, shape, cell, R, samples, rng, sweep=sweep)
         size, err, mask, arcs, narcs, frac = sector_size(occ, cell, sweep)
-        grid = WorkspaceGrid(kind, mask, occ.counts.sum(0), origin, cell, center=c, axis=u,
+        grid = WorkspaceGrid(kind, mask, occ.total, origin, cell, center=c, axis=u,
                              ref=ref, sweep=sweep, arcs=arcs.reshape(*shape, *arcs.shape[1:]),
                              narcs=narcs.reshape(shape), coverage=frac)
         surf = None
@@ -230,7 +230,7 @@ def _section(chain: FreeJoints, kind: GridKind, c: NDArray[np.float64], u: NDArr
                       surface=surf)
     occ = occupy(chain, to_grid, shape, cell, R, samples, rng, mirror_axis=True)
     size, err, mask = grid_size(occ, cell, kind)
-    grid = WorkspaceGrid(kind, mask, occ.counts.sum(0), origin, cell, center=c, axis=u)
+    grid = WorkspaceGrid(kind, mask, occ.total, origin, cell, center=c, axis=u)
     return Region(WorkspaceSize(size, err, occ.samples, cell, kind, 3), grid=grid,
                   surface=surface(occ, chain, to_grid, True))
 
@@ -250,9 +250,9 @@ def _cartesian(chain: FreeJoints, kind: GridKind, dim: int, box: BoundingBox, sa
     occ = occupy(chain, to_grid, shape, cell, lever, samples, rng)
     surf = surface(occ, chain, to_grid, False)
     # voxels: cells the boundary cuts thinly at a corner or an edge, which sampling misses
-    missed = cut_cells_missed(surf, occ.counts.sum(0) > 0) if kind == "voxel" else None
+    missed = cut_cells_missed(surf, occ.occupied) if kind == "voxel" else None
     size, err, mask = grid_size(occ, cell, kind, missed)
-    grid = WorkspaceGrid(kind, mask, occ.counts.sum(0), origin, cell)
+    grid = WorkspaceGrid(kind, mask, occ.total, origin, cell)
     return Region(WorkspaceSize(size, err, occ.samples, cell, kind, dim), grid=grid,
                   surface=surf)
 

@@ -7,13 +7,13 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy import ndimage
 
 from fta import kinematics
-from fta.measures.workspace.boundary import PUSH_REACH, outward_normals, push
+from fta.measures.workspace.boundary import PUSH_REACH, face_neighbours, outward_normals, push
 from fta.measures.workspace.distance import Surface
 from fta.measures.workspace.fused import FusedDraw, GridMap, bin_parallel, supports
 from fta.measures.workspace.geometry import FreeJoints
@@ -44,10 +44,6 @@ def uniform_chunks(limits: NDArray[np.float64], n: int,
         done += m
 
 
-def _neighbourhood(d: int) -> NDArray[np.bool_]:
-    return ndimage.generate_binary_structure(d, 1)
-
-
 def boundary_cells(mask: NDArray[np.bool_], mirror0: bool) -> NDArray[np.bool_]:
     """Occupied cells with an unoccupied neighbour, diagonals included: the cells a boundary
     cuts (mirror0: axis 0 starts at an axis of symmetry, across which the region continues).
@@ -67,13 +63,7 @@ def fill_pinholes(mask: NDArray[np.bool_], mirror0: bool) -> NDArray[np.bool_]:
     void one cell wide is below the resolution anyway)."""
     out = mask.copy()
     for _ in range(2):
-        m = np.concatenate([out[::-1], out], axis=0) if mirror0 else out
-        nb = ndimage.convolve(m.astype(np.int8), _neighbourhood(m.ndim).astype(np.int8),
-                              mode="constant", cval=0)
-        if mirror0:
-            nb = nb[out.shape[0]:]
-        full = 2 * out.ndim
-        hole = ~out & (nb == full)
+        hole = ~out & (face_neighbours(out, mirror0) == 2 * out.ndim)
         if not hole.any():
             break
         out |= hole
@@ -90,6 +80,17 @@ class Occupancy:
     arcs: NDArray[np.float64] | None = None  # sector: (ncell, K, 3) azimuth arcs (s, L, m)
     narcs: NDArray[np.int64] | None = None  # sector: (ncell,), -1 = the whole ring
     rep: NDArray[np.float64] | None = None  # (ncell, k): a configuration that landed in each
+
+    @cached_property
+    def total(self) -> NDArray[np.int64]:
+        """Samples per cell (both parities), computed once: an Occupancy is built when the
+        sampling is done (the boundary pushes add samples until then), so it does not change."""
+        return self.counts.sum(0)
+
+    @cached_property
+    def occupied(self) -> NDArray[np.bool_]:
+        """The cells some sample landed in (the grid's shape), computed once."""
+        return self.total > 0
 
 
 def occupy(chain: FreeJoints, to_grid: Callable[[NDArray], NDArray], shape: tuple[int, ...],
@@ -332,7 +333,7 @@ def surface(occ: Occupancy, chain: FreeJoints, to_grid: Callable[[NDArray], NDAr
             mirror0: bool) -> Surface:
     """The boundary cells of an occupancy, with a configuration that landed in each: what
     sub-cell distances start from (:mod:`~fta.measures.workspace.distance`)."""
-    mask = occ.counts.sum(0) > 0
+    mask = occ.occupied
     cells = np.flatnonzero(boundary_cells(mask, mirror0))
     assert occ.rep is not None, "an occupancy keeps a configuration per cell"
     centres = np.column_stack(np.unravel_index(cells, mask.shape)) + 0.5
@@ -351,8 +352,7 @@ def sector_surface(occ: Occupancy, swept: FreeJoints, axis_joint: int, sweep: fl
     ``to_grid``, and as starts the configurations of the cross-section's boundary cells (the
     sweeping joint at its lower limit) turned to azimuths SECTOR_STEP apart over the sweep,
     both limits included (where the end faces are)."""
-    mask = occ.counts.sum(0) > 0
-    cells = np.flatnonzero(boundary_cells(mask, True))
+    cells = np.flatnonzero(boundary_cells(occ.occupied, True))
     assert occ.rep is not None, "an occupancy keeps a configuration per cell"
     lo = float(swept.limits[axis_joint, 0])
     turns = lo + np.linspace(0.0, sweep, max(2, math.ceil(sweep / SECTOR_STEP) + 1))
@@ -369,7 +369,7 @@ def grid_size(occ: Occupancy, cell: float, kind: str,
     """Size, error estimate (:func:`mask_size`), filled mask; ``missed``: cells the region
     meets that no sample landed in (:func:`~fta.measures.workspace.distance.cut_cells_missed`),
     counted as occupied."""
-    mask = occ.counts.sum(0) > 0
+    mask = occ.occupied
     if missed is not None:
         mask = mask | missed
     size, err = mask_size(mask, cell, kind)

@@ -60,7 +60,7 @@ def sector_size(occ: Occupancy, cell: float, sweep: float) -> tuple[float, float
     twopi = 2 * math.pi
     counts = occ.counts
     shape = counts.shape[1:]
-    mask = fill_pinholes(counts.sum(0).reshape(shape) > 0, True)
+    mask = fill_pinholes(occ.occupied, True)
     arcs, narcs = fill_hole_arcs(occ.arcs, occ.narcs, mask, sweep)
     frac = coverage_fractions(arcs, narcs, shape, sweep)
     size, lattice = mask_size(mask, cell, "sector", frac)
