@@ -90,3 +90,73 @@ def test_size_rule_unbiased_on_exact_balls(dim, radius):
                               "plane" if dim == 2 else "voxel")[0] / exact - 1
                     for _ in range(60 if dim == 2 else 25)])
     assert abs(rel.mean()) <= 3 * rel.std() / math.sqrt(len(rel)) + 1e-4
+
+
+def test_box_fraction_against_a_fine_quadrature():
+    """The clipped volume of a box below a plane (alternating vertex sum) against the midpoint
+    rule on a 400^2 (2-D) or 80^3 (3-D) lattice, for random planes including ones along the
+    grid axes (tilted about the box centre) and ones missing the box."""
+    from fta.measures.workspace.boundary import box_fraction
+
+    rng = np.random.default_rng(11)
+    for d, m in ((2, 400), (3, 80)):
+        n = rng.standard_normal((40, d))
+        n[:6] = np.eye(d)[rng.integers(0, d, 6)] * rng.choice([-1.0, 1.0], (6, 1))
+        n /= np.linalg.norm(n, axis=1, keepdims=True)
+        a = 0.25
+        b = rng.uniform(-0.4, 0.4, 40) * a
+        u = (np.stack(np.meshgrid(*[np.arange(m)] * d, indexing="ij"), -1).reshape(-1, d)
+             + 0.5) * a / m
+        want = np.array([np.mean(u @ n[i] <= b[i]) for i in range(40)])
+        # the lattice's own error: about one row of points per plane crossing (1/m)
+        assert np.max(np.abs(box_fraction(n, b, a) - want)) <= 2.0 / m
+
+
+def sphere_edge(centre: np.ndarray, radii: tuple[float, ...], mask: np.ndarray):
+    """Exact boundary points and outward normals of a ball (or shell, inner radius first)
+    about ``centre``: the nearest boundary point to every cell centre of the mask's
+    boundary, as the descents find them (cell coordinates)."""
+    from fta.measures.workspace.boundary import Edge
+    from fta.measures.workspace.occupancy import boundary_cells
+
+    x = np.argwhere(boundary_cells(mask, False)) + 0.5
+    v = x - centre
+    r = np.linalg.norm(v, axis=1, keepdims=True)
+    u = v / r
+    pts, nrm = [centre + radii[-1] * u], [u]
+    if len(radii) == 2:
+        pts.append(centre + radii[0] * u)
+        nrm.append(-u)
+    return Edge(np.concatenate(pts), np.concatenate(nrm))
+
+
+@pytest.mark.parametrize(("dim", "radii"), [(2, (5.0,)), (2, (4.0, 11.0)), (3, (6.0,)),
+                                            (3, (3.5, 8.0))])
+def test_subcell_size_on_exact_boundary_points(dim, radii):
+    """Sub-cell fractions from exact boundary points of a disc, an annulus (a concave inner
+    boundary), a ball or a shell at random grid offsets: within 3 of its error estimates of the
+    closed form, and far closer than the face rule's (which misses by its own 1/12-per-cell
+    spread)."""
+    from fta.measures.workspace.occupancy import mask_size
+
+    rng = np.random.default_rng(7 * dim + len(radii))
+    ro = radii[-1]
+    ball = math.pi * ro**2 if dim == 2 else 4 / 3 * math.pi * ro**3
+    hole = 0.0 if len(radii) == 1 else (math.pi * radii[0] ** 2 if dim == 2
+                                        else 4 / 3 * math.pi * radii[0] ** 3)
+    n = int(2 * ro) + 6
+    kind = "plane" if dim == 2 else "voxel"
+    for _ in range(4):
+        offset = rng.random(dim)
+        mask = cells_meeting_ball(ro, offset, n)
+        centre = n / 2 + offset
+        if hole:
+            # a cell the shell does not meet lies inside the hole: its farthest corner does
+            x = np.indices(mask.shape).reshape(dim, -1).T + 0.5
+            corner = np.sqrt(np.sum((np.abs(x - centre) + 0.5) ** 2, axis=1))
+            mask &= ~(corner < radii[0]).reshape(mask.shape)
+        size, err = mask_size(mask, 1.0, kind, edge=sphere_edge(centre, radii, mask))
+        face, face_err = mask_size(mask, 1.0, kind)
+        exact = ball - hole
+        assert abs(size - exact) <= 3 * err + 1e-9
+        assert abs(size - exact) <= 0.1 * face_err

@@ -814,3 +814,47 @@ def test_a_negative_estimate_says_what_it_means():
     r = fta.workspace_loss(fta.lock(fta.load("panda"), {"panda_joint5": 0.08}), samples=200_000)
     assert -3 * r.stderr < r.loss < 0.0
     assert r.note.startswith("a negative estimate: this lock loses nothing measurable")
+
+
+def test_arc_overshoot_of_linearly_drifting_arcs():
+    """Arcs whose start and end drift by g_rho and g_z per cell: each interior cell's union
+    overstates its ring by half the drift of each end along each axis, |g_rho| + |g_z| in all
+    (the closed form of min/max of a linear function over a square); 0 without drift."""
+    from fta.measures.workspace.sector import arc_overshoot
+
+    nr, nz, K = 6, 7, 3
+    g_rho, g_z = 0.013, -0.021
+    i, j = np.divmod(np.arange(nr * nz), nz)
+    arcs = np.zeros((nr * nz, K, 3))
+    arcs[:, 0, 0] = 0.5 + g_rho * i + g_z * j
+    arcs[:, 0, 1] = 0.3
+    arcs[:, 0, 2] = 5
+    narcs = np.ones(nr * nz, np.int64)
+    over, err = arc_overshoot(arcs, narcs, (nr, nz))
+    assert np.allclose(over, abs(g_rho) + abs(g_z), atol=1e-12)
+    assert np.allclose(err, 0.0, atol=1e-12)  # linear: the drift does not change
+    arcs[:, 0, 0] = 0.5
+    assert np.allclose(arc_overshoot(arcs, narcs, (nr, nz))[0], 0.0)
+
+
+def test_angular_pinholes_take_their_neighbours_arcs():
+    """Every cell sees two arcs (azimuth 0 and pi, swept by 1 rad) but one, whose samples all
+    came from one branch: it takes the union of its four neighbours' arcs; a cell on an edge of
+    the grid (fewer than four neighbours) and cells whose neighbours cover no more keep theirs."""
+    from fta.measures.workspace.sector import coverage_fractions, fill_angular_pinholes
+
+    nr, nz, K, sweep = 5, 5, 3, 1.0
+    arcs = np.zeros((nr * nz, K, 3))
+    arcs[:, 0] = (0.0, 0.0, 3)
+    arcs[:, 1] = (math.pi, 0.0, 3)
+    narcs = np.full(nr * nz, 2, np.int64)
+    hole, edge = 2 * nz + 2, 2  # an interior cell and one on the grid's edge
+    narcs[[hole, edge]] = 1
+    mask = np.ones((nr, nz), bool)
+    frac = coverage_fractions(arcs, narcs, (nr, nz), sweep)
+    a, n, spread = fill_angular_pinholes(arcs, narcs, mask, frac, sweep)
+    after = coverage_fractions(a, n, (nr, nz), sweep).ravel()
+    assert after[hole] == pytest.approx(2 * sweep / (2 * math.pi))
+    assert after[edge] == pytest.approx(sweep / (2 * math.pi))
+    assert np.array_equal(np.delete(n, hole), np.delete(narcs, hole))
+    assert spread.ravel()[hole] == 0.0  # its neighbours agree

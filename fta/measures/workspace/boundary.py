@@ -5,11 +5,13 @@ map or a joint limit), so the cells the boundary cuts are hit however thin their
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy import ndimage
+from scipy import ndimage, spatial
 
 from fta import kinematics
 from fta.measures.workspace.geometry import FreeJoints
@@ -84,3 +86,139 @@ def push(chain: FreeJoints, to_grid: Callable[[NDArray], NDArray], dim: int,
             x = chain.project(x + (np.swapaxes(Jg, 1, 2) @ step)[:, :, 0])
             out.append(x.copy())
     return np.concatenate(out) if out else np.empty((0, x0.shape[1]))
+
+
+#: Sub-cells per cell side at which a cut cell's inside fraction is evaluated (each sub-cell is
+#: clipped exactly by the surface of its nearest boundary point), by grid dimension.
+SUBCELLS = {2: 4, 3: 3}
+#: Boundary points each cut cell chooses among (the nearest to its centre).
+NEAR_POINTS = 6
+#: A sub-cell whose nearest boundary point is farther than this (cells) is not known from the
+#: points: its cell falls back to the exposed-face rule.
+POINT_REACH = 3.0
+#: A normal component below this is tilted to it (about the box centre) so that the clipped
+#: volume's alternating sum stays well conditioned (a volume change of order its square).
+MIN_COMPONENT = 1e-3
+#: A projection that ends closer to its target than this (cells) reached it: the boundary is
+#: not there, and the point is not kept.
+TARGET_MET = 0.25
+
+
+@dataclass(frozen=True)
+class Edge:
+    """Points on a region's boundary and their outward unit normals, in cell coordinates.
+
+    Attributes:
+        points: (M, d) boundary points.
+        normals: (M, d) the outward unit normal at each.
+    """
+
+    points: NDArray[np.float64]
+    normals: NDArray[np.float64]
+
+
+def box_fraction(n: NDArray[np.float64], b: NDArray[np.float64], a: float) -> NDArray[np.float64]:
+    """The fraction of the box ``[0, a]^d`` where ``n . u <= b``, for each row of ``n`` (N, d)
+    and ``b`` (N,): the alternating sum over the box's vertices of ``max(0, b - n . v)^d``
+    over ``d! prod(n)`` (normals made positive by reflecting the box; components below
+    :data:`MIN_COMPONENT` of a unit normal tilted to it about the box centre)."""
+    d = n.shape[1]
+    b = b - a * np.sum(np.minimum(n, 0.0), axis=1)
+    n = np.abs(n)
+    tilted = np.maximum(n, MIN_COMPONENT)
+    b = b + 0.5 * a * np.sum(tilted - n, axis=1)
+    vol = np.zeros(len(n))
+    for v in np.ndindex(*(2,) * d):
+        sign = -1.0 if sum(v) % 2 else 1.0
+        vol += sign * np.maximum(b - a * (tilted @ np.array(v, np.float64)), 0.0) ** d
+    vol /= math.factorial(d) * np.prod(tilted, axis=1)
+    return np.clip(vol / a**d, 0.0, 1.0)
+
+
+#: Boundary points within this distance (cells) of a cell's centre whose normals face each
+#: other mark it as part of a thin feature (see :func:`cell_fractions`).
+THIN_REACH = 2.0
+#: Two boundary points closer than this (cells) give no curvature; normals further apart than
+#: this angle (cos) meet at an edge or a corner, not on a curved face.
+CURVATURE_BASE = 0.3
+CURVATURE_COS = 0.9
+
+
+def pair_curvature(p1: NDArray[np.float64], n1: NDArray[np.float64], p2: NDArray[np.float64],
+                   n2: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The normal curvature (1/cells; positive where the boundary bends away from its
+    outward normals, convex) between boundary points ``p1``, ``p2`` (..., d) with unit normals
+    ``n1``, ``n2``: ``(n1 - n2) . (p1 - p2) / |p1 - p2|^2`` (1/R on a circle or sphere of
+    radius R); 0 for points too close to tell, or whose normals differ as at an edge."""
+    dp = p1 - p2
+    base = np.sum(dp * dp, axis=-1)
+    k = np.sum((n1 - n2) * dp, axis=-1) / np.maximum(base, CURVATURE_BASE**2)
+    smooth = (base >= CURVATURE_BASE**2) & (np.sum(n1 * n2, axis=-1) >= CURVATURE_COS)
+    return np.where(smooth, k, 0.0)
+
+
+def cell_fractions(edge: Edge, cells: NDArray[np.float64], mirror0: bool
+                   ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.bool_],
+                              NDArray[np.bool_]]:
+    """The inside fraction of each cell (lower corners ``cells`` (B, d), cell coordinates)
+    from the boundary points: each of its SUBCELLS^d sub-cells clipped exactly
+    (:func:`box_fraction`) by the surface of its nearest boundary point (among the cell's
+    NEAR_POINTS nearest): the tangent plane bent by the curvature measured to the sub-cell's
+    second nearest point (:func:`pair_curvature`), averaged over the sub-cell. Where the two
+    points bend away from each other (convex) a sub-cell is inside both surfaces, else inside
+    either (corners of both senses). The error estimate is the difference between the
+    nearest point's fraction and that combination.
+
+    Args:
+        edge: the boundary points and normals.
+        cells: lower corners of the cells.
+        mirror0: axis 0 starts at an axis of symmetry: the points are mirrored across it.
+
+    Returns:
+        The fractions (B,), their error estimates (B,), whether each cell is known from the
+        points (every sub-cell within :data:`POINT_REACH` of one), and whether two of them face
+        each other across it (a feature about a cell thin).
+    """
+    B, d = cells.shape
+    p, nv = edge.points, edge.normals
+    if mirror0:
+        flip = np.r_[-1.0, np.ones(d - 1)]
+        p, nv = np.concatenate([p, p * flip]), np.concatenate([nv, nv * flip])
+    if len(p) < 2 or B == 0:
+        return np.zeros(B), np.zeros(B), np.zeros(B, bool), np.zeros(B, bool)
+    m = SUBCELLS[d]
+    a = 1.0 / m
+    k = min(NEAR_POINTS, len(p))
+    _, idx = spatial.cKDTree(p).query(cells + 0.5, k=k)
+    idx = np.asarray(idx).reshape(B, k)
+    sub = np.array(list(np.ndindex(*(m,) * d)), np.float64) * a  # (S, d) sub-cell corners
+    lo = cells[:, None, :] + sub[None]  # (B, S, d)
+    cand = p[idx]  # (B, k, d)
+    dist = np.linalg.norm(lo[:, :, None, :] + 0.5 * a - cand[:, None, :, :], axis=3)
+    order = np.argsort(dist, axis=2)[:, :, :2]  # (B, S, 2)
+    near = np.take_along_axis(dist, order, axis=2)
+    known = np.all(near[:, :, 0] <= POINT_REACH, axis=1)
+    first = np.take_along_axis(idx, order[:, :, 0], axis=1)  # (B, S)
+    second = np.take_along_axis(idx, order[:, :, 1], axis=1)
+    kappa = pair_curvature(p[first], nv[first], p[second], nv[second])
+    centre = lo + 0.5 * a
+    part = []
+    for pick in (first, second):
+        n = nv[pick]
+        off = centre - p[pick]
+        along = np.sum(n * off, axis=2)
+        lateral = np.maximum(np.sum(off * off, axis=2) - along**2, 0.0)
+        # the osculating quadric: the surface lies kappa t^2 / 2 inside the tangent plane, on
+        # average over the sub-cell kappa (t_c^2 + (d - 1) a^2 / 12) / 2 (t_c: at its centre)
+        b = np.sum(n * (p[pick] - lo), axis=2) - 0.5 * kappa * (lateral + (d - 1) * a * a / 12)
+        part.append(box_fraction(n.reshape(-1, d), b.ravel(), a).reshape(B, -1))
+    f1, f2 = part
+    # two points bending away from each other (convex): inside both; else inside either
+    convex = kappa > 0
+    both = np.where(convex, np.minimum(f1, f2), np.maximum(f1, f2)).mean(axis=1)
+    # points within THIN_REACH of the centre facing each other: a feature a few cells thin (a
+    # sliver, the cusp of a hole), whose parts thinner than a cell no point sees
+    close = np.linalg.norm(cand - (cells + 0.5)[:, None, :], axis=2) <= THIN_REACH
+    facing = np.einsum("bid,bjd->bij", nv[idx], nv[idx]) < -0.5
+    thin = np.any(facing & close[:, :, None] & close[:, None, :], axis=(1, 2))
+    return both, f1.mean(axis=1) - both, known, thin

@@ -25,7 +25,13 @@ from fta.measures.workspace.geometry import (
     task_dim,
 )
 from fta.measures.workspace.kernels import max_arcs
-from fta.measures.workspace.occupancy import grid_size, occupy, sector_surface, surface
+from fta.measures.workspace.occupancy import (
+    edge_points,
+    grid_size,
+    occupy,
+    sector_surface,
+    surface,
+)
 from fta.measures.workspace.sector import sector_size
 from fta.measures.workspace.sizes import GridKind, Region, WorkspaceGrid, WorkspaceSize
 from fta.robot import Arm, Task
@@ -47,6 +53,9 @@ MAX_ARCS = 8
 #: the Jacobian, and the share of the largest column below which a column counts as zero.
 INVARIANCE_SAMPLES = 32
 INVARIANCE_THRESHOLD = 1e-9
+#: Sub-cell boundary fractions on the plane, meridian and sector grids (docs/workspace-methods.md;
+#: voxels keep the exposed-face rule); False: the exposed-face rule everywhere.
+SUBCELL = True
 #: Most cells of one occupancy grid (2048^2 pixels, 161^3 voxels): a few hundred MiB at most.
 MAX_CELLS = 2**22
 
@@ -218,7 +227,9 @@ def _section(chain: FreeJoints, kind: GridKind, c: NDArray[np.float64], u: NDArr
     check_cells(shape, res, kind, len(chain.free))
     if sector:
         occ = occupy(chain, to_grid, shape, cell, R, samples, rng, sweep=sweep)
-        size, err, mask, arcs, narcs, frac = sector_size(occ, cell, sweep)
+        section = surface(occ, chain, to_grid, True)
+        edge = edge_points(section, occ.occupied, True) if SUBCELL else None
+        size, err, mask, arcs, narcs, frac = sector_size(occ, cell, sweep, edge)
         grid = WorkspaceGrid(kind, mask, occ.total, origin, cell, center=c, axis=u,
                              ref=ref, sweep=sweep, arcs=arcs.reshape(*shape, *arcs.shape[1:]),
                              narcs=narcs.reshape(shape), coverage=frac)
@@ -229,10 +240,12 @@ def _section(chain: FreeJoints, kind: GridKind, c: NDArray[np.float64], u: NDArr
         return Region(WorkspaceSize(size, err, occ.samples, cell, kind, 3), grid=grid,
                       surface=surf)
     occ = occupy(chain, to_grid, shape, cell, R, samples, rng, mirror_axis=True)
-    size, err, mask = grid_size(occ, cell, kind)
+    surf = surface(occ, chain, to_grid, True)
+    edge = edge_points(surf, occ.occupied, True) if SUBCELL else None
+    size, err, mask = grid_size(occ, cell, kind, edge=edge)
     grid = WorkspaceGrid(kind, mask, occ.total, origin, cell, center=c, axis=u)
     return Region(WorkspaceSize(size, err, occ.samples, cell, kind, 3), grid=grid,
-                  surface=surface(occ, chain, to_grid, True))
+                  surface=surf)
 
 
 def _cartesian(chain: FreeJoints, kind: GridKind, dim: int, box: BoundingBox, samples: int,
@@ -251,7 +264,10 @@ def _cartesian(chain: FreeJoints, kind: GridKind, dim: int, box: BoundingBox, sa
     surf = surface(occ, chain, to_grid, False)
     # voxels: cells the boundary cuts thinly at a corner or an edge, which sampling misses
     missed = cut_cells_missed(surf, occ.occupied) if kind == "voxel" else None
-    size, err, mask = grid_size(occ, cell, kind, missed)
+    # the boundary descents know nothing of collisions, and voxels are too coarse for them
+    subcell = SUBCELL and kind == "plane" and chain.exclude is None
+    edge = edge_points(surf, occ.occupied, False) if subcell else None
+    size, err, mask = grid_size(occ, cell, kind, missed, edge)
     grid = WorkspaceGrid(kind, mask, occ.total, origin, cell)
     return Region(WorkspaceSize(size, err, occ.samples, cell, kind, dim), grid=grid,
                   surface=surf)

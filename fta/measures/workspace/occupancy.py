@@ -11,10 +11,19 @@ from functools import cached_property
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy import ndimage
 
 from fta import kinematics
-from fta.measures.workspace.boundary import PUSH_REACH, face_neighbours, outward_normals, push
-from fta.measures.workspace.distance import Surface
+from fta.measures.workspace.boundary import (
+    PUSH_REACH,
+    TARGET_MET,
+    Edge,
+    cell_fractions,
+    face_neighbours,
+    outward_normals,
+    push,
+)
+from fta.measures.workspace.distance import Surface, nearest_reachable
 from fta.measures.workspace.fused import FusedDraw, GridMap, bin_parallel, supports
 from fta.measures.workspace.geometry import FreeJoints
 from fta.measures.workspace.kernels import bin_cells, bin_sector, max_arcs
@@ -29,6 +38,11 @@ CHECK_BATCH = 4096
 #: Fraction of the budget spent on uniform samples; the rest perturbs boundary cells.
 UNIFORM_FRACTION = 0.5
 BOUNDARY_ROUNDS = 3
+#: The error of a cut cell's sub-cell fraction that its boundary points do not explain, in
+#: cells (see :func:`subcell_size`): measured on Panda locks against finer, longer references
+#: (docs/workspace-methods.md), where it brings the sizes' error/stderr to a root-mean-square
+#: of 1.0-1.4.
+RESIDUAL = 0.03
 #: Sector method: the perturbation rounds also start from both ends of every azimuth arc seen
 #: by at most this many samples.
 RARE_ARC = 4
@@ -289,8 +303,27 @@ def turning(mask: NDArray[np.bool_]) -> int:
 
 
 def mask_size(mask: NDArray[np.bool_], cell: float, kind: str,
-              frac: NDArray[np.float64] | None = None) -> tuple[float, float]:
+              frac: NDArray[np.float64] | None = None,
+              edge: Edge | None = None) -> tuple[float, float]:
     """Size of an occupancy mask, and the standard deviation of its boundary error.
+
+    With boundary points (``edge``), every cell next to the boundary counts by its inside
+    fraction (:func:`~fta.measures.workspace.boundary.cell_fractions`, see
+    :func:`subcell_size`); without, the whole mask by :func:`face_rule`. ``frac``: the
+    fraction of each cell's ring that is covered (sector)."""
+    mirror = kind in ("meridian", "sector")
+    mask = fill_pinholes(mask, mirror)
+    w = cell_measures(mask.shape, cell, kind)
+    if frac is not None:
+        w = w * frac
+    if edge is not None:
+        return subcell_size(mask, w, edge, mirror)
+    return face_rule(mask, w, cell, mirror, frac is None)
+
+
+def face_rule(mask: NDArray[np.bool_], w: NDArray[np.float64], cell: float, mirror: bool,
+              corners: bool) -> tuple[float, float]:
+    """Size and error of the occupied cells (measures ``w``) by the exposed-face rule.
 
     The occupied cells are the cells the region meets (the boundary rounds hit even thin cut
     cells), so they overshoot it by the outside part of every cut cell; on a locally flat
@@ -299,16 +332,11 @@ def mask_size(mask: NDArray[np.bool_], cell: float, kind: str,
     error: each cut cell's outside part is spread over [0, 1] (variance 1/12 of a cell each,
     independent), except on flat patches along grid cells, where it is one number for the whole
     patch (the grid offset is random, so it is uniform: variance 1/12 of the patch, per patch
-    layer). ``frac``: the fraction of each cell's ring that is covered (sector)."""
-    mirror = kind in ("meridian", "sector")
-    mask = fill_pinholes(mask, mirror)
-    w = cell_measures(mask.shape, cell, kind)
-    if frac is not None:
-        w = w * frac
+    layer). ``corners``: the quarter-cell corner (edge) term of plane and voxel grids."""
     faces = exposed_faces(mask, mirror)
     nface = np.sum(faces, axis=0)
     size = float((w * mask).sum() - 0.5 * (w * nface).sum())
-    if not mirror and frac is None:
+    if not mirror and corners:
         # the half-per-face rule over-subtracts a quarter cell at every convex corner (edge)
         # and under-subtracts one at every concave one (on a box: 3/4 of an edge cell is out,
         # not 1): a quarter cell back per turning unit (exact on average for convex bodies)
@@ -327,6 +355,84 @@ def mask_size(mask: NDArray[np.bool_], cell: float, kind: str,
     # part is only known to lie in [0, 1] (variance 1/12 of a cell); and a size is never below 0
     thin_var = float((w**2 * mask * (nface >= 3)).sum()) / 12.0
     return max(size, 0.0), math.sqrt(lattice_var + flat_var + thin_var)
+
+
+def band_cells(mask: NDArray[np.bool_], mirror0: bool) -> NDArray[np.bool_]:
+    """The cells a boundary can cut: those within two cells (diagonals included) of a cell on
+    the other side of the mask's boundary (a cut cell need not touch an empty one: a boundary
+    can cut a cell's corner that every neighbour also meets; mirror0 as in
+    :func:`boundary_cells`)."""
+    m = np.concatenate([mask[::-1], mask], axis=0) if mirror0 else mask
+    cube = np.ones((3,) * m.ndim, bool)
+    grown = ndimage.binary_dilation(m, cube, iterations=2)
+    shrunk = ndimage.binary_erosion(m, cube, iterations=2, border_value=0)
+    band = grown & ~shrunk
+    return band[mask.shape[0]:] if mirror0 else band
+
+
+def subcell_size(mask: NDArray[np.bool_], w: NDArray[np.float64], edge: Edge,
+                 mirror0: bool) -> tuple[float, float]:
+    """Size and error of a region from its occupied cells (measures ``w``) and boundary points.
+
+    The cells away from the boundary count whole (occupied) or not at all; each cell of the
+    band the boundary can cut (:func:`band_cells`) counts by its inside fraction from the
+    boundary points (:func:`~fta.measures.workspace.boundary.cell_fractions`); a band cell too
+    far from the points counts by the exposed-face rule (occupied: one less half per exposed
+    face). The error, in quadrature: each cell's disagreement between its two nearest points'
+    surfaces (independent) and their sum (shared, as a curvature the quadric misses);
+    :data:`RESIDUAL` of every cell with an exposed face (what the points do not explain,
+    measured); the uniform 1/12 of a cell where the face rule counts or two points face each
+    other across the cell (a feature about a cell thin, whose parts inside occupied cells no
+    point sees)."""
+    band = band_cells(mask, mirror0)
+    cells = np.argwhere(band)
+    f, diff, known, thin = cell_fractions(edge, cells.astype(np.float64), mirror0)
+    wb = w[band]
+    nface = np.sum(exposed_faces(mask, mirror0), axis=0)[band]
+    occupied = mask[band]
+    cut = occupied & (nface > 0)
+    rule = np.where(occupied, 1.0 - 0.5 * nface, 0.0)
+    part = np.where(known, f, rule)
+    var = np.where(known, diff**2 + RESIDUAL**2 * cut, 0.0) + (~known & cut) / 12.0
+    size = float((w * (mask & ~band)).sum() + (wb * part).sum())
+    shared = float((wb * np.where(known, diff, 0.0)).sum())
+    # what a thin feature hides below a cell is one unknown per feature, not per cell
+    hidden = float((wb * (thin & occupied)).sum()) / math.sqrt(12.0)
+    return max(size, 0.0), math.sqrt(float((wb**2 * var).sum()) + shared**2 + hidden**2)
+
+
+def edge_points(surface: Surface, mask: NDArray[np.bool_], mirror0: bool) -> Edge:
+    """Boundary points near every boundary cell of ``mask``: from the cell's configuration, a
+    Levenberg-Marquardt descent toward a target :data:`PUSH_REACH` cells beyond it along the
+    mask's outward normal ends at the boundary point nearest the target (a fold of the map or a
+    joint limit), where the residual to the target is the outward normal. Descents that reach
+    their target (the region goes on there) are dropped. The descents know nothing of left-out
+    configurations (collisions): a grid with them keeps the exposed-face rule.
+
+    Args:
+        surface: the boundary cells' centres and configurations (:func:`occupancy.surface`).
+        mask: the occupancy mask the centres are boundary cells of.
+        mirror0: axis 0 starts at an axis of symmetry.
+
+    Returns:
+        The boundary points and normals, in cell coordinates.
+    """
+    d = mask.ndim
+    empty = Edge(np.empty((0, d)), np.empty((0, d)))
+    if len(surface.centres) == 0:
+        return empty
+    idx = np.floor(surface.centres).astype(np.int64)
+    flat = np.ravel_multi_index(tuple(idx.T), mask.shape)
+    n = outward_normals(mask, flat, mirror0)
+    keep = np.any(n != 0, axis=1)
+    target = surface.centres[keep] + PUSH_REACH * n[keep]
+    reached, _ = nearest_reachable(surface, surface.configs[keep], target)
+    r = target - reached
+    gap = np.linalg.norm(r, axis=1)
+    ok = np.isfinite(gap) & (gap > TARGET_MET)
+    if not ok.any():
+        return empty
+    return Edge(reached[ok], r[ok] / gap[ok, None])
 
 
 def surface(occ: Occupancy, chain: FreeJoints, to_grid: Callable[[NDArray], NDArray],
@@ -365,12 +471,13 @@ def sector_surface(occ: Occupancy, swept: FreeJoints, axis_joint: int, sweep: fl
 
 
 def grid_size(occ: Occupancy, cell: float, kind: str,
-              missed: NDArray[np.bool_] | None = None) -> tuple[float, float, NDArray]:
+              missed: NDArray[np.bool_] | None = None,
+              edge: Edge | None = None) -> tuple[float, float, NDArray]:
     """Size, error estimate (:func:`mask_size`), filled mask; ``missed``: cells the region
     meets that no sample landed in (:func:`~fta.measures.workspace.distance.cut_cells_missed`),
     counted as occupied."""
     mask = occ.occupied
     if missed is not None:
         mask = mask | missed
-    size, err = mask_size(mask, cell, kind)
+    size, err = mask_size(mask, cell, kind, edge=edge)
     return size, err, fill_pinholes(mask, kind == "meridian")

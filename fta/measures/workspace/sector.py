@@ -9,6 +9,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
+from fta.measures.workspace.boundary import Edge
 from fta.measures.workspace.kernels import arc_union, ring_coverage
 from fta.measures.workspace.occupancy import (
     Occupancy,
@@ -48,7 +49,90 @@ def coverage_fractions(arcs: NDArray, narcs: NDArray, shape: tuple[int, ...],
     return out.reshape(shape)
 
 
-def sector_size(occ: Occupancy, cell: float, sweep: float) -> tuple[float, float, NDArray,
+def fill_angular_pinholes(arcs: NDArray, narcs: NDArray, mask: NDArray[np.bool_], frac: NDArray,
+                   sweep: float) -> tuple[NDArray, NDArray, NDArray[np.float64]]:
+    """The arcs, with every cell (not a whole ring) whose four face neighbours (in the mask)
+    each cover more of their rings given the union of its own and their arcs: the angular
+    pinholes (a branch of azimuths that covers all four neighbours covers the cell; the
+    samples that landed in it came from other branches). Also returns each filled cell's
+    error from that: the spread of its neighbours' coverage fractions (0 elsewhere)."""
+    nr, nz = mask.shape
+    f = np.where(mask, frac, -1.0).ravel()
+    rare = np.flatnonzero(mask.ravel() & (narcs > 0))
+    spread = np.zeros(narcs.size)
+    if rare.size == 0:
+        return arcs, narcs, spread.reshape(mask.shape)
+    i, j = np.divmod(rare, nz)
+    nb = np.full((rare.size, 5), -1, np.int64)
+    nb[:, 0] = rare
+    for k, (di, dj) in enumerate(((-1, 0), (1, 0), (0, -1), (0, 1)), start=1):
+        ii, jj = i + di, j + dj
+        ok = (ii >= 0) & (ii < nr) & (jj >= 0) & (jj < nz)
+        nb[ok, k] = ii[ok] * nz + jj[ok]
+    around = np.where(nb[:, 1:] >= 0, f[np.maximum(nb[:, 1:], 0)], -1.0)
+    pick = np.all(around > f[rare][:, None], axis=1)
+    rare, nb, around = rare[pick], nb[pick], around[pick]
+    a, n = arcs.copy(), narcs.copy()
+    if rare.size:
+        ha = np.zeros((rare.size, *a.shape[1:]))
+        hn = np.zeros(rare.size, np.int64)
+        arc_union(arcs, narcs, nb, ha, hn, sweep)
+        a[rare], n[rare] = ha, hn
+        spread[rare] = around.max(axis=1) - around.min(axis=1)
+    return a, n, spread.reshape(mask.shape)
+
+
+#: Arcs of neighbouring cells whose starts and ends both lie within this (rad) are one arc
+#: family, whose ends' drift from cell to cell :func:`arc_overshoot` measures.
+SAME_ARC = 0.2
+
+
+def _wrap(x: NDArray) -> NDArray:
+    return np.mod(x + math.pi, 2 * math.pi) - math.pi
+
+
+def arc_overshoot(arcs: NDArray, narcs: NDArray, shape: tuple[int, ...]
+                  ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """How much of its ring (rad) each cell's arcs overstate, and the error of that.
+
+    An arc is the union of the azimuths over the cell; where its ends drift across the cell (the
+    azimuth of a point depends on where in the cell it is: a lateral offset) the union exceeds
+    their average over the cell by half the drift of each end along each axis, per cell. The
+    drift of an end along an axis is the mean of the steps to the matching arcs (start and end
+    within :data:`SAME_ARC`) of the two neighbours on that axis (one where only one matches);
+    its error, half their difference (the drift's change across the cell)."""
+    nr, nz = shape
+    K = arcs.shape[1]
+    live = (np.arange(K)[None, :] < narcs[:, None]) & (narcs[:, None] > 0)
+    ends = (arcs[:, :, 0], arcs[:, :, 0] + arcs[:, :, 1])
+    i, j = np.divmod(np.arange(nr * nz), nz)
+    total = np.zeros((nr * nz, K))
+    error = np.zeros((nr * nz, K))
+    for axis in (0, 1):
+        found, steps = [], []
+        for step in (-1, 1):
+            ii, jj = (i + step, j) if axis == 0 else (i, j + step)
+            ok = (ii >= 0) & (ii < nr) & (jj >= 0) & (jj < nz)
+            nb = np.where(ok, ii * nz + jj, 0)
+            d = [_wrap(x[nb][:, None, :] - x[:, :, None]) for x in ends]  # (cell, own, theirs)
+            close = ((live[nb] & ok[:, None])[:, None, :] & (np.abs(d[0]) < SAME_ARC)
+                     & (np.abs(d[1]) < SAME_ARC))
+            best = np.argmin(np.where(close, np.abs(d[0]), np.inf), axis=2)[:, :, None]
+            found.append(np.take_along_axis(close, best, axis=2)[:, :, 0] & live)
+            steps.append([step * np.take_along_axis(x, best, axis=2)[:, :, 0] for x in d])
+        n = np.maximum(found[0].astype(float) + found[1], 1.0)
+        both = found[0] & found[1]
+        for e in (0, 1):
+            a = np.where(found[0], steps[0][e], 0.0)
+            b = np.where(found[1], steps[1][e], 0.0)
+            total += 0.5 * np.abs(a + b) / n
+            error += 0.5 * np.where(both, 0.5 * np.abs(b - a), 0.0)
+    return (np.where(live, total, 0.0).sum(axis=1).reshape(shape),
+            np.where(live, error, 0.0).sum(axis=1).reshape(shape))
+
+
+def sector_size(occ: Occupancy, cell: float, sweep: float,
+                edge: Edge | None = None) -> tuple[float, float, NDArray,
                                                                       NDArray, NDArray, NDArray]:
     """Size and error estimate of a sector occupancy; filled mask, arcs, coverage fractions.
 
@@ -63,8 +147,19 @@ def sector_size(occ: Occupancy, cell: float, sweep: float) -> tuple[float, float
     mask = fill_pinholes(occ.occupied, True)
     arcs, narcs = fill_hole_arcs(occ.arcs, occ.narcs, mask, sweep)
     frac = coverage_fractions(arcs, narcs, shape, sweep)
-    size, lattice = mask_size(mask, cell, "sector", frac)
-    w = cell_measures(shape, cell, "sector").ravel()
+    arcs, narcs, spread = fill_angular_pinholes(arcs, narcs, mask, frac, sweep)
+    frac = coverage_fractions(arcs, narcs, shape, sweep)
+    ring = cell_measures(shape, cell, "sector")
+    # the arcs' union over each cell overstates its ring by the drift of their ends (not
+    # where the ring is covered whole); taken off, with the drift's change as its error
+    over, over_err = arc_overshoot(arcs, narcs, shape)
+    over = np.where(frac < 1.0, np.minimum(over / (2 * math.pi), frac), 0.0)
+    frac = frac - over
+    size, lattice = mask_size(mask, cell, "sector", frac, edge)
+    drift = math.sqrt(float(((ring * np.minimum(over_err / (2 * math.pi), over) * mask) ** 2
+                             ).sum()))
+    lattice = math.sqrt(lattice**2 + float(((ring * spread) ** 2).sum()) + drift**2)
+    w = ring.ravel()
     live = np.arange(arcs.shape[1])[None, :] < narcs[:, None]
     L, m = arcs[:, :, 1], arcs[:, :, 2]
     twice = L[live & (m == 2)]

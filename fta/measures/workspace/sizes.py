@@ -61,7 +61,8 @@ class WorkspaceGrid:
     A ``sector`` grid's mask is the cross-section: cells some azimuth of which is reachable. The
     reachable azimuths of cell ``c`` (measured about ``axis`` from the direction ``ref``) are the
     ``narcs[c]`` arcs ``[s, s + L + sweep]`` for ``(s, L)`` in ``arcs[c, :narcs[c]]``
-    (``narcs[c] = -1``: the whole ring); ``coverage[c]`` is their total length over 2 pi.
+    (``narcs[c] = -1``: the whole ring); ``coverage[c]`` is their total length over 2 pi, less
+    the drift of their ends across the cell (:func:`~fta.measures.workspace.sector.arc_overshoot`).
     """
 
     kind: GridKind
