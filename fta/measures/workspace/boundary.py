@@ -1,7 +1,7 @@
-"""Pushing samples onto the workspace boundary: from a configuration in a boundary cell, damped
-least-squares steps toward a target just outside the region end on the boundary (a fold of the
-map or a joint limit), so the cells the boundary cuts are hit however thin their inside part
-(see docs/workspace-methods.md)."""
+"""The workspace boundary on a grid: pushing samples toward it (from a configuration in a
+boundary cell, damped least-squares steps toward a target just outside the region, so the cells
+the boundary cuts are hit however thin their inside part), its outward normals, and each cut
+cell's inside fraction from points on it (see docs/workspace-methods.md)."""
 
 from __future__ import annotations
 

@@ -1,6 +1,6 @@
 """Occupancy grids of a workspace: sampling the free joints into cells (uniform, then boundary
-perturbations), and the grid statistics: size by the exposed-face rule and its boundary
-error (see docs/workspace-methods.md)."""
+perturbations), and the grid statistics: size from sub-cell inside fractions or by the
+exposed-face rule, and its boundary error (see docs/workspace-methods.md)."""
 
 from __future__ import annotations
 

@@ -136,8 +136,10 @@ def sector_size(occ: Occupancy, cell: float, sweep: float,
                                                                       NDArray, NDArray, NDArray]:
     """Size and error estimate of a sector occupancy; filled mask, arcs, coverage fractions.
 
-    As :func:`~fta.measures.workspace.occupancy.mask_size` with each cell weighted by the
-    covered fraction of its ring. Added in quadrature: the shortfall of the sampled arcs, each
+    As :func:`~fta.measures.workspace.occupancy.mask_size` (with boundary points ``edge``, the
+    sub-cell fractions) with each cell weighted by the covered fraction of its ring, after
+    :func:`fill_angular_pinholes` and less :func:`arc_overshoot`. Added in quadrature: their
+    errors, and the shortfall of the sampled arcs, each
     of whose ends lies inside the true one (m samples uniform on an arc span (m - 1)/(m + 1) of
     it: the missing part is ~2 L/(m - 1); an arc seen once is given three times the mean length
     of the arcs seen twice)."""
