@@ -23,7 +23,7 @@ from fta.measures.workspace.boundary import (
     outward_normals,
     push,
 )
-from fta.measures.workspace.distance import Surface, nearest_reachable
+from fta.measures.workspace.distance import Surface, project_targets
 from fta.measures.workspace.fused import FusedDraw, GridMap, bin_parallel, supports
 from fta.measures.workspace.geometry import FreeJoints
 from fta.measures.workspace.kernels import bin_cells, bin_sector, max_arcs
@@ -426,7 +426,7 @@ def edge_points(surface: Surface, mask: NDArray[np.bool_], mirror0: bool) -> Edg
     n = outward_normals(mask, flat, mirror0)
     keep = np.any(n != 0, axis=1)
     target = surface.centres[keep] + PUSH_REACH * n[keep]
-    reached, _ = nearest_reachable(surface, surface.configs[keep], target)
+    reached, _, _ = project_targets(surface, target)
     r = target - reached
     gap = np.linalg.norm(r, axis=1)
     ok = np.isfinite(gap) & (gap > TARGET_MET)
