@@ -41,7 +41,7 @@ BOUNDARY_ROUNDS = 3
 #: The error of a cut cell's sub-cell fraction that its boundary points do not explain, in
 #: cells (see :func:`subcell_size`): measured on Panda locks against finer, longer references
 #: (docs/workspace-methods.md), where it brings the sizes' error/stderr to a root-mean-square
-#: of 1.0-1.4.
+#: of 0.7-0.8.
 RESIDUAL = 0.03
 #: Sector method: the perturbation rounds also start from both ends of every azimuth arc seen
 #: by at most this many samples.
