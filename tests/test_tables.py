@@ -257,7 +257,9 @@ def test_interrupted_cell_resumes_from_partial(tmp_path, planar3r, table_dir, mo
 
     def flaky(self, locks):
         calls["n"] += 1
-        if calls["n"] == 30:  # inside joint1's best-lock grid, after its table grid
+        # joint1's locks are all one (a rigid turn: evaluated once), joint2's a lock and its
+        # mirror image once: call 30 is inside joint2's best-lock grid, after its table grid
+        if calls["n"] == 30:
             raise KeyboardInterrupt
         return real(self, locks)
 
@@ -266,12 +268,12 @@ def test_interrupted_cell_resumes_from_partial(tmp_path, planar3r, table_dir, mo
     d = tmp_path / "partial"
     with pytest.raises(TableInterrupted) as info:
         build_table(planar3r, out=d, **OPTS)
-    assert (info.value.saved, info.value.total) == (0, 3)
-    assert str(info.value) == (f"interrupted; 0 of 3 cells saved in {d}, rerun the same "
+    assert (info.value.saved, info.value.total) == (1, 3)
+    assert str(info.value) == (f"interrupted; 1 of 3 cells saved in {d}, rerun the same "
                                "command to resume")
     assert not (d / "table.csv").exists()
-    partial = json.loads((d / ".fta-checkpoint" / "j00__manipulability.partial.json").read_text())
-    assert len(partial["locks"]) == 29
+    partial = json.loads((d / ".fta-checkpoint" / "j01__manipulability.partial.json").read_text())
+    assert len(partial["locks"]) == 28
     monkeypatch.setattr(ManipulabilityStudy, "losses", real)
     build_table(planar3r, out=d, **OPTS)
     assert (d / "table.csv").read_bytes() == (table_dir / "table.csv").read_bytes()
@@ -338,7 +340,8 @@ def test_pairs_grid_and_bilinear_lookup(tmp_path, planar3r):
     assert set(best["value"]) == {"joint2", "joint3"}
     study = ManipulabilityStudy(planar3r, ["joint2", "joint3"], samples=300,
                                 seed=cell_seed(0, (1, 2), "manipulability"))
-    ref = best_lock(study.losses, planar3r.limits[[1, 2]])
+    # a pair's search is the table's own 5 x 5 grid (fta best --pairs keeps its 25 x 25)
+    ref = best_lock(study.losses, planar3r.limits[[1, 2]], points=5)
     assert (best["value"]["joint2"], best["value"]["joint3"], best["loss"]) == (*ref.lock, ref.loss)
 
 
@@ -349,6 +352,9 @@ class _Blind:
 
     def __init__(self, arm, passive, points=None, **_):
         self.passive = passive
+
+    def lock_key(self, values):
+        return tuple(float(v) for v in np.ravel(values))
 
     def losses(self, locks):
         locks = np.asarray(locks, dtype=float).reshape(-1)
@@ -689,7 +695,7 @@ def test_the_plan_splits_workspace_cells_and_keeps_the_rest_whole(tmp_path, pand
                             measures="manipulability,workspace", values=5, task=None,
                             index="yoshikawa", samples=1000, seed=0, points=None)
     cells = table_cells(panda, opts)
-    jobs, waiting = plan(panda, cells, opts, tmp_path)
+    jobs, waiting = plan(panda, cells, opts, None, tmp_path, shared_full(panda, opts, cells))
     names = [(j.cell.joints[0], j.cell.measure, j.part) for j in jobs]
     locks = cell_locks(panda, cells[3], opts)  # panda_joint4's workspace
     lo, hi = panda.limits[3]

@@ -195,6 +195,18 @@ class Study(ABC):
     def _evaluate(self, values: NDArray[np.float64]) -> Evaluation:
         """The loss at one lock: ``values`` (n_passive,), in the order of :attr:`passive`."""
 
+    def lock_key(self, values: Sequence[float] | NDArray[np.float64]) -> tuple[float, ...]:
+        """The lock whose evaluation stands for lock ``values``: two locks with one key have
+        one value (by an exact symmetry of the measure). This base: the values themselves.
+
+        Args:
+            values: one value per passive joint.
+
+        Returns:
+            The key, one float per passive joint.
+        """
+        return tuple(float(v) for v in np.ravel(values))
+
     def losses(self, locks: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Loss and standard error at each lock: ``locks`` (G, n_passive) -> (G,), (G,).
 

@@ -22,6 +22,7 @@ from fta.kinematics import engine, generic_rank, jacobians, joint_axis, position
 from fta.locking import LockedArm
 from fta.measures.base import Evaluation, LossResult, Study
 from fta.measures.collisions import CollisionFilter
+from fta.measures.symmetry import canonical_lock, jacobian_mirrors, passive_patterns
 from fta.robot import TASK_ROWS, Arm
 from fta.sampling import Mean, SampleStream, check_tolerance, uniform
 
@@ -267,6 +268,12 @@ class ManipulabilityStudy(Study):
         self._invariant = not self.collisions.on and lock_invariant(arm, self.passive,
                                                                     self.rows)
         self._shared: Evaluation | None = None
+        #: the sign patterns exact mirror symmetries of the task Jacobians put on the passive
+        #: joints (:mod:`fta.measures.symmetry`): a lock and its mirror images have one loss
+        #: (a collision test need not be symmetric: none then)
+        self.mirrors = () if self.collisions.on or self._invariant else passive_patterns(
+            jacobian_mirrors(arm, self.rows, self.length_scale, self.jacobians), self.passive)
+        self._measured: dict[tuple[float, ...], Evaluation] = {}
 
     def _mean(self, values: NDArray[np.float64]) -> tuple[Mean, int]:
         """The loss averaged over the sample stream at one lock (blocks: bounded memory), and
@@ -347,12 +354,30 @@ class ManipulabilityStudy(Study):
                 "use --task translation or --index constrained for a meaningful comparison"
             )
 
+    def lock_key(self, values: Sequence[float] | NDArray[np.float64]) -> tuple[float, ...]:
+        """The lock whose loss stands for lock ``values``: the middle of the limits for a
+        lock-invariant study (:func:`lock_invariant`), else the canonical image under the
+        arm's mirror symmetries (:func:`~fta.measures.symmetry.canonical_lock`).
+
+        Args:
+            values: one value per passive joint.
+
+        Returns:
+            The key, one float per passive joint.
+        """
+        if self._invariant:
+            return tuple(float(v) for v in self.arm.limits[list(self.passive)].mean(axis=1))
+        return canonical_lock(np.ravel(values), self.mirrors)
+
     def _evaluate(self, values: NDArray[np.float64]) -> Evaluation:
         if self._invariant:
             if self._shared is None:
-                self._shared = self._measure(self.arm.limits[list(self.passive)].mean(axis=1))
+                self._shared = self._measure(np.array(self.lock_key(values)))
             return self._shared
-        return self._measure(values)
+        key = self.lock_key(values)
+        if key not in self._measured:
+            self._measured[key] = self._measure(np.array(key))
+        return self._measured[key]
 
     def _measure(self, values: NDArray[np.float64]) -> Evaluation:
         """The loss at lock ``values``, sampled."""

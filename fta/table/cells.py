@@ -116,7 +116,8 @@ class Evaluations:
 
     Evaluating the grid one lock at a time (on the Study's common random numbers) makes a value's
     result independent of what else is evaluated, so a resumed cell is bit-identical to an
-    uninterrupted one.
+    uninterrupted one. Locks are remembered (and saved) by the Study's
+    :meth:`~fta.measures.base.Study.lock_key`: a lock and its mirror image are evaluated once.
     """
 
     def __init__(self, study: Study, path: Path, header: dict[str, Any],
@@ -134,9 +135,9 @@ class Evaluations:
         locks = np.atleast_2d(np.asarray(locks, dtype=float))
         loss, err = np.empty(len(locks)), np.empty(len(locks))
         for g, row in enumerate(locks):
-            key = tuple(float(v) for v in row)
+            key = self.study.lock_key(row)
             if key not in self.done:
-                lo, se = self.study.losses(row.reshape(1, -1))
+                lo, se = self.study.losses(np.array(key).reshape(1, -1))
                 self.done[key] = (float(lo[0]), float(se[0]))
                 self.dirty = True
                 if time.monotonic() - self.saved_at > PARTIAL_EVERY:
@@ -170,15 +171,30 @@ def _best_entry(best: BestLock | None, joints: tuple[str, ...]) -> dict[str, Any
             "flat": bool(best.flat), "feasible": True}
 
 
+def search_points(cell: Cell, opts: TableOptions) -> int:
+    """The best-lock search grid's points per joint of ``cell``: a single joint's is
+    ``fta best``'s (:func:`~fta.best_lock.default_points`, 73), a pair's is the table's own
+    ``values`` x ``values`` grid (``fta best``'s 25 x 25 would be 3.7 times the 13 x 13 grid
+    of a ``--values 13`` pair table); the refinement then starts from it."""
+    return default_points(1) if len(cell.indices) == 1 else opts.values
+
+
 def cell_locks(arm: Arm, cell: Cell, opts: TableOptions) -> NDArray[np.float64]:
     """Every lock value a cell evaluates before its best-lock refinement: the table's grid,
     then the best-lock search's grid values not on it (in grid order)."""
     limits = arm.limits[list(cell.indices)]
     grid = lock_grid(limits, opts.values)
     seen = {tuple(float(v) for v in row) for row in grid}
-    search = [row for row in lock_grid(limits, default_points(len(cell.indices)))
+    search = [row for row in lock_grid(limits, search_points(cell, opts))
               if tuple(float(v) for v in row) not in seen]
     return np.vstack([grid, *search]) if search else grid
+
+
+def distinct_locks(study: Study, locks: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The distinct :meth:`~fta.measures.base.Study.lock_key` values of ``locks``, in order of
+    first appearance: what a cell actually evaluates (a lock and its mirror image once)."""
+    keys = list(dict.fromkeys(study.lock_key(row) for row in locks))
+    return np.array(keys, dtype=float).reshape(len(keys), locks.shape[1])
 
 
 def cell_header(cell: Cell) -> dict[str, Any]:
@@ -225,8 +241,10 @@ def compute_cell(arm: Arm, cell: Cell, opts: TableOptions,
     that use one. The lock values already evaluated by parts of the cell
     (:func:`compute_part`) or by an interrupted run are read, not evaluated again.
 
-    The best lock is :func:`fta.best_lock.best_lock` with its default grid, so it equals
-    ``fta best`` on the same study. On Ctrl-C the evaluations so far are saved first.
+    The best lock is :func:`fta.best_lock.best_lock` on the :func:`search_points` grid: a
+    single joint's equals ``fta best`` on the same study; a pair's searches the table's own
+    grid, where ``fta best --pairs`` keeps its 25 x 25 default, so the two may differ within
+    their errors. On Ctrl-C the evaluations so far are saved first.
     """
     study = cell_study(arm, cell, opts, points, full)
     limits = arm.limits[list(cell.indices)]
@@ -236,7 +254,7 @@ def compute_cell(arm: Arm, cell: Cell, opts: TableOptions,
     try:
         grid = lock_grid(limits, opts.values)
         loss, err = evaluate(grid)
-        best = best_lock(evaluate, limits)
+        best = best_lock(evaluate, limits, points=search_points(cell, opts))
     except KeyboardInterrupt:
         evaluate.save()
         raise

@@ -87,7 +87,7 @@ def process_pool(workers: int) -> Runner:
     def run(todo: Sequence[Cell], arm: Arm, opts: TableOptions,
             points: NDArray[np.float64] | None, full: FullWorkspace | None, folder: Path,
             progress: Progress) -> None:
-        jobs, waiting = plan(arm, todo, opts, folder)
+        jobs, waiting = plan(arm, todo, opts, points, folder, full)
         n = min(workers, len(jobs))
         ctx = multiprocessing.get_context("spawn")  # no fork of a process holding threads
         threads = max(1, (os.cpu_count() or 1) // n)

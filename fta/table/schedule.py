@@ -18,8 +18,16 @@ import numpy as np
 from numpy.typing import NDArray
 
 from fta.measures import registry
+from fta.measures.workspace import FullWorkspace
 from fta.robot import Arm
-from fta.table.cells import Cell, cell_header, cell_locks, saved_evaluations
+from fta.table.cells import (
+    Cell,
+    cell_header,
+    cell_locks,
+    cell_study,
+    distinct_locks,
+    saved_evaluations,
+)
 from fta.table.formats import part_path
 from fta.table.options import TableOptions
 
@@ -46,10 +54,13 @@ def splits(cell: Cell) -> bool:
     return tuple(cell.indices) != tuple(range(len(cell.indices)))
 
 
-def plan(arm: Arm, todo: Sequence[Cell], opts: TableOptions, folder: Path
+def plan(arm: Arm, todo: Sequence[Cell], opts: TableOptions,
+         points: NDArray[np.float64] | None, folder: Path, full: FullWorkspace | None
          ) -> tuple[list[Job], dict[str, int]]:
     """The jobs of ``todo`` in the order to start them, and how many parts each split cell
-    still waits for (a part whose file in ``folder`` holds all its locks is done).
+    still waits for (a part whose file in ``folder`` holds all its locks is done). A split
+    cell's parts share out its distinct locks (:func:`~fta.table.cells.distinct_locks`: a
+    lock and its mirror image once), built from the cell's Study (``points``, ``full``).
 
     Order: whole workspace cells first (the largest unknowns), then the split cells' parts,
     cell by cell, then every other cell; a split cell's finishing job is queued first when its
@@ -64,7 +75,8 @@ def plan(arm: Arm, todo: Sequence[Cell], opts: TableOptions, folder: Path
             heavy = registry.measure(cell.measure).uses_workspace
             (whole if heavy else light).append(Job(cell))
             continue
-        locks = cell_locks(arm, cell, opts)
+        locks = distinct_locks(cell_study(arm, cell, opts, points, full),
+                               cell_locks(arm, cell, opts))
         k = math.ceil(len(locks) / PART_LOCKS)
         left = [Job(cell, i, locks[i::k]) for i in range(k)
                 if not _complete(folder, cell, i, locks[i::k])]
@@ -78,4 +90,4 @@ def plan(arm: Arm, todo: Sequence[Cell], opts: TableOptions, folder: Path
 
 def _complete(folder: Path, cell: Cell, part: int, locks: NDArray[np.float64]) -> bool:
     done = saved_evaluations(part_path(folder, cell.key, part), cell_header(cell))
-    return all(tuple(float(v) for v in row) in done for row in locks)
+    return all(tuple(float(v) for v in row) in done for row in locks)  # locks are keys

@@ -29,6 +29,7 @@ from fta.measures.base import (
     with_estimate_note,
 )
 from fta.measures.collisions import CollisionFilter
+from fta.measures.symmetry import canonical_lock, passive_patterns, position_mirrors
 from fta.measures.workspace.geometry import BoundingBox, task_dim
 from fta.measures.workspace.methods import (
     DEFAULT_RESOLUTION,
@@ -183,6 +184,12 @@ class WorkspaceStudy(Study):
         self.all_invariant = len(self.invariant) == len(self.passive)
         if self.all_invariant:
             self.note = invariance_note([arm.joint_names[i] for i in self.invariant])
+        #: the sign patterns exact mirror symmetries of the positions put on the passive joints
+        #: (:mod:`fta.measures.symmetry`): a lock and its mirror images have one size (a
+        #: collision test need not be symmetric: none then)
+        self.mirrors = (() if self.collisions.on else
+                        passive_patterns(position_mirrors(arm, self.dim), self.passive))
+        self._sizes: dict[tuple[float, ...], WorkspaceSize] = {}
         self._regions: dict[tuple[float, ...], Region] = {}
         self._radii: dict[Any, tuple[float, float, int]] = {}
         if full is None:
@@ -250,8 +257,22 @@ class WorkspaceStudy(Study):
                 key[k] = float(np.mean(self.arm.limits[i]))
         return tuple(key)
 
+    def lock_key(self, values: Sequence[float] | NDArray[np.float64]) -> tuple[float, ...]:
+        """The lock whose size stands for lock ``values``: invariant passive joints at the
+        middle of their limits, then the canonical image under the arm's mirror symmetries
+        (:func:`~fta.measures.symmetry.canonical_lock`).
+
+        Args:
+            values: one value per passive joint.
+
+        Returns:
+            The key, one float per passive joint.
+        """
+        return canonical_lock(self._canonical(values), self.mirrors)
+
     def size(self, values: Sequence[float] | NDArray[np.float64]) -> WorkspaceSize:
-        """The locked arm's size at lock ``values``.
+        """The locked arm's size at lock ``values``: the size at its :meth:`lock_key`,
+        measured once per key (a mirror image of a workspace has its size).
 
         When every passive joint comes before the first active one and that joint's axis makes
         the method a symmetric one (annulus, meridian, sector), a lock only moves the workspace
@@ -261,7 +282,13 @@ class WorkspaceStudy(Study):
         ``samples`` on it, see :data:`ORBIT_RUNGS`)."""
         if self.all_invariant:
             return self.full.size
-        values = np.asarray(self._canonical(values))
+        key = self.lock_key(values)
+        if key not in self._sizes:
+            self._sizes[key] = self._measured_size(np.asarray(key))
+        return self._sizes[key]
+
+    def _measured_size(self, values: NDArray[np.float64]) -> WorkspaceSize:
+        """The size at canonical lock ``values``, measured (or the orbit's, see :meth:`size`)."""
         key = self._orbit_key(values)
         if key is None:
             return self.region(values).size
