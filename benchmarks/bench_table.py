@@ -9,9 +9,12 @@
     kinematics call going through Pinocchio in a Python loop would take hours, so that baseline
     is measured in the same run on a slice (``--baseline-values`` lock values of one joint, both
     measures, best-lock refinement off) and the engine on the same slice.
+    With ``--pair-slice``, a slice of each pair table: two joints and their pair
+    (``--joints A,B --pairs --values 13``), short enough to time against ``--baseline``.
 (e) The workspace measure's cost per sample against the position kernel's (both on every
     core): one Panda lock measured at 2M and at 500k samples, the difference over the extra
-    samples (the per-lock grid work cancels), against ``positions`` of 1M configurations.
+    samples (the per-lock grid work cancels), against ``positions`` of 1M configurations; in
+    wall time and in this process's CPU time (CPU is the figure to read on a shared machine).
 (d) CLI per-sample cost: ``fta manipulability`` and ``fta workspace`` run at a small and a large
     ``--samples``; the difference divided by the extra samples is the per-sample cost (start-up
     and JIT-cache loading cancel), for the engine and for the Pinocchio loop
@@ -21,8 +24,9 @@ With ``--baseline TREE`` every table is also timed with the fta of another sourc
 checkout of main), right after this tree's run, so the ratio between them is measured at the same
 load. The CPU time is the table's processes' (the command and its workers).
 
-Run: ``python benchmarks/bench_table.py [--workers 2] [--skip-table] [--pairs] [--skip-cli]
-[--baseline TREE]``.
+Run: ``python benchmarks/bench_table.py [--workers 2] [--skip-table] [--pairs] [--pair-slice]
+[--skip-cli] [--baseline TREE]``. The full pair tables run with this tree only (each takes
+many minutes); the single-failure table and the slices also with ``--baseline``.
 """
 
 from __future__ import annotations
@@ -60,6 +64,11 @@ def slice_time(arm: fta.Arm, joint: str, values: int, samples_m: int, samples_w:
     ManipulabilityStudy(arm, [joint], samples=samples_m, workers=1).losses(locks)
     WorkspaceStudy(arm, [joint], samples=samples_w).losses(locks)
     return time.perf_counter() - t
+
+
+#: The slices of ``--pair-slice``: two joints of each arm and their pair (Panda's joint 3 has a
+#: mirror symmetry, joint 4 none).
+PAIR_SLICES = {"ur5": "shoulder_lift_joint,elbow_joint", "panda": "panda_joint3,panda_joint4"}
 
 
 def run_table(robot: str, workers: int, extra: list[str], values: int = 73,
@@ -106,29 +115,33 @@ def warm(tree: str | None) -> None:
     shutil.rmtree(out)
 
 
-def workspace_per_sample(arm: fta.Arm, joint: str, value: float) -> tuple[float, float]:
-    """Marginal workspace cost per sample and the position kernel's (s), best of 3."""
+def workspace_per_sample(arm: fta.Arm, joint: str, value: float
+                         ) -> tuple[float, float, float, float]:
+    """Marginal workspace cost per sample and the position kernel's (s), best of 3: in wall
+    time, then in this process's CPU time."""
     theta = fta.sampling.uniform(arm.limits, 1_000_000, seed=0)
     fta.kinematics.positions(arm, theta[:1000])
     full = measure_full(arm, samples=500_000, seed=1)
     small = WorkspaceStudy(arm, [joint], samples=500_000, seed=2, full=full)
     big_full = measure_full(arm, samples=2_000_000, seed=1)
     big = WorkspaceStudy(arm, [joint], samples=2_000_000, seed=2, full=big_full)
-    ws, pos = [], []
+    ws, pos, ws_cpu, pos_cpu = [], [], [], []
     for _ in range(3):
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         fta.kinematics.positions(arm, theta)
         pos.append((time.perf_counter() - t) / len(theta))
-        t = time.perf_counter()
+        pos_cpu.append((time.process_time() - c) / len(theta))
+        t, c = time.perf_counter(), time.process_time()
         small.region([value])
-        a = time.perf_counter() - t
-        t = time.perf_counter()
+        a, a_cpu = time.perf_counter() - t, time.process_time() - c
+        t, c = time.perf_counter(), time.process_time()
         big.region([value])
-        b = time.perf_counter() - t
+        b, b_cpu = time.perf_counter() - t, time.process_time() - c
         small._regions.clear()
         big._regions.clear()
         ws.append((b - a) / 1_500_000)
-    return min(ws), min(pos)
+        ws_cpu.append((b_cpu - a_cpu) / 1_500_000)
+    return min(ws), min(pos), min(ws_cpu), min(pos_cpu)
 
 
 def cli_per_sample(command: list[str], small: int, large: int, env: dict[str, str]) -> float:
@@ -151,7 +164,10 @@ def main() -> None:
     ap.add_argument("--skip-table", action="store_true")
     ap.add_argument("--skip-slice", action="store_true", help="no Pinocchio-loop slice")
     ap.add_argument("--skip-cli", action="store_true", help="no CLI per-sample costs (d)")
-    ap.add_argument("--pairs", action="store_true", help="also the UR5 and Panda pair tables")
+    ap.add_argument("--pairs", action="store_true",
+                    help="also the UR5 and Panda pair tables (this tree only: long)")
+    ap.add_argument("--pair-slice", action="store_true",
+                    help="also a slice of each pair table: two joints and their pair")
     ap.add_argument("--skip-fixed", action="store_true",
                     help="only the default tables, not the fixed-budget ones")
     ap.add_argument("--skip-e", action="store_true", help="no workspace cost per sample (e)")
@@ -163,9 +179,12 @@ def main() -> None:
 
     panda = fta.load("panda")
     if not args.skip_e:
-        per, pos = workspace_per_sample(panda, "panda_joint4", -1.5)
+        per, pos, per_cpu, pos_cpu = workspace_per_sample(panda, "panda_joint4", -1.5)
         print(f"(e) workspace per sample {per * 1e9:5.0f} ns, position kernel {pos * 1e9:5.0f} "
-              f"ns: ratio {per / pos:4.2f} (target <= 2); load {_load()}", flush=True)
+              f"ns: ratio {per / pos:4.2f} (target <= 2); CPU time {per_cpu * 1e9:5.0f} ns "
+              f"against {pos_cpu * 1e9:5.0f} ns: ratio {per_cpu / pos_cpu:4.2f} "
+              f"({os.environ.get('NUMBA_NUM_THREADS', 'all')} kernel threads); "
+              f"load {_load()}", flush=True)
     if not args.skip_slice:
         slow = _pinocchio_only(panda)
         v = args.baseline_values
@@ -174,29 +193,31 @@ def main() -> None:
         print(f"(c) slice: panda_joint4 x {v} lock values, manipulability (20k) + workspace (1M):")
         print(f"    Pinocchio loop {base_s:7.2f} s   fta {fast_s:6.2f} s   "
               f"ratio {base_s / fast_s:5.1f}x")
-    runs = [] if args.skip_table else [("panda", 73, [])]
+    runs = [] if args.skip_table else [("panda", 73, [], "single-failure table")]
     for tree in [None, args.baseline] if args.baseline else [None]:
         warm(tree)
+    if args.pair_slice:
+        runs += [(r, 13, ["--pairs", "--joints", j], f"pair-table slice ({j} and their pair)")
+                 for r, j in PAIR_SLICES.items()]
     if args.pairs:
-        runs += [("ur5", 13, ["--pairs"]), ("panda", 13, ["--pairs"])]
-    for robot, values, extra in runs:
+        runs += [("ur5", 13, ["--pairs"], "pair table"), ("panda", 13, ["--pairs"], "pair table")]
+    for robot, values, extra, what in runs:
         settings = [("default (--tolerance 0.0015)", [])]
-        if not args.skip_fixed:
+        if not args.skip_fixed and what != "pair table":
             settings.append(("fixed budget (--tolerance off)", ["--tolerance", "off"]))
         for label, opt in settings:
-            what = "pair table" if extra else "single-failure table"
             trees = [("this tree", None)] + ([("baseline", args.baseline)] if args.baseline
-                                             else [])
-            walls = {}
+                                             and what != "pair table" else [])
+            walls, cpus = {}, {}
             for name, tree in trees:  # one after the other: the same load for both
                 wall, cpu, stats = run_table(robot, args.workers, [*extra, *opt], values, tree)
-                walls[name] = wall
+                walls[name], cpus[name] = wall, cpu
                 print(f"(c) {robot} {what}, {values} values, {args.workers} workers, {label}, "
                       f"{name}: {wall:.1f} s wall, {cpu:.1f} s CPU (load {_load()})\n"
                       f"    {stats}", flush=True)
-            if args.baseline:
+            if "baseline" in walls:
                 print(f"    baseline / this tree: {walls['baseline'] / walls['this tree']:.2f}x "
-                      "wall")
+                      f"wall, {cpus['baseline'] / cpus['this tree']:.2f}x CPU")
     if args.skip_cli:
         return
 

@@ -616,15 +616,36 @@ def test_tolerance_stops_early_and_a_fixed_budget_is_unchanged(half_ball):
 
 
 def test_a_ladder_skips_the_budgets_its_error_is_predicted_to_miss():
-    """The error falls by 2^-0.75 per doubling: from 0.0028 at 250k the 500k budget is
-    predicted at 0.0028 * 0.595 = 0.00167 > 0.0015 (skipped), from 0.0024 at 0.00143 (kept);
+    """The error falls by 2^-0.5 per doubling: from 0.0024 at 250k the 500k budget is
+    predicted at 0.0024 * 0.707 = 0.0017 > 0.0015 (skipped), from 0.0020 at 0.00141 (kept);
     the last budget is measured whatever the prediction."""
     ladder = [250_000, 500_000, 1_000_000]
-    assert next_rung(ladder, 0, 0.0028, 0.0015) == 2
-    assert next_rung(ladder, 0, 0.0024, 0.0015) == 1
+    assert next_rung(ladder, 0, 0.0024, 0.0015) == 2
+    assert next_rung(ladder, 0, 0.0020, 0.0015) == 1
     assert next_rung(ladder, 0, 0.0100, 0.0015) == 2
     orbit = [250_000, 500_000, 1_000_000, 2_000_000, 4_000_000]
-    assert next_rung(orbit, 1, 0.0030, 0.0015) == 3  # 0.0030 * 0.354 = 0.00106 at 4x
+    assert next_rung(orbit, 1, 0.0029, 0.0015) == 3  # 0.0029 / 2 = 0.00145 at 4x
+
+
+def test_the_default_ladder_starts_at_a_sixteenth_and_small_ones_at_a_quarter():
+    """1M samples: 62.5k, 125k, 250k, 500k, 1M (the orbit's two more); a budget whose
+    sixteenth and eighth are below 62.5k keeps the ladder samples / 4, / 2, 1."""
+    assert study_module.ladder(1_000_000) == [62_500, 125_000, 250_000, 500_000, 1_000_000]
+    assert study_module.ladder(1_000_000, 7)[-2:] == [2_000_000, 4_000_000]
+    assert study_module.ladder(400_000) == [100_000, 200_000, 400_000]
+    assert study_module.ladder(100_000) == [25_000, 50_000, 100_000]
+
+
+def test_a_ladder_stalls_only_after_a_budget_of_a_quarter_or_more():
+    """An error that fell by less than 0.85 and is within twice the tolerance stops the ladder
+    when the previous budget held samples / 4 or more; after a coarse low rung it does not."""
+    stops = study_module.stops
+    assert stops(0.0015, 0.0015, None, 1_000_000)
+    assert not stops(0.0018, 0.0015, None, 1_000_000)
+    assert stops(0.0018, 0.0015, (250_000, 0.0020), 1_000_000)  # 0.0018 > 0.85 * 0.0020
+    assert not stops(0.0018, 0.0015, (125_000, 0.0020), 1_000_000)  # a coarse rung before
+    assert not stops(0.0016, 0.0015, (250_000, 0.0020), 1_000_000)  # fell by 0.8: no stall
+    assert not stops(0.0031, 0.0015, (250_000, 0.0032), 1_000_000)  # beyond twice the target
 
 
 def test_a_skipped_budget_ends_at_the_fixed_budgets_measurement(half_ball, monkeypatch):

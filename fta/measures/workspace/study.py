@@ -51,23 +51,66 @@ COLLISION_NOTE = ("configurations in collision are left out of both workspaces; 
                   "symmetric methods (annulus, meridian, sector) are off, since a collision "
                   "test is not invariant under the first joint's rotation in general, so both "
                   "are measured on the plane/voxel grid")
-#: A ``tolerance`` study measures a lock at samples / 4, samples / 2, then samples, stopping at
-#: the first whose loss stderr is within the tolerance, or within STALL_LIMIT times it while
-#: having fallen by less than the factor STALLED from the previous budget's (discretization,
-#: not sampling, dominates it: more samples would not help). A lock further off gets
-#: ``samples``: the fixed budget's number, never a worse one.
-TOLERANCE_RUNGS = 3
+#: A ``tolerance`` study measures a lock with growing budgets, samples / 16, / 8, / 4, / 2, then
+#: samples (the rungs below samples / 4 only where they hold at least LOW_RUNG_FLOOR samples),
+#: stopping at the first whose loss stderr is within the tolerance, or within STALL_LIMIT
+#: times it while having fallen by less than the factor STALLED from a previous budget of at
+#: least samples / 4 (discretization, not sampling, dominates it: more samples would not
+#: help; a coarse rung's plateau is no such sign). A lock further off gets ``samples``: the
+#: fixed budget's number, never a worse one.
+TOLERANCE_RUNGS = 5
+LOW_RUNG_FLOOR = 62_500
 STALLED = 0.85
 STALL_LIMIT = 2.0
+STALL_FROM = 4
 #: After a budget's measurement misses the tolerance, the rungs its error is predicted not to
 #: reach are skipped (the last one is always measured): the error falls by about this factor
-#: per doubling of the budget (the boundary term goes as cell^1.5 and the default cell as
-#: budget^-1/2; on Panda locks, 250k -> 500k samples, 0.54-0.77, median 0.6). A skip never
-#: ends below the budget a ladder without skips would have ended at.
-DOUBLING_GAIN = 2.0 ** -0.75
+#: per doubling of the budget (measured on 97 Panda locks of joints 2-6, from 62.5k to 1M
+#: samples: median 0.67 per doubling, 0.61-0.70 per lock; per single doubling 0.57-0.73). A
+#: skip never ends below the budget a ladder without skips would have ended at.
+DOUBLING_GAIN = 2.0 ** -0.5
 #: A size that a whole family of locks shares (see :meth:`WorkspaceStudy.size`) is measured
 #: once, so a tolerance study may go on to 2 and 4 times ``samples`` for it.
-ORBIT_RUNGS = 5
+ORBIT_RUNGS = TOLERANCE_RUNGS + 2
+
+
+def ladder(samples: int, longest: int = TOLERANCE_RUNGS) -> list[int]:
+    """The budgets of a tolerance ladder for ``samples``: ``samples / 2^(TOLERANCE_RUNGS - 1)``
+    doubling up to ``samples`` (and beyond, for ``longest`` above :data:`TOLERANCE_RUNGS`),
+    without the rungs below ``samples / 4`` that hold fewer than :data:`LOW_RUNG_FLOOR`.
+
+    Args:
+        samples: the study's budget (the fixed budget's sample count).
+        longest: how many rungs, from the smallest.
+
+    Returns:
+        The budgets, growing.
+    """
+    budgets = [max(1, (samples << k) >> (TOLERANCE_RUNGS - 1)) for k in range(longest)]
+    return [b for k, b in enumerate(budgets)
+            if k >= TOLERANCE_RUNGS - 3 or b >= LOW_RUNG_FLOOR]
+
+
+def stops(err: float, tolerance: float, previous: tuple[int, float] | None,
+          samples: int) -> bool:
+    """Whether a tolerance ladder stops at a budget that measured loss stderr ``err``: it is
+    within ``tolerance``, or it stalled (within :data:`STALL_LIMIT` times the tolerance, having
+    fallen by less than :data:`STALLED` from the ``previous`` (budget, stderr), a budget of at
+    least ``samples / STALL_FROM``).
+
+    Args:
+        err: the stderr just measured; tolerance: the target.
+        previous: the previous rung's budget and stderr (``None`` at the first rung).
+        samples: the study's budget.
+
+    Returns:
+        True to stop here.
+    """
+    if err <= tolerance:
+        return True
+    if previous is None or previous[0] < samples // STALL_FROM:
+        return False
+    return err > STALLED * previous[1] and err <= STALL_LIMIT * tolerance
 
 
 def relative_loss(locked: WorkspaceSize, full: WorkspaceSize) -> tuple[float, float]:
@@ -218,30 +261,29 @@ class WorkspaceStudy(Study):
                longest: int = TOLERANCE_RUNGS) -> Region:
         """The locked arm's workspace at lock ``values`` (one per passive joint); the last few
         are cached, so the loss, reachability and feasibility at one lock share one measurement.
-        A tolerance study measures up to ``longest`` growing budgets, the third being
-        ``samples`` (see :data:`TOLERANCE_RUNGS`), skipping those the last error predicts to
-        miss (:func:`next_rung`). A lock of joints that all leave the end-effector position
-        unchanged (:attr:`invariant`) is the full arm's region."""
+        A tolerance study measures up to ``longest`` growing budgets of its :func:`ladder`,
+        the fifth being ``samples`` (see :data:`TOLERANCE_RUNGS`), skipping those the last
+        error predicts to miss (:func:`next_rung`), until one :func:`stops` it. A lock of
+        joints that all leave the end-effector position unchanged (:attr:`invariant`) is the
+        full arm's region."""
         if self.all_invariant:
             return self.full
         key = self._canonical(values)
         if key in self._regions:
             return self._regions[key]
-        budgets = [self.samples]
-        if self.tolerance is not None:
-            budgets = [max(1, (self.samples << k) >> (TOLERANCE_RUNGS - 1))
-                       for k in range(longest)]
-        previous, rung = math.inf, 0
+        budgets = [self.samples] if self.tolerance is None else ladder(self.samples, longest)
+        previous: tuple[int, float] | None = None
+        rung = 0
         while True:
             n = budgets[rung]
             region = measure_region(self.arm, self.passive, key, self.task, box=self.box,
                                     samples=n, seed=self.seed, resolution=self.resolution,
                                     cache=self._radii, exclude=self._exclude)
             err = relative_loss(region.size, self.full.size)[1]
-            if self.tolerance is None or rung == len(budgets) - 1 or err <= self.tolerance or (
-                    err > STALLED * previous and err <= STALL_LIMIT * self.tolerance):
+            if self.tolerance is None or rung == len(budgets) - 1 or stops(
+                    err, self.tolerance, previous, self.samples):
                 break
-            previous = err
+            previous = (n, err)
             rung = next_rung(budgets, rung, err, self.tolerance)
         if len(self._regions) >= REGION_CACHE:
             self._regions.pop(next(iter(self._regions)))
