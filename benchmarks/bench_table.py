@@ -203,7 +203,7 @@ def main() -> None:
         runs += [("ur5", 13, ["--pairs"], "pair table"), ("panda", 13, ["--pairs"], "pair table")]
     for robot, values, extra, what in runs:
         settings = [("default (--tolerance 0.0015)", [])]
-        if not args.skip_fixed and what != "pair table":
+        if not args.skip_fixed and what == "single-failure table":
             settings.append(("fixed budget (--tolerance off)", ["--tolerance", "off"]))
         for label, opt in settings:
             trees = [("this tree", None)] + ([("baseline", args.baseline)] if args.baseline
