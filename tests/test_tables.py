@@ -713,6 +713,29 @@ def test_the_plan_splits_workspace_cells_and_keeps_the_rest_whole(tmp_path, pand
     assert sorted(map(tuple, shares)) == sorted(map(tuple, locks))  # each value once
 
 
+def test_a_mirrored_joint_s_parts_share_out_its_distinct_locks(tmp_path, panda):
+    """panda_joint3 at -t is the mirror image of +t: the parts hold each lock key once (about
+    half the cell's locks), and the pool's table is the serial one, byte for byte."""
+    opts = dict(joints="panda_joint3", measures=["workspace"], values=5, samples=20_000,
+                seed=3, progress=False)
+    topts, _ = table_options(panda, pairs=False, task=None, index="yoshikawa", points=None,
+                             **{k: v for k, v in opts.items() if k != "progress"})
+    cells = table_cells(panda, topts)
+    full = shared_full(panda, topts, cells)
+    jobs, _ = plan(panda, cells, topts, None, tmp_path / "plan", full)
+    shares = [tuple(map(float, row)) for j in jobs for row in j.locks]
+    locks = cell_locks(panda, cells[0], topts)
+    study = WorkspaceStudy(panda, ["panda_joint3"], samples=20_000, seed=cells[0].seed, full=full)
+    keys = {study.lock_key(row) for row in locks}
+    assert sorted(shares) == sorted(keys)
+    assert len(keys) == len({round(abs(float(v)), 9) for v in locks[:, 0]}) < len(locks)
+    serial = build_table(panda, out=tmp_path / "serial", workers=1, **opts)
+    pool = build_table(panda, out=tmp_path / "pool", workers=2, **opts)
+    _same_files(serial.folder, pool.folder)
+    loss = serial.frame.workspace_loss.to_numpy()
+    np.testing.assert_array_equal(loss, loss[::-1])  # the grid is symmetric: so are the losses
+
+
 def test_a_split_table_is_the_unsplit_one(tmp_path, panda, split_reference):
     out = tmp_path / "pool"
     build_table(panda, out=out, workers=2, **SPLIT_OPTS)
