@@ -261,14 +261,13 @@ def _edge_cases() -> list[Case]:
     return out
 
 
-def known_biased() -> list[Case]:
-    """Cases where fta's estimate is known to miss its error bar (to be fixed, then moved into
-    :func:`cases`): joint 1 over [0, 1.5] carrying a sub-arm of links 0.3, 0.3, 0.6 (the disc
-    of 1.2 about the end of link 1, swept: pixels), its second joint locked straight (links
-    0.6, 0.6: the same disc, loss 0). The full arm's four joints rarely reach the stretched
-    outer rim, so its pixels there are missed more often than the locked arm's: the loss
-    reads -0.001 to -0.0016 with error bars of 0.0004 (seeds 0-2, half the default samples;
-    a 5-link version of the full arm is 1.3 % small at 500,000 samples, 0.2 % at 2 M)."""
+def _rim_case() -> list[Case]:
+    """Joint 1 over [0, 1.5] carrying a sub-arm of links 0.3, 0.3, 0.6 (the disc of 1.2 about
+    the end of link 1, swept: pixels), its second joint locked straight (links 0.6, 0.6: the
+    same disc, loss 0). The full arm's four joints rarely reach the stretched outer rim, so its
+    pixels there are missed more often than the locked arm's: with the exposed-face rule the
+    loss read -0.001 to -0.0016 with error bars of 0.0004 (seeds 0-2, half the default
+    samples); the sub-cell fractions from points found on the boundary measure the rim."""
     text = planar_urdf([0.4, 0.3, 0.3, 0.6], [(0.0, 1.5)] + [(-math.pi, math.pi)] * 3)
     return [Case("4R partial j1, j3=0 (keeps the region)", text, {"j3": 0.0}, "plane",
                  planar_sweep(0.4, 0.0, 1.2, 1.5), planar_sweep(0.4, 0.0, 1.2, 1.5))]
@@ -276,7 +275,7 @@ def known_biased() -> list[Case]:
 
 def cases() -> list[Case]:
     """Every case of the battery (at least 20, every method, losses 0 and near 1)."""
-    return _planar_cases() + _spatial_cases() + _edge_cases()
+    return _planar_cases() + _spatial_cases() + _edge_cases() + _rim_case()
 
 
 # --------------------------------------------------------------------------- reachability

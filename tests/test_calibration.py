@@ -15,7 +15,7 @@ import math
 import numpy as np
 import pytest
 from arms import write
-from battery import Case, ReachCase, cases, chord, known_biased, reach_cases, shell_distance
+from battery import Case, ReachCase, cases, chord, reach_cases, shell_distance
 
 import fta
 from fta.measures.reachability import ReachabilityStudy
@@ -81,18 +81,6 @@ def test_edge_losses_are_in_the_battery():
     assert any(c.loss == 0.0 and c.method in ("meridian", "sector") for c in CASES)
     assert any(c.loss > 0.96 and c.method == "plane" for c in CASES)
     assert any(c.loss > 0.96 and c.method == "meridian" for c in CASES)
-
-
-@pytest.mark.xfail(strict=True, reason="the plane grid misses more of a four-joint arm's "
-                   "stretched rim than of the locked arm's: tests/battery.py known_biased")
-@pytest.mark.parametrize("case", known_biased(), ids=lambda c: c.name)
-def test_known_biased_case(case, tmp_path):
-    arm = fta.load(str(write(tmp_path, case.urdf, "biased")))
-    for seed in SEEDS:
-        study = WorkspaceStudy(arm, list(case.lock), samples=HALF, seed=seed)
-        r = study.result(list(case.lock.values()))
-        assert r.details["method"] == case.method
-        assert abs(r.loss - case.loss) <= 3 * r.stderr
 
 
 def cells_meeting_ball(radius: float, offset: np.ndarray, n: int) -> np.ndarray:

@@ -420,16 +420,36 @@ def test_zero_volume_locks(yawpitch):
     assert r.note.startswith("the workspace is a surface of zero volume: with only 2 active joints")
 
 
-def test_a_sampled_size_of_zero_says_what_it_means(mixed, capsys):
-    """The mixed arm with its pitch locked keeps a volume (its position Jacobian has rank 3, so
-    no degenerate note), but 2000 samples put its thin shell in no grid cell: a size of 0 must
-    say that the region is thinner than the cells and to give more samples."""
+def test_a_sampled_size_of_zero_says_what_it_means():
+    """A sampled size of 0 (no degenerate rank: the region has a volume) says that the region
+    is thinner than the cells and to give more samples."""
+    from fta.measures.workspace.sizes import WorkspaceSize
+    from fta.measures.workspace.study import zero_size_note
+
+    size = WorkspaceSize(0.0, 0.0, 2000, 0.142, "meridian", 3)
+    assert zero_size_note(size) == (
+        "a measured volume of 0 within its error: the locked workspace is thinner than the "
+        "grid's 0.142 m cells resolve at 2000 samples, so the loss is 1 within its error; give "
+        "more --samples for a finer grid")
+    assert zero_size_note(WorkspaceSize(0.3, 0.01, 2000, 0.142, "meridian", 3)) is None
+
+
+def test_an_unresolved_loss_says_so(mixed, capsys):
+    """The mixed arm with its pitch locked keeps a thin shell (its position Jacobian has rank 3,
+    so no degenerate note): at 2000 samples its cells are wider than the shell, the loss's error
+    bar spans much of [0, 1] and the note must say that the estimate means nothing yet (not
+    that the lock loses nothing, as a negative estimate's note would); at 200,000 samples the
+    loss is resolved and near 1 (the shell is thin), without that note."""
+    from fta.measures.base import UNRESOLVED
+
     r = fta.workspace_loss(fta.lock(mixed, {"pitch": 0.1}), samples=2000)
-    assert r.details["size"] == 0.0 and r.details["method"] == "meridian"
-    said = ("a measured volume of 0 within its error: the locked workspace is thinner than the "
-            f"grid's {r.details['resolution']:.3g} m cells resolve at {r.samples} samples, so "
-            "the loss is 1 within its error; give more --samples for a finer grid")
+    assert r.details["method"] == "meridian" and r.stderr > UNRESOLVED
+    said = (f"an unresolved estimate: its standard error {r.stderr:.2g} spans much of [0, 1] at "
+            "this budget, so neither its sign nor its size means anything; give more --samples")
     assert r.note == said
+    fine = fta.workspace_loss(fta.lock(mixed, {"pitch": 0.1}), samples=200_000)
+    assert fine.stderr < 0.05 and fine.loss > 0.85 and fine.note is None
+    assert abs(r.loss - fine.loss) <= 3 * r.stderr
     from fta.cli import main
 
     assert main(["workspace", str(mixed.urdf_path), "--lock", "pitch=0.1", "--samples",

@@ -140,13 +140,31 @@ def estimated_loss(ratio: float, stderr: float, context: str) -> float:
     return loss
 
 
-def with_estimate_note(note: str | None, loss: float) -> str | None:
-    """``note``, and what a negative loss estimate means (it is not clipped: see
-    :func:`estimated_loss`)."""
-    if not loss < 0.0:
+#: A loss whose standard error exceeds this is not resolved at its budget: its error bar spans
+#: much of [0, 1], and its sign or size says nothing (a thin region on a coarse grid).
+UNRESOLVED = 0.25
+
+
+def with_estimate_note(note: str | None, loss: float, stderr: float = 0.0) -> str | None:
+    """``note``, and what an estimate that is not resolved (standard error above
+    :data:`UNRESOLVED`) or negative means (it is not clipped: see :func:`estimated_loss`).
+
+    Args:
+        note: the measurement's own note, or None.
+        loss: the loss estimate; stderr: its standard error.
+
+    Returns:
+        The note to report, or None.
+    """
+    if stderr > UNRESOLVED:
+        said = (f"an unresolved estimate: its standard error {stderr:.2g} spans much of [0, 1] "
+                "at this budget, so neither its sign nor its size means anything; give more "
+                "--samples")
+    elif loss < 0.0:
+        said = ("a negative estimate: this lock loses nothing measurable (the loss is an "
+                "unbiased estimate, never clipped to [0, 1]; 0 lies within its error)")
+    else:
         return note
-    said = ("a negative estimate: this lock loses nothing measurable (the loss is an unbiased "
-            "estimate, never clipped to [0, 1]; 0 lies within its error)")
     return said if note is None else f"{note}; {said}"
 
 

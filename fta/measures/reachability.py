@@ -145,7 +145,7 @@ class ReachabilityStudy(Study):
         region, inside, dist, dist_err = self._reach(values)
         loss, err = self._loss(region, inside, dist, dist_err)
         unreachable = [int(i) for i in np.flatnonzero(~inside)]
-        note = with_estimate_note(region.size.note, loss)
+        note = with_estimate_note(region.size.note, loss, err)
         if unreachable:
             note = (f"infeasible lock: task point(s) {', '.join(map(str, unreachable))} (0-based) "
                     "lie outside the locked workspace")

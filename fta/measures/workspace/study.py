@@ -414,7 +414,7 @@ class WorkspaceStudy(Study):
                 "unit": "m^2" if self.dim == 2 else "m^3", **self.collisions.details(values)})
         s = self.size(values)
         loss, err = relative_loss(s, f)
-        note = with_estimate_note(zero_size_note(s), loss)
+        note = with_estimate_note(zero_size_note(s), loss, err)
         if self.collisions.on:
             kept = SYMMETRIC_COLLISION_NOTE if "meridian" in (s.method, f.method) else None
             extra = kept or COLLISION_NOTE
