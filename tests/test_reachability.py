@@ -369,3 +369,63 @@ def test_sector_distances_sub_cell(tmp_path):
     assert fine.mean() >= 0.9
     assert_unbiased(e[fine], 1e-5)
     assert np.all(np.abs(e) <= 3 * err)
+
+
+@pytest.fixture(scope="module")
+def yaw_limited_ball(tmp_path_factory):
+    """The full yaw [-1, 1] + pitch 0.4, 0.3, 0.2 arm: the ball of radius 0.9 about
+    (0, 0, 0.1) within the azimuths [-1, 1] and [pi - 1, pi + 1], its exact distances (battery
+    closed form), and the 16 task points of the battery's two sector reachability cases."""
+    from battery import reach_cases, wedge_shell_distance, yaw_limited
+
+    arm = fta.load(str(write(tmp_path_factory.mktemp("yl"), yaw_limited([0.4, 0.3, 0.2],
+                                                                          -1.0, 1.0), "yl")))
+    pts = np.concatenate([c.points for c in reach_cases() if c.method == "sector"])
+    return arm, wedge_shell_distance(0.0, 0.9, np.array([0.0, 0.0, 0.1]), 1.0), pts
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_sector_arc_gaps_do_not_shorten_distances(yaw_limited_ball, seed):
+    """At the default 1,000,000 samples the sampled azimuth arcs of some cells inside this
+    ball have gaps, which the grid takes for outside points 7-33 cells nearer than the
+    boundary (on dad9d30 and before this fix: 1-3 of these 16 points per seed kept a grid
+    distance 8-33 cells short). Every distance must be the closed form's to 1e-5 cell, and
+    within 3 of its error bar."""
+    from fta.measures.workspace import BoundingBox, measure_region
+
+    arm, exact, pts = yaw_limited_ball
+    region = measure_region(arm, [], [], "translation", box=BoundingBox.of(arm, 0),
+                            samples=1_000_000, seed=seed)
+    inside, dist, err = region.boundary_distances(pts)
+    h = region.size.resolution
+    assert region.size.method == "sector" and inside.all()
+    e = (dist - exact(pts)) / h
+    assert np.abs(e).max() <= 1e-5
+    assert np.all(np.abs(e) <= 3 * err / h) and np.all(err / h < 1e-3)
+
+
+def test_false_exits_tells_gaps_from_outside(yaw_limited_ball):
+    """distance.false_exits on points the closed form puts well inside the ball (gaps, were
+    the grid to call them outside: all reached) and well outside it (beyond its sphere or
+    outside its wedges: none reached)."""
+    from fta.measures.workspace import BoundingBox, measure_region
+    from fta.measures.workspace.distance import false_exits
+
+    arm, exact, _ = yaw_limited_ball
+    region = measure_region(arm, [], [], "translation", box=BoundingBox.of(arm, 0),
+                            samples=250_000, seed=0)
+    surf = region.surface
+    origin = np.asarray(surf.to_grid.origin)
+    h = region.size.resolution
+    rng = np.random.default_rng(7)
+    p = rng.uniform([-1.1, -1.1, -1.0], [1.1, 1.1, 1.2], (400, 3))
+    truth = exact(p)
+    outside = (truth < 0) & (np.linalg.norm(p - [0.0, 0.0, 0.1], axis=1) > 0.9 + 2 * h)
+    wedge_out = (truth < 0) & ~outside
+    psi = np.arctan2(p[:, 1], p[:, 0])
+    gap = np.minimum(np.abs(np.abs(psi) - 1.0), np.abs(np.abs(psi) - (np.pi - 1.0)))
+    far = outside | (wedge_out & (gap * np.hypot(p[:, 0], p[:, 1]) > 2 * h))
+    deep = truth > 2 * h
+    assert deep.sum() >= 20 and far.sum() >= 50
+    assert false_exits(surf, (p[deep] - origin) / h).all()
+    assert not false_exits(surf, (p[far] - origin) / h).any()

@@ -54,6 +54,20 @@ INSET = 1e-6
 #: Levenberg-Marquardt iterations of one projection, and its initial relative damping.
 LM_STEPS = 40
 LM_DAMPING = 1e-3
+#: Half-width (cells) of the box about a grid's outside point that a descent onto it must reach
+#: for that point to be a gap in the sampling rather than outside (:func:`false_exits`), and
+#: the starts of those descents: the configurations of the EXIT_STARTS nearest boundary cells
+#: and of EXIT_SPREAD spread over all of them (from the nearest cells alone, 3 of 61 points well
+#: inside the yaw-limited ball were missed at 16 starts; with 8 + 8, none of them).
+EXIT_REACHED = 1e-2
+EXIT_STARTS = 8
+EXIT_SPREAD = 8
+
+#: The grid's outside points near task points, for :func:`nearest_boundary`: given the indices
+#: of some task points and radii (cells), every outside point the grid knows within each radius
+#: of its task point: (owner indices (M,), points (M, d), cell coordinates).
+Exits = Callable[[NDArray[np.int64], NDArray[np.float64]],
+                 tuple[NDArray[np.int64], NDArray[np.float64]]]
 
 
 @dataclass(frozen=True, eq=False)
@@ -390,7 +404,8 @@ def refine(surface: Surface, x: NDArray[np.float64], u: NDArray[np.float64],
 
 def nearest_boundary(surface: Surface, x: NDArray[np.float64],
                      toward: list[NDArray[np.float64]],
-                     bound: NDArray[np.float64] | None = None) -> Refined:
+                     bound: NDArray[np.float64] | None = None,
+                     exits: Exits | None = None) -> Refined:
     """:func:`refine` from each of the grid points ``toward`` (a list of (P, d): starting
     directions ``x -> toward``, the foot half a cell before it); per point the converged result
     nearest the boundary (a start may end on another sheet of it, farther away). ``bound``
@@ -398,7 +413,12 @@ def nearest_boundary(surface: Surface, x: NDArray[np.float64],
     result beyond it, or beyond a boundary point any start met, by more than CONVERGED settled
     on a farther sheet, and does not count. The chosen result's error estimate adds, in
     quadrature, how much nearer a boundary point was met (it may lie on a farther sheet about as
-    near) and RESOLVED."""
+    near) and RESOLVED.
+
+    With ``exits`` (the grid's outside points near a task point), a settled result that only
+    ``bound`` rules out is checked first: the outside points nearer than it are descended onto
+    (:func:`false_exits`), and those the workspace reaches (gaps in the sampling, such as a gap
+    in a sector cell's sampled arcs) no longer bound it."""
     P, d = x.shape
     C = len(toward)
     t = np.concatenate(toward)
@@ -412,6 +432,8 @@ def nearest_boundary(surface: Surface, x: NDArray[np.float64],
     # a settled result farther than a boundary point another start met, or than a point known
     # to be outside, lies on a farther sheet: it does not count
     met = np.min([f.met for f in runs], axis=0)
+    if bound is not None and exits is not None:
+        bound = checked_bound(surface, x, runs, met, bound, exits)
     limit = np.minimum(met, np.inf if bound is None else bound) + CONVERGED
     score = np.stack([np.where(f.ok & (np.abs(f.dist) <= limit), np.abs(f.dist), np.inf)
                       for f in runs])
@@ -424,6 +446,107 @@ def nearest_boundary(surface: Surface, x: NDArray[np.float64],
     err = np.hypot(np.hypot(np.stack([f.err for f in runs])[pick, at], nearer), RESOLVED)
     counted = np.isfinite(score[pick, at])
     return Refined(dist, np.where(counted, err, grid_error(runs, bound)), counted, met)
+
+
+def checked_bound(surface: Surface, x: NDArray[np.float64], runs: list[Refined],
+                  met: NDArray[np.float64], bound: NDArray[np.float64], exits: Exits
+                  ) -> NDArray[np.float64]:
+    """The grid's bound on each point's distance, with its gaps taken out where a settled
+    result lies beyond it: the distance (cells) to the nearest of the grid's outside points
+    nearer than that result that the workspace does not reach (:func:`false_exits`), or
+    infinity if it reaches all of them. A point truly outside lies at least as far as the
+    nearest boundary point, so a right result is never beyond one; a wrong one (on a farther
+    sheet) still is, or beyond a boundary point met on the way.
+
+    Args:
+        surface: the region's boundary cells.
+        x: (P, d) the task points (cell coordinates).
+        runs: each start's refinement.
+        met: (P,) the nearest boundary point any start met (cells).
+        bound: (P,) the distance to the grid's nearest outside point (cells).
+        exits: the grid's outside points within given radii of given points.
+
+    Returns:
+        (P,) the checked bound.
+    """
+    settled = np.min([np.where(f.ok & (np.abs(f.dist) <= met + CONVERGED), np.abs(f.dist),
+                               np.inf) for f in runs], axis=0)
+    doubt = np.flatnonzero(np.isfinite(settled) & (settled > bound + CONVERGED))
+    if doubt.size == 0:
+        return bound
+    owner, points = exits(doubt, settled[doubt] - CONVERGED)
+    real = ~false_exits(surface, points)
+    out = bound.copy()
+    out[doubt] = np.inf
+    d = np.linalg.norm(points - x[owner], axis=1)
+    np.minimum.at(out, owner[real], d[real])
+    return out
+
+
+def false_exits(surface: Surface, points: NDArray[np.float64]) -> NDArray[np.bool_]:
+    """Which of the grid's outside points (M, d) (cell coordinates) the workspace reaches after
+    all: a descent from the nearest boundary cells' configurations ends within EXIT_REACHED of
+    it (gaps in the sampling; a point truly outside is never reached)."""
+    if len(points) == 0 or len(surface.centres) == 0:
+        return np.zeros(len(points), bool)
+    M, n = len(points), len(surface.centres)
+    k = min(EXIT_STARTS, n)
+    _, idx = surface.tree.query(points, k=k)
+    spread = np.linspace(0, n - 1, min(EXIT_SPREAD, n)).astype(np.int64)
+    idx = np.concatenate([np.asarray(idx).reshape(M, k), np.tile(spread, (M, 1))], axis=1)
+    k = idx.shape[1]
+    x0 = surface.configs[idx.ravel()]
+    box = np.repeat(points, k, axis=0)
+    reached, _ = nearest_reachable(surface, x0, box - EXIT_REACHED, box + EXIT_REACHED)
+    # a descent stops on the box's surface (up to rounding)
+    hit = np.all(np.abs(reached - box) <= EXIT_REACHED * (1 + 1e-6), axis=1)
+    return hit.reshape(M, k).any(axis=1)
+
+
+def ring_exits(grid: tuple[NDArray[np.bool_], NDArray[np.float64], NDArray[np.int64]],
+               z0: float, cell: float, sweep: float, x: NDArray[np.float64],
+               psi: NDArray[np.float64], radius: NDArray[np.float64]
+               ) -> tuple[NDArray[np.int64], NDArray[np.float64], NDArray[np.float64]]:
+    """A sector grid's outside points near given points: on each ring cell (its centre's
+    radius and height) not covered whole, the azimuth nearest the point's that its arcs miss
+    (the point's own, or the nearer end of the arc that holds it), where nearer than
+    ``radius`` in 3-D (as the compiled ``sector_distances`` finds the nearest of them).
+
+    Args:
+        grid: the cross-section's mask (nr, nz), arcs (nr, nz, K, >= 2) (start, length) and
+            their counts narcs (nr, nz) (-1: the whole ring).
+        z0: the height of the grid's lower edge; cell: the cell size; sweep: the sweeping
+            joint's range (each arc spans its length plus it).
+        x: (P, 2) the points' (rho, z); psi: (P,) their azimuths; radius: (P,) in cells.
+
+    Returns:
+        owner indices into ``x`` (M,), and the outside points' (rho, z) (M, 2) and azimuths
+        (M,).
+    """
+    mask, arcs, narcs = grid
+    nr, nz = mask.shape
+    ra = (np.arange(nr) + 0.5) * cell
+    zb = z0 + (np.arange(nz) + 0.5) * cell
+    K = arcs.shape[2]
+    live = np.arange(K) < np.maximum(narcs, 0)[..., None]
+    owner, where, azimuth = [], [], []
+    for p in range(len(x)):
+        off = np.mod(psi[p] - arcs[..., 0], 2 * np.pi)
+        span = arcs[..., 1] + sweep
+        holds = live & (off <= span) & mask[..., None]
+        first = np.argmax(holds, axis=-1)[..., None]
+        o = np.take_along_axis(off, first, axis=-1)[..., 0]
+        s = np.take_along_axis(span, first, axis=-1)[..., 0]
+        held = holds.any(axis=-1)
+        dpsi = np.where(held, np.where(o <= s - o, -o, s - o), 0.0)
+        d2 = (x[p, 0] ** 2 + ra[:, None] ** 2 - 2 * x[p, 0] * ra[:, None] * np.cos(dpsi)
+              + (zb[None, :] - x[p, 1]) ** 2)
+        a, b = np.nonzero((narcs >= 0) & (d2 < (radius[p] * cell) ** 2))
+        owner.append(np.full(len(a), p))
+        where.append(np.column_stack([ra[a], zb[b]]))
+        azimuth.append(psi[p] + dpsi[a, b])
+    return (np.concatenate(owner).astype(np.int64), np.concatenate(where),
+            np.concatenate(azimuth))
 
 
 def grid_error(runs: list[Refined], bound: NDArray[np.float64] | None) -> NDArray[np.float64]:

@@ -11,7 +11,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy import ndimage
 
-from fta.measures.workspace.distance import Refined, Surface, nearest_boundary
+from fta.measures.workspace.distance import Refined, Surface, nearest_boundary, ring_exits
 from fta.measures.workspace.kernels import sector_distances
 
 #: How a size was measured (see docs/workspace-methods.md); ``degenerate`` = zero measure.
@@ -184,7 +184,15 @@ class Region:
         for az in (start, end):
             feet.append(np.where(ring[:, None], feet[0], world(x[at, 0], x[at, 1], az)))
         feet.append(surf.nearest(x3)[0])
-        apply_refined(nearest_boundary(surf, x3, feet, bound[at]), at, g.cell, inside, dist, err)
+
+        def exits(of: NDArray[np.int64], radius: NDArray[np.float64]) -> tuple[NDArray, NDArray]:
+            assert g.arcs is not None and g.narcs is not None
+            owner, rz, az = ring_exits((g.mask, g.arcs, g.narcs), float(g.origin[1]), g.cell,
+                                       g.sweep, x[at][of], psi[at][of], radius)
+            return of[owner], world(rz[:, 0], rz[:, 1], az)
+
+        apply_refined(nearest_boundary(surf, x3, feet, bound[at], exits), at, g.cell, inside,
+                      dist, err)
 
     def boundary_distances(
         self, points: NDArray[np.float64], refine: bool = True
