@@ -429,3 +429,37 @@ def test_false_exits_tells_gaps_from_outside(yaw_limited_ball):
     assert deep.sum() >= 20 and far.sum() >= 50
     assert false_exits(surf, (p[deep] - origin) / h).all()
     assert not false_exits(surf, (p[far] - origin) / h).any()
+
+
+def test_box_edge_and_corner_distances(tmp_path):
+    """The battery's gantry box (turned off every grid axis, its faces joint limits; voxels at
+    the default 1,000,000 samples): 100 points within 0.03 m (a cell or less) of two or three
+    faces, near its edges and corners, where every start toward the grid's nearest empty and
+    boundary cells may miss the nearest face (before the starts along the grid's axes: 3 of
+    them 0.09-0.28 cell too long, two with a bar of 1e-6 cell). Every distance is the closed
+    form's to 1e-6 cell, within 3 of its bar."""
+    from battery import reach_cases
+
+    from fta.measures.workspace import BoundingBox, measure_region
+
+    case = [c for c in reach_cases() if c.name.startswith("gantry")][0]
+    arm = fta.load(str(write(tmp_path, case.urdf, "gantry")))
+    ca, sa, cb, sb = math.cos(0.5), math.sin(0.5), math.cos(0.4), math.sin(0.4)
+    rot = np.array([[ca, -sa * cb, sa * sb], [sa, ca * cb, -ca * sb], [0.0, sb, cb]])
+    low = np.array([0.2 * math.cos(0.7), 0.2 * math.sin(0.7), 0.0])  # the wrist's offset
+    size = np.array([0.5, 0.4, 0.3])
+    rng = np.random.default_rng(11)
+    local = rng.uniform(0, 1, (100, 3)) * size
+    for k in range(100):  # two coordinates (three for one point in three) near a face each
+        for a in rng.permutation(3)[: 2 + (k % 3 == 0)]:
+            inset = rng.uniform(0.001, 0.03)
+            local[k, a] = inset if rng.uniform() < 0.5 else size[a] - inset
+    pts = (low + local) @ rot.T
+    region = measure_region(arm, [arm.index("r")], [0.7], "translation",
+                            box=BoundingBox.of(arm, 0), samples=1_000_000, seed=0)
+    inside, dist, err = region.boundary_distances(pts)
+    truth = case.locked(pts)
+    assert region.size.method == "voxel" and inside.all() and np.all(truth > 0)
+    e = (dist - truth) / region.size.resolution
+    assert np.abs(e).max() <= 1e-6
+    assert np.all(np.abs(dist - truth) <= 3 * err)

@@ -47,6 +47,10 @@ NEIGHBOURS = 16
 #: errors up to 2e-7 cell at 250,000 samples, 4e-7 at 125,000, 3e-8 RMS; a flat face is met
 #: to 1e-13).
 RESOLVED = 1e-6
+#: A point whose refined distance is below this (cells), or that no start settled for, is
+#: refined from starts along the grid's axes too (2 per dimension): where faces meet at an edge
+#: or a corner every other start may miss the nearest one.
+AXIS_NEAR = 2.0
 #: Boundary cells whose configurations each empty candidate cell is reached for from, and how
 #: far inside the cell (in cells) the target box is kept (a point on a face is in two cells).
 CELL_STARTS = 3
@@ -413,12 +417,41 @@ def nearest_boundary(surface: Surface, x: NDArray[np.float64],
     result beyond it, or beyond a boundary point any start met, by more than CONVERGED settled
     on a farther sheet, and does not count. The chosen result's error estimate adds, in
     quadrature, how much nearer a boundary point was met (it may lie on a farther sheet about as
-    near) and RESOLVED.
+    near) and RESOLVED. A point whose result is nearer the boundary than AXIS_NEAR, or that
+    no start settled for, is refined again from starts along the grid's axes (both ways along
+    each), and the results of all its starts are chosen from (near a box's edges and corners
+    the first starts can all settle on a face farther than the nearest).
 
     With ``exits`` (the grid's outside points near a task point), a settled result that only
     ``bound`` rules out is checked first: the outside points nearer than it are descended onto
     (:func:`false_exits`), and those the workspace reaches (gaps in the sampling, such as a gap
     in a sector cell's sampled arcs) no longer bound it."""
+    runs = refine_from(surface, x, toward)
+    first = pick_result(surface, x, runs, bound, exits)
+    # near the boundary, where faces meet at an edge or a corner, every start may miss the
+    # nearest face: those points start along the grid's axes too
+    near = np.flatnonzero(~first.ok | (np.abs(first.dist) < AXIS_NEAR))
+    if near.size == 0:
+        return first
+    d = x.shape[1]
+    axes = [x[near] + sign * e for e in np.eye(d) for sign in (1.0, -1.0)]
+    more = list(runs)
+    for f in refine_from(surface, x[near], axes):
+        run = Refined(np.full(len(x), np.inf), np.full(len(x), np.inf),
+                      np.zeros(len(x), bool), np.full(len(x), np.inf))
+        run.dist[near], run.err[near], run.ok[near], run.met[near] = f.dist, f.err, f.ok, f.met
+        more.append(run)
+    both = pick_result(surface, x, more, bound, exits)
+    # a point still left at the grid's value keeps the first starts' error (an axis start that
+    # settled on a farther sheet, beyond the grid's bound, says nothing about the grid's value)
+    return replace(both, err=np.where(both.ok, both.err, np.maximum(first.err, 1.0)))
+
+
+def refine_from(surface: Surface, x: NDArray[np.float64], toward: list[NDArray[np.float64]]
+                ) -> list[Refined]:
+    """:func:`refine` of the points ``x`` (P, d) from each of the grid points ``toward`` (a
+    list of (P, d)): starting direction ``x -> toward``, the foot half a cell before it (all
+    starts at once); one result per start."""
     P, d = x.shape
     C = len(toward)
     t = np.concatenate(toward)
@@ -426,9 +459,17 @@ def nearest_boundary(surface: Surface, x: NDArray[np.float64],
     u = t - xs
     r = np.linalg.norm(u, axis=1)
     u = np.where(r[:, None] > 1e-9, u / np.maximum(r, 1e-9)[:, None], np.eye(d)[0])
-    every = refine(surface, xs, u, np.maximum(r - 0.5, 0.0))  # all starts at once
-    runs = [Refined(every.dist[s], every.err[s], every.ok[s], every.met[s])
+    every = refine(surface, xs, u, np.maximum(r - 0.5, 0.0))
+    return [Refined(every.dist[s], every.err[s], every.ok[s], every.met[s])
             for s in (slice(i * P, (i + 1) * P) for i in range(C))]
+
+
+def pick_result(surface: Surface, x: NDArray[np.float64], runs: list[Refined],
+                bound: NDArray[np.float64] | None, exits: Exits | None) -> Refined:
+    """Per point the settled result of ``runs`` nearest the boundary that lies neither beyond
+    a boundary point any run met nor beyond ``bound`` (checked against ``exits``), by more
+    than CONVERGED, with its error estimate (:func:`nearest_boundary`)."""
+    P = len(x)
     # a settled result farther than a boundary point another start met, or than a point known
     # to be outside, lies on a farther sheet: it does not count
     met = np.min([f.met for f in runs], axis=0)
