@@ -463,3 +463,19 @@ def test_box_edge_and_corner_distances(tmp_path):
     e = (dist - truth) / region.size.resolution
     assert np.abs(e).max() <= 1e-6
     assert np.all(np.abs(dist - truth) <= 3 * err)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_sector_reach_loss_at_default_samples(tmp_path, seed):
+    """The battery's yaw-limited reachability case (p2 locked at 0.6, sector grids) at the
+    default 1,000,000 samples: Eq. 7 against the closed form (its exact distances), within 3 of
+    its error bar and to 1e-6 (before the gaps in the arcs were checked it failed on two of the
+    three seeds: the battery measured errors of 0.016-0.13)."""
+    from battery import reach_cases
+
+    case = [c for c in reach_cases() if c.name == "yaw[-1,1] p2=0.6"][0]
+    arm = fta.load(str(write(tmp_path, case.urdf, "yl")))
+    r = ReachabilityStudy(arm, list(case.lock), case.points, task=case.task,
+                          seed=seed).result(list(case.lock.values()))
+    assert r.details["method"] == "sector"
+    assert abs(r.loss - case.loss) <= min(3 * r.stderr, 1e-6)
