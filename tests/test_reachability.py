@@ -479,3 +479,38 @@ def test_sector_reach_loss_at_default_samples(tmp_path, seed):
                           seed=seed).result(list(case.lock.values()))
     assert r.details["method"] == "sector"
     assert abs(r.loss - case.loss) <= min(3 * r.stderr, 1e-6)
+
+
+def test_checked_bound_keeps_real_exits(yaw_limited_ball):
+    """distance.checked_bound on a point deep inside the yaw-limited ball (its centre line)
+    whose only settled result (20 cells) lies beyond the grid's bound (5 cells): the grid's
+    outside points nearer than 20 cells on a line through the ball (closed form: inside) are
+    gaps, and the bound goes (infinity); one well outside the wedges among them keeps it at its
+    distance; of more than EXIT_CHECKS, the first one not checked bounds it."""
+    from fta.measures.workspace import BoundingBox, measure_region
+    from fta.measures.workspace.distance import EXIT_CHECKS, Refined, checked_bound
+
+    arm, exact, _ = yaw_limited_ball
+    region = measure_region(arm, [], [], "translation", box=BoundingBox.of(arm, 0),
+                            samples=250_000, seed=0)
+    surf, h = region.surface, region.size.resolution
+    origin = np.asarray(surf.to_grid.origin)
+    x = (np.array([[0.0, 0.0, 0.1]]) - origin) / h
+    run = Refined(np.array([20.0]), np.array([1e-6]), np.array([True]), np.array([20.0]))
+
+    def line(n):  # n points 5-15 cells from x along +x (inside: the ball's radius is 0.9 m)
+        return x + np.outer(np.linspace(5.0, 15.0, n), [1.0, 0.0, 0.0])
+
+    assert np.all(exact(line(40) * h + origin) > 0)
+    # 0.25 m from the centre at azimuth pi / 2: 0.135 m outside the wedges (17 and 9 cells)
+    outside = (np.array([[0.0, 0.25, 0.1]]) - origin) / h
+    assert exact(outside * h + origin)[0] < 0 and np.linalg.norm(outside - x) < 20.0
+    cases = [(line(10), np.inf), (np.concatenate([line(10), outside]),
+                                   np.linalg.norm(outside - x)),
+             (line(EXIT_CHECKS + 8), np.sort(np.linalg.norm(line(EXIT_CHECKS + 8) - x,
+                                                           axis=1))[EXIT_CHECKS])]
+    for points, want in cases:
+        def exits(of, radius, points=points):
+            return np.zeros(len(points), np.int64), points
+        got = checked_bound(surf, x, [run], np.array([20.0]), np.array([5.0]), exits)
+        assert got[0] == pytest.approx(want)

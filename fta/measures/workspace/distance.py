@@ -66,6 +66,10 @@ LM_DAMPING = 1e-3
 EXIT_REACHED = 1e-2
 EXIT_STARTS = 8
 EXIT_SPREAD = 8
+#: At most this many outside points (the nearest) are checked per task point: a result on a
+#: farther sheet can lie beyond thousands of real ones (the gaps measured: one per point, on
+#: 7 points of 48 on the yaw-limited ball at 1 M samples, seeds 0-2).
+EXIT_CHECKS = 32
 
 #: The grid's outside points near task points, for :func:`nearest_boundary`: given the indices
 #: of some task points and radii (cells), every outside point the grid knows within each radius
@@ -494,8 +498,9 @@ def checked_bound(surface: Surface, x: NDArray[np.float64], runs: list[Refined],
                   ) -> NDArray[np.float64]:
     """The grid's bound on each point's distance, with its gaps taken out where a settled
     result lies beyond it: the distance (cells) to the nearest of the grid's outside points
-    nearer than that result that the workspace does not reach (:func:`false_exits`), or
-    infinity if it reaches all of them. A point truly outside lies at least as far as the
+    nearer than that result that the workspace does not reach (:func:`false_exits`; of the
+    EXIT_CHECKS nearest, the next one counting as not reached), or infinity if it reaches all
+    of them. A point truly outside lies at least as far as the
     nearest boundary point, so a right result is never beyond one; a wrong one (on a farther
     sheet) still is, or beyond a boundary point met on the way.
 
@@ -516,10 +521,16 @@ def checked_bound(surface: Surface, x: NDArray[np.float64], runs: list[Refined],
     if doubt.size == 0:
         return bound
     owner, points = exits(doubt, settled[doubt] - CONVERGED)
-    real = ~false_exits(surface, points)
+    d = np.linalg.norm(points - x[owner], axis=1)
+    # the nearest EXIT_CHECKS of each point's are checked; the first one not checked bounds it
+    order = np.lexsort((d, owner))
+    owner, points, d = owner[order], points[order], d[order]
+    rank = np.arange(len(owner)) - np.searchsorted(owner, owner)
+    checked = rank < EXIT_CHECKS
+    real = ~checked
+    real[checked] = ~false_exits(surface, points[checked])
     out = bound.copy()
     out[doubt] = np.inf
-    d = np.linalg.norm(points - x[owner], axis=1)
     np.minimum.at(out, owner[real], d[real])
     return out
 
