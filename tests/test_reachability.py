@@ -369,3 +369,148 @@ def test_sector_distances_sub_cell(tmp_path):
     assert fine.mean() >= 0.9
     assert_unbiased(e[fine], 1e-5)
     assert np.all(np.abs(e) <= 3 * err)
+
+
+@pytest.fixture(scope="module")
+def yaw_limited_ball(tmp_path_factory):
+    """The full yaw [-1, 1] + pitch 0.4, 0.3, 0.2 arm: the ball of radius 0.9 about
+    (0, 0, 0.1) within the azimuths [-1, 1] and [pi - 1, pi + 1], its exact distances (battery
+    closed form), and the 16 task points of the battery's two sector reachability cases."""
+    from battery import reach_cases, wedge_shell_distance, yaw_limited
+
+    arm = fta.load(str(write(tmp_path_factory.mktemp("yl"), yaw_limited([0.4, 0.3, 0.2],
+                                                                          -1.0, 1.0), "yl")))
+    pts = np.concatenate([c.points for c in reach_cases() if c.method == "sector"])
+    return arm, wedge_shell_distance(0.0, 0.9, np.array([0.0, 0.0, 0.1]), 1.0), pts
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_sector_arc_gaps_do_not_shorten_distances(yaw_limited_ball, seed):
+    """At the default 1,000,000 samples the sampled azimuth arcs of some cells inside this
+    ball have gaps, which the grid takes for outside points 7-33 cells nearer than the
+    boundary (on dad9d30 and before this fix: 1-3 of these 16 points per seed kept a grid
+    distance 8-33 cells short). Every distance must be the closed form's to 1e-5 cell, and
+    within 3 of its error bar."""
+    from fta.measures.workspace import BoundingBox, measure_region
+
+    arm, exact, pts = yaw_limited_ball
+    region = measure_region(arm, [], [], "translation", box=BoundingBox.of(arm, 0),
+                            samples=1_000_000, seed=seed)
+    inside, dist, err = region.boundary_distances(pts)
+    h = region.size.resolution
+    assert region.size.method == "sector" and inside.all()
+    e = (dist - exact(pts)) / h
+    assert np.abs(e).max() <= 1e-5
+    assert np.all(np.abs(e) <= 3 * err / h) and np.all(err / h < 1e-3)
+
+
+def test_false_exits_tells_gaps_from_outside(yaw_limited_ball):
+    """distance.false_exits on points the closed form puts well inside the ball (gaps, were
+    the grid to call them outside: all reached) and well outside it (beyond its sphere or
+    outside its wedges: none reached)."""
+    from fta.measures.workspace import BoundingBox, measure_region
+    from fta.measures.workspace.distance import false_exits
+
+    arm, exact, _ = yaw_limited_ball
+    region = measure_region(arm, [], [], "translation", box=BoundingBox.of(arm, 0),
+                            samples=250_000, seed=0)
+    surf = region.surface
+    origin = np.asarray(surf.to_grid.origin)
+    h = region.size.resolution
+    rng = np.random.default_rng(7)
+    p = rng.uniform([-1.1, -1.1, -1.0], [1.1, 1.1, 1.2], (400, 3))
+    truth = exact(p)
+    outside = (truth < 0) & (np.linalg.norm(p - [0.0, 0.0, 0.1], axis=1) > 0.9 + 2 * h)
+    wedge_out = (truth < 0) & ~outside
+    psi = np.arctan2(p[:, 1], p[:, 0])
+    gap = np.minimum(np.abs(np.abs(psi) - 1.0), np.abs(np.abs(psi) - (np.pi - 1.0)))
+    far = outside | (wedge_out & (gap * np.hypot(p[:, 0], p[:, 1]) > 2 * h))
+    deep = truth > 2 * h
+    assert deep.sum() >= 20 and far.sum() >= 50
+    assert false_exits(surf, (p[deep] - origin) / h).all()
+    assert not false_exits(surf, (p[far] - origin) / h).any()
+
+
+def test_box_edge_and_corner_distances(tmp_path):
+    """The battery's gantry box (turned off every grid axis, its faces joint limits; voxels at
+    the default 1,000,000 samples): 100 points within 0.03 m (a cell or less) of two or three
+    faces, near its edges and corners, where every start toward the grid's nearest empty and
+    boundary cells may miss the nearest face (before the starts along the grid's axes: 3 of
+    them 0.09-0.28 cell too long, two with a bar of 1e-6 cell). Every distance is the closed
+    form's to 1e-6 cell, within 3 of its bar."""
+    from battery import reach_cases
+
+    from fta.measures.workspace import BoundingBox, measure_region
+
+    case = [c for c in reach_cases() if c.name.startswith("gantry")][0]
+    arm = fta.load(str(write(tmp_path, case.urdf, "gantry")))
+    ca, sa, cb, sb = math.cos(0.5), math.sin(0.5), math.cos(0.4), math.sin(0.4)
+    rot = np.array([[ca, -sa * cb, sa * sb], [sa, ca * cb, -ca * sb], [0.0, sb, cb]])
+    low = np.array([0.2 * math.cos(0.7), 0.2 * math.sin(0.7), 0.0])  # the wrist's offset
+    size = np.array([0.5, 0.4, 0.3])
+    rng = np.random.default_rng(11)
+    local = rng.uniform(0, 1, (100, 3)) * size
+    for k in range(100):  # two coordinates (three for one point in three) near a face each
+        for a in rng.permutation(3)[: 2 + (k % 3 == 0)]:
+            inset = rng.uniform(0.001, 0.03)
+            local[k, a] = inset if rng.uniform() < 0.5 else size[a] - inset
+    pts = (low + local) @ rot.T
+    region = measure_region(arm, [arm.index("r")], [0.7], "translation",
+                            box=BoundingBox.of(arm, 0), samples=1_000_000, seed=0)
+    inside, dist, err = region.boundary_distances(pts)
+    truth = case.locked(pts)
+    assert region.size.method == "voxel" and inside.all() and np.all(truth > 0)
+    e = (dist - truth) / region.size.resolution
+    assert np.abs(e).max() <= 1e-6
+    assert np.all(np.abs(dist - truth) <= 3 * err)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_sector_reach_loss_at_default_samples(tmp_path, seed):
+    """The battery's yaw-limited reachability case (p2 locked at 0.6, sector grids) at the
+    default 1,000,000 samples: Eq. 7 against the closed form (its exact distances), within 3 of
+    its error bar and to 1e-6 (before the gaps in the arcs were checked it failed on two of the
+    three seeds: the battery measured errors of 0.016-0.13)."""
+    from battery import reach_cases
+
+    case = [c for c in reach_cases() if c.name == "yaw[-1,1] p2=0.6"][0]
+    arm = fta.load(str(write(tmp_path, case.urdf, "yl")))
+    r = ReachabilityStudy(arm, list(case.lock), case.points, task=case.task,
+                          seed=seed).result(list(case.lock.values()))
+    assert r.details["method"] == "sector"
+    assert abs(r.loss - case.loss) <= min(3 * r.stderr, 1e-6)
+
+
+def test_checked_bound_keeps_real_exits(yaw_limited_ball):
+    """distance.checked_bound on a point deep inside the yaw-limited ball (its centre line)
+    whose only settled result (20 cells) lies beyond the grid's bound (5 cells): the grid's
+    outside points nearer than 20 cells on a line through the ball (closed form: inside) are
+    gaps, and the bound goes (infinity); one well outside the wedges among them keeps it at its
+    distance; of more than EXIT_CHECKS, the first one not checked bounds it."""
+    from fta.measures.workspace import BoundingBox, measure_region
+    from fta.measures.workspace.distance import EXIT_CHECKS, Refined, checked_bound
+
+    arm, exact, _ = yaw_limited_ball
+    region = measure_region(arm, [], [], "translation", box=BoundingBox.of(arm, 0),
+                            samples=250_000, seed=0)
+    surf, h = region.surface, region.size.resolution
+    origin = np.asarray(surf.to_grid.origin)
+    x = (np.array([[0.0, 0.0, 0.1]]) - origin) / h
+    run = Refined(np.array([20.0]), np.array([1e-6]), np.array([True]), np.array([20.0]))
+
+    def line(n):  # n points 5-15 cells from x along +x (inside: the ball's radius is 0.9 m)
+        return x + np.outer(np.linspace(5.0, 15.0, n), [1.0, 0.0, 0.0])
+
+    assert np.all(exact(line(40) * h + origin) > 0)
+    # 0.25 m from the centre at azimuth pi / 2: 0.135 m outside the wedges (17 and 9 cells)
+    outside = (np.array([[0.0, 0.25, 0.1]]) - origin) / h
+    assert exact(outside * h + origin)[0] < 0 and np.linalg.norm(outside - x) < 20.0
+    cases = [(line(10), np.inf), (np.concatenate([line(10), outside]),
+                                   np.linalg.norm(outside - x)),
+             (line(EXIT_CHECKS + 8), np.sort(np.linalg.norm(line(EXIT_CHECKS + 8) - x,
+                                                           axis=1))[EXIT_CHECKS])]
+    for points, want in cases:
+        def exits(of, radius, points=points):
+            return np.zeros(len(points), np.int64), points
+        got = checked_bound(surf, x, [run], np.array([20.0]), np.array([5.0]), exits)
+        assert got[0] == pytest.approx(want)

@@ -48,6 +48,10 @@ NEIGHBOURS = 16
 #: errors up to 2e-7 cell at 250,000 samples, 4e-7 at 125,000, 3e-8 RMS; a flat face is met
 #: to 1e-13).
 RESOLVED = 1e-6
+#: A point whose refined distance is below this (cells), or that no start settled for, is
+#: refined from starts along the grid's axes too (2 per dimension): where faces meet at an edge
+#: or a corner every other start may miss the nearest one.
+AXIS_NEAR = 2.0
 #: Boundary cells whose configurations each empty candidate cell is reached for from, and how
 #: far inside the cell (in cells) the target box is kept (a point on a face is in two cells).
 CELL_STARTS = 3
@@ -57,6 +61,24 @@ LM_STEPS = 40
 LM_DAMPING = 1e-3
 #: Halvings of a step that ends in a configuration left out (collision), to where it begins.
 BISECTIONS = 30
+#: Half-width (cells) of the box about a grid's outside point that a descent onto it must reach
+#: for that point to be a gap in the sampling rather than outside (:func:`false_exits`), and
+#: the starts of those descents: the configurations of the EXIT_STARTS nearest boundary cells
+#: and of EXIT_SPREAD spread over all of them (from the nearest cells alone, 3 of 61 points well
+#: inside the yaw-limited ball were missed at 16 starts; with 8 + 8, none of them).
+EXIT_REACHED = 1e-2
+EXIT_STARTS = 8
+EXIT_SPREAD = 8
+#: At most this many outside points (the nearest) are checked per task point: a result on a
+#: farther sheet can lie beyond thousands of real ones (the gaps measured: one per point, on
+#: 7 points of 48 on the yaw-limited ball at 1 M samples, seeds 0-2).
+EXIT_CHECKS = 32
+
+#: The grid's outside points near task points, for :func:`nearest_boundary`: given the indices
+#: of some task points and radii (cells), every outside point the grid knows within each radius
+#: of its task point: (owner indices (M,), points (M, d), cell coordinates).
+Exits = Callable[[NDArray[np.int64], NDArray[np.float64]],
+                 tuple[NDArray[np.int64], NDArray[np.float64]]]
 
 
 @dataclass(frozen=True, eq=False)
@@ -454,7 +476,8 @@ def refine(surface: Surface, x: NDArray[np.float64], u: NDArray[np.float64],
 
 def nearest_boundary(surface: Surface, x: NDArray[np.float64],
                      toward: list[NDArray[np.float64]],
-                     bound: NDArray[np.float64] | None = None) -> Refined:
+                     bound: NDArray[np.float64] | None = None,
+                     exits: Exits | None = None) -> Refined:
     """:func:`refine` from each of the grid points ``toward`` (a list of (P, d): starting
     directions ``x -> toward``, the foot half a cell before it); per point the converged result
     nearest the boundary (a start may end on another sheet of it, farther away). ``bound``
@@ -462,7 +485,41 @@ def nearest_boundary(surface: Surface, x: NDArray[np.float64],
     result beyond it, or beyond a boundary point any start met, by more than CONVERGED settled
     on a farther sheet, and does not count. The chosen result's error estimate adds, in
     quadrature, how much nearer a boundary point was met (it may lie on a farther sheet about as
-    near) and RESOLVED."""
+    near) and RESOLVED. A point whose result is nearer the boundary than AXIS_NEAR, or that
+    no start settled for, is refined again from starts along the grid's axes (both ways along
+    each), and the results of all its starts are chosen from (near a box's edges and corners
+    the first starts can all settle on a face farther than the nearest).
+
+    With ``exits`` (the grid's outside points near a task point), a settled result that only
+    ``bound`` rules out is checked first: the outside points nearer than it are descended onto
+    (:func:`false_exits`), and those the workspace reaches (gaps in the sampling, such as a gap
+    in a sector cell's sampled arcs) no longer bound it."""
+    runs = refine_from(surface, x, toward)
+    first = pick_result(surface, x, runs, bound, exits)
+    # near the boundary, where faces meet at an edge or a corner, every start may miss the
+    # nearest face: those points start along the grid's axes too
+    near = np.flatnonzero(~first.ok | (np.abs(first.dist) < AXIS_NEAR))
+    if near.size == 0:
+        return first
+    d = x.shape[1]
+    axes = [x[near] + sign * e for e in np.eye(d) for sign in (1.0, -1.0)]
+    more = list(runs)
+    for f in refine_from(surface, x[near], axes):
+        run = Refined(np.full(len(x), np.inf), np.full(len(x), np.inf),
+                      np.zeros(len(x), bool), np.full(len(x), np.inf))
+        run.dist[near], run.err[near], run.ok[near], run.met[near] = f.dist, f.err, f.ok, f.met
+        more.append(run)
+    both = pick_result(surface, x, more, bound, exits)
+    # a point still left at the grid's value keeps the first starts' error (an axis start that
+    # settled on a farther sheet, beyond the grid's bound, says nothing about the grid's value)
+    return replace(both, err=np.where(both.ok, both.err, np.maximum(first.err, 1.0)))
+
+
+def refine_from(surface: Surface, x: NDArray[np.float64], toward: list[NDArray[np.float64]]
+                ) -> list[Refined]:
+    """:func:`refine` of the points ``x`` (P, d) from each of the grid points ``toward`` (a
+    list of (P, d)): starting direction ``x -> toward``, the foot half a cell before it (all
+    starts at once); one result per start."""
     P, d = x.shape
     C = len(toward)
     t = np.concatenate(toward)
@@ -470,12 +527,22 @@ def nearest_boundary(surface: Surface, x: NDArray[np.float64],
     u = t - xs
     r = np.linalg.norm(u, axis=1)
     u = np.where(r[:, None] > 1e-9, u / np.maximum(r, 1e-9)[:, None], np.eye(d)[0])
-    every = refine(surface, xs, u, np.maximum(r - 0.5, 0.0))  # all starts at once
-    runs = [Refined(every.dist[s], every.err[s], every.ok[s], every.met[s])
+    every = refine(surface, xs, u, np.maximum(r - 0.5, 0.0))
+    return [Refined(every.dist[s], every.err[s], every.ok[s], every.met[s])
             for s in (slice(i * P, (i + 1) * P) for i in range(C))]
+
+
+def pick_result(surface: Surface, x: NDArray[np.float64], runs: list[Refined],
+                bound: NDArray[np.float64] | None, exits: Exits | None) -> Refined:
+    """Per point the settled result of ``runs`` nearest the boundary that lies neither beyond
+    a boundary point any run met nor beyond ``bound`` (checked against ``exits``), by more
+    than CONVERGED, with its error estimate (:func:`nearest_boundary`)."""
+    P = len(x)
     # a settled result farther than a boundary point another start met, or than a point known
     # to be outside, lies on a farther sheet: it does not count
     met = np.min([f.met for f in runs], axis=0)
+    if bound is not None and exits is not None:
+        bound = checked_bound(surface, x, runs, met, bound, exits)
     limit = np.minimum(met, np.inf if bound is None else bound) + CONVERGED
     score = np.stack([np.where(f.ok & (np.abs(f.dist) <= limit), np.abs(f.dist), np.inf)
                       for f in runs])
@@ -488,6 +555,114 @@ def nearest_boundary(surface: Surface, x: NDArray[np.float64],
     err = np.hypot(np.hypot(np.stack([f.err for f in runs])[pick, at], nearer), RESOLVED)
     counted = np.isfinite(score[pick, at])
     return Refined(dist, np.where(counted, err, grid_error(runs, bound)), counted, met)
+
+
+def checked_bound(surface: Surface, x: NDArray[np.float64], runs: list[Refined],
+                  met: NDArray[np.float64], bound: NDArray[np.float64], exits: Exits
+                  ) -> NDArray[np.float64]:
+    """The grid's bound on each point's distance, with its gaps taken out where a settled
+    result lies beyond it: the distance (cells) to the nearest of the grid's outside points
+    nearer than that result that the workspace does not reach (:func:`false_exits`; of the
+    EXIT_CHECKS nearest, the next one counting as not reached), or infinity if it reaches all
+    of them. A point truly outside lies at least as far as the
+    nearest boundary point, so a right result is never beyond one; a wrong one (on a farther
+    sheet) still is, or beyond a boundary point met on the way.
+
+    Args:
+        surface: the region's boundary cells.
+        x: (P, d) the task points (cell coordinates).
+        runs: each start's refinement.
+        met: (P,) the nearest boundary point any start met (cells).
+        bound: (P,) the distance to the grid's nearest outside point (cells).
+        exits: the grid's outside points within given radii of given points.
+
+    Returns:
+        (P,) the checked bound.
+    """
+    settled = np.min([np.where(f.ok & (np.abs(f.dist) <= met + CONVERGED), np.abs(f.dist),
+                               np.inf) for f in runs], axis=0)
+    doubt = np.flatnonzero(np.isfinite(settled) & (settled > bound + CONVERGED))
+    if doubt.size == 0:
+        return bound
+    owner, points = exits(doubt, settled[doubt] - CONVERGED)
+    d = np.linalg.norm(points - x[owner], axis=1)
+    # the nearest EXIT_CHECKS of each point's are checked; the first one not checked bounds it
+    order = np.lexsort((d, owner))
+    owner, points, d = owner[order], points[order], d[order]
+    rank = np.arange(len(owner)) - np.searchsorted(owner, owner)
+    checked = rank < EXIT_CHECKS
+    real = ~checked
+    real[checked] = ~false_exits(surface, points[checked])
+    out = bound.copy()
+    out[doubt] = np.inf
+    np.minimum.at(out, owner[real], d[real])
+    return out
+
+
+def false_exits(surface: Surface, points: NDArray[np.float64]) -> NDArray[np.bool_]:
+    """Which of the grid's outside points (M, d) (cell coordinates) the workspace reaches after
+    all: a descent from the nearest boundary cells' configurations ends within EXIT_REACHED of
+    it (gaps in the sampling; a point truly outside is never reached)."""
+    if len(points) == 0 or len(surface.centres) == 0:
+        return np.zeros(len(points), bool)
+    M, n = len(points), len(surface.centres)
+    k = min(EXIT_STARTS, n)
+    _, idx = surface.tree.query(points, k=k)
+    spread = np.linspace(0, n - 1, min(EXIT_SPREAD, n)).astype(np.int64)
+    idx = np.concatenate([np.asarray(idx).reshape(M, k), np.tile(spread, (M, 1))], axis=1)
+    k = idx.shape[1]
+    x0 = surface.configs[idx.ravel()]
+    box = np.repeat(points, k, axis=0)
+    reached, _ = nearest_reachable(surface, x0, box - EXIT_REACHED, box + EXIT_REACHED)
+    # a descent stops on the box's surface (up to rounding)
+    hit = np.all(np.abs(reached - box) <= EXIT_REACHED * (1 + 1e-6), axis=1)
+    return hit.reshape(M, k).any(axis=1)
+
+
+def ring_exits(grid: tuple[NDArray[np.bool_], NDArray[np.float64], NDArray[np.int64]],
+               z0: float, cell: float, sweep: float, x: NDArray[np.float64],
+               psi: NDArray[np.float64], radius: NDArray[np.float64]
+               ) -> tuple[NDArray[np.int64], NDArray[np.float64], NDArray[np.float64]]:
+    """A sector grid's outside points near given points: on each ring cell (its centre's
+    radius and height) not covered whole, the azimuth nearest the point's that its arcs miss
+    (the point's own, or the nearer end of the arc that holds it), where nearer than
+    ``radius`` in 3-D (as the compiled ``sector_distances`` finds the nearest of them).
+
+    Args:
+        grid: the cross-section's mask (nr, nz), arcs (nr, nz, K, >= 2) (start, length) and
+            their counts narcs (nr, nz) (-1: the whole ring).
+        z0: the height of the grid's lower edge; cell: the cell size; sweep: the sweeping
+            joint's range (each arc spans its length plus it).
+        x: (P, 2) the points' (rho, z); psi: (P,) their azimuths; radius: (P,) in cells.
+
+    Returns:
+        owner indices into ``x`` (M,), and the outside points' (rho, z) (M, 2) and azimuths
+        (M,).
+    """
+    mask, arcs, narcs = grid
+    nr, nz = mask.shape
+    ra = (np.arange(nr) + 0.5) * cell
+    zb = z0 + (np.arange(nz) + 0.5) * cell
+    K = arcs.shape[2]
+    live = np.arange(K) < np.maximum(narcs, 0)[..., None]
+    owner, where, azimuth = [], [], []
+    for p in range(len(x)):
+        off = np.mod(psi[p] - arcs[..., 0], 2 * np.pi)
+        span = arcs[..., 1] + sweep
+        holds = live & (off <= span) & mask[..., None]
+        first = np.argmax(holds, axis=-1)[..., None]
+        o = np.take_along_axis(off, first, axis=-1)[..., 0]
+        s = np.take_along_axis(span, first, axis=-1)[..., 0]
+        held = holds.any(axis=-1)
+        dpsi = np.where(held, np.where(o <= s - o, -o, s - o), 0.0)
+        d2 = (x[p, 0] ** 2 + ra[:, None] ** 2 - 2 * x[p, 0] * ra[:, None] * np.cos(dpsi)
+              + (zb[None, :] - x[p, 1]) ** 2)
+        a, b = np.nonzero((narcs >= 0) & (d2 < (radius[p] * cell) ** 2))
+        owner.append(np.full(len(a), p))
+        where.append(np.column_stack([ra[a], zb[b]]))
+        azimuth.append(psi[p] + dpsi[a, b])
+    return (np.concatenate(owner).astype(np.int64), np.concatenate(where),
+            np.concatenate(azimuth))
 
 
 def grid_error(runs: list[Refined], bound: NDArray[np.float64] | None) -> NDArray[np.float64]:
