@@ -131,7 +131,10 @@ def test_no_pair_checked_leaves_manipulability_unchanged_bit_for_bit(
     srdf.write_text('<robot name="f"><disable_collisions link1="link1" link2="link3"/></robot>')
     on = ManipulabilityStudy(folding, ["joint3"], collisions="self", srdf=srdf, samples=5000)
     off = ManipulabilityStudy(folding, ["joint3"], samples=5000)
-    locks = np.array([[0.5], [-2.0]])
+    # locks that are their own canonical images: without collisions a lock at -t is measured
+    # at its mirror image +t (fta.measures.symmetry), which collisions turn off
+    locks = np.array([[0.5], [2.0]])
+    assert [off.lock_key(v) for v in locks] == [(0.5,), (2.0,)]
     np.testing.assert_array_equal(on.losses(locks)[0], off.losses(locks)[0])
     assert "collisions" not in off.result([0.5]).to_dict()
 
