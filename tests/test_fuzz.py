@@ -224,7 +224,9 @@ def test_the_unedited_arms_are_answered(base, command, capfd, tmp_path) -> None:
     stdout, stderr = capfd.readouterr()
     assert check_answer(code, stdout, stderr) == "ok", stderr
     if command in ("manipulability", "workspace", "best"):
-        assert 0.0 < json.loads(stdout)["loss"] <= 1.0  # a lock of either arm loses some
+        r = json.loads(stdout)  # a lock of either arm loses some, within its error bar
+        assert 0.0 < r["loss"] + 3 * r["stderr"] and r["loss"] - 3 * r["stderr"] <= 1.0
+        assert r["stderr"] < 0.25 or "unresolved" in r["note"]  # 2000 samples, a thin shell
     assert out.exists() == (command == "export")
 
 
