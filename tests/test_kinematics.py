@@ -507,3 +507,30 @@ def test_kinematics_never_imports_the_robot():
             else:
                 continue
             assert not [n for n in names if n.startswith("fta.robot")], (path.name, names)
+
+
+def test_kernels_keep_to_the_process_s_thread_setting(panda, monkeypatch):
+    """A table worker sets numba to its share of the cores (one thread with two workers on two
+    cores); a kernel call without ``workers`` must keep to that setting, not reset it to every
+    core (two workers then ran two threads each: the many small calls of the boundary descents
+    spent several times their CPU waiting at the kernels' barriers)."""
+    import numba
+
+    from fta.kinematics import engine
+
+    _, _, chain = panda
+    theta = np.zeros((3 * KERNEL_BLOCK, 7))
+    asked: list[int] = []
+    real = engine.numba.set_num_threads
+    monkeypatch.setattr(engine.numba, "set_num_threads", lambda n: (asked.append(n), real(n)))
+    previous = numba.get_num_threads()
+    real(1)
+    try:
+        positions(chain, theta)
+        jacobians(chain, theta)
+    finally:
+        real(previous)
+    assert asked and set(asked) == {1}
+    asked.clear()
+    positions(chain, theta, workers=1)
+    assert asked[0] == 1

@@ -143,8 +143,8 @@ def run_blocks(driver: Callable[..., None], chain: Chain, theta: NDArray, *args:
     if theta.shape[0] == 0:
         return
     available = numba.config.NUMBA_NUM_THREADS  # type: ignore[attr-defined]  # set at runtime
-    if workers is None:
-        workers = available
+    if workers is None:  # the process's setting: a table worker keeps to its share of cores
+        workers = numba.get_num_threads()
     elif int(workers) < 1:
         raise ValueError(f"workers must be a positive integer or None; got {workers}")
     workers = min(int(workers), available)
