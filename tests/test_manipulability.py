@@ -2,8 +2,12 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
+import pinocchio as pin
 import pytest
+from arms import chain_urdf, write
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -90,6 +94,30 @@ def test_ur5_spatial_rank_deficient_is_said(ur5: fta.Arm) -> None:
     assert "--task translation or --index constrained" in r.note
     c = fta.manipulability_loss(fta.lock(ur5, {"elbow_joint": 1.0}), task="spatial",
                                 index="constrained", samples=500, seed=0)
+    assert c.note is None and 0.0 < c.loss < 1.0
+
+
+def test_scara_rank_deficient_note_points_to_what_applies(tmp_path: Path) -> None:
+    """A SCARA (yaw, yaw, lift, tool roll) on its translation task: the roll does not move the
+    position (its translation column is zero in Pinocchio's Jacobian), so with a yaw locked
+    its three active joints span only 2 of the 3 rows. The note says that, and offers
+    ``--index constrained``, not the ``--task translation`` the study already has."""
+    text = chain_urdf([("j1", "revolute", "0 0 0.4", "0 0 1", -2.5, 2.5),
+                       ("j2", "revolute", "0.35 0 0", "0 0 1", -2.5, 2.5),
+                       ("d3", "prismatic", "0.25 0 0", "0 0 -1", 0.0, 0.2),
+                       ("j4", "revolute", "0 0 0", "0 0 1", -np.pi, np.pi)], "0 0 -0.05")
+    arm = fta.load(write(tmp_path, text, "scara"))
+    model = pin.buildModelFromUrdf(str(arm.urdf_path))
+    data, q = model.createData(), pin.randomConfiguration(model)
+    J = pin.computeFrameJacobian(model, data, q, model.getFrameId("tip"), pin.LOCAL_WORLD_ALIGNED)
+    assert np.abs(J[:3, 3]).max() < 1e-15  # the roll's translation column
+    r = fta.manipulability_loss(fta.lock(arm, {"j2": 1.0}), task="translation", samples=200)
+    assert r.loss == 1.0
+    assert r.note == ("loss is identically 1: the locked Jacobian of its 3 active joints has "
+                      "rank 2 < 3 'translation' rows everywhere, so its yoshikawa index is 0 "
+                      "everywhere; use --index constrained for a meaningful comparison")
+    c = fta.manipulability_loss(fta.lock(arm, {"j2": 1.0}), task="translation",
+                                index="constrained", samples=200)
     assert c.note is None and 0.0 < c.loss < 1.0
 
 

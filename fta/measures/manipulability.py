@@ -23,7 +23,7 @@ from fta.locking import LockedArm
 from fta.measures.base import Evaluation, LossResult, Study, check_unit_interval
 from fta.measures.collisions import CollisionFilter
 from fta.measures.symmetry import canonical_lock, jacobian_mirrors, passive_patterns
-from fta.robot import TASK_ROWS, Arm
+from fta.robot import TASK_ROWS, Arm, Task
 from fta.sampling import Mean, SampleStream, check_tolerance, uniform
 
 Index = Literal["yoshikawa", "constrained", "min_singular"]
@@ -190,6 +190,32 @@ def collision_part(free: Mean, colliding: Mean) -> tuple[float, float]:
     return float(d), float(np.sqrt(var / n))
 
 
+def rank_deficient_note(active: int, rank: int, task: Task, index: str) -> str:
+    """The note of a loss that is identically 1: the locked Jacobian's generic rank is below
+    the task's rows, and the options that give a meaningful comparison instead.
+
+    Args:
+        active: the locked arm's active joints.
+        rank: the locked Jacobian's generic rank on the task rows.
+        task: the task.
+        index: the index (``yoshikawa`` or ``min_singular``: both are 0 below full rank).
+
+    Returns:
+        One sentence: why the loss is 1 (too few active joints, or active joints that do not
+        span the task, as a SCARA's last roll for its position) and what to use instead
+        (``--task translation`` only from the spatial task, which has fewer rows).
+    """
+    m = len(TASK_ROWS[task])
+    why = (f"with {active} active joint{'s' if active != 1 else ''} the locked Jacobian has rank "
+           f"{rank} < {m} '{task}' rows" if active < m else
+           f"the locked Jacobian of its {active} active joints has rank {rank} < {m} '{task}' "
+           "rows everywhere")
+    use = "--task translation or --index constrained" if task == "spatial" else (
+        "--index constrained")
+    return (f"loss is identically 1: {why}, so its {index} index is 0 everywhere; use {use} "
+            "for a meaningful comparison")
+
+
 class ManipulabilityStudy(Study):
     """Averaged manipulability loss (Eq. 3, 11) of one passive-joint set over many lock values.
 
@@ -323,6 +349,11 @@ class ManipulabilityStudy(Study):
                                        workers=self.workers)
         else:
             r = ratios(self.jacobians(theta), self.passive, self.index, self.rank)
+        if self.index != "constrained" and self.rank < len(self.rows):
+            # the locked index is 0 wherever it is defined (its generic rank is below the rows,
+            # so its determinant vanishes identically): what was computed is round-off (a
+            # SCARA's 9e-9)
+            r = np.where(np.isnan(r), np.nan, 0.0)
         names = [self.arm.joint_names[i] for i in self.passive]
         check_unit_interval(r, RATIO_TOL, lambda b: (
             f"{self.index} ratio {float(r[b])!r} at configuration {theta[b[0]].tolist()} of "
@@ -342,13 +373,7 @@ class ManipulabilityStudy(Study):
                 f"{self.index} index is identically 0; use --index constrained or a smaller task"
             )
         if self.index != "constrained" and self.rank < m:
-            k = len(self.active)
-            self.note = (
-                f"loss is identically 1: with {k} active joint{'s' if k != 1 else ''} the locked "
-                f"Jacobian has rank "
-                f"{self.rank} < {m} '{self.task}' rows, so its {self.index} index is 0 everywhere; "
-                "use --task translation or --index constrained for a meaningful comparison"
-            )
+            self.note = rank_deficient_note(len(self.active), self.rank, self.task, self.index)
 
     def lock_key(self, values: Sequence[float] | NDArray[np.float64]) -> tuple[float, ...]:
         """The lock whose loss stands for lock ``values``: the middle of the limits for a
