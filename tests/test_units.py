@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 import xml.etree.ElementTree as ET
 from pathlib import Path
@@ -14,6 +15,7 @@ import pytest
 
 import fta
 from fta.cli import main
+from fta.cli.output import best_report
 from fta.errors import InternalError, OptionError
 from fta.measures import manipulability as manip
 from fta.measures.manipulability import ManipulabilityStudy
@@ -321,6 +323,29 @@ def test_degrees_refused_for_a_prismatic_joint(tmp_path: Path, capsys) -> None:
     out = capsys.readouterr().out
     assert "j3 = 0.1000 m\n" in out and "deg" not in out.splitlines()[1]
     assert "  length: L = 0.97 m" in out
+
+
+def test_table_and_lookup_give_a_prismatic_joint_in_metres(tmp_path: Path, capsys) -> None:
+    """A slide's best lock and stuck value are lengths: never radians or degrees."""
+    path = tmp_path / "rrp.urdf"
+    path.write_text(RRP_URDF)
+    out_dir = tmp_path / "t"
+    assert main(["table", str(path), "--joints", "j2,j3", "--measures", "manipulability",
+                 "--values", "3", "--samples", "200", "--workers", "1", "--quiet",
+                 "--out", str(out_dir)]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    j2, j3 = (next(ln for ln in lines if ln.startswith(f"  {j} ")) for j in ("j2", "j3"))
+    assert " rad (" in j2 and " deg)" in j2
+    assert " m, loss " in j3 and "rad" not in j3 and "deg" not in j3
+    assert main(["lookup", str(out_dir), "--joint", "j3", "--value", "0.1"]) == 0
+    text = capsys.readouterr().out
+    assert text.startswith("j3 of rrp stuck at 0.1000 m:\n") and "deg" not in text
+    assert main(["lookup", str(out_dir), "--joint", "j3", "--value", "0.1", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["value_deg"] is None
+    # fta best's feasible reachability locks of a slide
+    _, best = best_report(fta.load(path), ["j3"], None, "reachability", "planar",
+                          {"feasible": [[0.1, 0.2]]})
+    assert best.endswith("\n  feasible locks: [0.1000, 0.2000] m")
 
 
 @pytest.mark.parametrize(("workers", "message"), [

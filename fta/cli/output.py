@@ -51,12 +51,29 @@ def plus_minus(loss: float | None, stderr: float | None) -> str:
     return text if text == "undefined" else f"{text} +- {number(stderr)}"
 
 
+def joint_value(value: float, prismatic: bool, *, sign: str = "", rad: str = "") -> str:
+    """A joint value as shown: '0.1000 m' for a prismatic joint, '0.5000 (28.6 deg)' (with
+    ``rad=" rad"``: '0.5000 rad (28.6 deg)') for an angle.
+
+    Args:
+        value: the value (m or rad).
+        prismatic: whether the joint is prismatic.
+        sign: ``"+"`` to sign both numbers.
+        rad: the unit written after the radians.
+
+    Returns:
+        The text.
+    """
+    if prismatic:
+        return f"{value:{sign}.4f} m"
+    return f"{value:{sign}.4f}{rad} ({math.degrees(value):{sign}.1f} deg)"
+
+
 def lock_text(lock: Mapping[str, float], arm: Arm | None = None) -> str:
     """'joint = 0.5000 (28.6 deg), slide = 0.1000 m, ...' (metres for ``arm``'s prismatic
     joints)."""
     prismatic = {j.name for j in arm.joints if j.kind == "prismatic"} if arm else set()
-    return ", ".join(f"{k} = {v:.4f} m" if k in prismatic else
-                     f"{k} = {v:.4f} ({math.degrees(v):.1f} deg)" for k, v in lock.items())
+    return ", ".join(f"{k} = {joint_value(v, k in prismatic)}" for k, v in lock.items())
 
 
 def collision_lines(d: Mapping[str, Any]) -> str:
@@ -150,7 +167,9 @@ def best_report(arm: Arm, passive: Sequence[str], best: BestLock | None, measure
     text = "\n".join(lines)
     if "feasible" in extra:
         iv = extra["feasible"]
+        slide = arm.joints[arm.index(passive[0])].kind == "prismatic"
         text += ("\n  feasible locks: " + ", ".join(
+            f"[{a:.4f}, {b:.4f}] m" if slide else
             f"[{math.degrees(a):.1f}, {math.degrees(b):.1f}] deg" for a, b in iv) if iv
             else "\n  not fault tolerant for these points: no lock reaches them all")
     if extra.get("length_scale") is not None:

@@ -9,7 +9,7 @@ import signal
 import sys
 from typing import Any
 
-from fta.cli.output import emit, number, percent, plus_minus
+from fta.cli.output import emit, joint_value, number, percent, plus_minus
 from fta.cli.sources import load_arm
 from fta.errors import TableInterrupted
 from fta.gravity import parse_gravity
@@ -38,6 +38,7 @@ def _table_text(table: LockTable, figures: list[str]) -> str:
         lines.append(f"  collisions: {c['mode']}, {c['pairs']} link pairs checked ({c['source']}); "
                      f"full arm in collision: {share}; pairs in "
                      f"{', '.join(sorted(c['files']))}")
+    prismatic = _prismatic(s)
     for j in table.joints:
         for m in table.measures:
             b = s["best"][j][m]
@@ -45,9 +46,9 @@ def _table_text(table: LockTable, figures: list[str]) -> str:
                 lines.append(f"  {j:24s} {m:15s} no feasible lock")
             else:
                 flat = "  (flat: any lock)" if b["flat"] else ""
-                lines.append(f"  {j:24s} {m:15s} best {b['value']:+.4f} rad "
-                             f"({math.degrees(b['value']):+.1f} deg), loss {number(b['loss'])}"
-                             f"{flat}")
+                lines.append(f"  {j:24s} {m:15s} best "
+                             f"{joint_value(b['value'], j in prismatic, sign='+', rad=' rad')}, "
+                             f"loss {number(b['loss'])}{flat}")
     lines += _tolerance_lines(s.get("fault_tolerance"))
     g = s.get("gravity")
     if g is not None:
@@ -65,6 +66,11 @@ def _table_text(table: LockTable, figures: list[str]) -> str:
                                  f"{number(a['loss'])}")
     lines += [f"  figure {f}" for f in figures]
     return "\n".join(lines)
+
+
+def _prismatic(summary: dict[str, Any]) -> set[str]:
+    """The names of a table's prismatic joints (their values are metres, not angles)."""
+    return {j.get("name") for j in summary.get("joints", []) if j.get("kind") == "prismatic"}
 
 
 def _tolerance_lines(t: dict[str, Any] | None) -> list[str]:
@@ -132,19 +138,19 @@ def plot(args: argparse.Namespace) -> None:
 def lookup(args: argparse.Namespace) -> None:
     """A table's losses, interpolated, at a stuck joint value, and each measure's best lock."""
     found = LockTable.load(args.dir)
-    kinds = {j.get("name"): j.get("kind") for j in found.summary.get("joints", [])}
-    value = parse_value(args.value, args.joint, prismatic=kinds.get(args.joint) == "prismatic")
+    slide = args.joint in _prismatic(found.summary)
+    value = parse_value(args.value, args.joint, prismatic=slide)
     losses = found.lookup(args.joint, value)
     best = {m: found.best(args.joint, m) for m in found.measures}
     payload = {"robot": found.summary["robot"], "task": found.summary["task"],
-               "joint": args.joint, "value": value, "value_deg": math.degrees(value),
+               "joint": args.joint, "value": value,
+               "value_deg": None if slide else math.degrees(value),
                "losses": {m: {"loss": v.loss, "stderr": v.stderr} for m, v in losses.items()},
                "best": best}
-    lines = [f"{args.joint} of {found.summary['robot']} stuck at {value:.4f} "
-             f"({math.degrees(value):.1f} deg):"]
+    lines = [f"{args.joint} of {found.summary['robot']} stuck at {joint_value(value, slide)}:"]
     for m, v in losses.items():
         b = best[m]
-        where = (f"best lock {b['value']:+.4f} ({math.degrees(b['value']):+.1f} deg), "
+        where = (f"best lock {joint_value(b['value'], slide, sign='+')}, "
                  f"loss {number(b['loss'])}") if b["feasible"] else "no feasible lock"
         lines.append(f"  {m:15s} loss {plus_minus(v.loss, v.stderr)};  {where}")
     emit(payload, "\n".join(lines), args.json)
