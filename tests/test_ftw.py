@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from arms import chain_urdf
 from scipy.integrate import quad
 
 import fta
@@ -154,6 +155,18 @@ def test_a_lens_of_revolution_in_3d(tmp_path: Path) -> None:
     honest(r.full_size, 0.972 * math.pi, r.full_stderr, 0.005 * r.full_size)  # measured 0.0022
     fig = plot_failure_tolerant_workspace(r)
     assert [a.get_xlabel() for a in fig.axes] == ["x (m)", "x (m)"]
+
+
+def test_a_slide_range_is_drawn_in_metres(tmp_path: Path) -> None:
+    """The figure's title gives a prismatic joint's --range in metres, an angle's in degrees."""
+    text = chain_urdf([("p1", "prismatic", "0 0 0", "1 0 0", 0.0, 0.5),
+                       ("j2", "revolute", "0 0 0", "0 0 1", -math.pi / 2, math.pi / 2),
+                       ("j3", "revolute", "0.3 0 0", "0 0 1", -2.5, 2.5)], "0.2 0 0")
+    arm = fta.load(write_urdf(tmp_path, text))
+    r = failure_tolerant_workspace(arm, joints=["p1"], locks=2, samples=5000,
+                                   ranges={"p1": (0.1, 0.3), "j2": (-ALPHA, ALPHA)})
+    title = plot_failure_tolerant_workspace(r).texts[0].get_text().splitlines()
+    assert title[1] == "p1 in [0.1, 0.3] m, j2 in [-30, 30] deg"
 
 
 def test_collapse_names_the_joint(planar3r: fta.Arm) -> None:

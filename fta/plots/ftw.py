@@ -74,10 +74,16 @@ def _panel(ax: Axes, full: NDArray, region: NDArray, joints: dict[str, NDArray],
     ax.set_ylabel(labels[1])
 
 
+def _range_text(r: TolerantWorkspace, name: str, lo: float, hi: float) -> str:
+    """'j2 in [-30, 30] deg', 'slide in [0.1, 0.3] m' (a prismatic joint's range is a length)."""
+    if r.arm.joints[r.arm.index(name)].kind == "prismatic":
+        return f"{name} in [{lo:.3g}, {hi:.3g}] m"
+    return f"{name} in [{math.degrees(lo):.0f}, {math.degrees(hi):.0f}] deg"
+
+
 def _title(r: TolerantWorkspace) -> str:
     unit = "m²" if r.dim == 2 else "m³"
-    ranges = ", ".join(f"{k} in [{math.degrees(lo):.0f}, {math.degrees(hi):.0f}] deg"
-                       for k, (lo, hi) in r.ranges.items())
+    ranges = ", ".join(_range_text(r, k, lo, hi) for k, (lo, hi) in r.ranges.items())
     head = (f"{r.arm.name}: failure-tolerant workspace (blue) for failures of "
             f"{', '.join(r.joints) if len(r.joints) < r.arm.n else 'any joint'}")
     size = (f"{r.size:.3g} ± {r.stderr:.2g} {unit} = {100 * r.fraction:.1f} % of the full "
