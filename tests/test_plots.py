@@ -134,6 +134,28 @@ def test_coincident_curves_are_labelled():
     assert labels == ["joint2", "joint3 (same as joint2)", "joint1 (flat: any lock)"]
 
 
+def test_a_slide_has_its_own_axis_in_metres():
+    """A slide's 0-0.5 m curve beside angles of +-143 deg: on a shared degree axis it is a dot
+    at 0; it is drawn against its own axis in metres (the angles stay in degrees)."""
+    q = np.linspace(-2.5, 2.5, 5)
+    slide = np.linspace(0.0, 0.5, 5)
+    fig = plots.plot_curves([plots.Curve("j3", q, np.abs(q) / 5, np.full(5, 1e-3)),
+                             plots.Curve("p1", slide, 0.5 + slide / 2, np.full(5, 1e-3), "m")],
+                            "workspace")
+    by_label = {ln.get_label(): ln for a in fig.axes for ln in a.get_lines()}
+    angle, metres = by_label["j3"], by_label["p1"]
+    np.testing.assert_allclose(angle.get_xdata(), np.degrees(q))
+    np.testing.assert_allclose(metres.get_xdata(), slide)
+    assert angle.axes.get_xlabel() == "lock value (deg)"
+    assert metres.axes is not angle.axes and metres.axes.get_xlabel() == "slide lock value (m)"
+    lo, hi = metres.axes.get_xlim()
+    assert lo <= 0.0 and 0.5 <= hi < 1.0  # the slide spans its axis
+    legend = fig.axes[0].get_legend() or fig.axes[1].get_legend()
+    assert [t.get_text() for t in legend.get_texts()] == ["j3", "p1"]
+    only = plots.plot_curves([plots.Curve("p1", slide, slide, np.zeros(5), "m")], "workspace")
+    assert only.axes[0].get_xlabel() == "lock value (m)"
+
+
 def test_plot_of_a_missing_table_is_one_line(tmp_path, capsys):
     assert main(["plot", str(tmp_path / "nothing")]) == 2
     err = capsys.readouterr().err

@@ -42,36 +42,55 @@ class Curve:
 def plot_curves(curves: Sequence[Curve], measure: str, *, robot: str = "", task: str = "",
                 ax: Axes | None = None) -> Figure:
     """Loss against lock value, one line per joint, with +-2 standard-error bands and the best
-    lock marked. Lock angles are in degrees."""
+    lock marked. Lock angles are in degrees; slides (prismatic joints) in metres, beside angles
+    on their own axis at the top (on the degree axis a slide's range would be a dot at 0)."""
     if ax is None:
         fig, ax = plt.subplots(figsize=(7, 4.2))
     else:
         fig = ax.figure  # type: ignore[assignment]
-    units = {c.unit for c in curves}
+    axes = _unit_axes(ax, {c.unit for c in curves})
+    handles = []
     for k, c in enumerate(curves):
+        on = axes[c.unit]
         x = shown(c.values, c.unit)
         label = c.joint + (" (flat: any lock)" if c.flat else "")
         twin = next((o for o in curves[:k] if _coincide(o, c)), None)
         if twin is not None:  # drawn on top of an earlier curve: say so, or it looks missing
             label += f" (same as {twin.joint})"
-        line, = ax.plot(x, c.loss, lw=1.6, ls=_STYLES[k % len(_STYLES)], label=label)
+        line, = on.plot(x, c.loss, lw=1.6, ls=_STYLES[k % len(_STYLES)], label=label,
+                        color=f"C{k % 10}")
+        handles.append(line)
         band = 2 * np.nan_to_num(c.stderr)
-        ax.fill_between(x, c.loss - band, c.loss + band, color=line.get_color(), alpha=0.2, lw=0)
+        on.fill_between(x, c.loss - band, c.loss + band, color=line.get_color(), alpha=0.2, lw=0)
         if c.best is not None and not c.flat and math.isfinite(c.best[1]):
-            ax.plot([shown_value(c.best[0], c.unit)], [c.best[1]], marker="*", ms=12,
+            on.plot([shown_value(c.best[0], c.unit)], [c.best[1]], marker="*", ms=12,
                     color=line.get_color(), markeredgecolor="k", zorder=5)
-    xlabel = "lock value (deg)" if units == {"rad"} else "lock value (deg, or m for prismatic)"
-    ax.set_xlabel(xlabel)
     ax.set_ylabel(f"{measure} loss (0 = nothing lost)")
     ax.set_ylim(-0.02, 1.02)
     ax.set_title(f"{measure_title(measure)}\n{robot}" + (f", task {task}" if task else "")
                  + "; * = best lock", fontsize=10)
     ax.grid(alpha=0.3)
+    top = axes["m"]  # drawn last: the legend over every line, both axes' curves in it
     if len(curves) > 3:  # many curves: beside the axes, where it hides none of them
-        ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0)
+        top.legend(handles=handles, fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0),
+                   borderaxespad=0)
     else:
-        ax.legend(fontsize=8)
+        top.legend(handles=handles, fontsize=8)
     return fig
+
+
+def _unit_axes(ax: Axes, units: set[str]) -> dict[str, Axes]:
+    """The axes to draw each unit's curves on: ``ax`` for angles (degrees) and, beside them,
+    a twin with its own x axis in metres at the top for slides; labelled."""
+    if units == {"m"}:
+        ax.set_xlabel("lock value (m)")
+        return {"m": ax, "rad": ax}
+    ax.set_xlabel("lock value (deg)")
+    if "m" not in units:
+        return {"rad": ax, "m": ax}
+    slides = ax.twiny()
+    slides.set_xlabel("slide lock value (m)")
+    return {"rad": ax, "m": slides}
 
 
 def _coincide(a: Curve, b: Curve) -> bool:
