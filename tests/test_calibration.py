@@ -321,3 +321,19 @@ def test_subcell_size_on_exact_boundary_points(dim, radii):
         exact = ball - hole
         assert abs(size - exact) <= 3 * err + 1e-9
         assert abs(size - exact) <= 0.1 * face_err
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "SO-101's full workspace (sector method) grows with the samples on the same 0.0036 m grid, "
+    "0.2625 +- 0.0002 m^3 at 1M, 0.2644 at 2M, 0.2658 +- 0.0001 at 4M (seed 0): its error bar "
+    "leaves out the part rarely reached, so at the default budget the loss of elbow_flex = 0.5 "
+    "reads 0.6193 +- 0.0005 against 0.6239 +- 0.0002 at 4M; in fta/measures/workspace, being "
+    "rewritten"))
+def test_so101_full_size_error_bar_covers_a_larger_budget():
+    """Two estimates of one size, each with its error bar, agree within them (sizes of a
+    built-in arm that is not a closed form; a budget four times larger, the same grid)."""
+    arm = fta.load("so101")
+    a, b = (measure_full(arm, samples=n).region.size for n in (DEFAULT_SAMPLES,
+                                                               4 * DEFAULT_SAMPLES))
+    assert a.resolution == pytest.approx(b.resolution)
+    assert abs(a.value - b.value) <= 3 * math.hypot(a.stderr, b.stderr), (a, b)
