@@ -100,6 +100,16 @@ def _star_area(nearest: bool) -> float:
                       epsabs=1e-12)[0]
 
 
+def test_each_joint_alone_has_an_error_bar(planar3r: fta.Arm) -> None:
+    """With every joint failing, joint 1's own tolerant region is still the disk of radius
+    l2 + l3 - l1 (its lock anywhere): stated with an error bar that covers it."""
+    r = failure_tolerant_workspace(planar3r, samples=20_000, locks=8)
+    assert set(r.joint_stderrs) == set(r.joint_sizes) == {"joint1", "joint2", "joint3"}
+    honest(r.joint_sizes["joint1"], math.pi * 0.3**2, r.joint_stderrs["joint1"],
+           0.03 * r.joint_sizes["joint1"])
+    assert r.to_dict()["joint_stderrs"] == dict(r.joint_stderrs)
+
+
 def test_joint1_range_is_an_intersection_of_disks(planar3r: fta.Arm) -> None:
     """Joint 1 in [-30, 30] deg, locked anywhere there: the intersection of the disks of radius
     0.6 about the arc; the full workspace is their union. Both by exact quadrature."""

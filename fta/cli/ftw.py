@@ -80,7 +80,8 @@ def text(r: TolerantWorkspace) -> str:
         f"per joint; locked workspaces by {', '.join(r.region_methods)}; {r.samples} samples "
         f"each, seed {r.seed}",
         "  each joint alone: "
-        + ", ".join(f"{k} {v:.4g} {r.unit}" for k, v in r.joint_sizes.items()),
+        + ", ".join(f"{k} {v:.4g} +- {r.joint_stderrs[k]:.2g} {r.unit}"
+                    for k, v in r.joint_sizes.items()),
     ]
     if r.note:
         lines.append(f"  note: {r.note}")

@@ -72,7 +72,8 @@ class TolerantWorkspace:
         method: the common grid, ``plane`` or ``voxel``; ``region_methods`` how the locked
             workspaces were measured; ``resolution`` the common cell size (m).
         joints: the failing joints; ``ranges`` the artificial ranges given (rad or m).
-        joint_sizes: per failing joint, the size of the positions it alone tolerates.
+        joint_sizes: per failing joint, the size of the positions it alone tolerates;
+            ``joint_stderrs`` their error estimates (the same three terms, for that joint).
         note: why the region is empty, when it is, naming the joint.
         grid: the region's mask on the common grid; ``full_grid`` the full workspace's;
             ``joint_masks`` each joint's own tolerant region. ``arm``: the arm with the ranges.
@@ -95,6 +96,7 @@ class TolerantWorkspace:
     joints: tuple[str, ...]
     ranges: Mapping[str, tuple[float, float]]
     joint_sizes: Mapping[str, float]
+    joint_stderrs: Mapping[str, float]
     errors: Mapping[str, float]
     note: str | None
     task: str
@@ -122,7 +124,8 @@ class TolerantWorkspace:
             "region_methods": list(self.region_methods), "resolution": self.resolution,
             "joints": list(self.joints),
             "ranges": {k: list(v) for k, v in self.ranges.items()},
-            "joint_sizes": dict(self.joint_sizes), "errors": dict(self.errors),
+            "joint_sizes": dict(self.joint_sizes), "joint_stderrs": dict(self.joint_stderrs),
+            "errors": dict(self.errors),
             "locks": self.locks, "task": self.task, "samples": self.samples, "seed": self.seed,
             "note": self.note, **self.collisions,
         }
@@ -317,8 +320,10 @@ def failure_tolerant_workspace(
                           f"({full.size.note}); use a task of lower dimension", option="task")
     masks: dict[int, NDArray[np.bool_]] = {}
     halves, coarses = {}, {}
-    methods, rel, zero = set(), 0.0, None
+    methods, zero = set(), None
+    rels: dict[int, float] = {}
     for i in failing:
+        rel = 0.0
         m_all = np.ones(fine.shape, bool)
         m_half, m_coarse = m_all.copy(), np.ones(coarse.shape, bool)
         cache: dict = {}  # annulus radii: the same for every lock of joint i
@@ -336,17 +341,12 @@ def failure_tolerant_workspace(
             if k % 2 == 0:
                 m_half &= inside
             m_coarse &= region_inside(region, coarse.points).reshape(coarse.shape)
-        masks[i], halves[i], coarses[i] = m_all, m_half, m_coarse
+        masks[i], halves[i], coarses[i], rels[i] = m_all, m_half, m_coarse, rel
+    every = list(masks)
     mask = np.logical_and.reduce(list(masks.values()))
-    size = fine.size(mask)
-    errors = {
-        "grid": abs(size - coarse.size(np.logical_and.reduce(list(coarses.values())))),
-        # the intersection over discrete locks overshoots by ~ the squared lock spacing, so
-        # doubling the spacing overshoots four times as much: the error is a third of the change
-        "locks": abs(fine.size(np.logical_and.reduce(list(halves.values()))) - size) / 3,
-        "regions": size * rel,
-    }
+    size, errors = _estimate(fine, coarse, masks, halves, coarses, every, max(rels.values()))
     err = math.sqrt(sum(e * e for e in errors.values()))
+    alone = {i: _estimate(fine, coarse, masks, halves, coarses, [i], rels[i]) for i in every}
     F, Fe = full.size.value, full.size.stderr
     kind: GridKind = "plane" if dim == 2 else "voxel"
     grid = WorkspaceGrid(kind, mask, mask.astype(np.int64), fine.origin, fine.cell)
@@ -356,7 +356,9 @@ def failure_tolerant_workspace(
         fraction_stderr=math.hypot(err / F, size * Fe / F**2), method=kind,
         region_methods=tuple(sorted(methods)), resolution=fine.cell, joints=names,
         ranges={arm.joint_names[i]: b for i, b in bounds.items()},
-        joint_sizes={arm.joint_names[i]: fine.size(m) for i, m in masks.items()},
+        joint_sizes={arm.joint_names[i]: a for i, (a, _) in alone.items()},
+        joint_stderrs={arm.joint_names[i]: math.sqrt(sum(e * e for e in terms.values()))
+                       for i, (_, terms) in alone.items()},
         errors=errors,
         note=None if size > 0 else _collapse(ranged, zero, masks, unit),
         task=t, dim=dim, samples=samples, seed=int(seed), locks=locks, grid=grid,
@@ -365,6 +367,31 @@ def failure_tolerant_workspace(
         joint_masks={arm.joint_names[i]: m for i, m in masks.items()}, arm=ranged,
         collisions=_collision_details(ranged, filters, locks),
         obstacles=() if test is None else test.obstacles)
+
+
+def _estimate(fine: CommonGrid, coarse: CommonGrid, masks: Mapping[int, NDArray[np.bool_]],
+              halves: Mapping[int, NDArray[np.bool_]], coarses: Mapping[int, NDArray[np.bool_]],
+              joints: Sequence[int], rel: float) -> tuple[float, dict[str, float]]:
+    """The size of the positions every one of ``joints`` tolerates, and its error terms.
+
+    Args:
+        fine, coarse: the common grid and the one of cells twice as large.
+        masks, halves, coarses: per failing joint, its tolerant cells over every lock value,
+            over every other one, and on the coarse grid.
+        joints: the failing joints whose regions intersect.
+        rel: the largest relative error of their locked workspaces.
+
+    Returns:
+        The size, and ``grid`` (its change when the cells double), ``locks`` (a third of its
+        change when the lock spacing doubles: the intersection over discrete locks overshoots
+        by about the squared spacing) and ``regions`` (``rel`` of it).
+    """
+    size = fine.size(np.logical_and.reduce([masks[i] for i in joints]))
+    return size, {
+        "grid": abs(size - coarse.size(np.logical_and.reduce([coarses[i] for i in joints]))),
+        "locks": abs(fine.size(np.logical_and.reduce([halves[i] for i in joints])) - size) / 3,
+        "regions": size * rel,
+    }
 
 
 def _exclusion(filt: CollisionFilter) -> dict[str, Any]:
