@@ -18,7 +18,7 @@ from fta.measures.ftw import failure_tolerant_workspace, lock_values
 from fta.measures.manipulability import ManipulabilityStudy
 from fta.measures.reachability import ReachabilityStudy
 from fta.measures.tolerance_study import fault_tolerance
-from fta.measures.workspace import WorkspaceStudy, measure_full
+from fta.measures.workspace import WorkspaceStudy, measure_full, occupancy
 from fta.sampling import uniform
 from fta.table import build_table
 from tests.collision_arms import (
@@ -84,9 +84,47 @@ def test_collision_bounded_areas_are_calibrated_over_seeds(folding: fta.Arm) -> 
         d = WorkspaceStudy(folding, ["joint3"], collisions=test, samples=200_000,
                            resolution=128, seed=seed).result([LOCK]).details
         z += [(d["full_size"] - full) / d["full_stderr"], (d["size"] - locked) / d["size_stderr"]]
+        # sub-cell fractions from boundary points found where collisions begin: the face
+        # rule's bars here were 2.0e-3 and 2.4e-3 (main's code fails this)
+        assert max(d["full_stderr"], d["size_stderr"]) < 1.5e-4
     z_arr = np.array(z)
     assert np.all(np.abs(z_arr) <= 3), z_arr
-    assert 0.3 <= float(np.sqrt(np.mean(z_arr**2))) <= 1.5, z_arr  # neither too small nor large
+    # the bars are mostly occupancy.RESIDUAL's floor (0.03 cell per cut cell, measured on
+    # Panda): the actual errors are about 1e-6 here (rms z 0.06; 0.66 without the floor)
+    assert float(np.sqrt(np.mean(z_arr**2))) <= 1.5, z_arr
+
+
+def test_boundary_points_lie_where_collisions_begin(folding: fta.Arm,
+                                                   monkeypatch: pytest.MonkeyPatch) -> None:
+    # the sub-cell fractions' boundary points (occupancy.edge_points) of the collision-free
+    # workspace: the inner circle is where |q2| = Q_STAR (the closed-form angle), the outer
+    # one the stretched arm's fold; main's code found none with collisions (the face rule)
+    edges = []
+    spied = occupancy.subcell_size
+
+    def spy(mask, w, edge, mirror0):  # type: ignore[no-untyped-def]
+        edges.append(edge)
+        return spied(mask, w, edge, mirror0)
+
+    monkeypatch.setattr(occupancy, "subcell_size", spy)
+    test = self_collision(folding, workers=1)
+    g = measure_full(folding, task="planar", samples=50_000, seed=3, collisions=test).region.grid
+    assert g is not None and len(edges) == 1
+    p = g.origin + g.cell * edges[0].points
+    r = np.hypot(p[:, 0], p[:, 1])
+    inner, outer = full_radii()
+    on_inner = np.abs(r - inner) < 1e-6 * g.cell
+    on_outer = np.abs(r - outer) < 1e-6 * g.cell
+    # measured: all but one point within 1e-6 cell of a circle, the other 1.2e-3 cell
+    assert on_inner.sum() > 50 and on_outer.sum() > 200
+    assert np.mean(on_inner | on_outer) > 0.99
+    assert np.all(np.minimum(abs(r - inner), abs(r - outer)) < 0.01 * g.cell)
+    radial = p / r[:, None]
+    # outward normals: toward the centre on the collision circle (measured within 5e-4 rad)
+    assert np.all(np.sum(edges[0].normals[on_inner] * radial[on_inner], axis=1)
+                  < -math.cos(2e-3))
+    assert np.all(np.sum(edges[0].normals[on_outer] * radial[on_outer], axis=1)
+                  > math.cos(1e-6))
 
 
 def test_collision_free_mask_is_the_closed_form_s_cell_by_cell(folding: fta.Arm) -> None:
@@ -378,9 +416,10 @@ def test_workspace_part_due_to_collisions_matches_the_closed_forms(folding: fta.
     part = np.array([d["collision_part"] for d in parts])
     bars = np.array([d["collision_part_stderr"] for d in parts])
     assert np.all(np.abs(part - exact) <= 3 * bars) and abs(exact) > 8 * bars.mean()
-    # the error bar is the size of the spread over seeds (measured 0.82; the loss without
-    # collisions is an exact annulus here, so the bar is the collision-aware loss's)
-    assert 0.5 < float(np.std(part, ddof=1)) / float(bars.mean()) < 1.6
+    # the bar is the collision-aware loss's (the loss without collisions is an exact annulus
+    # here): with sub-cell fractions it is about 1e-4 (the face rule's was 1.9e-3) and
+    # mostly occupancy.RESIDUAL's floor, so the spread over seeds is far below it (1.4e-6)
+    assert float(np.std(part, ddof=1)) < 1.6 * float(bars.mean()) and bars.max() < 2e-4
 
 
 def test_meridian_stays_where_no_checked_pair_straddles_the_axis_joint(

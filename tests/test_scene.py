@@ -19,9 +19,9 @@ from fta.errors import CollisionError, OptionError
 from fta.kinematics import pinocchio_positions
 from fta.measures.collisions import LockSideCache
 from fta.measures.manipulability import ManipulabilityStudy
-from fta.measures.workspace import WorkspaceStudy
+from fta.measures.workspace import WorkspaceStudy, measure_full, occupancy
 from fta.sampling import uniform
-from tests.collision_arms import RT, wall_areas, wall_manipulability_loss, write_tipball
+from tests.collision_arms import L1, L2, L3, RT, wall_areas, wall_manipulability_loss, write_tipball
 
 C = -0.3  # the ee's ball stays above y = C
 WALL = f"[[halfspace]]\nnormal = [0, 1, 0]\noffset = {C - RT!r}\n"
@@ -105,6 +105,38 @@ def test_workspace_areas_match_the_closed_form_of_the_cut_annuli(tipball: fta.Ar
     assert r.details["collisions"] == "scene"
     plain_full = math.pi * (0.75**2 - 0.05**2)
     assert full < plain_full - 0.05  # the wall takes a part a check must see
+
+
+def test_boundary_points_on_the_wall_have_its_normal(tipball: fta.Arm, wall: Path,
+                                                    monkeypatch: pytest.MonkeyPatch) -> None:
+    # a descent that slides along the wall ends on it but short of the point nearest its
+    # target, so its residual is not the normal (measured tilted by up to 17 degrees, which
+    # put the cut cells' fractions off by up to 0.24 and the area 3-4 stderr low at 1M
+    # samples); the fit through the neighbouring points restores it
+    edges = []
+    spied = occupancy.subcell_size
+
+    def spy(mask, w, edge, mirror0):  # type: ignore[no-untyped-def]
+        edges.append(edge)
+        return spied(mask, w, edge, mirror0)
+
+    monkeypatch.setattr(occupancy, "subcell_size", spy)
+    test = self_collision(tipball, scene=wall, workers=1)
+    g = measure_full(tipball, task="planar", samples=50_000, seed=3, collisions=test).region.grid
+    assert g is not None and len(edges) == 1
+    p = g.origin + g.cell * edges[0].points
+    r = np.hypot(p[:, 0], p[:, 1])
+    outer = L1 + L2 + L3
+    on_wall = np.abs(p[:, 1] - C) < 1e-6 * g.cell
+    # every point on the wall line or a circle of the annulus (closed form)
+    off = np.min([abs(p[:, 1] - C), abs(r - outer), abs(r - (L1 - L2 - L3))], axis=0)
+    assert on_wall.sum() > 50 and np.all(off < 1e-6 * g.cell)
+    # away from the kinks (where the wall meets the outer circle) the normal is the wall's
+    kink = math.sqrt(outer**2 - C**2)
+    away = on_wall & (np.abs(np.abs(p[:, 0]) - kink) > 4 * g.cell)
+    assert away.sum() > 40
+    np.testing.assert_allclose(edges[0].normals[away], np.tile([0.0, -1.0], (away.sum(), 1)),
+                               atol=1e-6)
 
 
 def test_manipulability_loss_matches_the_weighted_quadrature(tipball: fta.Arm,

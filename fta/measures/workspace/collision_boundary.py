@@ -17,7 +17,7 @@ from dataclasses import replace
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy import ndimage
+from scipy import ndimage, spatial
 
 from fta.measures.workspace.distance import (
     CELL_STARTS,
@@ -46,6 +46,108 @@ FACES_NEEDED = {"plane": 1, "voxel": 2}
 CUTS = (1, 2, 4, 8, 12)
 #: A descent whose last STUCK steps all failed to bring it nearer is given up.
 STUCK = 4
+#: A boundary point's descent ended where collisions begin when a step of PROBE cells from
+#: it toward its target ends in collision (the descents stop within 2^-30 of a step of it).
+PROBE = 1e-4
+#: The normal at such a point is that of a quadric through the FIT_POINTS (by grid dimension)
+#: boundary points nearest it within FIT_REACH cells whose own normals are within FIT_COS of
+#: its own (the same sheet of the boundary; the slide's residual normals were measured tilted
+#: by up to 17 degrees).
+FIT_POINTS = {2: 7, 3: 12}
+FIT_REACH = 3.0
+FIT_COS = 0.7
+
+
+def stopped_by_collision(surface: Surface, conf: NDArray[np.float64],
+                         toward: NDArray[np.float64]) -> NDArray[np.bool_]:
+    """Which descents ended where collisions begin, not at a fold or a joint limit: a step of
+    :data:`PROBE` cells from the end configuration ``conf`` (N, k) along ``toward`` (N, d),
+    unit directions in the end's own cell coordinates, leaves the configurations kept.
+    One collision check for all of them.
+
+    Args:
+        surface: the grid's surface (its chain's ``exclude`` set).
+        conf: the descents' end configurations.
+        toward: the directions to their targets.
+
+    Returns:
+        (N,) booleans.
+    """
+    chain = surface.chain
+    assert chain.exclude is not None, "only where a collision test leaves configurations out"
+    if len(conf) == 0:
+        return np.zeros(0, bool)
+    Jg = _grid_jacobian(surface, conf)
+    step = _damped_step(Jg, PROBE * toward, np.zeros(len(conf)))
+    probe = chain.project(conf + step)
+    return np.asarray(chain.exclude(chain.theta(probe), None), bool)
+
+
+def fitted_normals(points: NDArray[np.float64], normals: NDArray[np.float64],
+                   which: NDArray[np.bool_], mirror0: bool) -> NDArray[np.float64]:
+    """``normals`` (M, d) with the rows ``which`` replaced by the normal of the quadric fitted
+    through the boundary points ``points`` (M, d, cell coordinates) near each: its
+    :data:`FIT_POINTS` nearest within :data:`FIT_REACH` cells whose normals agree with its
+    own within :data:`FIT_COS` (itself included), as a height above its tangent plane (by
+    its own normal) that is quadratic in the tangent coordinates; the normal is the fit's at
+    the point. A point with too few such neighbours keeps its normal.
+
+    A descent that slides along a collision boundary ends on it (to 1e-9 cell) but stops short
+    of the point nearest its target, so its residual is not the normal there; the points
+    themselves lie on the boundary, about a cell apart, and a quadric through a few of them
+    has the boundary's slope at the point to second order in their spread, one-sided or not.
+
+    Args:
+        points: the boundary points.
+        normals: their normals (the descents' residual directions).
+        which: the points whose normals are refitted.
+        mirror0: axis 0 starts at an axis of symmetry: the points are mirrored across it.
+
+    Returns:
+        The normals.
+    """
+    out = normals.copy()
+    rows = np.flatnonzero(which)
+    M, d = points.shape
+    p, nv = points, normals
+    if mirror0:
+        flip = np.r_[-1.0, np.ones(d - 1)]
+        p, nv = np.concatenate([p, p * flip]), np.concatenate([nv, nv * flip])
+    k = min(FIT_POINTS[d], len(p))
+    terms = 1 + (d - 1) + d * (d - 1) // 2
+    if rows.size == 0 or k < terms:
+        return out
+    dist, idx = spatial.cKDTree(p).query(points[rows], k=k)
+    idx = np.asarray(idx).reshape(rows.size, k)
+    dist = np.asarray(dist).reshape(rows.size, k)
+    u = normals[rows]
+    use = (dist <= FIT_REACH) & (np.einsum("mkd,md->mk", nv[idx], u) >= FIT_COS)
+    basis = _tangent_basis(u)  # (m, d - 1, d)
+    off = p[idx] - points[rows][:, None, :]  # (m, k, d)
+    t = np.einsum("mkd,mjd->mkj", off, basis)  # tangent coordinates (m, k, d - 1)
+    h = np.einsum("mkd,md->mk", off, u)
+    quad = [t[:, :, i] * t[:, :, j] for i in range(d - 1) for j in range(i, d - 1)]
+    A = np.concatenate([np.ones_like(h)[:, :, None], t, np.stack(quad, axis=2)], axis=2)
+    A = A * use[:, :, None]
+    AtA = np.einsum("mki,mkj->mij", A, A) + 1e-9 * np.eye(terms)
+    coef = np.linalg.solve(AtA, np.einsum("mki,mk->mi", A, h * use)[:, :, None])[:, :, 0]
+    slope = coef[:, 1:d]  # dh/dt at the point
+    n = u - np.einsum("mj,mjd->md", slope, basis)
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    ok = use.sum(axis=1) >= terms + 1
+    out[rows[ok]] = n[ok]
+    return out
+
+
+def _tangent_basis(u: NDArray[np.float64]) -> NDArray[np.float64]:
+    """An orthonormal basis (m, d - 1, d) of the planes perpendicular to unit vectors ``u``
+    (m, d), d = 2 or 3."""
+    if u.shape[1] == 2:
+        return np.stack([-u[:, 1], u[:, 0]], axis=1)[:, None, :]
+    helper = np.where(np.abs(u[:, :1]) < 0.9, [[1.0, 0.0, 0.0]], [[0.0, 1.0, 0.0]])
+    a = np.cross(u, helper)
+    a /= np.linalg.norm(a, axis=1, keepdims=True)
+    return np.stack([a, np.cross(u, a)], axis=1)
 
 
 def next_to_occupied(mask: NDArray[np.bool_], faces: int) -> NDArray[np.int64]:

@@ -274,8 +274,8 @@ def _cartesian(chain: FreeJoints, kind: GridKind, dim: int, box: BoundingBox, sa
         missed = collision_cells_missed(surf, occ.occupied, FACES_NEEDED[kind])
     elif kind == "voxel":
         missed = cut_cells_missed(surf, occ.occupied)
-    # the boundary descents know nothing of collisions, and voxels are too coarse for them
-    subcell = SUBCELL and kind == "plane" and chain.exclude is None
+    # voxels are too coarse for the boundary descents (they stop where collisions begin)
+    subcell = SUBCELL and kind == "plane"
     edge = edge_points(surf, occ.occupied, False) if subcell else None
     size, err, mask = grid_size(occ, cell, kind, missed, edge)
     grid = WorkspaceGrid(kind, mask, occ.total, origin, cell)
