@@ -29,6 +29,7 @@ from fta.measures.workspace.distance import (
     _grid_jacobian,
     _grid_points,
     nearest_reachable,
+    project_targets,
 )
 from fta.measures.workspace.geometry import FreeJoints
 
@@ -56,6 +57,44 @@ PROBE = 1e-4
 FIT_POINTS = {2: 7, 3: 12}
 FIT_REACH = 3.0
 FIT_COS = 0.7
+
+
+def collision_free_targets(surface: Surface, target: NDArray[np.float64]
+                           ) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+    """The reachable point of the collision-free region nearest each target (M, d) (cell
+    coordinates; :func:`~fta.measures.workspace.distance.project_targets`), and whether its
+    descent stopped where collisions begin (:func:`stopped_by_collision`).
+
+    The descents first ignore collisions (a step costs no collision check): an end that the
+    collision test keeps is a point of the region with collisions too, and on its boundary
+    with the same normal (the configurations near it are kept, so the region with collisions
+    is the one without near it, and a point beyond the region without is beyond it). Only the
+    targets whose end is in collision are redone with every step cut back to where the
+    collision begins (the chain's ``exclude`` set), and only their ends are probed.
+
+    Args:
+        surface: the grid's surface (its chain's ``exclude`` set).
+        target: the targets.
+
+    Returns:
+        The points (M, d) and the (M,) booleans.
+    """
+    chain = surface.chain
+    assert chain.exclude is not None, "only where a collision test leaves configurations out"
+    plain = replace(surface, chain=FreeJoints(chain.arm, chain.free, chain.fixed))
+    reached, _, conf = project_targets(plain, target)
+    stopped = np.zeros(len(target), bool)
+    redo = np.flatnonzero(chain.exclude(chain.theta(conf), None))
+    if redo.size == 0:
+        return reached, stopped
+    reached[redo], _, end = project_targets(surface, target[redo])
+    toward = target[redo] - reached[redo]
+    toward /= np.maximum(np.linalg.norm(toward, axis=1, keepdims=True), 1e-300)
+    if surface.mirror:  # a mirrored target's end is the mirror image of its own point
+        toward[:, 0] *= np.where(reached[redo, 0] < 0, -1.0, 1.0)
+    ends = np.all(np.isfinite(toward), axis=1)
+    stopped[redo[ends]] = stopped_by_collision(surface, end[ends], toward[ends])
+    return reached, stopped
 
 
 def stopped_by_collision(surface: Surface, conf: NDArray[np.float64],

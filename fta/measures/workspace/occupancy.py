@@ -23,7 +23,7 @@ from fta.measures.workspace.boundary import (
     outward_normals,
     push,
 )
-from fta.measures.workspace.collision_boundary import fitted_normals, stopped_by_collision
+from fta.measures.workspace.collision_boundary import collision_free_targets, fitted_normals
 from fta.measures.workspace.distance import Surface, project_targets
 from fta.measures.workspace.fused import FusedDraw, GridMap, bin_parallel, supports
 from fta.measures.workspace.geometry import FreeJoints
@@ -427,17 +427,18 @@ def edge_points(surface: Surface, mask: NDArray[np.bool_], mirror0: bool) -> Edg
     n = outward_normals(mask, flat, mirror0)
     keep = np.any(n != 0, axis=1)
     target = surface.centres[keep] + PUSH_REACH * n[keep]
-    reached, _, conf = project_targets(surface, target)
+    if surface.chain.exclude is None:
+        reached, stopped = project_targets(surface, target)[0], None
+    else:
+        reached, stopped = collision_free_targets(surface, target)
     r = target - reached
     gap = np.linalg.norm(r, axis=1)
     ok = np.isfinite(gap) & (gap > TARGET_MET)
     if not ok.any():
         return empty
     points, normals = reached[ok], r[ok] / gap[ok, None]
-    if surface.chain.exclude is not None:  # where collisions begin the residual is no normal
-        own = normals * np.where(points[:, :1] < 0, -1.0, 1.0) if mirror0 else normals
-        stopped = stopped_by_collision(surface, conf[ok], own)
-        normals = fitted_normals(points, normals, stopped, mirror0)
+    if stopped is not None:  # where collisions begin the residual is no normal
+        normals = fitted_normals(points, normals, stopped[ok], mirror0)
     return Edge(points, normals)
 
 
