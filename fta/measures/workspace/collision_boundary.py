@@ -8,7 +8,12 @@ cells stayed empty and the collision-free area came out 3-7 standard errors low.
 next to an occupied one is tested by descents onto it, as
 :func:`~fta.measures.workspace.distance.cut_cells_missed` does on voxels; a descent that reaches
 the cell only in collision is redone sliding along the collision boundary (:func:`slide_onto`),
-which costs one or two collision checks per step, so only those are (see docs/collisions.md)."""
+which costs one or two collision checks per step, so only those are (see docs/collisions.md).
+
+The sub-cell fractions' boundary points of a collision-aware grid come from here too
+(:func:`collision_free_targets`): descents that end on the boundary of the collision-free region,
+and where one stopped at a collision boundary (:func:`stopped_by_collision`) a normal fitted
+through the neighbouring points (:func:`fitted_normals`), as its residual is none there."""
 
 from __future__ import annotations
 

@@ -274,7 +274,7 @@ def _cartesian(chain: FreeJoints, kind: GridKind, dim: int, box: BoundingBox, sa
         missed = collision_cells_missed(surf, occ.occupied, FACES_NEEDED[kind])
     elif kind == "voxel":
         missed = cut_cells_missed(surf, occ.occupied)
-    # voxels are too coarse for the boundary descents (they stop where collisions begin)
+    # sub-cell fractions on plane grids, with collisions too; voxels keep the face rule
     subcell = SUBCELL and kind == "plane"
     edge = edge_points(surf, occ.occupied, False) if subcell else None
     size, err, mask = grid_size(occ, cell, kind, missed, edge)

@@ -407,8 +407,11 @@ def edge_points(surface: Surface, mask: NDArray[np.bool_], mirror0: bool) -> Edg
     Levenberg-Marquardt descent toward a target :data:`PUSH_REACH` cells beyond it along the
     mask's outward normal ends at the boundary point nearest the target (a fold of the map or a
     joint limit), where the residual to the target is the outward normal. Descents that reach
-    their target (the region goes on there) are dropped. The descents know nothing of left-out
-    configurations (collisions): a grid with them keeps the exposed-face rule.
+    their target (the region goes on there) are dropped. With configurations left out
+    (collisions) the points are those of the collision-free region
+    (:func:`~fta.measures.workspace.collision_boundary.collision_free_targets`), and where a
+    descent stopped at a collision boundary the normal is fitted through the neighbouring
+    points (:func:`~fta.measures.workspace.collision_boundary.fitted_normals`).
 
     Args:
         surface: the boundary cells' centres and configurations (:func:`occupancy.surface`).
