@@ -13,6 +13,10 @@ import math
 from pathlib import Path
 
 import numpy as np
+import pytest
+
+from fta.measures.workspace import occupancy
+from fta.measures.workspace.boundary import Edge
 
 L1, L2, L3 = 0.4, 0.3, 0.05
 RC, RS = 0.05, 0.15
@@ -208,3 +212,17 @@ def write_spatial_folding(folder: Path) -> Path:
     path = folder / "spatial_folding.urdf"
     path.write_text(spatial_folding_urdf())
     return path
+
+
+def record_edges(monkeypatch: pytest.MonkeyPatch) -> list[Edge]:
+    """The boundary points of every sub-cell size measured from now on (the test's
+    ``monkeypatch`` wraps ``occupancy.subcell_size``), in the order measured."""
+    edges: list[Edge] = []
+    measure = occupancy.subcell_size
+
+    def record(mask, w, edge, mirror0):  # type: ignore[no-untyped-def]
+        edges.append(edge)
+        return measure(mask, w, edge, mirror0)
+
+    monkeypatch.setattr(occupancy, "subcell_size", record)
+    return edges

@@ -18,7 +18,7 @@ from fta.measures.ftw import failure_tolerant_workspace, lock_values
 from fta.measures.manipulability import ManipulabilityStudy
 from fta.measures.reachability import ReachabilityStudy
 from fta.measures.tolerance_study import fault_tolerance
-from fta.measures.workspace import WorkspaceStudy, measure_full, occupancy
+from fta.measures.workspace import WorkspaceStudy, measure_full
 from fta.sampling import uniform
 from fta.table import build_table
 from tests.collision_arms import (
@@ -31,6 +31,7 @@ from tests.collision_arms import (
     exact_rho_means,
     full_radii,
     locked_radii,
+    record_edges,
     write_folding,
     write_spatial_folding,
 )
@@ -99,14 +100,7 @@ def test_boundary_points_lie_where_collisions_begin(folding: fta.Arm,
     # the sub-cell fractions' boundary points (occupancy.edge_points) of the collision-free
     # workspace: the inner circle is where |q2| = Q_STAR (the closed-form angle), the outer
     # one the stretched arm's fold; main's code found none with collisions (the face rule)
-    edges = []
-    spied = occupancy.subcell_size
-
-    def spy(mask, w, edge, mirror0):  # type: ignore[no-untyped-def]
-        edges.append(edge)
-        return spied(mask, w, edge, mirror0)
-
-    monkeypatch.setattr(occupancy, "subcell_size", spy)
+    edges = record_edges(monkeypatch)
     test = self_collision(folding, workers=1)
     g = measure_full(folding, task="planar", samples=50_000, seed=3, collisions=test).region.grid
     assert g is not None and len(edges) == 1

@@ -19,9 +19,18 @@ from fta.errors import CollisionError, OptionError
 from fta.kinematics import pinocchio_positions
 from fta.measures.collisions import LockSideCache
 from fta.measures.manipulability import ManipulabilityStudy
-from fta.measures.workspace import WorkspaceStudy, measure_full, occupancy
+from fta.measures.workspace import WorkspaceStudy, measure_full
 from fta.sampling import uniform
-from tests.collision_arms import L1, L2, L3, RT, wall_areas, wall_manipulability_loss, write_tipball
+from tests.collision_arms import (
+    L1,
+    L2,
+    L3,
+    RT,
+    record_edges,
+    wall_areas,
+    wall_manipulability_loss,
+    write_tipball,
+)
 
 C = -0.3  # the ee's ball stays above y = C
 WALL = f"[[halfspace]]\nnormal = [0, 1, 0]\noffset = {C - RT!r}\n"
@@ -113,14 +122,7 @@ def test_boundary_points_on_the_wall_have_its_normal(tipball: fta.Arm, wall: Pat
     # target, so its residual is not the normal (measured tilted by up to 17 degrees, which
     # put the cut cells' fractions off by up to 0.24 and the area 3-4 stderr low at 1M
     # samples); the fit through the neighbouring points restores it
-    edges = []
-    spied = occupancy.subcell_size
-
-    def spy(mask, w, edge, mirror0):  # type: ignore[no-untyped-def]
-        edges.append(edge)
-        return spied(mask, w, edge, mirror0)
-
-    monkeypatch.setattr(occupancy, "subcell_size", spy)
+    edges = record_edges(monkeypatch)
     test = self_collision(tipball, scene=wall, workers=1)
     g = measure_full(tipball, task="planar", samples=50_000, seed=3, collisions=test).region.grid
     assert g is not None and len(edges) == 1
