@@ -19,6 +19,7 @@ from fta.measures.manipulability import ManipulabilityStudy
 from fta.measures.reachability import ReachabilityStudy
 from fta.measures.tolerance_study import fault_tolerance
 from fta.measures.workspace import WorkspaceStudy, measure_full
+from fta.measures.workspace.collision_boundary import fitted_normals
 from fta.sampling import uniform
 from fta.table import build_table
 from tests.collision_arms import (
@@ -119,6 +120,35 @@ def test_boundary_points_lie_where_collisions_begin(folding: fta.Arm,
                   < -math.cos(2e-3))
     assert np.all(np.sum(edges[0].normals[on_outer] * radial[on_outer], axis=1)
                   > math.cos(1e-6))
+
+
+@pytest.mark.parametrize(("d", "radius"), [(2, 30.0), (3, 20.0)])
+def test_fitted_normals_are_a_circle_s_and_a_sphere_s(d: int, radius: float) -> None:
+    # boundary points about a cell apart on a circle (sphere) of ``radius`` cells, their
+    # normals tilted by up to 20 degrees (the slide's residuals were measured up to 17): the fit
+    # through the neighbours gives the radial normal (measured within 1.4e-3 rad), outward on
+    # the convex side and inward on the concave one; rows not asked for keep theirs
+    rng = np.random.default_rng(0)
+    if d == 2:
+        m = int(2 * np.pi * radius)
+        a = 2 * np.pi * (np.arange(m) + rng.uniform(-0.3, 0.3, m)) / m
+        u = np.column_stack([np.cos(a), np.sin(a)])
+    else:  # a Fibonacci lattice on the sphere
+        m = int(4 * np.pi * radius**2)
+        z = 1 - (2 * np.arange(m) + 1) / m
+        phi = np.pi * (1 + 5**0.5) * np.arange(m)
+        u = np.column_stack([np.sqrt(1 - z**2) * np.cos(phi), np.sqrt(1 - z**2) * np.sin(phi), z])
+    side = rng.standard_normal(u.shape)
+    side -= np.sum(side * u, axis=1, keepdims=True) * u
+    side /= np.linalg.norm(side, axis=1, keepdims=True)
+    t = np.radians(rng.uniform(0.0, 20.0, m))[:, None]
+    tilted = np.cos(t) * u + np.sin(t) * side
+    which = np.arange(m) % 5 != 0
+    for sign in (1.0, -1.0):
+        n = fitted_normals(radius * u, sign * tilted, which, False)
+        error = np.arccos(np.clip(np.sum(n[which] * sign * u[which], axis=1), -1.0, 1.0))
+        assert error.max() < 3e-3, error.max()
+        np.testing.assert_array_equal(n[~which], sign * tilted[~which])
 
 
 def test_collision_free_mask_is_the_closed_form_s_cell_by_cell(folding: fta.Arm) -> None:

@@ -62,6 +62,9 @@ PROBE = 1e-4
 FIT_POINTS = {2: 7, 3: 12}
 FIT_REACH = 3.0
 FIT_COS = 0.7
+#: Ridge (cells^2, cells^4) on a fit's slope and curvature terms: far below what a few points
+#: a cell apart give them, so it only decides a fit the points do not.
+FIT_RIDGE = 1e-6
 
 
 def collision_free_targets(surface: Surface, target: NDArray[np.float64]
@@ -159,7 +162,7 @@ def fitted_normals(points: NDArray[np.float64], normals: NDArray[np.float64],
         p, nv = np.concatenate([p, p * flip]), np.concatenate([nv, nv * flip])
     k = min(FIT_POINTS[d], len(p))
     terms = 1 + (d - 1) + d * (d - 1) // 2
-    if rows.size == 0 or k < terms:
+    if rows.size == 0:
         return out
     dist, idx = spatial.cKDTree(p).query(points[rows], k=k)
     idx = np.asarray(idx).reshape(rows.size, k)
@@ -173,13 +176,15 @@ def fitted_normals(points: NDArray[np.float64], normals: NDArray[np.float64],
     quad = [t[:, :, i] * t[:, :, j] for i in range(d - 1) for j in range(i, d - 1)]
     A = np.concatenate([np.ones_like(h)[:, :, None], t, np.stack(quad, axis=2)], axis=2)
     A = A * use[:, :, None]
-    AtA = np.einsum("mki,mkj->mij", A, A) + 1e-9 * np.eye(terms)
+    # a small ridge on the slope and curvature terms: with too few points for a quadric the
+    # fit falls back to the chord through them, and with none but the point to its own normal
+    ridge = np.diag(np.r_[0.0, np.full(terms - 1, FIT_RIDGE)])
+    AtA = np.einsum("mki,mkj->mij", A, A) + ridge
     coef = np.linalg.solve(AtA, np.einsum("mki,mk->mi", A, h * use)[:, :, None])[:, :, 0]
     slope = coef[:, 1:d]  # dh/dt at the point
     n = u - np.einsum("mj,mjd->md", slope, basis)
     n /= np.linalg.norm(n, axis=1, keepdims=True)
-    ok = use.sum(axis=1) >= terms + 1
-    out[rows[ok]] = n[ok]
+    out[rows] = n
     return out
 
 
