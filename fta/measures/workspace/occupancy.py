@@ -23,6 +23,7 @@ from fta.measures.workspace.boundary import (
     outward_normals,
     push,
 )
+from fta.measures.workspace.collision_boundary import collision_free_targets, fitted_normals
 from fta.measures.workspace.distance import Surface, project_targets
 from fta.measures.workspace.fused import FusedDraw, GridMap, bin_parallel, supports
 from fta.measures.workspace.geometry import FreeJoints
@@ -406,8 +407,11 @@ def edge_points(surface: Surface, mask: NDArray[np.bool_], mirror0: bool) -> Edg
     Levenberg-Marquardt descent toward a target :data:`PUSH_REACH` cells beyond it along the
     mask's outward normal ends at the boundary point nearest the target (a fold of the map or a
     joint limit), where the residual to the target is the outward normal. Descents that reach
-    their target (the region goes on there) are dropped. The descents know nothing of left-out
-    configurations (collisions): a grid with them keeps the exposed-face rule.
+    their target (the region goes on there) are dropped. With configurations left out
+    (collisions) the points are those of the collision-free region
+    (:func:`~fta.measures.workspace.collision_boundary.collision_free_targets`), and where a
+    descent stopped at a collision boundary the normal is fitted through the neighbouring
+    points (:func:`~fta.measures.workspace.collision_boundary.fitted_normals`).
 
     Args:
         surface: the boundary cells' centres and configurations (:func:`occupancy.surface`).
@@ -426,13 +430,19 @@ def edge_points(surface: Surface, mask: NDArray[np.bool_], mirror0: bool) -> Edg
     n = outward_normals(mask, flat, mirror0)
     keep = np.any(n != 0, axis=1)
     target = surface.centres[keep] + PUSH_REACH * n[keep]
-    reached, _, _ = project_targets(surface, target)
+    if surface.chain.exclude is None:
+        reached, stopped = project_targets(surface, target)[0], None
+    else:
+        reached, stopped = collision_free_targets(surface, target)
     r = target - reached
     gap = np.linalg.norm(r, axis=1)
     ok = np.isfinite(gap) & (gap > TARGET_MET)
     if not ok.any():
         return empty
-    return Edge(reached[ok], r[ok] / gap[ok, None])
+    points, normals = reached[ok], r[ok] / gap[ok, None]
+    if stopped is not None:  # where collisions begin the residual is no normal
+        normals = fitted_normals(points, normals, stopped[ok], mirror0)
+    return Edge(points, normals)
 
 
 def surface(occ: Occupancy, chain: FreeJoints, to_grid: Callable[[NDArray], NDArray],
