@@ -1,4 +1,5 @@
-"""Shared fixtures: built-in arms (loaded once) and small URDFs written inline."""
+"""Shared fixtures: built-in arms (loaded once), small URDFs written inline, and the one Panda
+workspace table the split-cell and cluster tests compare against."""
 
 from __future__ import annotations
 
@@ -63,6 +64,28 @@ def panda() -> fta.Arm:
 @pytest.fixture(scope="session")
 def ur5() -> fta.Arm:
     return fta.load("ur5")
+
+
+#: A Panda workspace table small enough for a test, shared by the split-cell tests of
+#: test_tables.py and the cluster test of test_table_dask.py: the first joint (never split),
+#: panda_joint3 (mirrored: -t is measured at +t, so its parts share out half the locks) and
+#: panda_joint4 (split into parts on a pool), 5 values, a fixed small budget.
+PANDA_SPLIT_OPTS = dict(joints="panda_joint1,panda_joint3,panda_joint4", measures=["workspace"],
+                        values=5, samples=20_000, seed=3, progress=False)
+
+
+@pytest.fixture(scope="session")
+def panda_split_opts() -> dict:
+    return dict(PANDA_SPLIT_OPTS)
+
+
+@pytest.fixture(scope="session")
+def panda_split_reference(tmp_path_factory, panda) -> Path:
+    """The table of PANDA_SPLIT_OPTS computed cell by cell in this process (no parts): what a
+    pool (parts) and a cluster (whole cells) must write byte for byte."""
+    out = tmp_path_factory.mktemp("split") / "serial"
+    fta.build_table(panda, out=out, workers=1, **PANDA_SPLIT_OPTS)
+    return out
 
 
 @pytest.fixture()

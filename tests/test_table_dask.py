@@ -222,11 +222,12 @@ def test_tolerance_table_on_the_cluster_is_the_local_one(tmp_path, panda, cluste
     _same_table(here.folder, there.folder)
 
 
-def test_a_split_workspace_table_is_the_cluster_s_whole_cells(tmp_path, panda, cluster):
-    """The local pool splits a workspace cell into parts, the cluster computes it whole: the
-    same bytes (panda_joint3: the parts share out a lock and its mirror image once)."""
-    opts = dict(joints="panda_joint3,panda_joint4", measures=["workspace"], values=5,
-                samples=20_000, seed=3, progress=False)
-    here = build_table(panda, out=tmp_path / "local", workers=2, **opts)
-    there = build_table(panda, out=tmp_path / "cluster", scheduler=cluster[1], **opts)
-    _same_table(here.folder, there.folder)
+def test_a_split_workspace_table_is_the_cluster_s_whole_cells(tmp_path, panda, cluster,
+                                                              panda_split_opts,
+                                                              panda_split_reference):
+    """The cluster computes every cell whole (the local pool splits panda_joint3's and
+    panda_joint4's workspace cells into parts, and joint 3's share out a lock and its mirror
+    image once: tests/test_tables.py holds the pool to the serial table): the serial bytes."""
+    there = build_table(panda, out=tmp_path / "cluster", scheduler=cluster[1],
+                        **panda_split_opts)
+    _same_table(panda_split_reference, there.folder)

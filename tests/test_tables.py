@@ -664,20 +664,6 @@ def test_scene_table_states_its_obstacles_and_resumes_only_with_them(tmp_path):
 
 # --------------------------------------------------------------------------- split cells
 
-#: A Panda workspace table small enough for a test: one wrist joint (split into parts on a
-#: pool) and the first joint (never split), 5 values, a fixed small budget.
-SPLIT_OPTS = dict(joints="panda_joint1,panda_joint4", measures=["workspace"], values=5,
-                  samples=20_000, seed=3, progress=False)
-
-
-@pytest.fixture(scope="module")
-def split_reference(tmp_path_factory, panda) -> Path:
-    """The table computed cell by cell in this process (no parts)."""
-    out = tmp_path_factory.mktemp("split") / "serial"
-    build_table(panda, out=out, workers=1, **SPLIT_OPTS)
-    return out
-
-
 def _same_files(a: Path, b: Path) -> None:
     """The same table (two runs: creation times and folders differ)."""
     assert (a / "table.csv").read_bytes() == (b / "table.csv").read_bytes()
@@ -711,7 +697,7 @@ def test_the_plan_splits_workspace_cells_and_keeps_the_rest_whole(tmp_path, pand
 
 def test_a_mirrored_joint_s_parts_share_out_its_distinct_locks(tmp_path, panda):
     """panda_joint3 at -t is the mirror image of +t: the parts hold each lock key once (about
-    half the cell's locks), and the pool's table is the serial one, byte for byte."""
+    half the cell's locks)."""
     opts = dict(joints="panda_joint3", measures=["workspace"], values=5, samples=20_000,
                 seed=3, progress=False)
     topts, _ = table_options(panda, pairs=False, task=None, index="yoshikawa", points=None,
@@ -725,28 +711,38 @@ def test_a_mirrored_joint_s_parts_share_out_its_distinct_locks(tmp_path, panda):
     keys = {study.lock_key(row) for row in locks}
     assert sorted(shares) == sorted(keys)
     assert len(keys) == len({round(abs(float(v)), 9) for v in locks[:, 0]}) < len(locks)
-    serial = build_table(panda, out=tmp_path / "serial", workers=1, **opts)
-    pool = build_table(panda, out=tmp_path / "pool", workers=2, **opts)
-    _same_files(serial.folder, pool.folder)
-    loss = serial.frame.workspace_loss.to_numpy()
-    np.testing.assert_array_equal(loss, loss[::-1])  # the grid is symmetric: so are the losses
+    # a pool's table from such parts is the serial one: test_a_split_table_is_the_unsplit_one
 
 
-def test_a_split_table_is_the_unsplit_one(tmp_path, panda, split_reference):
+def test_a_mirrored_joint_s_losses_are_symmetric(panda_split_reference):
+    """panda_joint3's grid is symmetric about 0, and -t is measured at its mirror image +t: the
+    loss column reads the same both ways, bit for bit."""
+    frame = LockTable.load(panda_split_reference).frame
+    rows = frame[frame.joint == "panda_joint3"]
+    np.testing.assert_allclose(rows.value.to_numpy(), -rows.value.to_numpy()[::-1], atol=1e-12)
+    loss = rows.workspace_loss.to_numpy()
+    np.testing.assert_array_equal(loss, loss[::-1])
+
+
+def test_a_split_table_is_the_unsplit_one(tmp_path, panda, panda_split_opts,
+                                          panda_split_reference):
+    """Two workers: panda_joint3's and panda_joint4's cells in parts (joint 3's sharing out a
+    lock and its mirror image once), joint 1's whole; the serial table's bytes."""
     out = tmp_path / "pool"
-    build_table(panda, out=out, workers=2, **SPLIT_OPTS)
-    _same_files(split_reference, out)
+    build_table(panda, out=out, workers=2, **panda_split_opts)
+    _same_files(panda_split_reference, out)
     assert not list((out / ".fta-checkpoint").glob("*.part*.json"))  # parts removed
 
 
-def test_a_cell_resumes_from_its_parts(tmp_path, panda, split_reference, monkeypatch):
+def test_a_cell_resumes_from_its_parts(tmp_path, panda, panda_split_opts, panda_split_reference,
+                                       monkeypatch):
     """An interrupted pool run leaves part files: a rerun (any runner) evaluates only the
     lock values they do not hold, and writes the same table."""
     out = tmp_path / "resumed"
     opts, _ = table_options(panda, pairs=False, task=None, index="yoshikawa", points=None,
-                            **{k: v for k, v in SPLIT_OPTS.items() if k != "progress"})
+                            **{k: v for k, v in panda_split_opts.items() if k != "progress"})
     folder, _ = prepare_checkpoint(out, opts, force=False)
-    cell = table_cells(panda, opts)[1]  # panda_joint4's workspace
+    (cell,) = [c for c in table_cells(panda, opts) if c.joints == ("panda_joint4",)]
     locks = cell_locks(panda, cell, opts)
     compute_part(panda, cell, opts, None, folder, shared_full(panda, opts, [cell]), 0,
                  locks[0::5])
@@ -758,7 +754,7 @@ def test_a_cell_resumes_from_its_parts(tmp_path, panda, split_reference, monkeyp
         return real(self, values)
 
     monkeypatch.setattr(WorkspaceStudy, "losses", counting)
-    build_table(panda, out=out, workers=1, **SPLIT_OPTS)
+    build_table(panda, out=out, workers=1, **panda_split_opts)
     assert not set(seen) & set(map(tuple, locks[0::5]))
     assert set(map(tuple, locks[1::5])) <= set(seen)
-    _same_files(split_reference, out)
+    _same_files(panda_split_reference, out)
