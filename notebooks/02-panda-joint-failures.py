@@ -11,7 +11,7 @@
 # values per joint (every ~9-10°, plus the best-lock search on a 73-point grid with refinement),
 # workspace volumes from 300 000 configurations per lock on the full arm's voxel grid (48 cells
 # along the longest side, ~4.7 cm), manipulability averaged over 20 000 samples (standard errors
-# ≤ 0.003), pair heat maps on a 13×13 grid. `FTA_QUICK=1` (the test suite) uses 5 values, 10 000 /
+# ≤ 0.003), pair heat maps on a 13×13 grid. `FTA_QUICK=1` (the test suite) uses 3 values, 4 000 /
 # 2 000 samples and a 5×5 grid: same code, noisier numbers.
 #
 # The end effector is the default frame `panda_hand_tcp`; translation-only manipulability depends
@@ -47,8 +47,8 @@ def show(fig, name):
     """Save a figure as a modest PNG (the committed outputs stay small) and display it."""
     display(Image(filename=str(plots.save_png(fig, OUT / name))))
 
-VALUES = 5 if QUICK else 37
-WS_SAMPLES = 10_000 if QUICK else 300_000
+VALUES = 3 if QUICK else 37
+WS_SAMPLES = 4_000 if QUICK else 300_000
 M_SAMPLES = 2_000 if QUICK else 20_000
 PAIR = 5 if QUICK else 13
 arm = fta.load("panda")

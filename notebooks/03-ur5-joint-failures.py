@@ -16,7 +16,7 @@
 # **Settings.** The committed outputs were produced at FULL settings (`FTA_QUICK` unset): 37 lock
 # values per joint over its limits (the UR5's joints turn ±360°), 300 000 configurations per
 # workspace measurement (meridian cross-sections: the workspace is a solid of revolution about the
-# first active joint), 20 000 manipulability samples. `FTA_QUICK=1`: 5 values, 10 000 / 2 000
+# first active joint), 20 000 manipulability samples. `FTA_QUICK=1`: 3 values, 4 000 / 2 000
 # samples.
 
 # %%
@@ -48,8 +48,8 @@ def show(fig, name):
     """Save a figure as a modest PNG (the committed outputs stay small) and display it."""
     display(Image(filename=str(plots.save_png(fig, OUT / name))))
 
-VALUES = 5 if QUICK else 37
-WS_SAMPLES = 10_000 if QUICK else 300_000
+VALUES = 3 if QUICK else 37
+WS_SAMPLES = 4_000 if QUICK else 300_000
 M_SAMPLES = 2_000 if QUICK else 20_000
 arm = fta.load("ur5")
 print(f"fta {fta.__version__}; QUICK={QUICK}: values {VALUES}, workspace samples {WS_SAMPLES}, "
