@@ -102,8 +102,8 @@ def test_spatial_workspace_pictures(tmp_path):
 def test_spatial_table_figures(tmp_path, capsys):
     out = tmp_path / "panda"
     code = main(["table", "panda", "--joints", "panda_joint2,panda_joint4",
-                 "--measures", "workspace,manipulability", "--values", "5", "--samples", "20000",
-                 "--out", str(out), "--quiet"])
+                 "--measures", "workspace,manipulability", "--values", "5", "--samples", "5000",
+                 "--workers", "1", "--out", str(out), "--quiet"])  # figures, not precision
     assert code == 0
     capsys.readouterr()
     assert main(["plot", str(out), "--samples", "50000"]) == 0
