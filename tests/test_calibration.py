@@ -291,13 +291,13 @@ def sphere_edge(centre: np.ndarray, radii: tuple[float, ...], mask: np.ndarray):
     return Edge(np.concatenate(pts), np.concatenate(nrm))
 
 
-@pytest.mark.parametrize(("dim", "radii"), [(2, (5.0,)), (2, (4.0, 11.0)), (3, (6.0,)),
-                                            (3, (3.5, 8.0))])
-def test_subcell_size_on_exact_boundary_points(dim, radii):
-    """Sub-cell fractions from exact boundary points of a disc, an annulus (a concave inner
-    boundary), a ball or a shell at random grid offsets: within 3 of its error estimates of the
-    closed form, and far closer than the face rule's (which misses by its own 1/12-per-cell
-    spread)."""
+#: Discs, an annulus (a concave inner boundary), balls and a shell (cells; inner radius first).
+SUBCELL_REGIONS = [(2, (5.0,)), (2, (4.0, 11.0)), (3, (6.0,)), (3, (3.5, 8.0))]
+
+
+def subcell_estimates(dim: int, radii: tuple[float, ...]) -> list[tuple[float, float, float]]:
+    """(sub-cell size - closed form, its error estimate, the face rule's error estimate) of the
+    region at 4 random grid offsets, from exact boundary points."""
     from fta.measures.workspace.occupancy import mask_size
 
     rng = np.random.default_rng(7 * dim + len(radii))
@@ -307,6 +307,7 @@ def test_subcell_size_on_exact_boundary_points(dim, radii):
                                         else 4 / 3 * math.pi * radii[0] ** 3)
     n = int(2 * ro) + 6
     kind = "plane" if dim == 2 else "voxel"
+    out = []
     for _ in range(4):
         offset = rng.random(dim)
         mask = cells_meeting_ball(ro, offset, n)
@@ -317,7 +318,26 @@ def test_subcell_size_on_exact_boundary_points(dim, radii):
             corner = np.sqrt(np.sum((np.abs(x - centre) + 0.5) ** 2, axis=1))
             mask &= ~(corner < radii[0]).reshape(mask.shape)
         size, err = mask_size(mask, 1.0, kind, edge=sphere_edge(centre, radii, mask))
-        face, face_err = mask_size(mask, 1.0, kind)
-        exact = ball - hole
-        assert abs(size - exact) <= 3 * err + 1e-9
-        assert abs(size - exact) <= 0.1 * face_err
+        out.append((size - (ball - hole), err, mask_size(mask, 1.0, kind)[1]))
+    return out
+
+
+@pytest.mark.parametrize(("dim", "radii"), SUBCELL_REGIONS)
+def test_subcell_size_on_exact_boundary_points(dim, radii):
+    """Sub-cell fractions from exact boundary points of a disc, an annulus (a concave inner
+    boundary), a ball or a shell at random grid offsets: within 3 of its error estimates of the
+    closed form, and far closer than the face rule's (which misses by its own 1/12-per-cell
+    spread)."""
+    for error, err, face_err in subcell_estimates(dim, radii):
+        assert abs(error) <= 3 * err + 1e-9
+        assert abs(error) <= 0.1 * face_err
+
+
+def test_subcell_error_bars_are_not_inflated():
+    """Over the 16 regions and offsets above the error estimates are at most ~10 times the
+    actual errors (RMS of error/estimate >= 0.1; measured 0.21: on exact points of these
+    curved boundaries the estimate is a conservative bound, docs/workspace-methods.md), so an
+    inflated bar, which the 3-estimate test above cannot see, fails here."""
+    z = [error / err for region in SUBCELL_REGIONS for error, err, _ in subcell_estimates(*region)]
+    assert len(z) == 16
+    assert math.sqrt(float(np.mean(np.square(z)))) >= 0.1
