@@ -321,3 +321,53 @@ def test_subcell_size_on_exact_boundary_points(dim, radii):
         exact = ball - hole
         assert abs(size - exact) <= 3 * err + 1e-9
         assert abs(size - exact) <= 0.1 * face_err
+
+
+def box_edge(rng: np.random.Generator, sides: np.ndarray):
+    """A box of ``sides`` (cells) turned at random about a random centre of a unit grid: the
+    cells it meets (separating-axis test of each cell against the box), its volume, and the
+    boundary points as the descents find them: from every boundary cell's centre a target
+    PUSH_REACH cells out along the mask normal, and the box point nearest it (on an edge or a
+    corner where the target lies beyond one; the normal, toward the target, between the
+    faces')."""
+    from fta.measures.workspace.boundary import PUSH_REACH, TARGET_MET, Edge, outward_normals
+    from fta.measures.workspace.occupancy import boundary_cells
+
+    R = np.linalg.qr(rng.standard_normal((3, 3)))[0]
+    n = int(np.linalg.norm(sides)) + 6
+    c = n / 2 + rng.random(3)
+    centre = np.indices((n,) * 3).reshape(3, -1).T + 0.5
+    axes = [*np.eye(3), *R.T] + [np.cross(e, r) for e in np.eye(3) for r in R.T]
+    meets = np.ones(len(centre), bool)
+    for u in axes:
+        if np.linalg.norm(u) > 1e-9:
+            u = u / np.linalg.norm(u)
+            reach = 0.5 * np.abs(u).sum() + np.sum(sides / 2 * np.abs(u @ R))
+            meets &= np.abs((centre - c) @ u) <= reach
+    mask = meets.reshape((n,) * 3)
+    flat = np.flatnonzero(boundary_cells(mask, False))
+    normal = outward_normals(mask, flat, False)
+    target = np.column_stack(np.unravel_index(flat, mask.shape)) + 0.5 + PUSH_REACH * normal
+    p = c + np.clip((target - c) @ R, -sides / 2, sides / 2) @ R.T
+    r = target - p
+    gap = np.linalg.norm(r, axis=1)
+    keep = gap > TARGET_MET
+    return mask, float(np.prod(sides)), Edge(p[keep], r[keep] / gap[keep, None])
+
+
+def test_voxel_subcell_size_of_turned_boxes():
+    """Sub-cell voxel sizes of boxes of 5-14 cells turned off the grid, from boundary points as
+    the descents find them (the nearest box point to each target, on an edge or a corner where
+    the target lies beyond one): within 3 error estimates of the exact volume and within a
+    quarter of the face rule's error bar. Two points per sub-cell (the 2-D rule) made them
+    4-19 % large: a convex edge's points were united, and an edge point's normal, between its
+    faces', cuts off less than the edge does."""
+    from fta.measures.workspace.occupancy import mask_size
+
+    rng = np.random.default_rng(1)
+    for _ in range(3):
+        mask, exact, edge = box_edge(rng, rng.uniform(5, 14, 3))
+        size, err = mask_size(mask, 1.0, "voxel", edge=edge)
+        face_err = mask_size(mask, 1.0, "voxel")[1]
+        assert abs(size - exact) <= 3 * err
+        assert abs(size - exact) <= 0.25 * face_err

@@ -94,8 +94,17 @@ SUBCELLS = {2: 4, 3: 3}
 #: Boundary points each cut cell chooses among (the nearest to its centre).
 NEAR_POINTS = 6
 #: A sub-cell whose nearest boundary point is farther than this (cells) is not known from the
-#: points: its cell falls back to the exposed-face rule.
-POINT_REACH = 3.0
+#: points: its cell falls back to the exposed-face rule. On 48^3 voxels a feature two or three
+#: cells across (the battery's lens-shaped hole, 2.6 cells thick) has points only near its
+#: middle; its rim cells, 2-3 cells from them, came out 0 where they are 0.8-1 inside (the
+#: tangent planes extrapolated across the rim): 20 cells of volume, z = -7.8 on the locked size.
+POINT_REACH = {2: 3.0, 3: 2.0}
+#: Boundary points whose surfaces each sub-cell combines: the nearest two in 2-D (the pair rule,
+#: calibrated on the battery and Panda); in 3-D all NEAR_POINTS (a voxel grid's edges and
+#: corners lie within a cell or two of the points, and the descents end on an edge with a normal
+#: between its faces': with two points a box of 5-14 cells came out 4 % large, with all six
+#: 0.2 %, see :func:`cell_fractions`).
+HULL_POINTS = {2: 2, 3: 6}
 #: A normal component below this is tilted to it (about the box centre) so that the clipped
 #: volume's alternating sum stays well conditioned (a volume change of order its square).
 MIN_COMPONENT = 1e-3
@@ -137,11 +146,13 @@ def box_fraction(n: NDArray[np.float64], b: NDArray[np.float64], a: float) -> ND
 
 #: Boundary points within this distance (cells) of a cell's centre whose normals face each
 #: other mark it as part of a thin feature (see :func:`cell_fractions`).
-THIN_REACH = 2.0
+THIN_REACH = {2: 2.0, 3: 3.0}
 #: Two boundary points closer than this (cells) give no curvature; normals further apart than
 #: this angle (cos) meet at an edge or a corner, not on a curved face.
 CURVATURE_BASE = 0.3
 CURVATURE_COS = 0.9
+#: A bend (:func:`bend`, 1/cells) within this of 0 is flat: consistent with either sense.
+FLAT_BEND = 1e-3
 
 
 def pair_curvature(p1: NDArray[np.float64], n1: NDArray[np.float64], p2: NDArray[np.float64],
@@ -155,6 +166,54 @@ def pair_curvature(p1: NDArray[np.float64], n1: NDArray[np.float64], p2: NDArray
     k = np.sum((n1 - n2) * dp, axis=-1) / np.maximum(base, CURVATURE_BASE**2)
     smooth = (base >= CURVATURE_BASE**2) & (np.sum(n1 * n2, axis=-1) >= CURVATURE_COS)
     return np.where(smooth, k, 0.0)
+
+
+def bend(p1: NDArray[np.float64], n1: NDArray[np.float64], p2: NDArray[np.float64],
+         n2: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The sense in which the boundary turns between points ``p1``, ``p2`` (..., d) with unit
+    normals ``n1``, ``n2``: :func:`pair_curvature` without its smoothness test, so also across an
+    edge or a corner (positive: convex, the region inside both tangent half-spaces; negative:
+    concave, inside either)."""
+    dp = p1 - p2
+    return np.sum((n1 - n2) * dp, axis=-1) / np.maximum(np.sum(dp * dp, axis=-1),
+                                                          CURVATURE_BASE**2)
+
+
+def surface_fraction(p: NDArray[np.float64], n: NDArray[np.float64], kappa: NDArray[np.float64],
+                     lo: NDArray[np.float64], a: float) -> NDArray[np.float64]:
+    """The fraction of each sub-cell (lower corners ``lo`` (B, S, d), side ``a``) inside the
+    surface of boundary points ``p`` with normals ``n`` (B, S, d): the tangent plane bent by
+    the curvature ``kappa`` (B, S), averaged over the sub-cell (:func:`box_fraction`)."""
+    B, S, d = lo.shape
+    off = lo + 0.5 * a - p
+    along = np.sum(n * off, axis=2)
+    lateral = np.maximum(np.sum(off * off, axis=2) - along**2, 0.0)
+    # the osculating quadric: the surface lies kappa t^2 / 2 inside the tangent plane, on
+    # average over the sub-cell kappa (t_c^2 + (d - 1) a^2 / 12) / 2 (t_c: at its centre)
+    b = np.sum(n * (p - lo), axis=2) - 0.5 * kappa * (lateral + (d - 1) * a * a / 12)
+    return box_fraction(n.reshape(-1, d), b.ravel(), a).reshape(B, S)
+
+
+def hull_fractions(p: NDArray[np.float64], nv: NDArray[np.float64], picks: list[NDArray],
+                   parts: list[NDArray[np.float64]]) -> tuple[NDArray[np.float64],
+                                                              NDArray[np.float64]]:
+    """Sub-cell fractions (B, S) from the surfaces ``parts`` of a sub-cell's nearest points
+    ``picks`` (nearest first, :data:`HULL_POINTS` of them): where every pair of them turns
+    convex (:func:`bend`), inside all their surfaces (a convex edge or corner is the
+    intersection of its faces), where every pair turns concave, inside any; else the pair rule
+    of the nearest two. Also the fractions without the farthest point: what the last point
+    still changes, the error estimate."""
+    f = np.stack(parts)
+    sense = np.stack([bend(p[picks[i]], nv[picks[i]], p[picks[j]], nv[picks[j]])
+                      for i in range(len(picks)) for j in range(i + 1, len(picks))])
+    convex = np.all(sense > -FLAT_BEND, axis=0) & ~np.all(sense < FLAT_BEND, axis=0)
+    concave = np.all(sense < FLAT_BEND, axis=0) & ~np.all(sense > -FLAT_BEND, axis=0)
+    pair = np.where(sense[0] > 0, np.minimum(f[0], f[1]), np.maximum(f[0], f[1]))
+
+    def combine(g: NDArray[np.float64]) -> NDArray[np.float64]:
+        return np.where(convex, g.min(axis=0), np.where(concave, g.max(axis=0), pair))
+
+    return combine(f), combine(f[:-1])
 
 
 def cell_fractions(edge: Edge, cells: NDArray[np.float64], mirror0: bool
@@ -195,30 +254,32 @@ def cell_fractions(edge: Edge, cells: NDArray[np.float64], mirror0: bool
     lo = cells[:, None, :] + sub[None]  # (B, S, d)
     cand = p[idx]  # (B, k, d)
     dist = np.linalg.norm(lo[:, :, None, :] + 0.5 * a - cand[:, None, :, :], axis=3)
-    order = np.argsort(dist, axis=2)[:, :, :2]  # (B, S, 2)
-    near = np.take_along_axis(dist, order, axis=2)
-    known = np.all(near[:, :, 0] <= POINT_REACH, axis=1)
-    first = np.take_along_axis(idx, order[:, :, 0], axis=1)  # (B, S)
-    second = np.take_along_axis(idx, order[:, :, 1], axis=1)
+    H = min(HULL_POINTS[d], k)
+    order = np.argsort(dist, axis=2)[:, :, :H]  # (B, S, H)
+    known = np.all(np.take_along_axis(dist, order[:, :, :1], axis=2)[:, :, 0]
+                   <= POINT_REACH[d], axis=1)
+    picks = [np.take_along_axis(idx, order[:, :, j], axis=1) for j in range(H)]  # (B, S)
+    first, second = picks[0], picks[1]
     kappa = pair_curvature(p[first], nv[first], p[second], nv[second])
-    centre = lo + 0.5 * a
-    part = []
-    for pick in (first, second):
-        n = nv[pick]
-        off = centre - p[pick]
-        along = np.sum(n * off, axis=2)
-        lateral = np.maximum(np.sum(off * off, axis=2) - along**2, 0.0)
-        # the osculating quadric: the surface lies kappa t^2 / 2 inside the tangent plane, on
-        # average over the sub-cell kappa (t_c^2 + (d - 1) a^2 / 12) / 2 (t_c: at its centre)
-        b = np.sum(n * (p[pick] - lo), axis=2) - 0.5 * kappa * (lateral + (d - 1) * a * a / 12)
-        part.append(box_fraction(n.reshape(-1, d), b.ravel(), a).reshape(B, -1))
-    f1, f2 = part
-    # two points bending away from each other (convex): inside both; else inside either
-    convex = kappa > 0
-    both = np.where(convex, np.minimum(f1, f2), np.maximum(f1, f2)).mean(axis=1)
+    # the nearest two bent by their curvature; any further ones (3-D) by none: on a convex
+    # (concave) region a tangent half-space contains (lies in) it, so the intersection (union)
+    # with them only cuts where an edge or a corner does; bent at a distance they cut into a
+    # ball (0.03-0.08 % small)
+    parts = [surface_fraction(p[pick], nv[pick], kappa if j < 2 else np.zeros_like(kappa), lo, a)
+             for j, pick in enumerate(picks)]
+    f1 = parts[0]
+    if H == 2:
+        # two points bending away from each other (convex): inside both; else inside either
+        both = np.where(kappa > 0, np.minimum(f1, parts[1]), np.maximum(f1, parts[1]))
+        frac = both.mean(axis=1)
+        err = f1.mean(axis=1) - frac
+    else:
+        both, fewer = hull_fractions(p, nv, picks, parts)
+        frac = both.mean(axis=1)
+        err = fewer.mean(axis=1) - frac
     # points within THIN_REACH of the centre facing each other: a feature a few cells thin (a
     # sliver, the cusp of a hole), whose parts thinner than a cell no point sees
-    close = np.linalg.norm(cand - (cells + 0.5)[:, None, :], axis=2) <= THIN_REACH
+    close = np.linalg.norm(cand - (cells + 0.5)[:, None, :], axis=2) <= THIN_REACH[d]
     facing = np.einsum("bid,bjd->bij", nv[idx], nv[idx]) < -0.5
     thin = np.any(facing & close[:, :, None] & close[:, None, :], axis=(1, 2))
-    return both, f1.mean(axis=1) - both, known, thin
+    return frac, err, known, thin
