@@ -194,21 +194,26 @@ def surface_fraction(p: NDArray[np.float64], n: NDArray[np.float64], kappa: NDAr
     return box_fraction(n.reshape(-1, d), b.ravel(), a).reshape(B, S)
 
 
-def hull_fractions(p: NDArray[np.float64], nv: NDArray[np.float64], picks: list[NDArray],
+def hull_fractions(pts: list[NDArray[np.float64]], nrm: list[NDArray[np.float64]],
                    parts: list[NDArray[np.float64]]) -> tuple[NDArray[np.float64],
                                                               NDArray[np.float64]]:
     """Sub-cell fractions (B, S) from the surfaces ``parts`` of a sub-cell's nearest points
-    ``picks`` (nearest first, :data:`HULL_POINTS` of them): where every pair of them turns
-    convex (:func:`bend`), inside all their surfaces (a convex edge or corner is the
-    intersection of its faces), where every pair turns concave, inside any; else the pair rule
-    of the nearest two. Also the fractions without the farthest point: what the last point
-    still changes, the error estimate."""
+    ``pts`` (nearest first, :data:`HULL_POINTS` of them, (B, S, d) each, normals ``nrm``): where
+    every pair of them turns convex (:func:`bend`), inside all their surfaces (a convex edge or
+    corner is the intersection of its faces), where every pair turns concave, inside any; else
+    the pair rule of the nearest two. Also the fractions without the farthest point: what the
+    last point still changes, the error estimate."""
     f = np.stack(parts)
-    sense = np.stack([bend(p[picks[i]], nv[picks[i]], p[picks[j]], nv[picks[j]])
-                      for i in range(len(picks)) for j in range(i + 1, len(picks))])
-    convex = np.all(sense > -FLAT_BEND, axis=0) & ~np.all(sense < FLAT_BEND, axis=0)
-    concave = np.all(sense < FLAT_BEND, axis=0) & ~np.all(sense > -FLAT_BEND, axis=0)
-    pair = np.where(sense[0] > 0, np.minimum(f[0], f[1]), np.maximum(f[0], f[1]))
+    first = bend(pts[0], nrm[0], pts[1], nrm[1])
+    up = np.ones(first.shape, bool)  # every pair convex or flat
+    down = np.ones(first.shape, bool)  # every pair concave or flat
+    for i in range(len(pts)):
+        for j in range(i + 1, len(pts)):
+            sense = first if (i, j) == (0, 1) else bend(pts[i], nrm[i], pts[j], nrm[j])
+            up &= sense > -FLAT_BEND
+            down &= sense < FLAT_BEND
+    convex, concave = up & ~down, down & ~up
+    pair = np.where(first > 0, np.minimum(f[0], f[1]), np.maximum(f[0], f[1]))
 
     def combine(g: NDArray[np.float64]) -> NDArray[np.float64]:
         return np.where(convex, g.min(axis=0), np.where(concave, g.max(axis=0), pair))
@@ -265,8 +270,9 @@ def cell_fractions(edge: Edge, cells: NDArray[np.float64], mirror0: bool
     # (concave) region a tangent half-space contains (lies in) it, so the intersection (union)
     # with them only cuts where an edge or a corner does; bent at a distance they cut into a
     # ball (0.03-0.08 % small)
-    parts = [surface_fraction(p[pick], nv[pick], kappa if j < 2 else np.zeros_like(kappa), lo, a)
-             for j, pick in enumerate(picks)]
+    pts, nrm = [p[pick] for pick in picks], [nv[pick] for pick in picks]
+    parts = [surface_fraction(pts[j], nrm[j], kappa if j < 2 else np.zeros_like(kappa), lo, a)
+             for j in range(H)]
     f1 = parts[0]
     if H == 2:
         # two points bending away from each other (convex): inside both; else inside either
@@ -274,7 +280,7 @@ def cell_fractions(edge: Edge, cells: NDArray[np.float64], mirror0: bool
         frac = both.mean(axis=1)
         err = f1.mean(axis=1) - frac
     else:
-        both, fewer = hull_fractions(p, nv, picks, parts)
+        both, fewer = hull_fractions(pts, nrm, parts)
         frac = both.mean(axis=1)
         err = fewer.mean(axis=1) - frac
     # points within THIN_REACH of the centre facing each other: a feature a few cells thin (a
