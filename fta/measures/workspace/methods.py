@@ -54,8 +54,8 @@ MAX_ARCS = 8
 #: the Jacobian, and the share of the largest column below which a column counts as zero.
 INVARIANCE_SAMPLES = 32
 INVARIANCE_THRESHOLD = 1e-9
-#: Sub-cell boundary fractions on the plane, meridian and sector grids (docs/workspace-methods.md;
-#: voxels keep the exposed-face rule); False: the exposed-face rule everywhere.
+#: Sub-cell boundary fractions on every grid without a collision test
+#: (docs/workspace-methods.md); False: the exposed-face rule everywhere.
 SUBCELL = True
 #: Most cells of one occupancy grid (2048^2 pixels, 161^3 voxels): a few hundred MiB at most.
 MAX_CELLS = 2**22
@@ -274,8 +274,8 @@ def _cartesian(chain: FreeJoints, kind: GridKind, dim: int, box: BoundingBox, sa
         missed = collision_cells_missed(surf, occ.occupied, FACES_NEEDED[kind])
     elif kind == "voxel":
         missed = cut_cells_missed(surf, occ.occupied)
-    # the boundary descents know nothing of collisions, and voxels are too coarse for them
-    subcell = SUBCELL and kind == "plane" and chain.exclude is None
+    # the boundary descents know nothing of collisions
+    subcell = SUBCELL and chain.exclude is None
     edge = edge_points(surf, occ.occupied, False) if subcell else None
     size, err, mask = grid_size(occ, cell, kind, missed, edge)
     grid = WorkspaceGrid(kind, mask, occ.total, origin, cell)
