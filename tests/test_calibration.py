@@ -74,6 +74,18 @@ def test_error_bars_calibrated(results):
     assert 0.3 <= rms <= 1.5
 
 
+def test_voxel_losses_to_a_tenth_of_a_percent(results):
+    """Voxel grids measure their cut cells from boundary points too: every voxel loss within
+    0.001 of the closed form with an error bar of at most 0.001 (the exposed-face rule's bars
+    are 0.0016-0.0038 here and its errors up to 0.0018; two points per sub-cell instead of
+    six left the gantry's box 1 % large, its loss 0.0017 off)."""
+    voxel = [(c, loss, stderr) for c, loss, stderr, method in results if method == "voxel"]
+    assert len(voxel) == 4
+    for case, loss, stderr in voxel:
+        assert stderr <= 0.001, (case.name, stderr)
+        assert abs(loss - case.loss) <= 0.001, (case.name, loss - case.loss)
+
+
 def test_edge_losses_are_in_the_battery():
     """Losses 0 (a lock that keeps the region, not invariant) and near 1 (a thin band or
     shell) are among the cases above, so unclipped estimates at the ends of [0, 1] are held
