@@ -321,3 +321,16 @@ def test_subcell_size_on_exact_boundary_points(dim, radii):
         exact = ball - hole
         assert abs(size - exact) <= 3 * err + 1e-9
         assert abs(size - exact) <= 0.1 * face_err
+
+
+def test_so101_full_size_error_bar_covers_a_larger_budget():
+    """Two estimates of one size, each with its error bar, agree within them (sizes of a
+    built-in arm that is not a closed form; a budget four times larger, the same grid). Main's
+    bars missed the rings left partial next to whole ones (16 combined bars apart); the bar
+    must also not dwarf the drift it covers."""
+    arm = fta.load("so101")
+    a, b = (measure_full(arm, samples=n).region.size for n in (DEFAULT_SAMPLES,
+                                                               4 * DEFAULT_SAMPLES))
+    assert a.resolution == pytest.approx(b.resolution)
+    assert abs(a.value - b.value) <= 3 * math.hypot(a.stderr, b.stderr), (a, b)
+    assert a.stderr <= 3 * abs(a.value - b.value), (a, b)

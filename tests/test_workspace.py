@@ -1018,3 +1018,21 @@ def test_angular_pinholes_take_their_neighbours_arcs():
     assert after[edge] == pytest.approx(sweep / (2 * math.pi))
     assert np.array_equal(np.delete(n, hole), np.delete(narcs, hole))
     assert spread.ravel()[hole] == 0.0  # its neighbours agree
+
+
+def test_ring_frontier_counts_partial_rings_next_to_whole_ones():
+    """A 3 x 3 grid with whole rings at a corner and the centre, the rest partial (0.6 of a
+    ring): each partial cell counts its missing 0.4 of a ring times the share of its four face
+    neighbours that are whole; a cell outside the mask counts nothing."""
+    from fta.measures.workspace.sector import ring_frontier
+
+    mask = np.ones((3, 3), bool)
+    narcs = np.ones(9, np.int64)
+    narcs[[0, 4]] = -1
+    frac = np.where(narcs.reshape(3, 3) < 0, 1.0, 0.6)
+    ring = np.arange(1.0, 10.0).reshape(3, 3)  # distinct measures: each cell's own counts
+    # (0, 1) and (1, 0) have two whole neighbours, (1, 2) and (2, 1) one, the corners none
+    want = 0.4 * (0.5 * 2 + 0.5 * 4 + 0.25 * 6 + 0.25 * 8)
+    assert ring_frontier(mask, narcs, frac, ring) == pytest.approx(want)
+    mask[0, 1] = False
+    assert ring_frontier(mask, narcs, frac, ring) == pytest.approx(want - 0.4 * 0.5 * 2)

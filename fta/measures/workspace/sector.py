@@ -131,6 +131,24 @@ def arc_overshoot(arcs: NDArray, narcs: NDArray, shape: tuple[int, ...]
             np.where(live, error, 0.0).sum(axis=1).reshape(shape))
 
 
+def ring_frontier(mask: NDArray[np.bool_], narcs: NDArray, frac: NDArray,
+                  ring: NDArray[np.float64]) -> float:
+    """The error of the partial rings next to whole ones (m^3): over the cells of ``mask``
+    with arcs (not whole), the part of its ring each misses times the share of its four face
+    neighbours (in the mask) whose rings are whole.
+
+    A second branch of azimuths reached by few configurations (an arm folded back over its
+    axis) makes a ring whole where any of its samples lands; where it is sparse some cells of
+    its region get none and keep the first branch's arc. Such a cell lies among whole rings,
+    and the more of its neighbours are whole the likelier it is one (measured on SO-101: of
+    the partial cells with 1, 2, 3 and 4 whole neighbours at 1M samples, 29, 57, 87 and 100 %
+    are whole at 4M); a partial ring on the true edge of that region has one or two."""
+    whole = np.pad(mask & (narcs.reshape(mask.shape) < 0), 1).astype(float)
+    share = 0.25 * (whole[:-2, 1:-1] + whole[2:, 1:-1] + whole[1:-1, :-2] + whole[1:-1, 2:])
+    part = mask & (narcs.reshape(mask.shape) > 0)
+    return float((ring * (1.0 - frac) * share)[part].sum())
+
+
 def sector_size(occ: Occupancy, cell: float, sweep: float,
                 edge: Edge | None = None) -> tuple[float, float, NDArray,
                                                                       NDArray, NDArray, NDArray]:
@@ -142,7 +160,7 @@ def sector_size(occ: Occupancy, cell: float, sweep: float,
     errors, and the shortfall of the sampled arcs, each
     of whose ends lies inside the true one (m samples uniform on an arc span (m - 1)/(m + 1) of
     it: the missing part is ~2 L/(m - 1); an arc seen once is given three times the mean length
-    of the arcs seen twice)."""
+    of the arcs seen twice); and :func:`ring_frontier`."""
     twopi = 2 * math.pi
     counts = occ.counts
     shape = counts.shape[1:]
@@ -170,4 +188,5 @@ def sector_size(occ: Occupancy, cell: float, sweep: float,
     short = np.where(live & (m >= 1), short, 0.0).sum(1)
     gap = twopi * (1.0 - frac.ravel())
     ang = float((w * np.minimum(short, gap)).sum()) / twopi
-    return size, math.hypot(lattice, ang), mask, arcs, narcs, frac
+    front = ring_frontier(mask, narcs, frac, ring)
+    return size, math.hypot(lattice, ang, front), mask, arcs, narcs, frac
