@@ -9,8 +9,9 @@
 #
 # **Settings.** The committed outputs were produced at FULL settings (`FTA_QUICK` unset): 37 lock
 # values per joint (every ~9-10°, plus the best-lock search on a 73-point grid with refinement),
-# workspace volumes from 300 000 configurations per lock on the full arm's voxel grid (48 cells
-# along the longest side, ~4.7 cm), manipulability averaged over 20 000 samples (standard errors
+# workspace volumes from 300 000 configurations per lock (the Panda's first joint turns about a
+# fixed axis, so a volume is measured on cross-sections about that axis with sub-cell boundary
+# fractions: docs/workspace-methods.md), manipulability averaged over 20 000 samples (standard errors
 # ≤ 0.003), pair heat maps on a 13×13 grid. `FTA_QUICK=1` (the test suite) uses 3 values, 4 000 /
 # 2 000 samples and a 5×5 grid: same code, noisier numbers.
 #
@@ -145,7 +146,7 @@ assert all(-4 * e <= loss <= 1 + 4 * e for loss, e in estimates), estimates
 #
 # Grey: the full arm; blue: the arm with the most harmful failures locked at their best angles.
 # Top: the vertical section through the base (plane $y = 0$); bottom: top view, darker where the
-# workspace is thicker. The cells are the 48-cell voxel grid the volume was measured on.
+# workspace is thicker, drawn on a grid of 140 cells along the longest side.
 
 # %%
 fig = plots.plot_workspaces(arm, [{"panda_joint4": ws.best("panda_joint4", "workspace")["value"]},
