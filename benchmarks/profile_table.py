@@ -7,7 +7,7 @@ maximum stderr of its grid values. Sample counts do not depend on the machine's 
 times do (run it with ``NUMBA_NUM_THREADS=1``, as the table's workers run).
 
 Run: ``NUMBA_NUM_THREADS=1 python benchmarks/profile_table.py [--robot panda] [--values 73]
-[--measures workspace,manipulability] [--out DIR]``.
+[--measures workspace,manipulability] [--joints J1,J2] [--collisions off|self] [--out DIR]``.
 """
 
 from __future__ import annotations
@@ -45,13 +45,15 @@ def main() -> None:
     ap.add_argument("--values", type=int, default=73)
     ap.add_argument("--measures", default="workspace,manipulability")
     ap.add_argument("--out", type=Path, default=None)
+    ap.add_argument("--joints", default=None, help="comma-separated joint names (default all)")
+    ap.add_argument("--collisions", default="off", help="off, self or scene")
     args = ap.parse_args()
     study_module.measure_region = _logged(study_module.measure_region)
     arm = fta.load(args.robot)
     opts, points = table_options(
-        arm, joints=None, pairs=False, measures=args.measures.split(","), values=args.values,
+        arm, joints=args.joints, pairs=False, measures=args.measures.split(","), values=args.values,
         task=None, index="yoshikawa", samples=None, seed=0, points=None, length_scale=None,
-        tolerance=None, gravity=None, reach_samples=1000, collisions="off", srdf=None,
+        tolerance=None, gravity=None, reach_samples=1000, collisions=args.collisions, srdf=None,
         scene=None)
     folder = args.out or Path(tempfile.mkdtemp(prefix="fta-profile-"))
     folder.mkdir(parents=True, exist_ok=True)

@@ -762,3 +762,53 @@ def test_a_cell_resumes_from_its_parts(tmp_path, panda, split_reference, monkeyp
     assert not set(seen) & set(map(tuple, locks[0::5]))
     assert set(map(tuple, locks[1::5])) <= set(seen)
     _same_files(split_reference, out)
+
+
+@pytest.fixture(scope="module")
+def panda_models(tmp_path_factory) -> dict[str, Path]:
+    """Panda tables of joint 4 (manipulability, 3 values, 1000 samples) with each collision
+    model."""
+    root = tmp_path_factory.mktemp("models")
+    arm = fta.load("panda")
+    out = {}
+    for model in ("urdf", "primitive"):
+        out[model] = root / model
+        build_table(arm, joints=["panda_joint4"], measures=["manipulability"], values=3,
+                    samples=1000, collisions="self", collision_model=model, out=out[model],
+                    progress=False, workers=1)
+    return out
+
+
+def test_collision_model_is_written_beside_the_table_and_changes_it(panda_models):
+    tables = {m: LockTable.load(p) for m, p in panda_models.items()}
+    for model, folder in panda_models.items():
+        pairs = json.loads((folder / "collision_pairs.json").read_text())
+        assert pairs["model"] == model
+        assert tables[model].summary["options"]["collision_model"] == model
+    assert "--collision-model primitive" in tables["primitive"].summary["command"]
+    assert "--collision-model" not in tables["urdf"].summary["command"]
+    # the capsules hold the meshes (tests/test_collision.py): more configurations collide
+    # (about 11% against 4% of random configurations, benchmarks/README.md)
+    mesh, caps = (tables[m].summary["collisions"] for m in ("urdf", "primitive"))
+    gap = caps["full_fraction"] - mesh["full_fraction"]
+    assert gap > 4 * math.hypot(caps["full_fraction_stderr"], mesh["full_fraction_stderr"])
+    a, b = (tables[m].lookup("panda_joint4", -1.5)["manipulability"] for m in tables)
+    assert a.loss != b.loss
+
+
+def test_collision_table_resumes_only_with_its_model(tmp_path, panda_models, capsys):
+    out = _copy(panda_models["urdf"], tmp_path / "t")
+    opts = dict(joints=["panda_joint4"], measures=["manipulability"], values=3, samples=1000,
+                collisions="self", out=out, progress=False, workers=1)
+    with pytest.raises(TableMismatchError):
+        build_table(fta.load("panda"), collision_model="primitive", **opts)
+    code = main(["table", "panda", "--joints", "panda_joint4", "--measures", "manipulability",
+                 "--values", "3", "--samples", "1000", "--collisions", "self",
+                 "--collision-model", "primitive", "--workers", "1", "--out", str(out)])
+    err = capsys.readouterr().err
+    assert code == 2 and err.startswith("fta: error: ") and err.count("\n") == 1
+    code = main(["table", "panda", "--collision-model", "primitive", "--out",
+                 str(tmp_path / "u")])
+    assert code == 2 and capsys.readouterr().err == (
+        "fta: error: --collision-model needs --collisions self or scene\n")
+    assert not (tmp_path / "u").exists()

@@ -137,7 +137,7 @@ def _add_common(p: argparse.ArgumentParser, *, index: bool = False,
     _add_json(p)
 
 
-def _add_collisions(p: argparse.ArgumentParser, model: bool = True) -> None:
+def _add_collisions(p: argparse.ArgumentParser) -> None:
     p.add_argument("--collisions", metavar="C", default="off",
                    help=f"{_either(COLLISIONS)}: 'self' leaves configurations in self-collision "
                         "out of the workspace and the averages, for the full and the locked arm; "
@@ -150,11 +150,10 @@ def _add_collisions(p: argparse.ArgumentParser, model: bool = True) -> None:
                         "radius, position; [[cylinder]] radius, length, position, rpy; "
                         "[[halfspace]] normal, offset; [floor] height (docs/collisions.md); "
                         "needs --collisions scene")
-    if model:  # not on tables yet: the table's fingerprint does not hold a model
-        p.add_argument("--collision-model", metavar="M", default=URDF_MODEL,
-                       help=f"collision geometry: {URDF_MODEL} (default: the URDF's <collision> "
-                            "elements) or a lighter model the robot ships ('fta info' lists "
-                            "them: Panda's 'primitive' spheres and cylinders)")
+    p.add_argument("--collision-model", metavar="M", default=URDF_MODEL,
+                   help=f"collision geometry: {URDF_MODEL} (default: the URDF's <collision> "
+                        "elements) or a lighter model the robot ships ('fta info' lists "
+                        "them: Panda's 'primitive' capsules)")
 
 
 def _add_lock(p: argparse.ArgumentParser) -> None:
@@ -232,7 +231,7 @@ def _add_table(sub: _Subparsers) -> None:
                         "the table is the same")
     _add_gravity(p, "summary.json also says per joint whether the best lock is one gravity "
                     "can bring it to, and the best among those")
-    _add_collisions(p, model=False)
+    _add_collisions(p)
     p.add_argument("--force", action="store_true", help="discard what --out holds and start over")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--plot", action="store_true", help="also write the figures (PNG) into DIR")

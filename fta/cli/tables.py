@@ -102,6 +102,7 @@ def table(args: argparse.Namespace) -> int:
             gravity=parse_gravity(args.gravity) if args.reach_by == "gravity" else None,
             reach_samples=args.reach_samples,
             collisions=args.collisions, srdf=args.srdf, scene=args.scene,
+            collision_model=args.collision_model,
             scheduler=args.scheduler,
             force=args.force,
             progress=not (args.quiet or args.json),

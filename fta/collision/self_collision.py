@@ -133,9 +133,10 @@ class SelfCollision:
         return p, float(np.sqrt(p * (1.0 - p) / max(len(theta), 1)))
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-ready: the mode, where the disabled pairs came from, the pairs checked and
-        the pairs left out with their reasons."""
+        """JSON-ready: the mode, the collision model, where the disabled pairs came from, the
+        pairs checked and the pairs left out with their reasons."""
         return {"collisions": self.mode,
+                "model": self.model,
                 "srdf": None if self.srdf is None else str(self.srdf),
                 "pairs": [list(p) for p in self.pairs],
                 "disabled": [[d.link1, d.link2, d.reason] for d in self.disabled],

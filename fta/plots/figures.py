@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from fta.collision import SelfCollision, self_collision
+from fta.collision import URDF_MODEL, SelfCollision, self_collision
 from fta.measures.points import PointsSource, load_points, task_points, world_columns
 from fta.measures.registry import MEASURES
 from fta.plots.common import save_png
@@ -145,7 +145,7 @@ def table_collisions(table: LockTable, arm: Arm) -> SelfCollision | None:
         return None
     pairs = json.loads((table.folder / "collision_pairs.json").read_text())
     return self_collision(arm, srdf=table.folder / "collision_pairs.srdf",
-                          scene=pairs.get("scene"))
+                          scene=pairs.get("scene"), model=pairs.get("model", URDF_MODEL))
 
 
 def write_figures(table: LockTable, out: Path | str | None = None, *,

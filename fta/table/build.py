@@ -9,6 +9,7 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import NDArray
 
+from fta.collision import URDF_MODEL
 from fta.errors import TableError
 from fta.files import writer_lock
 from fta.robot import Arm
@@ -43,6 +44,7 @@ def build_table(
     collisions: str = "off",
     srdf: str | Path | None = None,
     scene: str | Path | None = None,
+    collision_model: str = URDF_MODEL,
     out: str | Path,
     workers: int | None = None,
     scheduler: Any = None,
@@ -84,6 +86,9 @@ def build_table(
         srdf: the SRDF of ``self`` (default: the one the arm's package ships, else automatic).
         scene: the scene file (TOML) of ``collisions="scene"``: self-collisions and collisions
             with its obstacles are left out.
+        collision_model: the collision geometry of ``self``/``scene``: ``urdf`` (the URDF's
+            ``<collision>`` elements) or a model the robot ships (Panda's ``primitive``
+            capsules); part of the table's fingerprint, written to ``collision_pairs.json``.
         out: the output folder (created if needed).
         workers: processes (``None``: every available core; 1: this process). The table does
             not depend on it.
@@ -110,7 +115,7 @@ def build_table(
                                  seed=seed, points=points, length_scale=length_scale,
                                  tolerance=tolerance, gravity=gravity,
                                  reach_samples=reach_samples, collisions=collisions, srdf=srdf,
-                                 scene=scene)
+                                 scene=scene, collision_model=collision_model)
     workers = check_workers(workers, scheduler)
     with writer_lock(out):  # two runs on one folder would interleave their cells and files
         return _compute(arm, opts, points, out, workers, scheduler, force, progress)

@@ -89,7 +89,7 @@ def shared_full(arm: Arm, opts: TableOptions, cells: Sequence[Cell]) -> FullWork
 def table_collisions(arm: Arm, opts: TableOptions) -> SelfCollision | None:
     """The table's self-collision test in this process (``None``: collisions off)."""
     return collision_test(arm, opts.collisions, opts.srdf, opts.scene,
-                          opts.collision_pairs_sha256)
+                          opts.collision_pairs_sha256, opts.collision_model)
 
 
 def _unnum(x: float | None) -> float:

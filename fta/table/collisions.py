@@ -13,7 +13,7 @@ from xml.sax.saxutils import quoteattr
 
 import numba
 
-from fta.collision import SelfCollision, check_options, self_collision
+from fta.collision import URDF_MODEL, SelfCollision, check_options, model_file, self_collision
 from fta.errors import OptionError, TableError
 from fta.files import atomic_write
 from fta.measures.collisions import CollisionFilter
@@ -22,8 +22,8 @@ from fta.robot import Arm
 
 PAIRS_JSON = "collision_pairs.json"
 PAIRS_SRDF = "collision_pairs.srdf"
-#: The tests built in this process: (arm, srdf, scene) -> test (each built once).
-_BUILT: list[tuple[Arm, tuple[str | None, str | None], SelfCollision]] = []
+#: The tests built in this process: (arm, (srdf, scene, model)) -> test (each built once).
+_BUILT: list[tuple[Arm, tuple[str | None, str | None, str], SelfCollision]] = []
 
 
 def pairs_sha256(test: SelfCollision) -> str:
@@ -34,32 +34,41 @@ def pairs_sha256(test: SelfCollision) -> str:
     return hashlib.sha256(text.encode()).hexdigest()
 
 
-def table_test(arm: Arm, srdf: str | None, scene: str | None = None) -> SelfCollision:
-    """The collision test of ``arm`` with ``srdf`` (``None``: its own, else automatic) and
-    ``scene`` (``None``: self-collision only), built once per process."""
+def table_test(arm: Arm, srdf: str | None, scene: str | None = None,
+               model: str = URDF_MODEL) -> SelfCollision:
+    """The collision test of ``arm`` with ``srdf`` (``None``: its own, else automatic),
+    ``scene`` (``None``: self-collision only) and collision ``model``, built once per
+    process."""
     for a, key, test in _BUILT:
-        if a is arm and key == (srdf, scene):
+        if a is arm and key == (srdf, scene, model):
             return test
     # as many threads as the process's kernels: a table's workers share the cores
-    test = self_collision(arm, srdf=srdf, scene=scene, workers=numba.get_num_threads())
+    test = self_collision(arm, srdf=srdf, scene=scene, workers=numba.get_num_threads(),
+                          model=model)
     del _BUILT[:-3]  # a few arms at most
-    _BUILT.append((arm, (srdf, scene), test))
+    _BUILT.append((arm, (srdf, scene, model), test))
     return test
 
 
 def check_table_collisions(arm: Arm, measures: Sequence[str], collisions: str,
                            srdf: str | Path | None, scene: str | Path | None = None,
+                           model: str = URDF_MODEL,
                            ) -> tuple[str, str | None, str | None, str | None]:
     """The table's collision mode, SRDF and scene (absolute paths) and pair-list hash
-    (obstacles included).
+    (obstacles included), with collision geometry ``model``.
 
     Raises:
         OptionError: an unknown mode, ``srdf`` without ``self``, a measure that does not take
-            collisions.
-        CollisionError: a bad SRDF, a robot without collision geometry.
+            collisions, a ``model`` other than ``urdf`` with collisions off.
+        CollisionError: a bad SRDF, a robot without collision geometry, a model the robot
+            does not have.
     """
     mode = check_options(collisions, srdf, scene)
     if mode == "off":
+        if model != URDF_MODEL:
+            model_file(arm, model)  # an unknown model is refused even so
+            raise OptionError("--collision-model needs --collisions self or scene",
+                              option="collision_model", value=model)
         return "off", None, None, None
     lacking = [m for m in measures if not MEASURES[m].has_collisions]
     if lacking:
@@ -68,11 +77,11 @@ def check_table_collisions(arm: Arm, measures: Sequence[str], collisions: str,
                           "leave it out of --measures", option="collisions", value=mode)
     path = None if srdf is None else str(Path(srdf).resolve())
     where = None if scene is None else str(Path(scene).resolve())
-    return mode, path, where, pairs_sha256(table_test(arm, path, where))
+    return mode, path, where, pairs_sha256(table_test(arm, path, where, model))
 
 
 def collision_test(arm: Arm, collisions: str, srdf: str | None, scene: str | None,
-                   sha256: str | None) -> SelfCollision | None:
+                   sha256: str | None, model: str = URDF_MODEL) -> SelfCollision | None:
     """The test a table's cells use (``None`` when off), checked against the table's pair list.
 
     Raises:
@@ -80,7 +89,7 @@ def collision_test(arm: Arm, collisions: str, srdf: str | None, scene: str | Non
     """
     if collisions == "off":
         return None
-    test = table_test(arm, srdf, scene)
+    test = table_test(arm, srdf, scene, model)
     if pairs_sha256(test) != sha256:
         raise TableError(f"the collision pairs of '{arm.name}' ({test.source}) are not those "
                          "this table was started with; use --force or another --out")

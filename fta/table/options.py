@@ -13,6 +13,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from fta._version import __version__
+from fta.collision import URDF_MODEL
 from fta.errors import OptionError
 from fta.measures.manipulability import check_index, check_length_scale
 from fta.measures.registry import MEASURES, slowest
@@ -66,6 +67,10 @@ class TableOptions:
     scene: str | None = None
     #: SHA-256 of the pairs checked and disabled and the obstacles (collisions on)
     collision_pairs_sha256: str | None = None
+    #: the collision geometry (``urdf`` or a model the robot ships, such as Panda's
+    #: ``primitive``): part of the fingerprint with collisions on (the pairs' hash is the
+    #: same for two models of the same links)
+    collision_model: str = URDF_MODEL
 
     def fingerprint(self) -> dict[str, Any]:
         """The options as JSON-ready values (what ``options.json`` and ``summary.json`` store)."""
@@ -76,7 +81,7 @@ class TableOptions:
         del d["gravity"], d["reach_samples"], d["srdf"], d["scene"]
         del d["fault_tolerance"]  # the same for --measures ...,tolerance (its own entry)
         if self.collisions == "off":  # as before collisions existed: such tables resume
-            del d["collisions"], d["collision_pairs_sha256"]
+            del d["collisions"], d["collision_pairs_sha256"], d["collision_model"]
         return d
 
     def effective_length_scale(self, arm: Arm) -> float | None:
@@ -108,6 +113,8 @@ class TableOptions:
             parts.append("--pairs")
         if self.collisions != "off":
             parts += ["--collisions", self.collisions]
+        if self.collision_model != URDF_MODEL:
+            parts += ["--collision-model", self.collision_model]
         if self.srdf is not None:
             parts += ["--srdf", self.srdf]
         if self.scene is not None:
@@ -217,7 +224,7 @@ def table_options(arm: Arm, *, joints: Sequence[str] | str | None, pairs: bool,
                   tolerance: float | Literal["off"] | None = None,
                   gravity: Any = None, reach_samples: int = REACH_SAMPLES,
                   collisions: str = "off", srdf: str | Path | None = None,
-                  scene: str | Path | None = None,
+                  scene: str | Path | None = None, collision_model: str = URDF_MODEL,
                   ) -> tuple[TableOptions, NDArray[np.float64] | None]:
     """Check every option of :func:`fta.table.build_table` that the numbers depend on.
 
@@ -263,8 +270,8 @@ def table_options(arm: Arm, *, joints: Sequence[str] | str | None, pairs: bool,
         points = None
     index = check_index(index)  # even without manipulability: a typo is never ignored
     length_scale = check_length_scale(length_scale)
-    mode, srdf_path, scene_path, pairs_sha = check_table_collisions(arm, measures, collisions,
-                                                                    srdf, scene)
+    mode, srdf_path, scene_path, pairs_sha = check_table_collisions(
+        arm, measures, collisions, srdf, scene, collision_model)
     opts = TableOptions(
         robot=robot_spec(arm), urdf_sha256=arm.urdf_sha256, ee=arm.ee,
         task=arm.check_task(task), index=index, samples=samples, seed=int(seed),
@@ -275,6 +282,7 @@ def table_options(arm: Arm, *, joints: Sequence[str] | str | None, pairs: bool,
         reach_samples=check_reach_samples(reach_samples),
         fault_tolerance=fault_tolerance,
         collisions=mode, srdf=srdf_path, scene=scene_path, collision_pairs_sha256=pairs_sha,
+        collision_model=collision_model,
     )
     return opts, points
 
