@@ -417,3 +417,19 @@ def test_a_collision_table_s_tolerance_entry_leaves_collisions_out(folding: fta.
     free = exact_rho_means(Q_STAR)
     for j, f in zip(ft["joints"], free, strict=True):
         assert abs(j["rho_mean"] - f) <= 3.5 * j["rho_stderr"]
+
+
+def test_a_collision_aware_full_workspace_pickles_for_a_tables_workers(folding: fta.Arm) -> None:
+    # a table's workers get the shared full-arm workspace, whose refinement surface holds
+    # the collision test: its coal pools are rebuilt in the other process, same answers
+    import pickle
+
+    full = measure_full(folding, task="planar", samples=5000, seed=0, collisions="self")
+    assert full.region.surface is not None
+    chain = full.region.surface.chain
+    theta = uniform(folding.limits, 500, seed=2)
+    before = chain.exclude(theta, None)
+    assert 0 < before.mean() < 1
+    copy = pickle.loads(pickle.dumps(full))
+    np.testing.assert_array_equal(copy.region.surface.chain.exclude(theta, None), before)
+    assert copy.region.size == full.region.size

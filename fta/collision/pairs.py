@@ -89,6 +89,14 @@ class PairChecker:
         self.pairs = tuple((int(a), int(b)) for a, b in pairs)
         self._pools: dict[int, Any] = {}
 
+    def __getstate__(self) -> dict[str, Any]:
+        """Pickled without the coal pools (they do not pickle; each process builds its own
+        when it first checks a pair): a table's workers get the shared full-arm workspace,
+        whose refinement surface holds the collision test."""
+        state = dict(self.__dict__)
+        state["_pools"] = {}
+        return state
+
     @cached_property
     def _spheres(self) -> list[_Sphere | None]:
         return [_sphere(self.arm, g) for g in self.geometry.geometryObjects]
