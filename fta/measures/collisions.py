@@ -74,6 +74,19 @@ class CollisionFilter:
         assert self._cache is not None, "only called with collisions on"
         return self._cache.in_collision(theta, rows)
 
+    def excluded(self, theta: NDArray[np.float64],
+                 rows: NDArray[np.int64] | None = None) -> NDArray[np.bool_]:
+        """A workspace measurement's test (its ``exclude``): a block of samples asked for by
+        ``rows`` (the lazy check of each chunk) goes through the lock-side cache, as
+        :meth:`in_collision`; configurations asked for whole (``rows`` ``None``: the steps of
+        the boundary pushes and descents, which never recur) go straight to the checker, in
+        one call over every pair rather than two (the pairs on one side and the straddling
+        ones) and without a cache entry. The answers are the same either way."""
+        if rows is None:
+            assert self.test is not None, "only called with collisions on"
+            return self.test.check(theta)
+        return self.in_collision(theta, rows)
+
     def share(self, values: Sequence[float] | NDArray[np.float64] | None) -> tuple[float, float]:
         """Share in collision (and its stderr) of uniform configurations of the arm locked at
         ``values`` (``None``: the full arm, every joint uniform)."""
@@ -113,7 +126,9 @@ class LockSideCache:
     in), and the answers of each block of configurations are kept, keyed by those coordinates:
     a study that draws the same active samples for every lock (common random numbers) checks
     only the straddling pairs from the second lock on. The answers equal a plain check's
-    (coal sees the same relative poses).
+    (coal sees the same relative poses). Consecutive calls on the same block object (a
+    workspace's lazy check asks for one batch of rows of its chunk at a time) reuse its key
+    instead of hashing the block again, so a block must not be changed in place between calls.
 
     Args:
         test: the self-collision test.
@@ -128,6 +143,8 @@ class LockSideCache:
         self._other = [i for i in range(test.arm.n) if i not in self.passive]
         self._blocks: OrderedDict[bytes, NDArray[np.int8]] = OrderedDict()
         self._kept = 0
+        #: the block of the last call and its states (kept alive, so its id is not reused)
+        self._last: tuple[NDArray[np.float64], NDArray[np.int8]] | None = None
 
     def in_collision(self, theta: NDArray[np.float64],
                      rows: NDArray[np.int64] | None = None) -> NDArray[np.bool_]:
@@ -147,6 +164,21 @@ class LockSideCache:
                    rows: NDArray[np.int64]) -> NDArray[np.bool_]:
         """The lock-independent pairs' answers at ``rows`` of block ``theta``, from the cache
         where known (states: -1 unknown, 0 clear, 1 in collision)."""
+        if self._last is not None and self._last[0] is theta:
+            state = self._last[1]
+        else:
+            state = self._block_states(theta)
+            self._last = (theta, state)
+        need = rows[state[rows] < 0]
+        if need.size:
+            canonical = np.array(theta[need], dtype=float)
+            canonical[:, self.passive] = self._middle
+            state[need] = self.test.check(canonical, self.same)
+        return state[rows] == 1
+
+    def _block_states(self, theta: NDArray[np.float64]) -> NDArray[np.int8]:
+        """The states kept for block ``theta``, keyed by a hash of its other coordinates (a new
+        block's all unknown; the oldest blocks dropped beyond :data:`CACHE_CONFIGURATIONS`)."""
         other = np.ascontiguousarray(theta[:, self._other])
         key = hashlib.blake2b(other.tobytes(), digest_size=20,
                               person=str(other.shape).encode()[:16]).digest()
@@ -158,9 +190,4 @@ class LockSideCache:
             while self._kept > CACHE_CONFIGURATIONS and len(self._blocks) > 1:
                 self._kept -= len(self._blocks.popitem(last=False)[1])
         self._blocks.move_to_end(key)
-        need = rows[state[rows] < 0]
-        if need.size:
-            canonical = np.array(theta[need], dtype=float)
-            canonical[:, self.passive] = self._middle
-            state[need] = self.test.check(canonical, self.same)
-        return state[rows] == 1
+        return state

@@ -372,7 +372,7 @@ def _exclusion(filt: CollisionFilter) -> dict[str, Any]:
     (``None`` when off)."""
     if not filt.on:
         return {"exclude": None, "turns_with": None}
-    return {"exclude": filt.in_collision, "turns_with": filt.turns_with}
+    return {"exclude": filt.excluded, "turns_with": filt.turns_with}
 
 
 def _collision_details(arm: Arm, filters: Mapping[int, CollisionFilter],

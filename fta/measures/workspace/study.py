@@ -158,7 +158,7 @@ def measure_full(arm: Arm, *, task: str | None = None, samples: int = DEFAULT_SA
     test = CollisionFilter(arm, (), collisions, None, int(seed))
     region = measure_region(arm, (), (), t, box=box, samples=samples, seed=seed,
                             resolution=resolution,
-                            exclude=test.in_collision if test.on else None,
+                            exclude=test.excluded if test.on else None,
                             turns_with=test.turns_with if test.on else None)
     return FullWorkspace(box, region, t, samples, int(seed), resolution, test.mode)
 
@@ -216,7 +216,7 @@ class WorkspaceStudy(Study):
     ) -> None:
         super().__init__(arm, passive, task=task, samples=samples, seed=seed)
         self.collisions = CollisionFilter(arm, self.passive, collisions, srdf, self.seed)
-        self._exclude = self.collisions.in_collision if self.collisions.on else None
+        self._exclude = self.collisions.excluded if self.collisions.on else None
         self._turns_with = self.collisions.turns_with if self.collisions.on else None
         self.tolerance = check_tolerance(tolerance)
         self._plain: WorkspaceStudy | None = None  # the same study without collisions
@@ -554,7 +554,7 @@ def measured_grid(
     test = CollisionFilter(full, passive, collisions, None, int(seed))
     region = measure_region(full, passive, values, t, box=box, samples=_check_samples(samples),
                             seed=seed, resolution=resolution,
-                            exclude=test.in_collision if test.on else None,
+                            exclude=test.excluded if test.on else None,
                             turns_with=test.turns_with if test.on else None)
     if region.grid is not None:
         return region.size, region.grid
