@@ -784,7 +784,9 @@ def test_collision_model_is_written_beside_the_table_and_changes_it(panda_models
     for model, folder in panda_models.items():
         pairs = json.loads((folder / "collision_pairs.json").read_text())
         assert pairs["model"] == model
-        assert tables[model].summary["options"]["collision_model"] == model
+        # in the fingerprint unless it is the default (earlier collision tables resume)
+        assert tables[model].summary["options"].get("collision_model", "urdf") == model
+    assert "collision_model" in tables["primitive"].summary["options"]
     assert "--collision-model primitive" in tables["primitive"].summary["command"]
     assert "--collision-model" not in tables["urdf"].summary["command"]
     # the capsules hold the meshes (tests/test_collision.py): more configurations collide

@@ -68,8 +68,9 @@ class TableOptions:
     #: SHA-256 of the pairs checked and disabled and the obstacles (collisions on)
     collision_pairs_sha256: str | None = None
     #: the collision geometry (``urdf`` or a model the robot ships, such as Panda's
-    #: ``primitive``): part of the fingerprint with collisions on (the pairs' hash is the
-    #: same for two models of the same links)
+    #: ``primitive``): part of the fingerprint when it is not ``urdf`` (the pairs' hash is
+    #: the same for two models of the same links; with ``urdf`` the fingerprint is that of
+    #: earlier versions, so their collision-aware tables resume)
     collision_model: str = URDF_MODEL
 
     def fingerprint(self) -> dict[str, Any]:
@@ -82,6 +83,8 @@ class TableOptions:
         del d["fault_tolerance"]  # the same for --measures ...,tolerance (its own entry)
         if self.collisions == "off":  # as before collisions existed: such tables resume
             del d["collisions"], d["collision_pairs_sha256"], d["collision_model"]
+        elif self.collision_model == URDF_MODEL:
+            del d["collision_model"]
         return d
 
     def effective_length_scale(self, arm: Arm) -> float | None:
