@@ -232,13 +232,30 @@ def grid_jacobian(surface: Surface, x: NDArray[np.float64]) -> NDArray[np.float6
 
 def damped_step(Jg: NDArray[np.float64], r: NDArray[np.float64], mu: NDArray[np.float64]
                  ) -> NDArray[np.float64]:
-    """Levenberg-Marquardt steps (N, k): ``(Jg^T Jg + mu I)^-1 Jg^T r``."""
-    k = Jg.shape[2]
-    A = np.swapaxes(Jg, 1, 2) @ Jg
-    b = (np.swapaxes(Jg, 1, 2) @ np.nan_to_num(r)[:, :, None])[:, :, 0]
-    floor = 1e-12 * (np.trace(A, axis1=1, axis2=2) / k + 1.0)
-    H = A + np.maximum(mu, floor)[:, None, None] * np.eye(k)
-    return np.nan_to_num(np.linalg.solve(H, b[:, :, None])[:, :, 0])
+    """Levenberg-Marquardt steps (N, k): ``(Jg^T Jg + mu I)^-1 Jg^T r``.
+
+    With more joints than grid axes (k > d, every redundant arm) the same step is solved in its
+    task-space form ``Jg^T (Jg Jg^T + mu I)^-1 r`` (the two are equal for mu > 0): a d x d
+    system instead of a k x k one, so a 150-joint chain's descents cost what a 3-joint arm's do
+    (the k x k form took minutes there, and 180 kB per point).
+
+    Args:
+        Jg: (N, d, k) Jacobians of the grid coordinates.
+        r: (N, d) residuals (NaN taken as 0).
+        mu: (N,) damping; at least 1e-12 of the mean diagonal (plus 1e-12).
+
+    Returns:
+        (N, k) joint steps (NaN and inf as 0).
+    """
+    d, k = Jg.shape[1:]
+    JT = np.swapaxes(Jg, 1, 2)
+    r0 = np.nan_to_num(r)[:, :, None]
+    small = Jg @ JT if k > d else JT @ Jg
+    floor = 1e-12 * (np.trace(small, axis1=1, axis2=2) / k + 1.0)  # the same trace either way
+    H = small + np.maximum(mu, floor)[:, None, None] * np.eye(len(small[0]))
+    if k > d:
+        return np.nan_to_num((JT @ np.linalg.solve(H, r0))[:, :, 0])
+    return np.nan_to_num(np.linalg.solve(H, JT @ r0)[:, :, 0])
 
 
 def nearest_reachable(surface: Surface, x0: NDArray[np.float64], targets: NDArray[np.float64],
