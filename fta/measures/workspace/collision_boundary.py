@@ -17,6 +17,7 @@ through the neighbouring points (:func:`fitted_normals`), as its residual is non
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import replace
 
 import numpy as np
@@ -28,18 +29,18 @@ from fta.measures.workspace.distance import (
     INSET,
     LM_DAMPING,
     LM_STEPS,
-    Exclude,
     Surface,
-    box_gap,
-    candidate_steps,
-    damped_step,
-    grid_jacobian,
-    grid_points,
-    kept_step,
+    _damped_step,
+    _grid_jacobian,
+    _grid_points,
     nearest_reachable,
     project_targets,
 )
 from fta.measures.workspace.geometry import FreeJoints
+
+#: A collision test: full chain coordinates (N, n) and the rows to check (None: all) in, one
+#: boolean per row out (True: left out).
+Exclude = Callable[[NDArray[np.float64], NDArray[np.int64] | None], NDArray[np.bool_]]
 
 #: Occupied face neighbours an empty cell needs to be tested, per grid kind: in 2-D also one
 #: (a boundary nearly along the grid's lines cuts a thin strip off a cell with one occupied
@@ -301,12 +302,12 @@ def slide_onto(plain: Surface, exclude: Exclude, x0: NDArray[np.float64],
     """
     chain = plain.chain
     x = chain.project(x0)
-    g = grid_points(plain, x)
-    cost = box_gap(g, lo, hi)
+    g = _grid_points(plain, x)
+    cost = _gap(g, lo, hi)
     live = np.flatnonzero(cost > 0)
     k = x.shape[1]
     cuts = np.ldexp(1.0, -np.array(CUTS))
-    Jg = grid_jacobian(plain, x[live])
+    Jg = _grid_jacobian(plain, x[live])
     mu = LM_DAMPING * (np.einsum("nij,nij->n", Jg, Jg) / k + 1e-12)
     stuck = np.zeros(live.size, np.int64)
     for _ in range(LM_STEPS):
@@ -320,7 +321,7 @@ def slide_onto(plain: Surface, exclude: Exclude, x0: NDArray[np.float64],
         mu = np.where(better, mu / 3.0, np.minimum(mu * 4.0, 1e12))
         stuck = np.where(better, 0, stuck + 1)
         if better.any():
-            Jg[better] = grid_jacobian(plain, x[up])
+            Jg[better] = _grid_jacobian(plain, x[up])
         keep = (cost[live] > 0) & (mu < 1e12) & (stuck < STUCK)
         live, Jg, mu, stuck = live[keep], Jg[keep], mu[keep], stuck[keep]
     return cost == 0
@@ -331,20 +332,45 @@ def _best_kept(plain: Surface, exclude: Exclude, x: NDArray[np.float64],
                cuts: NDArray[np.float64], lo: NDArray[np.float64], hi: NDArray[np.float64]
                ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
     """One descent step from ``x`` (n, k): the damped step, and where it ends in collision the
-    best kept of its candidates (:func:`~fta.measures.workspace.distance.candidate_steps`,
-    one collision check for all: :func:`~fta.measures.workspace.distance.kept_step`).
+    best kept of its candidates (:func:`_candidate_steps`, one collision check for all).
 
     Returns:
         The step ends (n, k), their cell coordinates (n, d) and squared distances to the
         boxes (n,), infinite where no candidate is kept."""
-    chain = plain.chain
-    dx = damped_step(Jg, r, mu)
-    trial = chain.project(x + dx)
-    gt = grid_points(plain, trial)
-    ct = np.where(exclude(chain.theta(trial), None), np.inf, box_gap(gt, lo, hi))
+    chain, k = plain.chain, x.shape[1]
+    trial = chain.project(x + _damped_step(Jg, r, mu))
+    gt = _grid_points(plain, trial)
+    ct = np.where(exclude(chain.theta(trial), None), np.inf, _gap(gt, lo, hi))
     cut = np.flatnonzero(~np.isfinite(ct))
     if cut.size == 0:
         return trial, gt, ct
-    steps = candidate_steps(Jg[cut], r[cut], mu[cut], dx[cut], cuts)
-    trial[cut], gt[cut], ct[cut] = kept_step(plain, exclude, x[cut], steps, lo[cut], hi[cut])
+    steps = _candidate_steps(Jg[cut], r[cut], mu[cut], cuts)  # (C, m, k)
+    c, m = len(steps), cut.size
+    tc = chain.project((x[cut][None] + steps).reshape(-1, k))
+    gc = _grid_points(plain, tc)
+    cc = np.where(exclude(chain.theta(tc), None), np.inf,
+                  _gap(gc, np.tile(lo[cut], (c, 1)), np.tile(hi[cut], (c, 1)))).reshape(c, m)
+    best = np.argmin(cc, axis=0)
+    pick = best * m + np.arange(m)
+    trial[cut], gt[cut], ct[cut] = tc[pick], gc[pick], cc[best, np.arange(m)]
     return trial, gt, ct
+
+
+def _candidate_steps(Jg: NDArray[np.float64], r: NDArray[np.float64], mu: NDArray[np.float64],
+                     cuts: NDArray[np.float64]) -> NDArray[np.float64]:
+    """A descent step's candidates (C, n, k): the damped step (which ends in collision) scaled
+    by each of ``cuts``, then the damped steps with each joint held."""
+    dx = _damped_step(Jg, r, mu)
+    out = [f * dx for f in cuts]
+    for j in range(Jg.shape[2]):
+        held = np.zeros(Jg.shape[2], bool)
+        held[j] = True
+        out.append(_damped_step(np.where(held[None, None, :], 0.0, Jg), r, mu))
+    return np.stack(out)
+
+
+def _gap(g: NDArray[np.float64], lo: NDArray[np.float64],
+         hi: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Squared distance (N,) of cell coordinates ``g`` (N, d) to the boxes [lo, hi]."""
+    c = np.sum((np.clip(g, lo, hi) - g) ** 2, axis=1)
+    return np.where(np.isfinite(c), c, np.inf)

@@ -12,9 +12,9 @@ the point's own nearest boundary point (see docs/reachability.md).
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from dataclasses import dataclass, replace
-from functools import cached_property
+from functools import cached_property, partial
 
 import numpy as np
 from numpy.typing import NDArray
@@ -59,12 +59,8 @@ INSET = 1e-6
 #: Levenberg-Marquardt iterations of one projection, and its initial relative damping.
 LM_STEPS = 40
 LM_DAMPING = 1e-3
-#: A descent step that ends in a configuration left out (collision) is also tried cut to each
-#: of these fractions of itself (j/16, then 2^-5 ... 2^-30: the kept point nearest the target
-#: is within 1/16 of the step, or half the way, of where the collision begins, and the next
-#: step goes on from there) and with each joint held: all in one collision check
-#: (:func:`kept_step`).
-STEP_CUTS = tuple(j / 16 for j in range(15, 0, -1)) + tuple(2.0 ** -j for j in range(5, 31))
+#: Halvings of a step that ends in a configuration left out (collision), to where it begins.
+BISECTIONS = 30
 #: Half-width (cells) of the box about a grid's outside point that a descent onto it must reach
 #: for that point to be a gap in the sampling rather than outside (:func:`false_exits`), and
 #: the starts of those descents: the configurations of the EXIT_STARTS nearest boundary cells
@@ -77,10 +73,6 @@ EXIT_SPREAD = 8
 #: farther sheet can lie beyond thousands of real ones (the gaps measured: one per point, on
 #: 7 points of 48 on the yaw-limited ball at 1 M samples, seeds 0-2).
 EXIT_CHECKS = 32
-
-#: A collision test: full chain coordinates (N, n) and the rows to check (None: all) in, one
-#: boolean per row out (True: left out).
-Exclude = Callable[[NDArray[np.float64], NDArray[np.int64] | None], NDArray[np.bool_]]
 
 #: The grid's outside points near task points, for :func:`nearest_boundary`: given the indices
 #: of some task points and radii (cells), every outside point the grid knows within each radius
@@ -209,13 +201,12 @@ def project_targets(surface: Surface, targets: NDArray[np.float64],
     return point, gap[at, best], conf.reshape(M, k, -1)[at, best]
 
 
-def grid_points(surface: Surface, x: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Cell coordinates (N, d) of configurations ``x`` (N, k) (NaN where the surface's chain
-    leaves a configuration out)."""
+def _grid_points(surface: Surface, x: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Cell coordinates (N, d) of configurations ``x`` (N, k)."""
     return surface.to_grid(surface.chain.positions(x))[:, : surface.dim]
 
 
-def grid_jacobian(surface: Surface, x: NDArray[np.float64]) -> NDArray[np.float64]:
+def _grid_jacobian(surface: Surface, x: NDArray[np.float64]) -> NDArray[np.float64]:
     """The Jacobian (N, d, k) of the cell coordinates at configurations ``x`` (N, k)."""
     chain, d = surface.chain, surface.dim
     theta = chain.theta(x)
@@ -230,7 +221,7 @@ def grid_jacobian(surface: Surface, x: NDArray[np.float64]) -> NDArray[np.float6
     return G @ J
 
 
-def damped_step(Jg: NDArray[np.float64], r: NDArray[np.float64], mu: NDArray[np.float64]
+def _damped_step(Jg: NDArray[np.float64], r: NDArray[np.float64], mu: NDArray[np.float64]
                  ) -> NDArray[np.float64]:
     """Levenberg-Marquardt steps (N, k): ``(Jg^T Jg + mu I)^-1 Jg^T r``.
 
@@ -271,38 +262,31 @@ def nearest_reachable(surface: Surface, x0: NDArray[np.float64], targets: NDArra
     lo = targets
     hi = targets if upper is None else upper
     x = chain.project(x0)
-    g = grid_points(surface, x)
+    g = _grid_points(surface, x)
     cost = np.sum((np.clip(g, lo, hi) - g) ** 2, axis=1)
     cost = np.where(np.isfinite(cost), cost, np.inf)
     live = np.flatnonzero(np.isfinite(cost) & (cost > 0))
-    Jg = grid_jacobian(surface, x[live])
+    Jg = _grid_jacobian(surface, x[live])
     k = x.shape[1]
     mu = LM_DAMPING * (np.einsum("nij,nij->n", Jg, Jg) / k + 1e-12)
     lim = chain.limits
     bounded = ~chain.periodic
-    # with collisions: the same surface leaving nothing out, for the candidates of kept_step
-    plain = None if chain.exclude is None else replace(
-        surface, chain=FreeJoints(chain.arm, chain.free, chain.fixed))
     for _ in range(LM_STEPS):
         if live.size == 0:
             break
         xl, gl = x[live], g[live]
         r = np.clip(gl, lo[live], hi[live]) - gl
-        dx = damped_step(Jg, r, mu)
+        dx = _damped_step(Jg, r, mu)
         # a joint at a limit that the step pushes beyond is held there (active set), and the
         # step is taken with the others
         held = bounded & (((xl <= lim[:, 0]) & (dx < 0)) | ((xl >= lim[:, 1]) & (dx > 0)))
         if held.any():
-            dx = np.where(held, 0.0, damped_step(np.where(held[:, None, :], 0.0, Jg), r, mu))
+            dx = np.where(held, 0.0, _damped_step(np.where(held[:, None, :], 0.0, Jg), r, mu))
         trial = chain.project(xl + dx)
-        gt = grid_points(surface, trial)
-        cut = np.flatnonzero(~np.isfinite(gt).all(axis=1)) if plain is not None else ()
-        if len(cut):  # a step into collision: cut back, or slid along by holding a joint
-            assert plain is not None and chain.exclude is not None
-            steps = candidate_steps(Jg[cut], r[cut], mu[cut], dx[cut], STEP_CUTS)
-            tc, gc, cc = kept_step(plain, chain.exclude, xl[cut], steps, lo[live][cut],
-                                   hi[live][cut])
-            trial[cut], gt[cut] = tc, np.where(np.isfinite(cc)[:, None], gc, np.nan)
+        gt = _grid_points(surface, trial)
+        if chain.exclude is not None:  # a step into collision stops where the collision begins
+            trial, gt = stop_at_exclusion(surface, xl, dx, trial, gt,
+                                          partial(_held_step, Jg, r, mu), lo[live], hi[live])
         ct = np.sum((np.clip(gt, lo[live], hi[live]) - gt) ** 2, axis=1)
         better = np.isfinite(ct) & (ct < cost[live])
         moved = np.linalg.norm(gt - gl, axis=1)
@@ -310,66 +294,69 @@ def nearest_reachable(surface: Surface, x0: NDArray[np.float64], targets: NDArra
         x[up], g[up], cost[up] = trial[better], gt[better], ct[better]
         mu = np.where(better, mu / 3.0, np.minimum(mu * 4.0, 1e12))
         if better.any():
-            Jg[better] = grid_jacobian(surface, trial[better])
+            Jg[better] = _grid_jacobian(surface, trial[better])
         # reached, stuck, or still (an accepted step that moved the point by < 1e-9 cell)
         keep = (cost[live] > 0) & (mu < 1e12) & ~(better & (moved < 1e-9))
         live, Jg, mu = live[keep], Jg[keep], mu[keep]
     return np.where(np.isfinite(cost)[:, None], g, np.nan), x
 
 
-def candidate_steps(Jg: NDArray[np.float64], r: NDArray[np.float64], mu: NDArray[np.float64],
-                    dx: NDArray[np.float64], cuts: Sequence[float] | NDArray[np.float64]
-                    ) -> NDArray[np.float64]:
-    """The candidates (C, N, k) of descent steps ``dx`` (N, k) that end in collision: each step
-    scaled by each of ``cuts``, then the damped steps (of Jacobians ``Jg``, residuals ``r``,
-    dampings ``mu``) with each joint held, as a joint at its limit is held."""
-    out = [f * dx for f in cuts]
-    for j in range(Jg.shape[2]):
-        held = np.zeros(Jg.shape[2], bool)
-        held[j] = True
-        out.append(damped_step(np.where(held[None, None, :], 0.0, Jg), r, mu))
-    return np.stack(out)
+def _held_step(Jg: NDArray[np.float64], r: NDArray[np.float64], mu: NDArray[np.float64],
+               rows: NDArray[np.int64], held: NDArray[np.bool_]) -> NDArray[np.float64]:
+    """The damped steps of ``rows`` with the joints ``held`` (rows, k) kept still."""
+    return _damped_step(np.where(held[:, None, :], 0.0, Jg[rows]), r[rows], mu[rows])
 
 
-def kept_step(plain: Surface, exclude: Exclude, x: NDArray[np.float64],
-              steps: NDArray[np.float64], lo: NDArray[np.float64], hi: NDArray[np.float64]
-              ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-    """The best of candidate steps ``steps`` (C, N, k) from configurations ``x`` (N, k) that the
-    collision test keeps: the one ending nearest the target box [lo, hi] (N, d). Every
-    candidate goes into one call of ``exclude`` (a call costs far more than a row on a real
-    arm's checker: about 1 ms against 10-20 us a configuration on Panda), so a descent step
-    that ends in collision costs one call, whichever way it is cut or slid. Used by the
-    distance descents (:func:`nearest_reachable`, candidates :data:`STEP_CUTS`) and the cut
-    cells where collisions begin (``collision_boundary.slide_onto``).
+def stop_at_exclusion(surface: Surface, x: NDArray[np.float64], dx: NDArray[np.float64],
+                      trial: NDArray[np.float64], g: NDArray[np.float64],
+                      held_step: Callable[[NDArray[np.int64], NDArray[np.bool_]],
+                                          NDArray[np.float64]],
+                      lo: NDArray[np.float64], hi: NDArray[np.float64]
+                      ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Steps ``x -> trial = project(x + dx)`` (N, k) whose end the chain's ``exclude`` leaves
+    out (cell coordinates ``g`` NaN; ``x`` is kept): the best of the step cut back by bisection
+    to the last point kept (within 2^-BISECTIONS of the step) and of the steps with one joint
+    held (``held_step(rows, held)``, as a joint at its limit is held), by the distance of the
+    point to the target box [lo, hi]. So a descent ends on the boundary of the configurations
+    kept and slides along it, not stalls short of it on rejected steps.
 
     Args:
-        plain: the grid's surface with a chain that leaves nothing out.
-        exclude: the collision test (full chain coordinates (M, n) in, booleans out).
-        x: the steps' starts; steps: candidate steps, best first among equals
-            (:func:`candidate_steps`).
-        lo, hi: the target boxes (N, d) in cell coordinates.
+        surface: the grid's surface (its chain's ``exclude`` set); x, dx: the steps' starts
+            and steps (N, k); trial, g: their projected ends and cell coordinates (N, k),
+            (N, d); held_step: steps with some joints held; lo, hi: the target boxes (N, d).
 
     Returns:
-        The chosen steps' ends (N, k), their cell coordinates (N, d) and squared distances to
-        the boxes (N,), infinite where no candidate is kept.
+        The trial configurations and their cell coordinates, those steps replaced.
     """
-    chain = plain.chain
-    c, m, k = steps.shape
-    tc = chain.project((x[None] + steps).reshape(-1, k))
-    gc = grid_points(plain, tc)
-    cc = np.where(exclude(chain.theta(tc), None), np.inf,
-                  box_gap(gc, np.tile(lo, (c, 1)), np.tile(hi, (c, 1)))).reshape(c, m)
-    best = np.argmin(cc, axis=0)
-    pick = best * m + np.arange(m)
-    return tc[pick], gc[pick], cc[best, np.arange(m)]
+    cut = np.flatnonzero(~np.isfinite(g).all(axis=1))
+    if cut.size == 0:
+        return trial, g
+    chain = surface.chain
+    a, b = np.zeros(cut.size), np.ones(cut.size)
+    for _ in range(BISECTIONS):
+        mid = 0.5 * (a + b)
+        free = np.isfinite(_grid_points(surface, chain.project(
+            x[cut] + mid[:, None] * dx[cut]))).all(axis=1)
+        a, b = np.where(free, mid, a), np.where(free, b, mid)
+    best = chain.project(x[cut] + a[:, None] * dx[cut])
+    gb = _grid_points(surface, best)
 
+    def gap(p: NDArray[np.float64]) -> NDArray[np.float64]:
+        c = np.sum((np.clip(p, lo[cut], hi[cut]) - p) ** 2, axis=1)
+        return np.where(np.isfinite(c), c, np.inf)
 
-def box_gap(g: NDArray[np.float64], lo: NDArray[np.float64],
-            hi: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Squared distance (N,) of cell coordinates ``g`` (N, d) to the boxes [lo, hi] (infinite
-    where ``g`` is not finite)."""
-    c = np.sum((np.clip(g, lo, hi) - g) ** 2, axis=1)
-    return np.where(np.isfinite(c), c, np.inf)
+    cost = gap(gb)
+    for j in range(x.shape[1]):
+        held = np.zeros((cut.size, x.shape[1]), bool)
+        held[:, j] = True
+        t = chain.project(x[cut] + held_step(cut, held))
+        gt = _grid_points(surface, t)
+        ct = gap(gt)
+        take = ct < cost
+        best[take], gb[take], cost[take] = t[take], gt[take], ct[take]
+    trial, g = trial.copy(), g.copy()
+    trial[cut], g[cut] = best, gb
+    return trial, g
 
 
 def fit_plane(points: NDArray[np.float64], out: NDArray[np.float64]
