@@ -514,3 +514,24 @@ def test_checked_bound_keeps_real_exits(yaw_limited_ball):
             return np.zeros(len(points), np.int64), points
         got = checked_bound(surf, x, [run], np.array([20.0]), np.array([5.0]), exits)
         assert got[0] == pytest.approx(want)
+
+
+@pytest.mark.parametrize("joints", [3, 7, 150])
+@pytest.mark.parametrize(("damping", "rtol"), [(1e-3, 1e-9), (1e-10, 1e-4)])
+def test_damped_step_is_the_damped_least_squares_step(joints, damping, rtol):
+    """The descents' Levenberg-Marquardt step ``(J^T J + mu I)^-1 J^T r`` against the same step
+    by another route, the least-squares solution of ``[J; sqrt(mu) I] x = [r; 0]`` (numpy's
+    lstsq), in the joint-space form (up to 12 joints) and the task-space form (a 150-joint
+    chain, where a 150 x 150 solve per point made a workspace take minutes). At a vanishing
+    damping the joint-space form is ill-conditioned (round-off ~1e-6 of the step)."""
+    from fta.measures.workspace.distance import _damped_step
+
+    rng = np.random.default_rng(joints)
+    J = rng.standard_normal((20, 3, joints))
+    r = rng.standard_normal((20, 3))
+    step = _damped_step(J, r, np.full(20, damping))
+    for i in range(20):
+        A = np.vstack([J[i], math.sqrt(damping) * np.eye(joints)])
+        b = np.concatenate([r[i], np.zeros(joints)])
+        expected = np.linalg.lstsq(A, b, rcond=None)[0]
+        assert np.allclose(step[i], expected, rtol=rtol, atol=rtol * np.abs(expected).max())

@@ -124,8 +124,8 @@ def stopped_by_collision(surface: Surface, conf: NDArray[np.float64],
     assert chain.exclude is not None, "only where a collision test leaves configurations out"
     if len(conf) == 0:
         return np.zeros(0, bool)
-    Jg = grid_jacobian(surface, conf)
-    step = damped_step(Jg, PROBE * toward, np.zeros(len(conf)))
+    Jg = _grid_jacobian(surface, conf)
+    step = _damped_step(Jg, PROBE * toward, np.zeros(len(conf)))
     probe = chain.project(conf + step)
     return np.asarray(chain.exclude(chain.theta(probe), None), bool)
 

@@ -221,14 +221,21 @@ def _grid_jacobian(surface: Surface, x: NDArray[np.float64]) -> NDArray[np.float
     return G @ J
 
 
+#: Above this many joints :func:`_damped_step` solves in task space (d x d). Up to it the joint-
+#: space form is kept: with the damping's floor (1e-12) the two differ in round-off-sized
+#: digits that can move a borderline boundary cell, and every arm's sizes up to 12 joints were
+#: measured and calibrated with the joint-space form.
+TASK_SPACE_ABOVE = 12
+
+
 def _damped_step(Jg: NDArray[np.float64], r: NDArray[np.float64], mu: NDArray[np.float64]
                  ) -> NDArray[np.float64]:
     """Levenberg-Marquardt steps (N, k): ``(Jg^T Jg + mu I)^-1 Jg^T r``.
 
-    With more joints than grid axes (k > d, every redundant arm) the same step is solved in its
-    task-space form ``Jg^T (Jg Jg^T + mu I)^-1 r`` (the two are equal for mu > 0): a d x d
-    system instead of a k x k one, so a 150-joint chain's descents cost what a 3-joint arm's do
-    (the k x k form took minutes there, and 180 kB per point).
+    With more than :data:`TASK_SPACE_ABOVE` joints the same step is solved in its task-space
+    form ``Jg^T (Jg Jg^T + mu I)^-1 r`` (the two are equal for mu > 0): a d x d system instead
+    of a k x k one, so a 150-joint chain's descents cost what a 7-joint arm's do (the k x k
+    form took minutes there, and 180 kB per point).
 
     Args:
         Jg: (N, d, k) Jacobians of the grid coordinates.
@@ -241,10 +248,11 @@ def _damped_step(Jg: NDArray[np.float64], r: NDArray[np.float64], mu: NDArray[np
     d, k = Jg.shape[1:]
     JT = np.swapaxes(Jg, 1, 2)
     r0 = np.nan_to_num(r)[:, :, None]
-    small = Jg @ JT if k > d else JT @ Jg
+    dual = k > TASK_SPACE_ABOVE
+    small = Jg @ JT if dual else JT @ Jg
     floor = 1e-12 * (np.trace(small, axis1=1, axis2=2) / k + 1.0)  # the same trace either way
     H = small + np.maximum(mu, floor)[:, None, None] * np.eye(len(small[0]))
-    if k > d:
+    if dual:
         return np.nan_to_num((JT @ np.linalg.solve(H, r0))[:, :, 0])
     return np.nan_to_num(np.linalg.solve(H, JT @ r0)[:, :, 0])
 
