@@ -12,8 +12,8 @@
 # workspace volumes from 300 000 configurations per lock (the Panda's first joint turns about a
 # fixed axis, so a volume is measured on cross-sections about that axis with sub-cell boundary
 # fractions: docs/workspace-methods.md), manipulability averaged over 20 000 samples
-# (standard errors ≤ 0.003), pair heat maps on a 13×13 grid. `FTA_QUICK=1` (the test suite) uses 3 values, 4 000 /
-# 2 000 samples and a 5×5 grid: same code, noisier numbers.
+# (standard errors ≤ 0.003), pair heat maps on a 13×13 grid. `FTA_QUICK=1` (the test suite)
+# uses 3 values, 4 000 / 2 000 samples and a 5×5 grid: same code, noisier numbers.
 #
 # The end effector is the default frame `panda_hand_tcp`; translation-only manipulability depends
 # on that choice (the spatial one does not).
