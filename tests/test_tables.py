@@ -494,6 +494,31 @@ def test_tolerance_table_same_for_any_worker_count_and_resume(tmp_path, planar3r
             str(tolerance_dir).encode(), str(d).encode())
 
 
+def test_a_table_says_which_locks_end_above_its_tolerance(tmp_path):
+    """A tolerance no budget reaches (1e-5 at 2000 UR5 manipulability samples, whose stderr is
+    0.0005-0.005): every lock ends above it, and the table's text says so in one line per
+    measure; a tolerance the budget meets (the next test) prints none."""
+    from fta.cli.tables import _table_text
+
+    out = tmp_path / "t"
+    build_table(fta.load("ur5"), joints=["shoulder_lift_joint", "elbow_joint"],
+                measures=["manipulability"], values=3, samples=2000, tolerance=1e-5, out=out,
+                progress=False, workers=1)
+    table = LockTable.load(out)
+    frame = table.frame
+    assert (frame["manipulability_stderr"] > 1e-4).all()  # far above 1e-5 by the sample count
+    lines = [x for x in _table_text(table, []).splitlines() if "above the tolerance" in x]
+    assert lines == ["  manipulability: 6 locks in 2 cells end above the tolerance 1e-05 at the "
+                     "full budget (their stderr is in the table; more --samples or a looser "
+                     "--tolerance reaches it)"]
+
+
+def test_a_table_that_meets_its_tolerance_says_nothing_of_it(tolerance_dir):
+    from fta.cli.tables import _table_text
+
+    assert "above the tolerance" not in _table_text(LockTable.load(tolerance_dir), [])
+
+
 def test_default_is_a_tolerance_and_samples_a_fixed_budget(planar3r):
     common = dict(joints=None, pairs=False, measures="manipulability", values=5, task=None,
                   index="yoshikawa", seed=0, points=None)

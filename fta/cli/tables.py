@@ -49,6 +49,7 @@ def _table_text(table: LockTable, figures: list[str]) -> str:
                 lines.append(f"  {j:24s} {m:15s} best "
                              f"{joint_value(b['value'], j in prismatic, sign='+', rad=' rad')}, "
                              f"loss {number(b['loss'])}{flat}")
+    lines += _missed_tolerance_lines(s)
     lines += _tolerance_lines(s.get("fault_tolerance"))
     g = s.get("gravity")
     if g is not None:
@@ -71,6 +72,23 @@ def _table_text(table: LockTable, figures: list[str]) -> str:
 def _prismatic(summary: dict[str, Any]) -> set[str]:
     """The names of a table's prismatic joints (their values are metres, not angles)."""
     return {j.get("name") for j in summary.get("joints", []) if j.get("kind") == "prismatic"}
+
+
+def _missed_tolerance_lines(summary: dict[str, Any]) -> list[str]:
+    """One line per measure whose tolerance ladder ended above ``--tolerance`` at the full
+    budget for some locks (the cells' ``above_tolerance``): how many, in how many cells."""
+    tol = summary.get("tolerance")
+    if tol is None:
+        return []
+    missed: dict[str, list[int]] = {}
+    for cell in summary["cells"].values():
+        for m, info in cell.items():
+            above = len(info.get("above_tolerance") or [])
+            if above:
+                missed.setdefault(m, []).append(above)
+    return [f"  {m}: {sum(n)} locks in {len(n)} cells end above the tolerance {tol:g} at the "
+            f"full budget (their stderr is in the table; more --samples or a looser "
+            f"--tolerance reaches it)" for m, n in missed.items()]
 
 
 def _tolerance_lines(t: dict[str, Any] | None) -> list[str]:
