@@ -162,10 +162,9 @@ def pair_curvature(p1: NDArray[np.float64], n1: NDArray[np.float64], p2: NDArray
     ``n1``, ``n2``: ``(n1 - n2) . (p1 - p2) / |p1 - p2|^2`` (1/R on a circle or sphere of
     radius R); 0 for points too close to tell, or whose normals differ as at an edge."""
     dp = p1 - p2
-    base = np.sum(dp * dp, axis=-1)
-    k = np.sum((n1 - n2) * dp, axis=-1) / np.maximum(base, CURVATURE_BASE**2)
-    smooth = (base >= CURVATURE_BASE**2) & (np.sum(n1 * n2, axis=-1) >= CURVATURE_COS)
-    return np.where(smooth, k, 0.0)
+    smooth = ((np.sum(dp * dp, axis=-1) >= CURVATURE_BASE**2)
+              & (np.sum(n1 * n2, axis=-1) >= CURVATURE_COS))
+    return np.where(smooth, bend(p1, n1, p2, n2), 0.0)
 
 
 def bend(p1: NDArray[np.float64], n1: NDArray[np.float64], p2: NDArray[np.float64],

@@ -35,6 +35,7 @@ from fta.measures.workspace.distance import (
     _grid_points,
     nearest_reachable,
     project_targets,
+    tangent_basis,
 )
 from fta.measures.workspace.geometry import FreeJoints
 
@@ -155,21 +156,21 @@ def fitted_normals(points: NDArray[np.float64], normals: NDArray[np.float64],
     """
     out = normals.copy()
     rows = np.flatnonzero(which)
-    M, d = points.shape
+    if rows.size == 0:
+        return out
+    d = points.shape[1]
     p, nv = points, normals
     if mirror0:
         flip = np.r_[-1.0, np.ones(d - 1)]
         p, nv = np.concatenate([p, p * flip]), np.concatenate([nv, nv * flip])
     k = min(FIT_POINTS[d], len(p))
     terms = 1 + (d - 1) + d * (d - 1) // 2
-    if rows.size == 0:
-        return out
     dist, idx = spatial.cKDTree(p).query(points[rows], k=k)
     idx = np.asarray(idx).reshape(rows.size, k)
     dist = np.asarray(dist).reshape(rows.size, k)
     u = normals[rows]
     use = (dist <= FIT_REACH) & (np.einsum("mkd,md->mk", nv[idx], u) >= FIT_COS)
-    basis = _tangent_basis(u)  # (m, d - 1, d)
+    basis = tangent_basis(u)  # (m, d - 1, d)
     off = p[idx] - points[rows][:, None, :]  # (m, k, d)
     t = np.einsum("mkd,mjd->mkj", off, basis)  # tangent coordinates (m, k, d - 1)
     h = np.einsum("mkd,md->mk", off, u)
@@ -186,17 +187,6 @@ def fitted_normals(points: NDArray[np.float64], normals: NDArray[np.float64],
     n /= np.linalg.norm(n, axis=1, keepdims=True)
     out[rows] = n
     return out
-
-
-def _tangent_basis(u: NDArray[np.float64]) -> NDArray[np.float64]:
-    """An orthonormal basis (m, d - 1, d) of the planes perpendicular to unit vectors ``u``
-    (m, d), d = 2 or 3."""
-    if u.shape[1] == 2:
-        return np.stack([-u[:, 1], u[:, 0]], axis=1)[:, None, :]
-    helper = np.where(np.abs(u[:, :1]) < 0.9, [[1.0, 0.0, 0.0]], [[0.0, 1.0, 0.0]])
-    a = np.cross(u, helper)
-    a /= np.linalg.norm(a, axis=1, keepdims=True)
-    return np.stack([a, np.cross(u, a)], axis=1)
 
 
 def next_to_occupied(mask: NDArray[np.bool_], faces: int) -> NDArray[np.int64]:

@@ -155,19 +155,22 @@ class Refined:
     met: NDArray[np.float64]
 
 
+def tangent_basis(u: NDArray[np.float64]) -> NDArray[np.float64]:
+    """An orthonormal basis (P, d - 1, d) of the planes perpendicular to unit vectors ``u``
+    (P, d), d = 2 or 3."""
+    if u.shape[1] == 2:
+        return np.column_stack([-u[:, 1], u[:, 0]])[:, None, :]
+    helper = np.where(np.abs(u[:, :1]) < 0.9, [[1.0, 0.0, 0.0]], [[0.0, 1.0, 0.0]])
+    a = np.cross(u, helper)
+    a /= np.linalg.norm(a, axis=1, keepdims=True)
+    return np.stack([a, np.cross(u, a)], axis=1)
+
+
 def lateral_offsets(u: NDArray[np.float64], spread: float) -> NDArray[np.float64]:
     """Offsets (P, J, d) perpendicular to unit directions ``u`` (P, d): 0 and +-spread along
     each perpendicular axis (J = 3 in 2-D, 5 in 3-D)."""
-    P, d = u.shape
-    if d == 2:
-        basis = [np.column_stack([-u[:, 1], u[:, 0]])]
-    else:
-        helper = np.where(np.abs(u[:, :1]) < 0.9, [[1.0, 0.0, 0.0]], [[0.0, 1.0, 0.0]])
-        a = np.cross(u, helper)
-        a /= np.linalg.norm(a, axis=1, keepdims=True)
-        basis = [a, np.cross(u, a)]
-    out = [np.zeros((P, d))]
-    for b in basis:
+    out = [np.zeros(u.shape)]
+    for b in np.moveaxis(tangent_basis(u), 1, 0):
         out += [spread * b, -spread * b]
     return np.stack(out, axis=1)
 
