@@ -61,6 +61,14 @@ def parse_lock(items: list[str] | tuple[str, ...], arm: Arm | None = None) -> di
     return lock
 
 
+def _every_joint(arm: Arm) -> str:
+    """The subject of "every joint is ...": ``all 3 joints of 'r3' are``, ``the one joint of
+    'r1' is``."""
+    if arm.n == 1:
+        return f"the one joint of '{arm.name}' is"
+    return f"all {arm.n} joints of '{arm.name}' are"
+
+
 def check_passive(arm: Arm, names: Sequence[str]) -> tuple[int, ...]:
     """Chain indices (ascending) of the passive joints ``names`` of ``arm``.
 
@@ -73,7 +81,7 @@ def check_passive(arm: Arm, names: Sequence[str]) -> tuple[int, ...]:
         raise OptionError(f"a passive joint is named twice: {', '.join(names)}",
                           option="passive", value=list(names))
     if len(indices) >= arm.n:
-        raise OptionError(f"all {arm.n} joints of '{arm.name}' are passive; one must stay active",
+        raise OptionError(f"{_every_joint(arm)} passive; one must stay active",
                           option="passive", value=list(names))
     return tuple(sorted(indices))
 
@@ -170,7 +178,7 @@ def lock(arm: Arm, values: Mapping[str, float]) -> LockedArm:
              for name, value in values.items()]
     if len(pairs) >= arm.n:
         raise LockError(
-            f"all {arm.n} joints of '{arm.name}' are locked; at least one must stay active"
+            f"{_every_joint(arm)} locked; at least one must stay active"
         )
     pairs.sort()
     return LockedArm(arm, tuple(i for i, _ in pairs), tuple(v for _, v in pairs))

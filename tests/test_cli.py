@@ -64,6 +64,39 @@ def test_info_notes_a_default_ee_on_a_gripper_joint(capsys) -> None:
     assert json.loads(out)["note"] is None and len(json.loads(out)["joints"]) == 6
 
 
+@pytest.mark.parametrize("name", ["planar3r", "panda", "ur5"])
+def test_info_counts_the_urdf_collision_elements(capsys, name: str) -> None:
+    """``fta info`` says how many <collision> elements the URDF has (counted here by yourdfpy,
+    another parser), and that there is nothing to check when it has none."""
+    import yourdfpy
+
+    urdf = yourdfpy.URDF.load(str(builtin_robots()[name].urdf), load_meshes=False,
+                              build_scene_graph=False)
+    count = sum(len(link.collisions) for link in urdf.robot.links)
+    code, out, _ = run(capsys, "info", name, "--json")
+    assert code == 0 and json.loads(out)["urdf_collision_elements"] == count
+    code, out, _ = run(capsys, "info", name)
+    line = next(ln for ln in out.splitlines() if "collision models" in ln)
+    if count:
+        assert f"urdf (the URDF's {count} <collision> elements)" in line
+    else:
+        assert ("urdf (the URDF has no <collision> element: nothing for --collisions to check)"
+                in line)
+
+
+def test_a_one_joint_arm_is_named_in_the_singular(capsys, tmp_path) -> None:
+    urdf = tmp_path / "r1.urdf"
+    urdf.write_text("""<robot name="r1"><link name="base"/><link name="tip"/>
+<joint name="j1" type="revolute"><parent link="base"/><child link="tip"/>
+<origin xyz="0 0 0"/><axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/>
+</joint><link name="ee"/><joint name="tool" type="fixed"><parent link="tip"/><child link="ee"/>
+<origin xyz="0.5 0 0"/></joint></robot>""")
+    code, out, _ = run(capsys, "info", str(urdf))
+    assert code == 0 and out.startswith("r1: 1 joint from the root to 'ee'")
+    code, _, err = run(capsys, "workspace", str(urdf), "--lock", "j1=0.1")
+    assert code == 2 and "the one joint of 'r1' is locked; at least one must stay active" in err
+
+
 def test_manipulability_json_contract(capsys) -> None:
     code, out, _ = run(capsys, "manipulability", "planar3r", "--lock", "joint2=0deg",
                        "--samples", "1000", "--seed", "3", "--json")

@@ -81,6 +81,8 @@ FILES = {
         limit='<limit lower="nan" upper="1" effort="1" velocity="1"/>')),
     "inverted.urdf": _chain(_second(
         limit='<limit lower="1" upper="-1" effort="1" velocity="1"/>')),
+    "stuck.urdf": _chain(_second(
+        limit='<limit lower="0.5" upper="0.5" effort="1" velocity="1"/>')),
     "floating.urdf": _chain(_second("floating", limit="")),
     "planarjoint.urdf": _chain(_second("planar", limit="")),
     "zeroaxis.urdf": _chain(_second(axis="0 0 0")),
@@ -167,15 +169,18 @@ BAD: list[tuple[str, list[str], str]] = [
      "DOCTYPE/ENTITY declarations are refused"),
     ("no movable joint", ["info", "{d}/fixed.urdf"], "the URDF has no movable joints"),
     ("ambiguous ee", ["info", "{d}/branches.urdf"],
-     "ambiguous end effector, 2 chains of 1 joints end at: b, c; choose one with --ee"),
+     "ambiguous end effector, 2 chains of 1 joint end at: b, c; choose one with --ee"),
     ("no limits", ["info", "{d}/nolimit.urdf"],
      URDF_ERR + "Joint [j2] is of type REVOLUTE but it does not specify limits"),
     ("NaN limit", ["info", "{d}/nanlimit.urdf"], "nanlimit.urdf: joint 'j2' has limit lower "
      "'nan'; it must be finite"),
     ("lower > upper", ["info", "{d}/inverted.urdf"], "joint 'j2' has limits [1.0, -1.0]; a "
      "revolute joint needs finite limits with lower < upper"),
-    ("floating joint", ["info", "{d}/floating.urdf"], "joint 'j2' is of type FreeFlyer; fta "
-     "supports revolute, continuous and prismatic joints in the end effector's chain"),
+    ("lower == upper", ["info", "{d}/stuck.urdf"], "joint 'j2' has limits [0.5, 0.5]; a "
+     "revolute joint needs finite limits with lower < upper (one that cannot move is a fixed "
+     "joint in a URDF)"),
+    ("floating joint", ["info", "{d}/floating.urdf"], "joint 'j2' is a floating joint (a "
+     "floating base); fta analyses fixed-base arms with revolute, continuous and prismatic joints"),
     ("planar joint", ["info", "{d}/planarjoint.urdf"], "joint 'j2' is of type Planar"),
     ("zero axis", ["info", "{d}/zeroaxis.urdf"],
      "joint 'j2' has axis '0 0 0'; a revolute joint needs three finite numbers, not all zero"),
@@ -369,9 +374,9 @@ def tab(d: Path) -> Path:
                          ids=[i for i, _, _ in BAD])
 def test_bad_input_is_one_line_and_status_2(capsys, d, tab, argv, message) -> None:
     argv = [a.replace("{d}", str(d)) for a in argv]
-    start = time.monotonic()
+    start = time.process_time()
     code, out, err = run(capsys, argv)
-    assert time.monotonic() - start < 20  # within seconds (generous: a shared 2-core CI)
+    assert time.process_time() - start < 20  # CPU seconds: refused before any real work
     assert code == 2, err
     assert out == ""
     assert err.startswith("fta: error: ") and err.count("\n") == 1 and err.endswith("\n"), err
@@ -428,9 +433,12 @@ def _fta(*argv: str, cwd: Path, timeout: float = 60) -> subprocess.CompletedProc
     (["info", "nolimit.urdf"], "Joint [j2] is of type REVOLUTE but it does not specify limits"),
 ])
 def test_real_process_refuses_quickly_in_one_line(d, argv, message) -> None:
-    start = time.monotonic()
+    # "quickly" in CPU seconds of the child (not wall time, which a loaded machine inflates);
+    # the subprocess timeout bounds the wall time
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     proc = _fta(*argv, cwd=d)
-    assert time.monotonic() - start < 30
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    assert (after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime) < 30
     assert proc.returncode == 2 and proc.stdout == ""
     # one line: also nothing from urdfdom's C++ logging on file descriptor 2
     assert proc.stderr.startswith("fta: error: ") and proc.stderr.count("\n") == 1, proc.stderr

@@ -7,7 +7,7 @@ import math
 
 from fta.cli.output import emit, lock_text
 from fta.cli.sources import load_arm
-from fta.collision import collision_models
+from fta.collision import collision_models, own_collision_elements
 from fta.export import export_locked_urdf
 from fta.locking import parse_lock
 from fta.robot import builtin_robots
@@ -41,8 +41,10 @@ def info(args: argparse.Namespace) -> None:
         "note": arm.ee_note,
         "collision_models": {k: None if v is None else str(v)
                              for k, v in collision_models(arm).items()},
+        "urdf_collision_elements": own_collision_elements(arm),
     }
-    lines = [f"{arm.name}: {arm.n} joints from the root to '{arm.ee}', default task "
+    joints_text = f"{arm.n} joint{'s' if arm.n > 1 else ''}"
+    lines = [f"{arm.name}: {joints_text} from the root to '{arm.ee}', default task "
              f"{arm.default_task}", f"  urdf {arm.urdf_path}"]
     for j in arm.joints:
         deg = "" if j.kind == "prismatic" else (
@@ -53,7 +55,10 @@ def info(args: argparse.Namespace) -> None:
         lines.append(f"  moves in a plane: {plane.describe()}; plane coordinates u = "
                      f"{vector_text(u)}, v = {vector_text(v)}")
     models = collision_models(arm)
-    own = "the URDF's <collision> elements"
+    count = own_collision_elements(arm)
+    own = ("the URDF's <collision> elements" if count is None else
+           "the URDF has no <collision> element: nothing for --collisions to check" if count == 0
+           else f"the URDF's {count} <collision> element{'s' if count > 1 else ''}")
     lines.append("  collision models (--collision-model): " + ", ".join(
         f"{k} ({own if v is None else v.name})" for k, v in models.items()))
     if arm.ee_note:

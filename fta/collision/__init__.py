@@ -1,7 +1,13 @@
 """Self-collision of an arm: its collision geometry, the link pairs checked (an SRDF's disabled
 pairs removed, or an automatic list) and a batched check (docs/collisions.md)."""
 
-from fta.collision.geometry import URDF_MODEL, collision_geometry, collision_models, model_file
+from fta.collision.geometry import (
+    URDF_MODEL,
+    collision_geometry,
+    collision_models,
+    model_file,
+    own_collision_elements,
+)
 from fta.collision.self_collision import (
     COLLISIONS,
     Collisions,
@@ -26,6 +32,7 @@ __all__ = [
     "collision_models",
     "disabled_pairs",
     "model_file",
+    "own_collision_elements",
     "read_srdf",
     "resolve",
     "self_collision",

@@ -30,6 +30,24 @@ def _description(arm: Arm) -> tuple[str, Path]:
     return path.read_text(encoding="utf-8"), path.parent
 
 
+def own_collision_elements(arm: Arm) -> int | None:
+    """How many ``<collision>`` elements the arm's own URDF (or expanded xacro) has.
+
+    Args:
+        arm: the arm.
+
+    Returns:
+        The count, or ``None`` when the description is no URDF text (MJCF, or none at all).
+    """
+    if arm.source is not None and arm.source.kind == "mjcf":
+        return None
+    try:
+        text, _ = _description(arm)
+        return sum(1 for _ in ET.fromstring(text).iter("collision"))
+    except (CollisionError, OSError, ET.ParseError):
+        return None
+
+
 def collision_models(arm: Arm) -> dict[str, Path | None]:
     """The collision models of ``arm`` by name.
 

@@ -12,7 +12,8 @@ from typing import Any, ClassVar
 import numpy as np
 from numpy.typing import NDArray
 
-from fta.errors import InternalError, OptionError
+from fta.errors import InternalError
+from fta.locking import check_passive
 from fta.robot import Arm, Task
 from fta.sampling import check_samples, generator
 
@@ -168,21 +169,6 @@ def with_estimate_note(note: str | None, loss: float, stderr: float = 0.0) -> st
     return said if note is None else f"{note}; {said}"
 
 
-def passive_indices(arm: Arm, passive: Sequence[str]) -> tuple[int, ...]:
-    """Chain indices (ascending) of the passive joints named; at least one joint stays active.
-
-    Raises:
-        RobotError: a joint is unknown or does not move the end effector.
-        OptionError: a joint is named twice, or every joint is passive.
-    """
-    indices = tuple(sorted(arm.index(p) for p in passive))
-    if len(set(indices)) != len(indices):
-        raise OptionError("a passive joint is named twice")
-    if len(indices) >= arm.n:
-        raise OptionError(f"all {arm.n} joints of '{arm.name}' are passive; one must stay active")
-    return indices
-
-
 class Study(ABC):
     """One measure's loss for one set of passive joints, evaluable at many lock values.
 
@@ -221,7 +207,7 @@ class Study(ABC):
     def __init__(self, arm: Arm, passive: Sequence[str], *, task: str | None, samples: int,
                  seed: int) -> None:
         self.arm = arm
-        self.passive = passive_indices(arm, passive)
+        self.passive = check_passive(arm, passive)
         self.active = [i for i in range(arm.n) if i not in self.passive]
         self.task: Task = arm.check_task(task)
         self.samples = check_samples(samples, rate=self.rate,

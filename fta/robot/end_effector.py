@@ -48,7 +48,8 @@ def default_ee(model: pin.Model, where: str) -> str:
     if len(best) > 1:
         names = ", ".join(sorted(model.frames[i].name for i in best))
         raise RobotError(
-            f"{where}: ambiguous end effector, {len(best)} chains of {longest} joints end at: "
+            f"{where}: ambiguous end effector, {len(best)} chains of {longest} "
+            f"joint{'s' if longest > 1 else ''} end at: "
             f"{names}; choose one with --ee", robot=where,
         )
     return model.frames[best[0]].name

@@ -33,6 +33,11 @@ def _joint_kind(model: pin.Model, jid: int) -> JointKind:
         return "continuous"
     if _PRISMATIC.match(short):
         return "prismatic"
+    if short == "JointModelFreeFlyer":
+        raise RobotError(
+            f"joint '{model.names[jid]}' is a floating joint (a floating base); fta analyses "
+            "fixed-base arms with revolute, continuous and prismatic joints",
+            joint=model.names[jid])
     raise RobotError(
         f"joint '{model.names[jid]}' is of type {short.removeprefix('JointModel')}; fta supports "
         "revolute, continuous and prismatic joints in the end effector's chain",
@@ -100,9 +105,10 @@ def load(robot: str | Path, ee: str | None = None, *,
         if kind == "continuous":
             lo, hi = -math.pi, math.pi
         elif not (math.isfinite(lo) and math.isfinite(hi)) or hi <= lo:
+            fixed = " (one that cannot move is a fixed joint in a URDF)" if hi == lo else ""
             raise RobotError(
                 f"joint '{model.names[jid]}' has limits [{lo}, {hi}]; a {kind} joint needs finite "
-                "limits with lower < upper", robot=name, joint=model.names[jid],
+                f"limits with lower < upper{fixed}", robot=name, joint=model.names[jid],
             )
         joints.append(Joint(model.names[jid], kind, lo, hi, jid, jm.idx_q, jm.idx_v))
     arm = Arm(
