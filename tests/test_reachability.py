@@ -524,12 +524,12 @@ def test_damped_step_is_the_damped_least_squares_step(joints, damping, rtol):
     lstsq), in the joint-space form (up to 12 joints) and the task-space form (a 150-joint
     chain, where a 150 x 150 solve per point made a workspace take minutes). At a vanishing
     damping the joint-space form is ill-conditioned (round-off ~1e-6 of the step)."""
-    from fta.measures.workspace.distance import _damped_step
+    from fta.measures.workspace.distance import damped_step
 
     rng = np.random.default_rng(joints)
     J = rng.standard_normal((20, 3, joints))
     r = rng.standard_normal((20, 3))
-    step = _damped_step(J, r, np.full(20, damping))
+    step = damped_step(J, r, np.full(20, damping))
     for i in range(20):
         A = np.vstack([J[i], math.sqrt(damping) * np.eye(joints)])
         b = np.concatenate([r[i], np.zeros(joints)])

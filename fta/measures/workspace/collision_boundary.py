@@ -30,9 +30,9 @@ from fta.measures.workspace.distance import (
     LM_DAMPING,
     LM_STEPS,
     Surface,
-    _damped_step,
-    _grid_jacobian,
-    _grid_points,
+    damped_step,
+    grid_jacobian,
+    grid_points,
     nearest_reachable,
     project_targets,
     tangent_basis,
@@ -125,8 +125,8 @@ def stopped_by_collision(surface: Surface, conf: NDArray[np.float64],
     assert chain.exclude is not None, "only where a collision test leaves configurations out"
     if len(conf) == 0:
         return np.zeros(0, bool)
-    Jg = _grid_jacobian(surface, conf)
-    step = _damped_step(Jg, PROBE * toward, np.zeros(len(conf)))
+    Jg = grid_jacobian(surface, conf)
+    step = damped_step(Jg, PROBE * toward, np.zeros(len(conf)))
     probe = chain.project(conf + step)
     return np.asarray(chain.exclude(chain.theta(probe), None), bool)
 
@@ -292,12 +292,12 @@ def slide_onto(plain: Surface, exclude: Exclude, x0: NDArray[np.float64],
     """
     chain = plain.chain
     x = chain.project(x0)
-    g = _grid_points(plain, x)
+    g = grid_points(plain, x)
     cost = _gap(g, lo, hi)
     live = np.flatnonzero(cost > 0)
     k = x.shape[1]
     cuts = np.ldexp(1.0, -np.array(CUTS))
-    Jg = _grid_jacobian(plain, x[live])
+    Jg = grid_jacobian(plain, x[live])
     mu = LM_DAMPING * (np.einsum("nij,nij->n", Jg, Jg) / k + 1e-12)
     stuck = np.zeros(live.size, np.int64)
     for _ in range(LM_STEPS):
@@ -311,7 +311,7 @@ def slide_onto(plain: Surface, exclude: Exclude, x0: NDArray[np.float64],
         mu = np.where(better, mu / 3.0, np.minimum(mu * 4.0, 1e12))
         stuck = np.where(better, 0, stuck + 1)
         if better.any():
-            Jg[better] = _grid_jacobian(plain, x[up])
+            Jg[better] = grid_jacobian(plain, x[up])
         keep = (cost[live] > 0) & (mu < 1e12) & (stuck < STUCK)
         live, Jg, mu, stuck = live[keep], Jg[keep], mu[keep], stuck[keep]
     return cost == 0
@@ -328,8 +328,8 @@ def _best_kept(plain: Surface, exclude: Exclude, x: NDArray[np.float64],
         The step ends (n, k), their cell coordinates (n, d) and squared distances to the
         boxes (n,), infinite where no candidate is kept."""
     chain, k = plain.chain, x.shape[1]
-    trial = chain.project(x + _damped_step(Jg, r, mu))
-    gt = _grid_points(plain, trial)
+    trial = chain.project(x + damped_step(Jg, r, mu))
+    gt = grid_points(plain, trial)
     ct = np.where(exclude(chain.theta(trial), None), np.inf, _gap(gt, lo, hi))
     cut = np.flatnonzero(~np.isfinite(ct))
     if cut.size == 0:
@@ -337,7 +337,7 @@ def _best_kept(plain: Surface, exclude: Exclude, x: NDArray[np.float64],
     steps = _candidate_steps(Jg[cut], r[cut], mu[cut], cuts)  # (C, m, k)
     c, m = len(steps), cut.size
     tc = chain.project((x[cut][None] + steps).reshape(-1, k))
-    gc = _grid_points(plain, tc)
+    gc = grid_points(plain, tc)
     cc = np.where(exclude(chain.theta(tc), None), np.inf,
                   _gap(gc, np.tile(lo[cut], (c, 1)), np.tile(hi[cut], (c, 1)))).reshape(c, m)
     best = np.argmin(cc, axis=0)
@@ -350,12 +350,12 @@ def _candidate_steps(Jg: NDArray[np.float64], r: NDArray[np.float64], mu: NDArra
                      cuts: NDArray[np.float64]) -> NDArray[np.float64]:
     """A descent step's candidates (C, n, k): the damped step (which ends in collision) scaled
     by each of ``cuts``, then the damped steps with each joint held."""
-    dx = _damped_step(Jg, r, mu)
+    dx = damped_step(Jg, r, mu)
     out = [f * dx for f in cuts]
     for j in range(Jg.shape[2]):
         held = np.zeros(Jg.shape[2], bool)
         held[j] = True
-        out.append(_damped_step(np.where(held[None, None, :], 0.0, Jg), r, mu))
+        out.append(damped_step(np.where(held[None, None, :], 0.0, Jg), r, mu))
     return np.stack(out)
 
 

@@ -204,12 +204,12 @@ def project_targets(surface: Surface, targets: NDArray[np.float64],
     return point, gap[at, best], conf.reshape(M, k, -1)[at, best]
 
 
-def _grid_points(surface: Surface, x: NDArray[np.float64]) -> NDArray[np.float64]:
+def grid_points(surface: Surface, x: NDArray[np.float64]) -> NDArray[np.float64]:
     """Cell coordinates (N, d) of configurations ``x`` (N, k)."""
     return surface.to_grid(surface.chain.positions(x))[:, : surface.dim]
 
 
-def _grid_jacobian(surface: Surface, x: NDArray[np.float64]) -> NDArray[np.float64]:
+def grid_jacobian(surface: Surface, x: NDArray[np.float64]) -> NDArray[np.float64]:
     """The Jacobian (N, d, k) of the cell coordinates at configurations ``x`` (N, k)."""
     chain, d = surface.chain, surface.dim
     theta = chain.theta(x)
@@ -224,15 +224,15 @@ def _grid_jacobian(surface: Surface, x: NDArray[np.float64]) -> NDArray[np.float
     return G @ J
 
 
-#: Above this many joints :func:`_damped_step` solves in task space (d x d). Up to it the joint-
+#: Above this many joints :func:`damped_step` solves in task space (d x d). Up to it the joint-
 #: space form is kept: with the damping's floor (1e-12) the two differ in round-off-sized
 #: digits that can move a borderline boundary cell, and every arm's sizes up to 12 joints were
 #: measured and calibrated with the joint-space form.
 TASK_SPACE_ABOVE = 12
 
 
-def _damped_step(Jg: NDArray[np.float64], r: NDArray[np.float64], mu: NDArray[np.float64]
-                 ) -> NDArray[np.float64]:
+def damped_step(Jg: NDArray[np.float64], r: NDArray[np.float64], mu: NDArray[np.float64]
+                ) -> NDArray[np.float64]:
     """Levenberg-Marquardt steps (N, k): ``(Jg^T Jg + mu I)^-1 Jg^T r``.
 
     With more than :data:`TASK_SPACE_ABOVE` joints the same step is solved in its task-space
@@ -273,11 +273,11 @@ def nearest_reachable(surface: Surface, x0: NDArray[np.float64], targets: NDArra
     lo = targets
     hi = targets if upper is None else upper
     x = chain.project(x0)
-    g = _grid_points(surface, x)
+    g = grid_points(surface, x)
     cost = np.sum((np.clip(g, lo, hi) - g) ** 2, axis=1)
     cost = np.where(np.isfinite(cost), cost, np.inf)
     live = np.flatnonzero(np.isfinite(cost) & (cost > 0))
-    Jg = _grid_jacobian(surface, x[live])
+    Jg = grid_jacobian(surface, x[live])
     k = x.shape[1]
     mu = LM_DAMPING * (np.einsum("nij,nij->n", Jg, Jg) / k + 1e-12)
     lim = chain.limits
@@ -287,14 +287,14 @@ def nearest_reachable(surface: Surface, x0: NDArray[np.float64], targets: NDArra
             break
         xl, gl = x[live], g[live]
         r = np.clip(gl, lo[live], hi[live]) - gl
-        dx = _damped_step(Jg, r, mu)
+        dx = damped_step(Jg, r, mu)
         # a joint at a limit that the step pushes beyond is held there (active set), and the
         # step is taken with the others
         held = bounded & (((xl <= lim[:, 0]) & (dx < 0)) | ((xl >= lim[:, 1]) & (dx > 0)))
         if held.any():
-            dx = np.where(held, 0.0, _damped_step(np.where(held[:, None, :], 0.0, Jg), r, mu))
+            dx = np.where(held, 0.0, damped_step(np.where(held[:, None, :], 0.0, Jg), r, mu))
         trial = chain.project(xl + dx)
-        gt = _grid_points(surface, trial)
+        gt = grid_points(surface, trial)
         if chain.exclude is not None:  # a step into collision stops where the collision begins
             trial, gt = stop_at_exclusion(surface, xl, dx, trial, gt,
                                           partial(_held_step, Jg, r, mu), lo[live], hi[live])
@@ -305,7 +305,7 @@ def nearest_reachable(surface: Surface, x0: NDArray[np.float64], targets: NDArra
         x[up], g[up], cost[up] = trial[better], gt[better], ct[better]
         mu = np.where(better, mu / 3.0, np.minimum(mu * 4.0, 1e12))
         if better.any():
-            Jg[better] = _grid_jacobian(surface, trial[better])
+            Jg[better] = grid_jacobian(surface, trial[better])
         # reached, stuck, or still (an accepted step that moved the point by < 1e-9 cell)
         keep = (cost[live] > 0) & (mu < 1e12) & ~(better & (moved < 1e-9))
         live, Jg, mu = live[keep], Jg[keep], mu[keep]
@@ -315,7 +315,7 @@ def nearest_reachable(surface: Surface, x0: NDArray[np.float64], targets: NDArra
 def _held_step(Jg: NDArray[np.float64], r: NDArray[np.float64], mu: NDArray[np.float64],
                rows: NDArray[np.int64], held: NDArray[np.bool_]) -> NDArray[np.float64]:
     """The damped steps of ``rows`` with the joints ``held`` (rows, k) kept still."""
-    return _damped_step(np.where(held[:, None, :], 0.0, Jg[rows]), r[rows], mu[rows])
+    return damped_step(np.where(held[:, None, :], 0.0, Jg[rows]), r[rows], mu[rows])
 
 
 def stop_at_exclusion(surface: Surface, x: NDArray[np.float64], dx: NDArray[np.float64],
@@ -346,11 +346,11 @@ def stop_at_exclusion(surface: Surface, x: NDArray[np.float64], dx: NDArray[np.f
     a, b = np.zeros(cut.size), np.ones(cut.size)
     for _ in range(BISECTIONS):
         mid = 0.5 * (a + b)
-        free = np.isfinite(_grid_points(surface, chain.project(
+        free = np.isfinite(grid_points(surface, chain.project(
             x[cut] + mid[:, None] * dx[cut]))).all(axis=1)
         a, b = np.where(free, mid, a), np.where(free, b, mid)
     best = chain.project(x[cut] + a[:, None] * dx[cut])
-    gb = _grid_points(surface, best)
+    gb = grid_points(surface, best)
 
     def gap(p: NDArray[np.float64]) -> NDArray[np.float64]:
         c = np.sum((np.clip(p, lo[cut], hi[cut]) - p) ** 2, axis=1)
@@ -361,7 +361,7 @@ def stop_at_exclusion(surface: Surface, x: NDArray[np.float64], dx: NDArray[np.f
         held = np.zeros((cut.size, x.shape[1]), bool)
         held[:, j] = True
         t = chain.project(x[cut] + held_step(cut, held))
-        gt = _grid_points(surface, t)
+        gt = grid_points(surface, t)
         ct = gap(gt)
         take = ct < cost
         best[take], gb[take], cost[take] = t[take], gt[take], ct[take]
