@@ -535,3 +535,117 @@ def test_damped_step_is_the_damped_least_squares_step(joints, damping, rtol):
         b = np.concatenate([r[i], np.zeros(joints)])
         expected = np.linalg.lstsq(A, b, rcond=None)[0]
         assert np.allclose(step[i], expected, rtol=rtol, atol=rtol * np.abs(expected).max())
+
+
+def _cut_surface(excluded):
+    """planar3r's free joints with configurations ``excluded(q)`` (N, 3) -> (N,) left out, on
+    a 1 cm grid: what the distance descents' cut of a step into collision sees."""
+    from fta.measures.workspace.distance import Surface
+    from fta.measures.workspace.geometry import FreeJoints
+
+    calls = []
+
+    def exclude(theta, rows):
+        calls.append(len(theta))
+        return excluded(theta)
+
+    chain = FreeJoints(fta.load("planar3r"), [0, 1, 2], {}, exclude)
+    return Surface(chain, lambda p: p / 0.01, np.zeros((1, 2)), np.zeros((1, 3))), calls
+
+
+def _bisected(excluded, x, dx, halvings=30):
+    """The fraction of each step x -> x + dx that plain halvings of [0, 1] reach (one
+    configuration per step at a time, the kept end of the last bracket)."""
+    a, b = np.zeros(len(x)), np.ones(len(x))
+    for _ in range(halvings):
+        mid = 0.5 * (a + b)
+        kept = ~excluded(x + mid[:, None] * dx)
+        a, b = np.where(kept, mid, a), np.where(kept, b, mid)
+    return a
+
+
+@pytest.mark.parametrize("rows", [1, 5, 300])
+def test_a_step_into_collision_is_cut_back_to_where_it_begins(rows):
+    """Steps from outside a disc of excluded configurations (in the joint angles q1, q2) to a
+    point inside it: the cut is within 2^-30 of the step short of the exact crossing (the
+    smaller root of |x + t dx - c| = rho), the point there kept and the point 2^-30 further
+    excluded, and bit for bit what 30 halvings give, however many halvings a collision check
+    serves (1 row: 6 a call, 5 rows: 4, 300 rows: 1)."""
+    from fta.measures.workspace.distance import kept_fractions
+
+    c, rho = np.array([0.5, -0.2]), 0.4
+
+    def excluded(q):
+        return np.hypot(q[:, 0] - c[0], q[:, 1] - c[1]) < rho
+
+    rng = np.random.default_rng(rows)
+    angle = rng.uniform(0, 2 * np.pi, rows)
+    x = np.column_stack([c + (rho + rng.uniform(0.01, 0.5, rows))[:, None]
+                         * np.column_stack([np.cos(angle), np.sin(angle)]),
+                         rng.uniform(-1, 1, rows)])
+    end = np.column_stack([c + rng.uniform(0, 0.9 * rho, (rows, 1)) * rng.standard_normal(
+        (rows, 2)) / np.sqrt(2), rng.uniform(-1, 1, rows)])
+    end[:, :2] = c + (end[:, :2] - c) * np.minimum(1, 0.9 * rho / np.linalg.norm(
+        end[:, :2] - c, axis=1))[:, None]
+    dx = end - x
+    assert not excluded(x).any() and excluded(end).all()
+    surface, calls = _cut_surface(excluded)
+    a, _ = kept_fractions(surface, x, dx, np.zeros((0, 3)))
+    # the crossing: |u + t v| = rho, u = x - c, v = dx (first two joints), the smaller root
+    u, v = x[:, :2] - c, dx[:, :2]
+    A, B, C = np.sum(v * v, 1), 2 * np.sum(u * v, 1), np.sum(u * u, 1) - rho**2
+    t = (-B - np.sqrt(B * B - 4 * A * C)) / (2 * A)
+    assert np.all(t - a >= -1e-12) and np.all(t - a <= 2.0**-30 + 1e-12)
+    assert not excluded(x + a[:, None] * dx).any()
+    assert excluded(x + (a + 2.0**-30)[:, None] * dx).all()
+    np.testing.assert_array_equal(a, _bisected(excluded, x, dx))
+    assert len(calls) <= 30
+
+
+def test_a_step_crossing_twice_is_cut_where_halvings_cut_it():
+    """A step that crosses a band of excluded configurations, then runs into a half-space of
+    them (q1 in (0.2, 0.3) or q1 > 0.6, from q1 = 0 to 0.8): 30 halvings check 0.5 first and
+    end at the second crossing, 0.6; so does the cut (one that took the first collision it
+    met along the step would end at 0.2)."""
+    from fta.measures.workspace.distance import kept_fractions
+
+    def excluded(q):
+        return ((q[:, 0] > 0.2) & (q[:, 0] < 0.3)) | (q[:, 0] > 0.6)
+
+    x = np.zeros((2, 3))
+    dx = np.array([[0.8, 0.1, 0.0], [0.8, -0.3, 0.2]])
+    surface, _ = _cut_surface(excluded)
+    a, _ = kept_fractions(surface, x, dx, np.zeros((0, 3)))
+    np.testing.assert_array_equal(a, _bisected(excluded, x, dx))
+    assert np.all(np.abs(a * 0.8 - 0.6) < 2.0**-30)
+
+
+@pytest.mark.parametrize(("rows", "calls_at_most", "per_row_at_most"),
+                         [(1, 5, 3 + 5 * 63), (8, 8, 3 + 8 * 15), (300, 30, 3 + 30)])
+def test_a_cut_step_costs_a_few_collision_checks(rows, calls_at_most, per_row_at_most):
+    """The cut of ``rows`` steps into collision and their slides with each joint held, counted
+    by a wrapper round the collision test: the held steps (3 joints) go into the first check,
+    and each check serves several halvings of every row: at one row 6 (63 configurations) a
+    check, at 8 rows 4 (15 each), at 300 rows one (plain bisection's 30 configurations a row
+    are then the cost, not the calls). Checked one halving at a time, with the held steps and
+    the cut point each on their own, it took 34 calls at any number of rows."""
+    from fta.measures.workspace.distance import stop_at_exclusion
+
+    def excluded(q):
+        return q[:, 0] > 0.5
+
+    x = np.column_stack([np.linspace(-0.5, 0.4, rows), np.zeros((rows, 2))])
+    dx = np.tile([1.2, 0.2, -0.1], (rows, 1))
+    surface, calls = _cut_surface(excluded)
+
+    def held_step(cut, held):  # steps that end in collision too: the cut point is the best
+        return 2 * dx[cut]
+
+    lo = hi = np.zeros((rows, 2))
+    trial, g = stop_at_exclusion(surface, x, dx, x + dx, np.full((rows, 2), np.nan),
+                                 held_step, lo, hi)
+    assert len(calls) <= calls_at_most and sum(calls) <= rows * per_row_at_most, calls
+    assert calls[0] >= rows * 4  # the held steps in the first check
+    # each row ends where q1 > 0.5 begins, kept: within 2^-30 of the step
+    assert np.all(trial[:, 0] <= 0.5) and np.all(0.5 - trial[:, 0] <= 1.2 * 2.0**-30)
+    assert np.isfinite(g).all()

@@ -61,6 +61,15 @@ LM_STEPS = 40
 LM_DAMPING = 1e-3
 #: Halvings of a step that ends in a configuration left out (collision), to where it begins.
 BISECTIONS = 30
+#: What one collision check costs per call, in checks of one configuration: the halvings are
+#: done L at a time (2^L - 1 configurations a step per call, :func:`kept_fractions`), L chosen
+#: for the number of steps cut to minimize ``calls * (CALL_COST + configurations)``. Measured
+#: on the descents' own calls (1 thread, medians): the folding arm of the tests about 90 us a
+#: call and 0.3-0.6 us a configuration, Panda 1-2.5 ms and 4-12 us (ratios 150-400). The
+#: answers do not depend on it, only the cost.
+CALL_COST = 200
+#: The most halvings one call serves (2^6 - 1 = 63 configurations a step).
+MAX_LEVELS = 6
 #: Half-width (cells) of the box about a grid's outside point that a descent onto it must reach
 #: for that point to be a gap in the sampling rather than outside (:func:`false_exits`), and
 #: the starts of those descents: the configurations of the EXIT_STARTS nearest boundary cells
@@ -326,10 +335,12 @@ def stop_at_exclusion(surface: Surface, x: NDArray[np.float64], dx: NDArray[np.f
                       ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Steps ``x -> trial = project(x + dx)`` (N, k) whose end the chain's ``exclude`` leaves
     out (cell coordinates ``g`` NaN; ``x`` is kept): the best of the step cut back by bisection
-    to the last point kept (within 2^-BISECTIONS of the step) and of the steps with one joint
-    held (``held_step(rows, held)``, as a joint at its limit is held), by the distance of the
-    point to the target box [lo, hi]. So a descent ends on the boundary of the configurations
-    kept and slides along it, not stalls short of it on rejected steps.
+    to the last point kept (within 2^-BISECTIONS of the step, :func:`kept_fractions`) and of
+    the steps with one joint held (``held_step(rows, held)``, as a joint at its limit is held),
+    by the distance of the point to the target box [lo, hi]. So a descent ends on the boundary
+    of the configurations kept and slides along it, not stalls short of it on rejected steps.
+    The held steps go into the bisection's first collision check: ceil(BISECTIONS / LEVELS)
+    checks in all, whatever the number of joints.
 
     Args:
         surface: the grid's surface (its chain's ``exclude`` set); x, dx: the steps' starts
@@ -342,32 +353,87 @@ def stop_at_exclusion(surface: Surface, x: NDArray[np.float64], dx: NDArray[np.f
     cut = np.flatnonzero(~np.isfinite(g).all(axis=1))
     if cut.size == 0:
         return trial, g
-    chain = surface.chain
-    a, b = np.zeros(cut.size), np.ones(cut.size)
-    for _ in range(BISECTIONS):
-        mid = 0.5 * (a + b)
-        free = np.isfinite(grid_points(surface, chain.project(
-            x[cut] + mid[:, None] * dx[cut]))).all(axis=1)
-        a, b = np.where(free, mid, a), np.where(free, b, mid)
+    chain, k = surface.chain, x.shape[1]
+    slid = np.stack([chain.project(x[cut] + held_step(cut, np.eye(k, dtype=bool)[[j] * cut.size]))
+                     for j in range(k)])  # (k, C, k): each joint held in turn
+    a, g_slid = kept_fractions(surface, x[cut], dx[cut], slid.reshape(-1, k))
     best = chain.project(x[cut] + a[:, None] * dx[cut])
-    gb = grid_points(surface, best)
+    # a > 0 was checked kept by the bisection, a = 0 is the kept start: no check needed
+    plain = replace(surface, chain=FreeJoints(chain.arm, chain.free, chain.fixed))
+    gb = grid_points(plain, best)
 
     def gap(p: NDArray[np.float64]) -> NDArray[np.float64]:
         c = np.sum((np.clip(p, lo[cut], hi[cut]) - p) ** 2, axis=1)
         return np.where(np.isfinite(c), c, np.inf)
 
     cost = gap(gb)
-    for j in range(x.shape[1]):
-        held = np.zeros((cut.size, x.shape[1]), bool)
-        held[:, j] = True
-        t = chain.project(x[cut] + held_step(cut, held))
-        gt = grid_points(surface, t)
+    for t, gt in zip(slid, g_slid.reshape(k, cut.size, -1), strict=True):
         ct = gap(gt)
         take = ct < cost
         best[take], gb[take], cost[take] = t[take], gt[take], ct[take]
     trial, g = trial.copy(), g.copy()
     trial[cut], g[cut] = best, gb
     return trial, g
+
+
+def kept_fractions(surface: Surface, x: NDArray[np.float64], dx: NDArray[np.float64],
+                   extra: NDArray[np.float64]
+                   ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Where steps ``x -> x + dx`` (N, k) that end in collision are cut back to: the fraction
+    ``a`` that BISECTIONS halvings of [0, 1] reach (``a`` kept, ``a + 2^-BISECTIONS`` left
+    out), found L halvings per collision check (:func:`halvings_per_call`): every midpoint
+    those halvings could visit (2^L - 1 fractions of each row's bracket) is checked in one
+    call, then the halvings are replayed on the answers. The fractions are dyadic, so every
+    point checked is one the halvings would check, and ``a`` is bit for bit theirs (on a step
+    that crosses the collision boundary more than once, the same crossing).
+
+    Args:
+        surface: the grid's surface (its chain's ``exclude`` set).
+        x, dx: the steps' starts (kept) and steps (N, k).
+        extra: more configurations (M, k) to check in the first call.
+
+    Returns:
+        The fractions (N,) and the cell coordinates (M, d) of ``extra`` (NaN where left out).
+    """
+    chain, (n, k) = surface.chain, x.shape
+    a, width, done = np.zeros(n), np.ones(n), 0
+    g_extra = np.zeros((0, surface.dim))
+    rows = np.arange(n)
+    while done < BISECTIONS:
+        levels = halvings_per_call(n, BISECTIONS - done)
+        m = 1 << levels
+        f = a[:, None] + width[:, None] * (np.arange(1, m) / m)  # (n, m - 1), exact dyadics
+        conf = chain.project((x[:, None, :] + f[:, :, None] * dx[:, None, :]).reshape(-1, k))
+        gp = grid_points(surface, np.concatenate([conf, extra]) if done == 0 else conf)
+        if done == 0:
+            g_extra = gp[len(conf):]
+        kept = np.isfinite(gp[: len(conf)]).all(axis=1).reshape(n, m - 1)
+        low, high = np.zeros(n, np.int64), np.full(n, m)
+        for _ in range(levels):  # the halvings, on the answers
+            mid = (low + high) // 2
+            ok = kept[rows, mid - 1]
+            low, high = np.where(ok, mid, low), np.where(ok, high, mid)
+        a = a + width * (low / m)
+        width = width / m
+        done += levels
+    return a, g_extra
+
+
+def halvings_per_call(rows: int, left: int) -> int:
+    """How many of the ``left`` halvings of ``rows`` steps one collision check serves: the
+    L (1 to :data:`MAX_LEVELS`) with the least ``ceil(left / L) * (CALL_COST + rows (2^L -
+    1))``, the fewest calls among equals.
+
+    Args:
+        rows: steps cut back together.
+        left: halvings still to do.
+
+    Returns:
+        L, at most ``left``.
+    """
+    cost = [-(-left // L) * (CALL_COST + rows * ((1 << L) - 1))
+            for L in range(1, MAX_LEVELS + 1)]
+    return min(left, MAX_LEVELS - int(np.argmin(cost[::-1])))
 
 
 def fit_plane(points: NDArray[np.float64], out: NDArray[np.float64]
