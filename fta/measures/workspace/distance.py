@@ -64,10 +64,12 @@ BISECTIONS = 30
 #: What one collision check costs per call, in checks of one configuration: the halvings are
 #: done L at a time (2^L - 1 configurations a step per call, :func:`kept_fractions`), L chosen
 #: for the number of steps cut to minimize ``calls * (CALL_COST + configurations)``. Measured
-#: on the descents' own calls (1 thread, medians): the folding arm of the tests about 90 us a
-#: call and 0.3-0.6 us a configuration, Panda 1-2.5 ms and 4-12 us (ratios 150-400). The
-#: answers do not depend on it, only the cost.
-CALL_COST = 200
+#: on configurations at the collision boundary (1 thread, load 15): the folding arm of the
+#: tests 65 us a call and 0.5 us a configuration (a ratio of 130-240 with the descents' own
+#: calls), Panda's meshes 1.1 ms and 115 us (9-16: its narrow phase is the cost there). At 24
+#: neither arm's cut costs more than the plain bisection's did (by the same model) and the
+#: folding arm's costs up to 3.9 times less. The answers do not depend on it, only the cost.
+CALL_COST = 24
 #: The most halvings one call serves (2^6 - 1 = 63 configurations a step).
 MAX_LEVELS = 6
 #: Half-width (cells) of the box about a grid's outside point that a descent onto it must reach
