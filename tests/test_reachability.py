@@ -570,7 +570,7 @@ def test_a_step_into_collision_is_cut_back_to_where_it_begins(rows):
     point inside it: the cut is within 2^-30 of the step short of the exact crossing (the
     smaller root of |x + t dx - c| = rho), the point there kept and the point 2^-30 further
     excluded, and bit for bit what 30 halvings give, however many halvings a collision check
-    serves (1 row: 3 a call, 5 rows: 2, 300 rows: 1)."""
+    serves (1 row: 5 a call, 5 rows: 3, 300 rows: 1)."""
     from fta.measures.workspace.distance import kept_fractions
 
     c, rho = np.array([0.5, -0.2]), 0.4
@@ -621,12 +621,12 @@ def test_a_step_crossing_twice_is_cut_where_halvings_cut_it():
 
 
 @pytest.mark.parametrize(("rows", "calls_at_most", "per_row_at_most"),
-                         [(1, 10, 3 + 8 * 15), (8, 15, 3 + 15 * 3), (300, 30, 3 + 30)])
+                         [(1, 6, 3 + 6 * 31), (8, 10, 3 + 10 * 7), (300, 30, 3 + 30)])
 def test_a_cut_step_costs_a_few_collision_checks(rows, calls_at_most, per_row_at_most):
     """The cut of ``rows`` steps into collision and their slides with each joint held, counted
     by a wrapper round the collision test: the held steps (3 joints) go into the first check,
-    and each check serves several halvings of every row: at one row 3-4 (7-15 configurations)
-    a check, at 8 rows 2 (3 each), at 300 rows one (plain bisection's 30 configurations a row
+    and each check serves several halvings of every row: at one row 5 (31 configurations) a
+    check, at 8 rows 3 (7 each), at 300 rows one (plain bisection's 30 configurations a row
     are then the cost, not the calls). Checked one halving at a time, with the held steps and
     the cut point each on their own, it took 34 calls at any number of rows."""
     from fta.measures.workspace.distance import stop_at_exclusion

@@ -65,11 +65,12 @@ BISECTIONS = 30
 #: done L at a time (2^L - 1 configurations a step per call, :func:`kept_fractions`), L chosen
 #: for the number of steps cut to minimize ``calls * (CALL_COST + configurations)``. Measured
 #: on configurations at the collision boundary (1 thread, load 15): the folding arm of the
-#: tests 65 us a call and 0.5 us a configuration (a ratio of 130-240 with the descents' own
-#: calls), Panda's meshes 1.1 ms and 115 us (9-16: its narrow phase is the cost there). At 24
-#: neither arm's cut costs more than the plain bisection's did (by the same model) and the
-#: folding arm's costs up to 3.9 times less. The answers do not depend on it, only the cost.
-CALL_COST = 24
+#: tests 65 us a call and 0.5 us a configuration (a ratio of 130-240 on the descents' own
+#: calls), Panda's meshes 1.1 ms and 115 us (9-16: their narrow phase is the cost there). Of
+#: 24, 64 and 200 in one run, 64 took the least checker time on the folding arm's
+#: reachability (0.99-1.22 s against 1.4-1.5 s at 24) and on Panda's still less than the
+#: bisection (4.4 s against 4.6-5.1 s; 4.0 at 24). The answers do not depend on it.
+CALL_COST = 64
 #: The most halvings one call serves (2^6 - 1 = 63 configurations a step).
 MAX_LEVELS = 6
 #: Half-width (cells) of the box about a grid's outside point that a descent onto it must reach
