@@ -342,8 +342,8 @@ def stop_at_exclusion(surface: Surface, x: NDArray[np.float64], dx: NDArray[np.f
     the steps with one joint held (``held_step(rows, held)``, as a joint at its limit is held),
     by the distance of the point to the target box [lo, hi]. So a descent ends on the boundary
     of the configurations kept and slides along it, not stalls short of it on rejected steps.
-    The held steps go into the bisection's first collision check: ceil(BISECTIONS / LEVELS)
-    checks in all, whatever the number of joints.
+    The held steps go into the bisection's first collision check: 6 to 30 checks in all (by
+    the number of steps cut, :func:`halvings_per_call`), whatever the number of joints.
 
     Args:
         surface: the grid's surface (its chain's ``exclude`` set); x, dx: the steps' starts
