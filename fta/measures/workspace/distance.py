@@ -67,9 +67,10 @@ BISECTIONS = 30
 #: on configurations at the collision boundary (1 thread, load 15): the folding arm of the
 #: tests 65 us a call and 0.5 us a configuration (a ratio of 130-240 on the descents' own
 #: calls), Panda's meshes 1.1 ms and 115 us (9-16: their narrow phase is the cost there). Of
-#: 24, 64 and 200 in one run, 64 took the least checker time on the folding arm's
-#: reachability (0.99-1.22 s against 1.4-1.5 s at 24) and on Panda's still less than the
-#: bisection (4.4 s against 4.6-5.1 s; 4.0 at 24). The answers do not depend on it.
+#: 24, 64 and 200 in one run, on the folding arm's reachability 64 and 200 took about the
+#: same checker time (0.99-1.22 and 1.07-1.12 s, 1.41-1.52 s at 24), on Panda's 64 less than
+#: the bisection (4.4 s against 4.6-5.1 s; 4.0 at 24, 5.0 at 200). The answers do not
+#: depend on it.
 CALL_COST = 64
 #: The most halvings one call serves (2^6 - 1 = 63 configurations a step).
 MAX_LEVELS = 6
