@@ -61,6 +61,19 @@ LM_STEPS = 40
 LM_DAMPING = 1e-3
 #: Halvings of a step that ends in a configuration left out (collision), to where it begins.
 BISECTIONS = 30
+#: What one collision check costs per call, in checks of one configuration: the halvings are
+#: done L at a time (2^L - 1 configurations a step per call, :func:`kept_fractions`), L chosen
+#: for the number of steps cut to minimize ``calls * (CALL_COST + configurations)``. Measured
+#: on configurations at the collision boundary (1 thread, load 15): the folding arm of the
+#: tests 65 us a call and 0.5 us a configuration (a ratio of 130-240 on the descents' own
+#: calls), Panda's meshes 1.1 ms and 115 us (9-16: their narrow phase is the cost there). Of
+#: 24, 64 and 200 in one run, on the folding arm's reachability 64 and 200 took about the
+#: same checker time (0.99-1.22 and 1.07-1.12 s, 1.41-1.52 s at 24), on Panda's 64 less than
+#: the bisection (4.4 s against 4.6-5.1 s; 4.0 at 24, 5.0 at 200). The answers do not
+#: depend on it.
+CALL_COST = 64
+#: The most halvings one call serves (2^6 - 1 = 63 configurations a step).
+MAX_LEVELS = 6
 #: Half-width (cells) of the box about a grid's outside point that a descent onto it must reach
 #: for that point to be a gap in the sampling rather than outside (:func:`false_exits`), and
 #: the starts of those descents: the configurations of the EXIT_STARTS nearest boundary cells
@@ -204,12 +217,12 @@ def project_targets(surface: Surface, targets: NDArray[np.float64],
     return point, gap[at, best], conf.reshape(M, k, -1)[at, best]
 
 
-def _grid_points(surface: Surface, x: NDArray[np.float64]) -> NDArray[np.float64]:
+def grid_points(surface: Surface, x: NDArray[np.float64]) -> NDArray[np.float64]:
     """Cell coordinates (N, d) of configurations ``x`` (N, k)."""
     return surface.to_grid(surface.chain.positions(x))[:, : surface.dim]
 
 
-def _grid_jacobian(surface: Surface, x: NDArray[np.float64]) -> NDArray[np.float64]:
+def grid_jacobian(surface: Surface, x: NDArray[np.float64]) -> NDArray[np.float64]:
     """The Jacobian (N, d, k) of the cell coordinates at configurations ``x`` (N, k)."""
     chain, d = surface.chain, surface.dim
     theta = chain.theta(x)
@@ -224,15 +237,15 @@ def _grid_jacobian(surface: Surface, x: NDArray[np.float64]) -> NDArray[np.float
     return G @ J
 
 
-#: Above this many joints :func:`_damped_step` solves in task space (d x d). Up to it the joint-
+#: Above this many joints :func:`damped_step` solves in task space (d x d). Up to it the joint-
 #: space form is kept: with the damping's floor (1e-12) the two differ in round-off-sized
 #: digits that can move a borderline boundary cell, and every arm's sizes up to 12 joints were
 #: measured and calibrated with the joint-space form.
 TASK_SPACE_ABOVE = 12
 
 
-def _damped_step(Jg: NDArray[np.float64], r: NDArray[np.float64], mu: NDArray[np.float64]
-                 ) -> NDArray[np.float64]:
+def damped_step(Jg: NDArray[np.float64], r: NDArray[np.float64], mu: NDArray[np.float64]
+                ) -> NDArray[np.float64]:
     """Levenberg-Marquardt steps (N, k): ``(Jg^T Jg + mu I)^-1 Jg^T r``.
 
     With more than :data:`TASK_SPACE_ABOVE` joints the same step is solved in its task-space
@@ -273,11 +286,11 @@ def nearest_reachable(surface: Surface, x0: NDArray[np.float64], targets: NDArra
     lo = targets
     hi = targets if upper is None else upper
     x = chain.project(x0)
-    g = _grid_points(surface, x)
+    g = grid_points(surface, x)
     cost = np.sum((np.clip(g, lo, hi) - g) ** 2, axis=1)
     cost = np.where(np.isfinite(cost), cost, np.inf)
     live = np.flatnonzero(np.isfinite(cost) & (cost > 0))
-    Jg = _grid_jacobian(surface, x[live])
+    Jg = grid_jacobian(surface, x[live])
     k = x.shape[1]
     mu = LM_DAMPING * (np.einsum("nij,nij->n", Jg, Jg) / k + 1e-12)
     lim = chain.limits
@@ -287,14 +300,14 @@ def nearest_reachable(surface: Surface, x0: NDArray[np.float64], targets: NDArra
             break
         xl, gl = x[live], g[live]
         r = np.clip(gl, lo[live], hi[live]) - gl
-        dx = _damped_step(Jg, r, mu)
+        dx = damped_step(Jg, r, mu)
         # a joint at a limit that the step pushes beyond is held there (active set), and the
         # step is taken with the others
         held = bounded & (((xl <= lim[:, 0]) & (dx < 0)) | ((xl >= lim[:, 1]) & (dx > 0)))
         if held.any():
-            dx = np.where(held, 0.0, _damped_step(np.where(held[:, None, :], 0.0, Jg), r, mu))
+            dx = np.where(held, 0.0, damped_step(np.where(held[:, None, :], 0.0, Jg), r, mu))
         trial = chain.project(xl + dx)
-        gt = _grid_points(surface, trial)
+        gt = grid_points(surface, trial)
         if chain.exclude is not None:  # a step into collision stops where the collision begins
             trial, gt = stop_at_exclusion(surface, xl, dx, trial, gt,
                                           partial(_held_step, Jg, r, mu), lo[live], hi[live])
@@ -305,7 +318,7 @@ def nearest_reachable(surface: Surface, x0: NDArray[np.float64], targets: NDArra
         x[up], g[up], cost[up] = trial[better], gt[better], ct[better]
         mu = np.where(better, mu / 3.0, np.minimum(mu * 4.0, 1e12))
         if better.any():
-            Jg[better] = _grid_jacobian(surface, trial[better])
+            Jg[better] = grid_jacobian(surface, trial[better])
         # reached, stuck, or still (an accepted step that moved the point by < 1e-9 cell)
         keep = (cost[live] > 0) & (mu < 1e12) & ~(better & (moved < 1e-9))
         live, Jg, mu = live[keep], Jg[keep], mu[keep]
@@ -315,7 +328,7 @@ def nearest_reachable(surface: Surface, x0: NDArray[np.float64], targets: NDArra
 def _held_step(Jg: NDArray[np.float64], r: NDArray[np.float64], mu: NDArray[np.float64],
                rows: NDArray[np.int64], held: NDArray[np.bool_]) -> NDArray[np.float64]:
     """The damped steps of ``rows`` with the joints ``held`` (rows, k) kept still."""
-    return _damped_step(np.where(held[:, None, :], 0.0, Jg[rows]), r[rows], mu[rows])
+    return damped_step(np.where(held[:, None, :], 0.0, Jg[rows]), r[rows], mu[rows])
 
 
 def stop_at_exclusion(surface: Surface, x: NDArray[np.float64], dx: NDArray[np.float64],
@@ -326,10 +339,12 @@ def stop_at_exclusion(surface: Surface, x: NDArray[np.float64], dx: NDArray[np.f
                       ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Steps ``x -> trial = project(x + dx)`` (N, k) whose end the chain's ``exclude`` leaves
     out (cell coordinates ``g`` NaN; ``x`` is kept): the best of the step cut back by bisection
-    to the last point kept (within 2^-BISECTIONS of the step) and of the steps with one joint
-    held (``held_step(rows, held)``, as a joint at its limit is held), by the distance of the
-    point to the target box [lo, hi]. So a descent ends on the boundary of the configurations
-    kept and slides along it, not stalls short of it on rejected steps.
+    to the last point kept (within 2^-BISECTIONS of the step, :func:`kept_fractions`) and of
+    the steps with one joint held (``held_step(rows, held)``, as a joint at its limit is held),
+    by the distance of the point to the target box [lo, hi]. So a descent ends on the boundary
+    of the configurations kept and slides along it, not stalls short of it on rejected steps.
+    The held steps go into the bisection's first collision check: 6 to 30 checks in all (by
+    the number of steps cut, :func:`halvings_per_call`), whatever the number of joints.
 
     Args:
         surface: the grid's surface (its chain's ``exclude`` set); x, dx: the steps' starts
@@ -342,32 +357,87 @@ def stop_at_exclusion(surface: Surface, x: NDArray[np.float64], dx: NDArray[np.f
     cut = np.flatnonzero(~np.isfinite(g).all(axis=1))
     if cut.size == 0:
         return trial, g
-    chain = surface.chain
-    a, b = np.zeros(cut.size), np.ones(cut.size)
-    for _ in range(BISECTIONS):
-        mid = 0.5 * (a + b)
-        free = np.isfinite(_grid_points(surface, chain.project(
-            x[cut] + mid[:, None] * dx[cut]))).all(axis=1)
-        a, b = np.where(free, mid, a), np.where(free, b, mid)
+    chain, k = surface.chain, x.shape[1]
+    slid = np.stack([chain.project(x[cut] + held_step(cut, np.eye(k, dtype=bool)[[j] * cut.size]))
+                     for j in range(k)])  # (k, C, k): each joint held in turn
+    a, g_slid = kept_fractions(surface, x[cut], dx[cut], slid.reshape(-1, k))
     best = chain.project(x[cut] + a[:, None] * dx[cut])
-    gb = _grid_points(surface, best)
+    # a > 0 was checked kept by the bisection, a = 0 is the kept start: no check needed
+    plain = replace(surface, chain=FreeJoints(chain.arm, chain.free, chain.fixed))
+    gb = grid_points(plain, best)
 
     def gap(p: NDArray[np.float64]) -> NDArray[np.float64]:
         c = np.sum((np.clip(p, lo[cut], hi[cut]) - p) ** 2, axis=1)
         return np.where(np.isfinite(c), c, np.inf)
 
     cost = gap(gb)
-    for j in range(x.shape[1]):
-        held = np.zeros((cut.size, x.shape[1]), bool)
-        held[:, j] = True
-        t = chain.project(x[cut] + held_step(cut, held))
-        gt = _grid_points(surface, t)
+    for t, gt in zip(slid, g_slid.reshape(k, cut.size, -1), strict=True):
         ct = gap(gt)
         take = ct < cost
         best[take], gb[take], cost[take] = t[take], gt[take], ct[take]
     trial, g = trial.copy(), g.copy()
     trial[cut], g[cut] = best, gb
     return trial, g
+
+
+def kept_fractions(surface: Surface, x: NDArray[np.float64], dx: NDArray[np.float64],
+                   extra: NDArray[np.float64]
+                   ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Where steps ``x -> x + dx`` (N, k) that end in collision are cut back to: the fraction
+    ``a`` that BISECTIONS halvings of [0, 1] reach (``a`` kept, ``a + 2^-BISECTIONS`` left
+    out), found L halvings per collision check (:func:`halvings_per_call`): every midpoint
+    those halvings could visit (2^L - 1 fractions of each row's bracket) is checked in one
+    call, then the halvings are replayed on the answers. The fractions are dyadic, so every
+    point checked is one the halvings would check, and ``a`` is bit for bit theirs (on a step
+    that crosses the collision boundary more than once, the same crossing).
+
+    Args:
+        surface: the grid's surface (its chain's ``exclude`` set).
+        x, dx: the steps' starts (kept) and steps (N, k).
+        extra: more configurations (M, k) to check in the first call.
+
+    Returns:
+        The fractions (N,) and the cell coordinates (M, d) of ``extra`` (NaN where left out).
+    """
+    chain, (n, k) = surface.chain, x.shape
+    a, width, done = np.zeros(n), np.ones(n), 0
+    g_extra = np.zeros((0, surface.dim))
+    rows = np.arange(n)
+    while done < BISECTIONS:
+        levels = halvings_per_call(n, BISECTIONS - done)
+        m = 1 << levels
+        f = a[:, None] + width[:, None] * (np.arange(1, m) / m)  # (n, m - 1), exact dyadics
+        conf = chain.project((x[:, None, :] + f[:, :, None] * dx[:, None, :]).reshape(-1, k))
+        gp = grid_points(surface, np.concatenate([conf, extra]) if done == 0 else conf)
+        if done == 0:
+            g_extra = gp[len(conf):]
+        kept = np.isfinite(gp[: len(conf)]).all(axis=1).reshape(n, m - 1)
+        low, high = np.zeros(n, np.int64), np.full(n, m)
+        for _ in range(levels):  # the halvings, on the answers
+            mid = (low + high) // 2
+            ok = kept[rows, mid - 1]
+            low, high = np.where(ok, mid, low), np.where(ok, high, mid)
+        a = a + width * (low / m)
+        width = width / m
+        done += levels
+    return a, g_extra
+
+
+def halvings_per_call(rows: int, left: int) -> int:
+    """How many of the ``left`` halvings of ``rows`` steps one collision check serves: the
+    L (1 to :data:`MAX_LEVELS`) with the least ``ceil(left / L) * (CALL_COST + rows (2^L -
+    1))``, the fewest calls among equals.
+
+    Args:
+        rows: steps cut back together.
+        left: halvings still to do.
+
+    Returns:
+        L, at most ``left``.
+    """
+    cost = [-(-left // L) * (CALL_COST + rows * ((1 << L) - 1))
+            for L in range(1, MAX_LEVELS + 1)]
+    return min(left, MAX_LEVELS - int(np.argmin(cost[::-1])))
 
 
 def fit_plane(points: NDArray[np.float64], out: NDArray[np.float64]
