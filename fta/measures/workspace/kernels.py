@@ -88,9 +88,14 @@ def bin_range(coords, dims, x, n0, counts, rep, arcs, narcs, reps, delta, sector
             continue
         psi = wrap_angle(coords[s, 2])
         seen = False
+        q = (n0 + s) & 3
         for i in range(n):
-            if wrap_angle(psi - arcs[flat, i, 0]) <= arcs[flat, i, 1]:
+            off = wrap_angle(psi - arcs[flat, i, 0])
+            if off <= arcs[flat, i, 1]:
                 arcs[flat, i, 2] += 1.0
+                if arcs.shape[2] > 3:  # the nearest sample of its quarter to each end
+                    arcs[flat, i, 3 + q] = min(arcs[flat, i, 3 + q], off)
+                    arcs[flat, i, 7 + q] = min(arcs[flat, i, 7 + q], arcs[flat, i, 1] - off)
                 seen = True
                 break
         if seen:
@@ -99,6 +104,10 @@ def bin_range(coords, dims, x, n0, counts, rep, arcs, narcs, reps, delta, sector
             arcs[flat, 0, 0] = psi
             arcs[flat, 0, 1] = 0.0
             arcs[flat, 0, 2] = 1.0
+            if arcs.shape[2] > 3:
+                arcs[flat, 0, 3:] = np.inf
+                arcs[flat, 0, 3 + q] = 0.0
+                arcs[flat, 0, 7 + q] = 0.0
             for a in range(k):
                 reps[flat, 0, 0, a] = x[s, a]
                 reps[flat, 0, 1, a] = x[s, a]
@@ -107,7 +116,7 @@ def bin_range(coords, dims, x, n0, counts, rep, arcs, narcs, reps, delta, sector
         for a in range(k):  # a new arc of one sample, its configuration at both ends
             lo[a] = x[s, a]
             hi[a] = x[s, a]
-        arc_insert(arcs, narcs, flat, psi, 0.0, 1.0, delta, reps, lo, hi, True)
+        arc_insert_sample(arcs, narcs, flat, psi, delta, reps, lo, hi, q)
     return outside
 
 
@@ -115,6 +124,14 @@ def bin_range(coords, dims, x, n0, counts, rep, arcs, narcs, reps, delta, sector
 # azimuths its samples reached; the sweep covers each over [s, s + L + delta]. Two arcs whose
 # ccw gap is at most delta sweep exactly what the arc joining them sweeps, so they are merged:
 # the gaps left all exceed delta, hence n arcs need n delta < 2 pi. narcs = -1: the whole ring.
+# An arc is (s, L, m) for m samples; with ARC_FIELDS columns also, for each quarter of the
+# samples (sample index mod 4), the offset of its sample nearest to the start (columns 3-6)
+# and to the end (7-10) from that end: inf where a quarter has none, NaN where unknown (an arc
+# merged from other cells' arcs). How far the quarters and their pairs fall short of the whole
+# tells how far the ends still move with more samples (see sector.end_shortfall).
+
+#: Columns of an arc with its quarters' ends (arrays of 3 columns keep (s, L, m) only).
+ARC_FIELDS = 11
 
 
 def max_arcs(sweep: float) -> int:
@@ -132,12 +149,30 @@ def wrap_angle(x):  # pragma: no cover - compiled
 def arc_insert(arcs, narcs, c, s, L, m, delta, reps, lo, hi, track):  # pragma: no cover
     """Add the arc (s, L) seen by m samples to cell c's arcs (``arcs[c, i] = (s, L, m)``),
     merging every arc it comes within delta of. With ``track``, ``reps[c, i]`` keeps the
-    configurations at arc i's two ends; ``lo``/``hi`` are the new arc's (overwritten)."""
+    configurations at arc i's two ends; ``lo``/``hi`` are the new arc's (overwritten). The
+    quarters' ends of arcs with :data:`ARC_FIELDS` columns become unknown."""
+    _arc_insert(arcs, narcs, c, s, L, m, delta, reps, lo, hi, track, -1)
+
+
+@njit(cache=True)
+def arc_insert_sample(arcs, narcs, c, psi, delta, reps, lo, hi, q):  # pragma: no cover
+    """:func:`arc_insert` of one sample at azimuth ``psi`` in quarter ``q`` (index mod 4) of
+    the samples, tracking the arc ends' configurations and the quarters' ends."""
+    _arc_insert(arcs, narcs, c, psi, 0.0, 1.0, delta, reps, lo, hi, True, q)
+
+
+@njit(cache=True)
+def _arc_insert(arcs, narcs, c, s, L, m, delta, reps, lo, hi, track, q):  # pragma: no cover
     twopi = 2 * np.pi
     n = narcs[c]
     if n < 0:
         return
     K = arcs.shape[1]
+    # the new arc's quarters' ends (one sample of quarter q, or unknown)
+    ends = np.full(8 if arcs.shape[2] > 3 else 0, np.inf if q >= 0 else np.nan)
+    if q >= 0 and ends.size:
+        ends[q] = 0.0
+        ends[4 + q] = 0.0
     while True:
         if L >= twopi - delta:
             narcs[c] = -1
@@ -181,6 +216,11 @@ def arc_insert(arcs, narcs, c, s, L, m, delta, reps, lo, hi, track):  # pragma: 
                 lo[:] = reps[c, hit, 0]
             if take_hi:
                 hi[:] = reps[c, hit, 1]
+        if ends.size and q >= 0:  # the merged arc's: the nearer of both arcs' to its ends
+            ox, oy = wrap_angle(s - ns), wrap_angle(sb - ns)
+            for k in range(4):
+                ends[k] = min(ox + ends[k], oy + arcs[c, hit, 3 + k])
+                ends[4 + k] = min(E - ox - L + ends[4 + k], E - oy - Lb + arcs[c, hit, 7 + k])
         m += arcs[c, hit, 2]
         n -= 1
         arcs[c, hit, :] = arcs[c, n, :]
@@ -190,6 +230,8 @@ def arc_insert(arcs, narcs, c, s, L, m, delta, reps, lo, hi, track):  # pragma: 
     arcs[c, n, 0] = s
     arcs[c, n, 1] = L
     arcs[c, n, 2] = m
+    if ends.size:
+        arcs[c, n, 3:] = ends
     if track:
         reps[c, n, 0] = lo
         reps[c, n, 1] = hi

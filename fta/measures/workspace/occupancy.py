@@ -27,7 +27,7 @@ from fta.measures.workspace.collision_boundary import collision_free_targets, fi
 from fta.measures.workspace.distance import Surface, project_targets
 from fta.measures.workspace.fused import FusedDraw, GridMap, bin_parallel, supports
 from fta.measures.workspace.geometry import FreeJoints
-from fta.measures.workspace.kernels import bin_cells, bin_sector, max_arcs
+from fta.measures.workspace.kernels import ARC_FIELDS, bin_cells, bin_sector, max_arcs
 
 #: Configurations per kinematics call: peak memory does not grow with the sample count.
 CHUNK = 2**16
@@ -92,7 +92,7 @@ class Occupancy:
     counts: NDArray[np.int64]  # (2, *shape): samples per cell, by sample parity
     samples: int
     outside: int
-    arcs: NDArray[np.float64] | None = None  # sector: (ncell, K, 3) azimuth arcs (s, L, m)
+    arcs: NDArray[np.float64] | None = None  # sector: (ncell, K, ARC_FIELDS) arcs (s, L, m, ends)
     narcs: NDArray[np.int64] | None = None  # sector: (ncell,), -1 = the whole ring
     rep: NDArray[np.float64] | None = None  # (ncell, k): a configuration that landed in each
 
@@ -125,7 +125,7 @@ def occupy(chain: FreeJoints, to_grid: Callable[[NDArray], NDArray], shape: tupl
     arcs = narcs = reps = None
     if sweep is not None:
         K = max_arcs(sweep)
-        arcs = np.zeros((ncell, K, 3))
+        arcs = np.zeros((ncell, K, ARC_FIELDS))
         narcs = np.zeros(ncell, np.int64)
         reps = np.zeros((ncell, K, 2, len(chain.free)))  # configurations at the arc ends
 

@@ -149,6 +149,43 @@ def ring_frontier(mask: NDArray[np.bool_], narcs: NDArray, frac: NDArray,
     return float((ring * (1.0 - frac) * share)[part].sum())
 
 
+#: The error of the arc ends' shortfall beyond its sampling error, as a fraction of it: on
+#: Panda's joint-1 locks the ends' actual shortfall (their movement to 64M samples on one
+#: grid) was 0.7-1.7 times the estimate (docs/workspace-methods.md).
+END_MODEL = 0.5
+
+
+def _pair_ends(near: NDArray) -> NDArray:
+    """The mean over the six pairs of quarters of the nearer of their two ends (..., 4)."""
+    pairs = [np.minimum(near[..., i], near[..., j]) for i in range(4) for j in range(i + 1, 4)]
+    return np.mean(pairs, axis=0)
+
+
+def end_shortfall(arcs: NDArray, narcs: NDArray, weight: NDArray[np.float64]
+                  ) -> tuple[NDArray[np.float64], float, NDArray[np.bool_]]:
+    """How far each cell's sampled arcs fall short of the true ones at their ends (rad, per
+    cell), the sampling error of its total (m^3), and which arcs it covers.
+
+    The kernels keep, for each quarter of the samples (index mod 4), its sample nearest to
+    each arc end. Two quarters are half the samples: the nearer of their two ends lies
+    ``a2`` inside the whole's (the mean over the six pairs), how far doubling the samples
+    moved the end. Where the samples near an end have a density (an end the refinement
+    samples around), its shortfall halves with twice the samples, so what the end still
+    misses is what doubling gained: ``a2``, each end's own estimate (error: ``a2`` each,
+    independent from end to end; ``weight`` is the ring measure per radian). Arcs whose
+    quarters are not all present (few samples) are not covered (``False``)."""
+    K = arcs.shape[1]
+    live = np.arange(K)[None, :] < narcs[:, None]
+    if arcs.shape[2] < 11 or not live.any():
+        return np.zeros(narcs.size), 0.0, np.zeros(live.shape, bool)
+    near = np.stack([arcs[:, :, 3:7], arcs[:, :, 7:11]], axis=2)  # (cell, arc, end, quarter)
+    full = live & np.all(np.isfinite(near), axis=(2, 3))
+    short = np.zeros(near.shape[:3])
+    short[full] = _pair_ends(near[full])
+    err = math.sqrt(float(((weight.ravel()[:, None, None] * short) ** 2).sum()))
+    return short.sum(axis=(1, 2)), err, full
+
+
 def sector_size(occ: Occupancy, cell: float, sweep: float,
                 edge: Edge | None = None) -> tuple[float, float, NDArray,
                                                                       NDArray, NDArray, NDArray]:
@@ -175,6 +212,10 @@ def sector_size(occ: Occupancy, cell: float, sweep: float,
     over, over_err = arc_overshoot(arcs, narcs, shape)
     over = np.where(frac < 1.0, np.minimum(over / (2 * math.pi), frac), 0.0)
     frac = frac - over
+    # the sampled arcs' ends lie inside the true ones: their extrapolated shortfall is added
+    ends, ends_err, covered = end_shortfall(arcs, narcs, ring / twopi)
+    add = np.where(mask & (frac < 1.0), np.minimum(ends.reshape(shape) / twopi, 1.0 - frac), 0.0)
+    frac = frac + add
     size, lattice = mask_size(mask, cell, "sector", frac, edge)
     drift = math.sqrt(float(((ring * np.minimum(over_err / (2 * math.pi), over) * mask) ** 2
                              ).sum()))
@@ -185,8 +226,9 @@ def sector_size(occ: Occupancy, cell: float, sweep: float,
     twice = L[live & (m == 2)]
     once = 3.0 * float(twice.mean()) if twice.size else 0.0
     short = np.where(m >= 2, 2.0 * L / np.maximum(m - 1.0, 1.0), once)
-    short = np.where(live & (m >= 1), short, 0.0).sum(1)
+    short = np.where(live & (m >= 1) & ~covered, short, 0.0).sum(1)
     gap = twopi * (1.0 - frac.ravel())
     ang = float((w * np.minimum(short, gap)).sum()) / twopi
+    ang = math.hypot(ang, ends_err, END_MODEL * float((ring * add).sum()))
     front = ring_frontier(mask, narcs, frac, ring)
     return size, math.hypot(lattice, ang, front), mask, arcs, narcs, frac
