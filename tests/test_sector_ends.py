@@ -16,6 +16,7 @@ from battery import cases
 import fta
 from fta.measures.workspace import measure_full
 from fta.measures.workspace import methods as methods_module
+from fta.measures.workspace.fused import bin_parallel
 from fta.measures.workspace.kernels import ARC_FIELDS, bin_sector, max_arcs
 from fta.measures.workspace.occupancy import cell_measures
 from fta.measures.workspace.sector import END_MODEL, arc_overshoot, end_shortfall
@@ -55,6 +56,29 @@ def test_quarters_nearest_samples_are_kept_through_merges():
             want = [off[held & (quarter == q)].min(initial=np.inf) for q in range(4)]
             want += [(a[1] - off[held & (quarter == q)]).min(initial=np.inf) for q in range(4)]
             np.testing.assert_allclose(a[3:], want, atol=1e-12)
+
+
+@pytest.mark.parametrize("nparts", [3, 8])
+def test_quarters_do_not_depend_on_the_thread_split(nparts):
+    """The quarters' ends come from each sample's index in the whole run: binning split by
+    cell ranges over threads leaves them (and everything else) bit for bit as one thread."""
+    rng = np.random.default_rng(2)
+    n, dims, K = 20_000, np.array([40, 30], np.int64), 3
+    coords = np.column_stack([rng.uniform(-2, 42, n), rng.uniform(-2, 32, n),
+                              np.mod(rng.normal(0.0, 0.4, n) + np.repeat([0.5, 3.0], n // 2),
+                                     2 * math.pi)])
+    x = rng.standard_normal((n, 3))
+
+    def run(fn, *extra):
+        state = (np.zeros((2, 1200), np.int64), np.zeros((1200, 3)),
+                 np.zeros((1200, K, ARC_FIELDS)), np.zeros(1200, np.int64),
+                 np.zeros((1200, K, 2, 3)))
+        fn(coords, dims, x, 7, *state, 1.6, *extra)
+        return state
+
+    for a, b in zip(run(bin_sector), run(bin_parallel, True, nparts), strict=True):
+        assert np.array_equal(a, b)
+    assert np.isfinite(run(bin_sector)[2][:, 0, 3:]).any()
 
 
 @pytest.mark.parametrize("density", ["uniform", "end-dense"])

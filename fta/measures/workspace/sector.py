@@ -193,11 +193,13 @@ def sector_size(occ: Occupancy, cell: float, sweep: float,
 
     As :func:`~fta.measures.workspace.occupancy.mask_size` (with boundary points ``edge``, the
     sub-cell fractions) with each cell weighted by the covered fraction of its ring, after
-    :func:`fill_angular_pinholes` and less :func:`arc_overshoot`. Added in quadrature: their
-    errors, and the shortfall of the sampled arcs, each
-    of whose ends lies inside the true one (m samples uniform on an arc span (m - 1)/(m + 1) of
-    it: the missing part is ~2 L/(m - 1); an arc seen once is given three times the mean length
-    of the arcs seen twice); and :func:`ring_frontier`."""
+    :func:`fill_angular_pinholes`, less :func:`arc_overshoot` and plus the shortfall of the
+    sampled arcs' ends (:func:`end_shortfall`). Added in quadrature: their errors (the ends':
+    its sampling error and :data:`END_MODEL` of it, one unknown for all); for arcs whose
+    quarters are not all present, the shortfall as if their m samples were uniform (they span
+    (m - 1)/(m + 1) of the arc: the missing part is ~2 L/(m - 1); an arc seen once is given
+    three times the mean length of the arcs seen twice), as an error only; and
+    :func:`ring_frontier`."""
     twopi = 2 * math.pi
     counts = occ.counts
     shape = counts.shape[1:]
@@ -212,7 +214,7 @@ def sector_size(occ: Occupancy, cell: float, sweep: float,
     over, over_err = arc_overshoot(arcs, narcs, shape)
     over = np.where(frac < 1.0, np.minimum(over / (2 * math.pi), frac), 0.0)
     frac = frac - over
-    # the sampled arcs' ends lie inside the true ones: their extrapolated shortfall is added
+    # the sampled arcs' ends lie inside the true ones: their estimated shortfall is added
     ends, ends_err, covered = end_shortfall(arcs, narcs, ring / twopi)
     add = np.where(mask & (frac < 1.0), np.minimum(ends.reshape(shape) / twopi, 1.0 - frac), 0.0)
     frac = frac + add
