@@ -150,9 +150,9 @@ def ring_frontier(mask: NDArray[np.bool_], narcs: NDArray, frac: NDArray,
 
 
 #: The error of the arc ends' shortfall beyond its sampling error, as a fraction of it: on
-#: Panda's joint-1 locks the ends' actual shortfall (their movement to 64M samples on one
-#: grid) was 0.7-1.7 times the estimate (docs/workspace-methods.md).
-END_MODEL = 0.5
+#: Panda's joint-1 locks at 1M samples the ends' actual shortfall (their movement to 64M
+#: samples on one grid) was 0.7-2.5 times the estimate (docs/workspace-methods.md).
+END_MODEL = 1.0
 
 
 def _pair_ends(near: NDArray) -> NDArray:
