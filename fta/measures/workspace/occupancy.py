@@ -184,7 +184,8 @@ def occupy(chain: FreeJoints, to_grid: Callable[[NDArray], NDArray], shape: tupl
         if sweep is not None:
             # and both ends of the rarely seen azimuth arcs of partly covered cells (their
             # cells and neighbours may miss an arc, or see a short one), and the ends of the
-            # arcs whose estimated shortfall (see sector_size) exceeds a cell at their radius
+            # arcs whose shortfall, as if their samples were uniform (2 L/(m - 1)), exceeds a
+            # cell at their radius
             live = np.arange(K)[None, :] < narcs[:, None]
             L, m = arcs[:, :, 1], arcs[:, :, 2]
             rho = (np.arange(ncell) // shape[1] + 0.5)[:, None]  # in cells
