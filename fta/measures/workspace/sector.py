@@ -10,7 +10,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from fta.measures.workspace.boundary import Edge
-from fta.measures.workspace.kernels import arc_union, ring_coverage
+from fta.measures.workspace.kernels import ARC_FIELDS, arc_union, ring_coverage
 from fta.measures.workspace.occupancy import (
     Occupancy,
     cell_measures,
@@ -176,7 +176,7 @@ def end_shortfall(arcs: NDArray, narcs: NDArray, weight: NDArray[np.float64]
     quarters are not all present (few samples) are not covered (``False``)."""
     K = arcs.shape[1]
     live = np.arange(K)[None, :] < narcs[:, None]
-    if arcs.shape[2] < 11 or not live.any():
+    if arcs.shape[2] < ARC_FIELDS or not live.any():
         return np.zeros(narcs.size), 0.0, np.zeros(live.shape, bool)
     near = np.stack([arcs[:, :, 3:7], arcs[:, :, 7:11]], axis=2)  # (cell, arc, end, quarter)
     full = live & np.all(np.isfinite(near), axis=(2, 3))
