@@ -69,9 +69,10 @@ def ur5() -> fta.Arm:
 #: A Panda workspace table small enough for a test, shared by the split-cell tests of
 #: test_tables.py and the cluster test of test_table_dask.py: the first joint (never split),
 #: panda_joint3 (mirrored: -t is measured at +t, so its parts share out half the locks) and
-#: panda_joint4 (split into parts on a pool), 5 values, a fixed small budget.
+#: panda_joint4 (split into parts on a pool), 5 values, a fixed small budget: the tests compare
+#: bytes and lock keys, and a cell's parts are set by its lock count, not its samples.
 PANDA_SPLIT_OPTS = dict(joints="panda_joint1,panda_joint3,panda_joint4", measures=["workspace"],
-                        values=5, samples=20_000, seed=3, progress=False)
+                        values=5, samples=5_000, seed=3, progress=False)
 
 
 @pytest.fixture(scope="session")

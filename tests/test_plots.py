@@ -50,7 +50,7 @@ def assert_figure(path: Path, min_colored: float = 0.003) -> None:
 def planar_table(tmp_path_factory, planar3r):
     out = tmp_path_factory.mktemp("planar") / "table"
     fta.build_table(planar3r, joints=["joint1", "joint2"], measures=["workspace"], values=7,
-                    samples=20_000, out=out, progress=False)
+                    samples=20_000, out=out, progress=False, workers=1)  # figures, not pools
     return out
 
 
@@ -117,7 +117,7 @@ def test_pair_heatmap(tmp_path, planar3r):
     out = tmp_path / "pairs"
     table = fta.build_table(planar3r, joints=["joint2", "joint3"], pairs=True,
                             measures=["manipulability"], values=5, samples=500, out=out,
-                            progress=False)
+                            progress=False, workers=1)
     paths = plots.table_figures(table, out)
     assert out / "pair_joint2__joint3_manipulability.png" in paths
     for p in paths:

@@ -361,7 +361,7 @@ def tab(d: Path) -> Path:
     """A finished tiny table for the lookup cases."""
     out = d / "tab"
     fta.build_table(fta.load("planar3r"), measures="manipulability", values=3, samples=200,
-                    out=out, progress=False)
+                    out=out, progress=False, workers=1)
     return out
 
 
@@ -479,7 +479,7 @@ def test_json_is_strict_for_every_command(capsys, d, tab, tmp_path) -> None:
                        "--samples", "2000"]),
         _json(capsys, [*B, "--samples", "300"]),
         _json(capsys, ["table", "planar3r", "--measures", "manipulability", "--values", "3",
-                       "--samples", "200", "--out", str(tmp_path / "t")]),
+                       "--samples", "200", "--workers", "1", "--out", str(tmp_path / "t")]),
         _json(capsys, ["lookup", str(tab), "--joint", "joint2", "--value", "0.3"]),
         _json(capsys, ["export", "planar3r", "--lock", "joint2=0.3", "--out",
                        str(tmp_path / "x.urdf")]),
@@ -583,7 +583,8 @@ def test_png_figures_are_atomic(tmp_path, monkeypatch) -> None:
 
 def test_table_failing_at_the_summary_is_unfinished_and_resumes(tmp_path, monkeypatch,
                                                                  planar3r) -> None:
-    kw = {"measures": "manipulability", "values": 3, "samples": 200, "progress": False}
+    kw = {"measures": "manipulability", "values": 3, "samples": 200, "progress": False,
+          "workers": 1}  # the summary is written here, whatever computes the cells
     real = formats.atomic_write
 
     def fail_summary(path, data):
@@ -604,8 +605,8 @@ def test_table_failing_at_the_summary_is_unfinished_and_resumes(tmp_path, monkey
 
 
 def test_cli_other_command_on_same_dir_refuses_force_restarts(capsys, tmp_path) -> None:
-    base = ["table", "planar3r", "--measures", "manipulability", "--samples", "200", "--out",
-            str(tmp_path), "--quiet"]
+    base = ["table", "planar3r", "--measures", "manipulability", "--samples", "200",
+            "--workers", "1", "--out", str(tmp_path), "--quiet"]
     assert run(capsys, [*base, "--values", "3"])[0] == 0
     before = (tmp_path / "table.csv").read_bytes()
     code, out, err = run(capsys, [*base, "--values", "4", "--seed", "1"])

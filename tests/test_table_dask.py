@@ -37,7 +37,7 @@ def _cell_files(out: Path) -> dict[str, bytes]:
 @pytest.fixture(scope="module")
 def local(tmp_path_factory, panda) -> Path:
     out = tmp_path_factory.mktemp("local") / "table"
-    build_table(panda, out=out, **OPTS)
+    build_table(panda, out=out, workers=1, **OPTS)  # any worker count writes these bytes
     return out
 
 

@@ -321,7 +321,7 @@ def test_sigint_stops_a_real_run_and_rerun_resumes(tmp_path, reference_4000, wor
 def test_pairs_grid_and_bilinear_lookup(tmp_path, planar3r):
     tab = build_table(planar3r, joints=["joint2", "joint3"], pairs=True,
                       measures=["manipulability"], values=5, samples=300, out=tmp_path / "pairs",
-                      progress=False)
+                      progress=False, workers=1)
     pf = tab.pairs_frame
     assert list(pf.columns[:6]) == ["joint_a", "value_a", "value_a_deg", "joint_b", "value_b",
                                     "value_b_deg"]
@@ -723,8 +723,8 @@ def test_the_plan_splits_workspace_cells_and_keeps_the_rest_whole(tmp_path, pand
 def test_a_mirrored_joint_s_parts_share_out_its_distinct_locks(tmp_path, panda):
     """panda_joint3 at -t is the mirror image of +t: the parts hold each lock key once (about
     half the cell's locks)."""
-    opts = dict(joints="panda_joint3", measures=["workspace"], values=5, samples=20_000,
-                seed=3, progress=False)
+    opts = dict(joints="panda_joint3", measures=["workspace"], values=5, samples=5_000,
+                seed=3, progress=False)  # the plan depends on the lock values, not the samples
     topts, _ = table_options(panda, pairs=False, task=None, index="yoshikawa", points=None,
                              **{k: v for k, v in opts.items() if k != "progress"})
     cells = table_cells(panda, topts)
@@ -732,7 +732,7 @@ def test_a_mirrored_joint_s_parts_share_out_its_distinct_locks(tmp_path, panda):
     jobs, _ = plan(panda, cells, topts, None, tmp_path / "plan", full)
     shares = [tuple(map(float, row)) for j in jobs for row in j.locks]
     locks = cell_locks(panda, cells[0], topts)
-    study = WorkspaceStudy(panda, ["panda_joint3"], samples=20_000, seed=cells[0].seed, full=full)
+    study = WorkspaceStudy(panda, ["panda_joint3"], samples=5_000, seed=cells[0].seed, full=full)
     keys = {study.lock_key(row) for row in locks}
     assert sorted(shares) == sorted(keys)
     assert len(keys) == len({round(abs(float(v)), 9) for v in locks[:, 0]}) < len(locks)
