@@ -1,5 +1,6 @@
 """Shared fixtures: built-in arms (loaded once), small URDFs written inline, and the one Panda
-workspace table the split-cell and cluster tests compare against."""
+workspace table the split-cell and cluster tests compare against; and the grouping that keeps
+each expensive shared fixture built once when pytest-xdist runs the suite on several workers."""
 
 from __future__ import annotations
 
@@ -16,6 +17,34 @@ import fta
 settings.register_profile("ci", derandomize=True)
 settings.register_profile("explore", derandomize=False)
 settings.load_profile("ci")
+
+#: Session fixtures too expensive to build once per xdist worker, with the group whose single
+#: worker runs every test that uses one (together with the whole of those tests' modules, when
+#: they also share module fixtures, so those are built once too).
+SHARED_GROUPS = {"panda_split_reference": "panda-split-table"}
+
+
+def _fixture_groups(item: pytest.Item) -> tuple[str | None, str | None]:
+    """(module group, shared group) of a test: its module's path when it uses a module- or
+    class-scoped fixture, and SHARED_GROUPS' group of the first such session fixture it uses."""
+    info = getattr(item, "_fixtureinfo", None)  # pytest's own record of the fixtures a test uses
+    defs = info.name2fixturedefs if info is not None else {}
+    local = any(d.scope in ("module", "class", "package") for ds in defs.values() for d in ds)
+    shared = next((SHARED_GROUPS[n] for n in defs if n in SHARED_GROUPS), None)
+    return (item.nodeid.split("::", 1)[0] if local else None), shared
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """Mark each test that shares an expensive fixture with ``xdist_group`` (see SHARED_GROUPS):
+    with ``--dist loadgroup`` a group runs on one worker, so its fixtures are built once, and
+    every other test goes to whichever worker is free. Without xdist the marks do nothing."""
+    groups = {item.nodeid: _fixture_groups(item) for item in items}
+    merged = {module: shared for module, shared in groups.values() if module and shared}
+    for item in items:
+        module, shared = groups[item.nodeid]
+        group = shared or merged.get(module or "", module)
+        if group:
+            item.add_marker(pytest.mark.xdist_group(group))
 
 #: A 4-joint spatial arm with every supported joint type: revolute, continuous, prismatic.
 MIXED_URDF = """<?xml version="1.0"?>
