@@ -345,6 +345,26 @@ def test_pairs_grid_and_bilinear_lookup(tmp_path, planar3r):
     assert (best["value"]["joint2"], best["value"]["joint3"], best["loss"]) == (*ref.lock, ref.loss)
 
 
+def test_a_pair_lookup_between_grid_values_is_the_bilinear_blend(tmp_path, panda):
+    """Between the grid values, a pair lookup is the bilinear blend of its four corners, with
+    the weights of where it sits. (Every planar3r pair loses all of its manipulability: one
+    joint stays active, so the test above sees equal corners and cannot see the blend.)"""
+    tab = build_table(panda, joints=["panda_joint2", "panda_joint4"], pairs=True,
+                      measures=["manipulability"], task="translation", values=5, samples=300,
+                      out=tmp_path / "pairs", progress=False, workers=1)
+    pf = tab.pairs_frame
+    va, vb = np.unique(pf.value_a), np.unique(pf.value_b)
+    loss = {(a, b): z for a, b, z in pf[["value_a", "value_b", "manipulability_loss"]].to_numpy()}
+    (a0, a1), (b0, b1), s, t = va[1:3], vb[2:4], 0.7, 0.4
+    corners = [loss[a0, b0], loss[a0, b1], loss[a1, b0], loss[a1, b1]]
+    assert len(set(corners)) == 4  # four different losses: each weight shows
+    blend = ((1 - s) * (1 - t) * corners[0] + (1 - s) * t * corners[1]
+             + s * (1 - t) * corners[2] + s * t * corners[3])
+    got = tab.lookup_pair("panda_joint2", (1 - s) * a0 + s * a1,
+                          "panda_joint4", (1 - t) * b0 + t * b1)["manipulability"]
+    assert got.loss == pytest.approx(blend, rel=1e-9)
+
+
 class _Blind:
     """A measure undefined (infeasible) at negative locks, and everywhere for joint1."""
 
