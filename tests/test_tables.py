@@ -321,7 +321,7 @@ def test_sigint_stops_a_real_run_and_rerun_resumes(tmp_path, reference_4000, wor
 def test_pairs_grid_and_bilinear_lookup(tmp_path, planar3r):
     tab = build_table(planar3r, joints=["joint2", "joint3"], pairs=True,
                       measures=["manipulability"], values=5, samples=300, out=tmp_path / "pairs",
-                      progress=False)
+                      progress=False, workers=1)
     pf = tab.pairs_frame
     assert list(pf.columns[:6]) == ["joint_a", "value_a", "value_a_deg", "joint_b", "value_b",
                                     "value_b_deg"]
@@ -343,6 +343,26 @@ def test_pairs_grid_and_bilinear_lookup(tmp_path, planar3r):
     # a pair's search is the table's own 5 x 5 grid (fta best --pairs keeps its 25 x 25)
     ref = best_lock(study.losses, planar3r.limits[[1, 2]], points=5)
     assert (best["value"]["joint2"], best["value"]["joint3"], best["loss"]) == (*ref.lock, ref.loss)
+
+
+def test_a_pair_lookup_between_grid_values_is_the_bilinear_blend(tmp_path, panda):
+    """Between the grid values, a pair lookup is the bilinear blend of its four corners, with
+    the weights of where it sits. (Every planar3r pair loses all of its manipulability: one
+    joint stays active, so the test above sees equal corners and cannot see the blend.)"""
+    tab = build_table(panda, joints=["panda_joint2", "panda_joint4"], pairs=True,
+                      measures=["manipulability"], task="translation", values=5, samples=300,
+                      out=tmp_path / "pairs", progress=False, workers=1)
+    pf = tab.pairs_frame
+    va, vb = np.unique(pf.value_a), np.unique(pf.value_b)
+    loss = {(a, b): z for a, b, z in pf[["value_a", "value_b", "manipulability_loss"]].to_numpy()}
+    (a0, a1), (b0, b1), s, t = va[1:3], vb[2:4], 0.7, 0.4
+    corners = [loss[a0, b0], loss[a0, b1], loss[a1, b0], loss[a1, b1]]
+    assert len(set(corners)) == 4  # four different losses: each weight shows
+    blend = ((1 - s) * (1 - t) * corners[0] + (1 - s) * t * corners[1]
+             + s * (1 - t) * corners[2] + s * t * corners[3])
+    got = tab.lookup_pair("panda_joint2", (1 - s) * a0 + s * a1,
+                          "panda_joint4", (1 - t) * b0 + t * b1)["manipulability"]
+    assert got.loss == pytest.approx(blend, rel=1e-9)
 
 
 class _Blind:
@@ -723,8 +743,8 @@ def test_the_plan_splits_workspace_cells_and_keeps_the_rest_whole(tmp_path, pand
 def test_a_mirrored_joint_s_parts_share_out_its_distinct_locks(tmp_path, panda):
     """panda_joint3 at -t is the mirror image of +t: the parts hold each lock key once (about
     half the cell's locks)."""
-    opts = dict(joints="panda_joint3", measures=["workspace"], values=5, samples=20_000,
-                seed=3, progress=False)
+    opts = dict(joints="panda_joint3", measures=["workspace"], values=5, samples=5_000,
+                seed=3, progress=False)  # the plan depends on the lock values, not the samples
     topts, _ = table_options(panda, pairs=False, task=None, index="yoshikawa", points=None,
                              **{k: v for k, v in opts.items() if k != "progress"})
     cells = table_cells(panda, topts)
@@ -732,7 +752,7 @@ def test_a_mirrored_joint_s_parts_share_out_its_distinct_locks(tmp_path, panda):
     jobs, _ = plan(panda, cells, topts, None, tmp_path / "plan", full)
     shares = [tuple(map(float, row)) for j in jobs for row in j.locks]
     locks = cell_locks(panda, cells[0], topts)
-    study = WorkspaceStudy(panda, ["panda_joint3"], samples=20_000, seed=cells[0].seed, full=full)
+    study = WorkspaceStudy(panda, ["panda_joint3"], samples=5_000, seed=cells[0].seed, full=full)
     keys = {study.lock_key(row) for row in locks}
     assert sorted(shares) == sorted(keys)
     assert len(keys) == len({round(abs(float(v)), 9) for v in locks[:, 0]}) < len(locks)
