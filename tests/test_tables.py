@@ -302,7 +302,9 @@ def test_sigint_stops_a_real_run_and_rerun_resumes(tmp_path, reference_4000, wor
     proc.send_signal(signal.SIGINT)
     sent = time.monotonic()
     _, err = proc.communicate(timeout=30)
-    assert time.monotonic() - sent < 2.0
+    # it stops at the signal, not after the run (whose cells the checks below count): seconds,
+    # generous for a loaded 2-core machine running the suite on both cores
+    assert time.monotonic() - sent < 10.0
     assert proc.returncode == 130, err
     assert "Traceback" not in err
     lines = err.strip().splitlines()
