@@ -226,3 +226,52 @@ def record_edges(monkeypatch: pytest.MonkeyPatch) -> list[Edge]:
 
     monkeypatch.setattr(occupancy, "subcell_size", record)
     return edges
+
+
+#: The spatial tip-ball arm: a first joint about z at the base (a full turn), then three joints
+#: about y with links SL1 = SL2 + SL3 (so the full arm reaches the whole ball of radius
+#: SL1 + SL2 + SL3), and a ball of radius RT at the end effector its only collision geometry.
+SL1, SL2, SL3 = 0.4, 0.3, 0.1
+
+
+def spatial_tipball_urdf() -> str:
+    """The spatial tip-ball arm's URDF: the planar arm's chain turning about y (it moves in a
+    vertical plane through z) behind a joint about z that turns that plane."""
+    return (
+        '<?xml version="1.0"?>\n<robot name="spatial_tipball">\n  <link name="base"/>\n'
+        '  <link name="turn"/>\n  <link name="link1"/>\n  <link name="link2"/>\n'
+        '  <link name="link3"/>\n'
+        f'  <link name="ee"><collision><geometry><sphere radius="{RT}"/></geometry>'
+        '</collision></link>\n'
+        + _joint("joint0", "base", "turn", 0.0)
+        + _joint("joint1", "turn", "link1", 0.0, "0 1 0")
+        + _joint("joint2", "link1", "link2", SL1, "0 1 0")
+        + _joint("joint3", "link2", "link3", SL2, "0 1 0")
+        + '  <joint name="ee_joint" type="fixed"><parent link="link3"/><child link="ee"/>'
+        f'<origin xyz="{SL3} 0 0" rpy="0 0 0"/></joint>\n</robot>\n'
+    )
+
+
+def write_spatial_tipball(folder: Path) -> Path:
+    path = folder / "spatial_tipball.urdf"
+    path.write_text(spatial_tipball_urdf())
+    return path
+
+
+def ball_above(radius: float, c: float) -> float:
+    """Volume of the ball of ``radius`` about the origin above the plane z = c (a cap)."""
+    if c <= -radius:
+        return 4.0 / 3.0 * math.pi * radius**3
+    if c >= radius:
+        return 0.0
+    h = radius - c
+    return math.pi * h**2 * (3.0 * radius - h) / 3.0
+
+
+def floor_volumes(c: float, lock: float) -> tuple[float, float]:
+    """Workspace volumes of the spatial tip-ball arm whose ee must stay above z = c: the full
+    arm (the ball of radius SL1 + SL2 + SL3) and joint 3 locked at ``lock`` (the shell about
+    joint 1 between |SL1 - m| and SL1 + m, m = |SL2 + SL3 e^(i lock)|), each cut by the plane."""
+    m = abs(SL2 + SL3 * np.exp(1j * lock))
+    full = ball_above(SL1 + SL2 + SL3, c)
+    return full, ball_above(SL1 + m, c) - ball_above(abs(SL1 - m), c)

@@ -416,3 +416,21 @@ def test_voxel_subcell_size_of_turned_boxes():
         face_err = mask_size(mask, 1.0, "voxel")[1]
         assert abs(size - exact) <= 3 * err
         assert abs(size - exact) <= 0.25 * face_err
+
+
+@pytest.mark.parametrize(("gap", "thin"), [(2.0, True), (5.0, False)])
+def test_a_thin_feature_is_one_between_close_sheets(gap, thin):
+    """A cell halfway between two facing planes (z = 0 with normal -z, z = gap with +z: a slab
+    ``gap`` cells thick, both planes within THIN_REACH of the cell's centre) is part of a thin
+    feature when the slab is at most THIN_GAP thick: 2 cells is, 5 cells is not (the reach
+    alone marked it, and so on Panda's coarse voxels cells between sheets six cells apart)."""
+    from fta.measures.workspace.boundary import Edge, cell_fractions
+
+    xy = np.array([(x, y) for x in range(-4, 5) for y in range(-4, 5)], np.float64) + 0.5
+    low = np.column_stack([xy, np.zeros(len(xy))])
+    high = np.column_stack([xy, np.full(len(xy), gap)])
+    normals = np.concatenate([np.tile([0.0, 0.0, -1.0], (len(xy), 1)),
+                              np.tile([0.0, 0.0, 1.0], (len(xy), 1))])
+    edge = Edge(np.concatenate([low, high]), normals)
+    cell = np.array([[0.0, 0.0, gap / 2 - 0.5]])
+    assert bool(cell_fractions(edge, cell, False)[3][0]) is thin

@@ -26,9 +26,11 @@ from tests.collision_arms import (
     L2,
     L3,
     RT,
+    floor_volumes,
     record_edges,
     wall_areas,
     wall_manipulability_loss,
+    write_spatial_tipball,
     write_tipball,
 )
 
@@ -234,3 +236,36 @@ def test_scene_options_need_each_other(tipball: fta.Arm, wall: Path) -> None:
         fta.collision.resolve(tipball, "scene", scene="/nowhere.toml")
     with pytest.raises(CollisionError, match=r"has no collision geometry on links its chain"):
         fta.collision.resolve(fta.load("planar3r"), "scene", scene=wall)
+
+
+#: The spatial tip-ball arm's ee ball stays above z = FLOOR (a floor at FLOOR - RT), joint 3
+#: locked at FLOOR_LOCK (a shell about joint 1 whose hole is 2 cells wide at 200,000 samples).
+FLOOR, FLOOR_LOCK = -0.3, 2.2
+
+
+def test_voxel_volumes_above_a_floor_match_the_closed_form(folder: Path) -> None:
+    """A scene turns the symmetric methods off, so a 3-D arm is measured on voxels, with
+    sub-cell fractions from the collision-aware boundary points: the ball (full arm) and the
+    shell (joint 3 locked) cut by the floor against the closed form of spherical caps. The loss
+    within 3 error bars of the closed form, with a bar a tenth of the exposed-face rule's
+    (0.0175-0.0178 over seeds 0-2, which voxels with collisions used before); the sizes within
+    their bars, the full arm's within 4: the convex kink where the floor meets the sphere leaves
+    it +3 cells large at this budget (measured against the exact fraction of every band cell:
+    the kink's cells within a cell of it), which the error model does not see (z +2.7..+3.6 on
+    seeds 0-2; +1.1..+2.6 at 1,000,000 samples; benchmarks/README.md, sixth round). The
+    locked and full sizes share that bias, so the loss does not."""
+    arm = fta.load(write_spatial_tipball(folder), ee="ee")
+    floor = folder / "floor_3d.toml"
+    floor.write_text(f"[floor]\nheight = {FLOOR - RT!r}\n")
+    test = self_collision(arm, scene=floor, workers=1)
+    full = measure_full(arm, task="translation", samples=200_000, seed=0, collisions=test)
+    r = WorkspaceStudy(arm, ["joint3"], task="translation", collisions=test, samples=200_000,
+                       seed=0, full=full).result([FLOOR_LOCK])
+    d = r.details
+    exact_full, exact_locked = floor_volumes(FLOOR, FLOOR_LOCK)
+    assert d["method"] == d["full_method"] == "voxel"
+    assert abs(r.loss - (1 - exact_locked / exact_full)) <= 3 * r.stderr
+    assert r.stderr <= 0.0018
+    assert abs(d["size"] - exact_locked) <= 3 * d["size_stderr"]
+    assert abs(d["full_size"] - exact_full) <= 4 * d["full_stderr"]
+    assert d["full_stderr"] <= 0.001 * exact_full

@@ -147,6 +147,12 @@ def box_fraction(n: NDArray[np.float64], b: NDArray[np.float64], a: float) -> ND
 #: Boundary points within this distance (cells) of a cell's centre whose normals face each
 #: other mark it as part of a thin feature (see :func:`cell_fractions`).
 THIN_REACH = {2: 2.0, 3: 3.0}
+#: ... and whose tangent planes lie at most this far apart (cells, along the first's normal):
+#: the feature between them is that thin. On voxels the reach alone marked Panda's cells
+#: between sheets up to six cells apart (135 cells of a 62,500-sample collision-aware lock:
+#: a 39-cell error bar against a 2-cell error; the battery's lens-shaped hole, the thinnest
+#: feature it has, is 2.6 cells thick); 2-D keeps the reach alone (calibrated so).
+THIN_GAP = {2: math.inf, 3: 3.0}
 #: Two boundary points closer than this (cells) give no curvature; normals further apart than
 #: this angle (cos) meet at an edge or a corner, not on a curved face.
 CURVATURE_BASE = 0.3
@@ -282,9 +288,13 @@ def cell_fractions(edge: Edge, cells: NDArray[np.float64], mirror0: bool
         both, fewer = hull_fractions(pts, nrm, parts)
         frac = both.mean(axis=1)
         err = fewer.mean(axis=1) - frac
-    # points within THIN_REACH of the centre facing each other: a feature a few cells thin (a
-    # sliver, the cusp of a hole), whose parts thinner than a cell no point sees
+    # points within THIN_REACH of the centre facing each other across at most THIN_GAP: a
+    # feature a few cells thin (a sliver, the cusp of a hole), whose parts thinner than a
+    # cell no point sees
     close = np.linalg.norm(cand - (cells + 0.5)[:, None, :], axis=2) <= THIN_REACH[d]
     facing = np.einsum("bid,bjd->bij", nv[idx], nv[idx]) < -0.5
+    if math.isfinite(THIN_GAP[d]):
+        apart = np.einsum("bijd,bid->bij", cand[:, None, :, :] - cand[:, :, None, :], nv[idx])
+        facing &= np.abs(apart) <= THIN_GAP[d]
     thin = np.any(facing & close[:, :, None] & close[:, None, :], axis=(1, 2))
     return frac, err, known, thin

@@ -54,8 +54,8 @@ MAX_ARCS = 8
 #: the Jacobian, and the share of the largest column below which a column counts as zero.
 INVARIANCE_SAMPLES = 32
 INVARIANCE_THRESHOLD = 1e-9
-#: Sub-cell boundary fractions on every grid without a collision test
-#: (docs/workspace-methods.md); False: the exposed-face rule everywhere.
+#: Sub-cell boundary fractions on every grid (docs/workspace-methods.md); False: the
+#: exposed-face rule everywhere.
 SUBCELL = True
 #: Most cells of one occupancy grid (2048^2 pixels, 161^3 voxels): a few hundred MiB at most.
 MAX_CELLS = 2**22
@@ -274,10 +274,8 @@ def _cartesian(chain: FreeJoints, kind: GridKind, dim: int, box: BoundingBox, sa
         missed = collision_cells_missed(surf, occ.occupied, FACES_NEEDED[kind])
     elif kind == "voxel":
         missed = cut_cells_missed(surf, occ.occupied)
-    # sub-cell fractions on plane grids, with collisions too, and on voxels without them (the
-    # collision-aware boundary points are not calibrated on voxels yet)
-    subcell = SUBCELL and (kind == "plane" or chain.exclude is None)
-    edge = edge_points(surf, occ.occupied, False) if subcell else None
+    # sub-cell fractions on every grid, with collisions too (collision_boundary.py's points)
+    edge = edge_points(surf, occ.occupied, False) if SUBCELL else None
     size, err, mask = grid_size(occ, cell, kind, missed, edge)
     grid = WorkspaceGrid(kind, mask, occ.total, origin, cell)
     return Region(WorkspaceSize(size, err, occ.samples, cell, kind, dim), grid=grid,
