@@ -319,5 +319,5 @@ def test_collision_model_bad_input_is_one_line(registry: None, folding: fta.Arm,
                                           r"'folding'; its models are: urdf$"):
         self_collision(folding, model="primitive")
     assert main(["info", "panda"]) == 0
-    assert ("collision models (--collision-model): urdf (the URDF's <collision> elements), "
+    assert ("collision models (--collision-model): urdf (the URDF's 17 <collision> elements), "
             "primitive (panda_collision.urdf)") in capsys.readouterr().out
