@@ -32,6 +32,7 @@ def info(args: argparse.Namespace) -> None:
         for j in arm.joints
     ]
     plane = arm.plane
+    models, count = collision_models(arm), own_collision_elements(arm)
     payload = {
         "robot": arm.name, "urdf": str(arm.urdf_path), "urdf_sha256": arm.urdf_sha256,
         "ee": arm.ee, "joints": joints, "default_task": arm.default_task, "planar": arm.is_planar,
@@ -39,9 +40,8 @@ def info(args: argparse.Namespace) -> None:
             "normal": plane.normal.tolist(), "offset": plane.offset,
             "axes": plane.axes.tolist(), "rotated": arm.rotation is not None},
         "note": arm.ee_note,
-        "collision_models": {k: None if v is None else str(v)
-                             for k, v in collision_models(arm).items()},
-        "urdf_collision_elements": own_collision_elements(arm),
+        "collision_models": {k: None if v is None else str(v) for k, v in models.items()},
+        "urdf_collision_elements": count,
     }
     joints_text = f"{arm.n} joint{'s' if arm.n > 1 else ''}"
     lines = [f"{arm.name}: {joints_text} from the root to '{arm.ee}', default task "
@@ -54,8 +54,6 @@ def info(args: argparse.Namespace) -> None:
         u, v = plane.axes
         lines.append(f"  moves in a plane: {plane.describe()}; plane coordinates u = "
                      f"{vector_text(u)}, v = {vector_text(v)}")
-    models = collision_models(arm)
-    count = own_collision_elements(arm)
     own = ("the URDF's <collision> elements" if count is None else
            "the URDF has no <collision> element: nothing for --collisions to check" if count == 0
            else f"the URDF's {count} <collision> element{'s' if count > 1 else ''}")

@@ -30,6 +30,7 @@ from fta.measures.workspace.distance import (
     LM_DAMPING,
     LM_STEPS,
     Surface,
+    box_gap,
     damped_step,
     grid_jacobian,
     grid_points,
@@ -293,7 +294,7 @@ def slide_onto(plain: Surface, exclude: Exclude, x0: NDArray[np.float64],
     chain = plain.chain
     x = chain.project(x0)
     g = grid_points(plain, x)
-    cost = _gap(g, lo, hi)
+    cost = box_gap(g, lo, hi)
     live = np.flatnonzero(cost > 0)
     k = x.shape[1]
     cuts = np.ldexp(1.0, -np.array(CUTS))
@@ -330,7 +331,7 @@ def _best_kept(plain: Surface, exclude: Exclude, x: NDArray[np.float64],
     chain, k = plain.chain, x.shape[1]
     trial = chain.project(x + damped_step(Jg, r, mu))
     gt = grid_points(plain, trial)
-    ct = np.where(exclude(chain.theta(trial), None), np.inf, _gap(gt, lo, hi))
+    ct = np.where(exclude(chain.theta(trial), None), np.inf, box_gap(gt, lo, hi))
     cut = np.flatnonzero(~np.isfinite(ct))
     if cut.size == 0:
         return trial, gt, ct
@@ -339,7 +340,7 @@ def _best_kept(plain: Surface, exclude: Exclude, x: NDArray[np.float64],
     tc = chain.project((x[cut][None] + steps).reshape(-1, k))
     gc = grid_points(plain, tc)
     cc = np.where(exclude(chain.theta(tc), None), np.inf,
-                  _gap(gc, np.tile(lo[cut], (c, 1)), np.tile(hi[cut], (c, 1)))).reshape(c, m)
+                  box_gap(gc, np.tile(lo[cut], (c, 1)), np.tile(hi[cut], (c, 1)))).reshape(c, m)
     best = np.argmin(cc, axis=0)
     pick = best * m + np.arange(m)
     trial[cut], gt[cut], ct[cut] = tc[pick], gc[pick], cc[best, np.arange(m)]
@@ -357,10 +358,3 @@ def _candidate_steps(Jg: NDArray[np.float64], r: NDArray[np.float64], mu: NDArra
         held[j] = True
         out.append(damped_step(np.where(held[None, None, :], 0.0, Jg), r, mu))
     return np.stack(out)
-
-
-def _gap(g: NDArray[np.float64], lo: NDArray[np.float64],
-         hi: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Squared distance (N,) of cell coordinates ``g`` (N, d) to the boxes [lo, hi]."""
-    c = np.sum((np.clip(g, lo, hi) - g) ** 2, axis=1)
-    return np.where(np.isfinite(c), c, np.inf)

@@ -287,8 +287,7 @@ def nearest_reachable(surface: Surface, x0: NDArray[np.float64], targets: NDArra
     hi = targets if upper is None else upper
     x = chain.project(x0)
     g = grid_points(surface, x)
-    cost = np.sum((np.clip(g, lo, hi) - g) ** 2, axis=1)
-    cost = np.where(np.isfinite(cost), cost, np.inf)
+    cost = box_gap(g, lo, hi)
     live = np.flatnonzero(np.isfinite(cost) & (cost > 0))
     Jg = grid_jacobian(surface, x[live])
     k = x.shape[1]
@@ -311,7 +310,7 @@ def nearest_reachable(surface: Surface, x0: NDArray[np.float64], targets: NDArra
         if chain.exclude is not None:  # a step into collision stops where the collision begins
             trial, gt = stop_at_exclusion(surface, xl, dx, trial, gt,
                                           partial(_held_step, Jg, r, mu), lo[live], hi[live])
-        ct = np.sum((np.clip(gt, lo[live], hi[live]) - gt) ** 2, axis=1)
+        ct = box_gap(gt, lo[live], hi[live])
         better = np.isfinite(ct) & (ct < cost[live])
         moved = np.linalg.norm(gt - gl, axis=1)
         up = live[better]
@@ -323,6 +322,14 @@ def nearest_reachable(surface: Surface, x0: NDArray[np.float64], targets: NDArra
         keep = (cost[live] > 0) & (mu < 1e12) & ~(better & (moved < 1e-9))
         live, Jg, mu = live[keep], Jg[keep], mu[keep]
     return np.where(np.isfinite(cost)[:, None], g, np.nan), x
+
+
+def box_gap(g: NDArray[np.float64], lo: NDArray[np.float64],
+            hi: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Squared distance (N,) of cell coordinates ``g`` (N, d) to the boxes [lo, hi] (infinite
+    where ``g`` is not finite: a configuration left out)."""
+    c = np.sum((np.clip(g, lo, hi) - g) ** 2, axis=1)
+    return np.where(np.isfinite(c), c, np.inf)
 
 
 def _held_step(Jg: NDArray[np.float64], r: NDArray[np.float64], mu: NDArray[np.float64],
@@ -365,14 +372,9 @@ def stop_at_exclusion(surface: Surface, x: NDArray[np.float64], dx: NDArray[np.f
     # a > 0 was checked kept by the bisection, a = 0 is the kept start: no check needed
     plain = replace(surface, chain=FreeJoints(chain.arm, chain.free, chain.fixed))
     gb = grid_points(plain, best)
-
-    def gap(p: NDArray[np.float64]) -> NDArray[np.float64]:
-        c = np.sum((np.clip(p, lo[cut], hi[cut]) - p) ** 2, axis=1)
-        return np.where(np.isfinite(c), c, np.inf)
-
-    cost = gap(gb)
+    cost = box_gap(gb, lo[cut], hi[cut])
     for t, gt in zip(slid, g_slid.reshape(k, cut.size, -1), strict=True):
-        ct = gap(gt)
+        ct = box_gap(gt, lo[cut], hi[cut])
         take = ct < cost
         best[take], gb[take], cost[take] = t[take], gt[take], ct[take]
     trial, g = trial.copy(), g.copy()
