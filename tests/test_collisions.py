@@ -272,6 +272,34 @@ def test_lock_side_cache_gives_the_plain_answers_and_rechecks_only_straddling_pa
     assert calls[0][0] == 600  # every configuration once for the lock-independent pairs
 
 
+def test_answers_at_contact_do_not_depend_on_the_order_they_are_asked_in() -> None:
+    """Panda's base mesh against a finger's box (coal's GJK, started from the last query's
+    result unless told otherwise): 8,400 configurations bisected to within 2^-30 of contact
+    (brackets from 21 colliding configurations to 200 free ones each) are answered the same
+    in a random order as in their own, on fresh checkers. With the cached start 31 of them
+    were not (so answers depended on a batch's order and on its split among threads)."""
+    panda = fta.load("panda")
+    test = self_collision(panda, workers=1)
+    names = [g.name for g in test.geometry.geometryObjects]
+    k = next(i for i, (a, b) in enumerate(test._checker.pairs)
+             if {names[a], names[b]} == {"panda_link0_0", "panda_leftfinger_3"})
+    rng = np.random.default_rng(0)
+    q = uniform(panda.limits, 20000, seed=0)
+    hit = test.check(q, [k])
+    b = np.repeat(q[hit][:40], 200, axis=0)
+    a = q[~hit][: len(b)]
+    for _ in range(30):
+        m = 0.5 * (a + b)
+        h = test.check(m, [k])[:, None]
+        a, b = np.where(h, a, m), np.where(h, m, b)
+    near = np.concatenate([a, b])
+    order = rng.permutation(len(near))
+    again = np.empty(len(near), bool)
+    again[order] = self_collision(panda, workers=1).check(near[order], [k])
+    np.testing.assert_array_equal(self_collision(panda, workers=1).check(near, [k]), again)
+    assert len(near) == 8400
+
+
 def test_cache_leaves_a_study_unchanged_bit_for_bit(folding: fta.Arm) -> None:
     # joint 1 passive: the only pair is on one side of it, so every lock after the first is
     # answered from the cache

@@ -5,6 +5,7 @@ for the pairs whose spheres overlap, one small ``GeometryPool`` per pair (docs/c
 from __future__ import annotations
 
 import dataclasses
+import warnings
 from collections.abc import Sequence
 from functools import cached_property
 from typing import Any
@@ -20,6 +21,29 @@ from fta.robot import Arm
 PARALLEL_MIN = 2048
 #: Relative slack of the sphere test (round-off in the placements; the test stays conservative).
 SPHERE_SLACK = 1e-9
+
+
+def memoryless(data: Any) -> Any:
+    """A ``pin.GeometryData`` whose collision answers depend on the configuration alone, not
+    on the queries before it: Pinocchio starts each pair's GJK from the last query's result
+    (``enable_cached_gjk_guess``), and within about 1e-6 m of contact that start decides the
+    answer: on 20,000 configurations of Panda's descents onto the collision boundary, 64 were
+    answered otherwise when checked in another order (0 with the default start, and no
+    slower). So a batch's answers would depend on its order and on how it is split among
+    threads.
+
+    Args:
+        data: the geometry data (changed in place).
+
+    Returns:
+        ``data``.
+    """
+    with warnings.catch_warnings():  # the flag is deprecated, but Pinocchio still sets it
+        warnings.simplefilter("ignore", DeprecationWarning)
+        for request in data.collisionRequests:
+            request.enable_cached_gjk_guess = False
+            request.gjk_initial_guess = pin.coal.GJKInitialGuess.DefaultGuess
+    return data
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -148,7 +172,10 @@ class PairChecker:
             for i in self.pairs[k]:
                 small.addGeometryObject(self.geometry.geometryObjects[i])
             small.addCollisionPair(pin.CollisionPair(0, 1))
-            self._pools[k] = pin.GeometryPool(self.arm.model, small, self.threads)
+            pool = pin.GeometryPool(self.arm.model, small, self.threads)
+            for data in pool.getGeometryDatas():
+                memoryless(data)
+            self._pools[k] = pool
         return self._pools[k]
 
     def check(self, theta: NDArray[np.float64],

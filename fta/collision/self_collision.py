@@ -15,7 +15,7 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from fta.collision.geometry import URDF_MODEL, collision_geometry, model_file
-from fta.collision.pairs import PairChecker
+from fta.collision.pairs import PairChecker, memoryless
 from fta.collision.scene import Obstacle, read_scene
 from fta.collision.srdf import disabled_pairs, read_srdf, shipped_srdf
 from fta.errors import CollisionError, OptionError
@@ -182,7 +182,7 @@ def _neutral(arm: Arm) -> NDArray[np.float64]:
 
 def _pair_hits(arm: Arm, geom: pin.GeometryModel, theta: NDArray[np.float64]) -> NDArray:
     """(N, P) whether each of ``geom``'s pairs collides at each configuration."""
-    data, gdata = arm.model.createData(), geom.createData()
+    data, gdata = arm.model.createData(), memoryless(geom.createData())
     P = len(geom.collisionPairs)
     hits = np.zeros((len(theta), P), bool)
     for s, q in enumerate(arm.configuration(theta)):
