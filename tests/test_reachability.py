@@ -599,7 +599,7 @@ def test_a_step_into_collision_is_cut_back_to_where_it_begins(rows):
     assert not excluded(x + a[:, None] * dx).any()
     assert excluded(x + (a + 2.0**-30)[:, None] * dx).all()
     np.testing.assert_array_equal(a, _bisected(excluded, x, dx))
-    assert len(calls) <= 30
+    assert len(calls) <= 31  # the first 2^-30 of every step, then the halvings
 
 
 def test_a_step_crossing_twice_is_cut_where_halvings_cut_it():
@@ -620,14 +620,33 @@ def test_a_step_crossing_twice_is_cut_where_halvings_cut_it():
     assert np.all(np.abs(a * 0.8 - 0.6) < 2.0**-30)
 
 
+def test_a_step_that_starts_heading_into_collision_is_cut_to_nothing_at_one_check():
+    """Steps from a point on the boundary of q1 > 0.5 into it (q1 from 0.5 - 1e-12), one of
+    them out of it through a gap and in again: each is cut to a = 0 (its first crossing) in
+    one collision check with one configuration a step, where halvings would check 30 a step
+    (and end beyond the gap on the second)."""
+    from fta.measures.workspace.distance import kept_fractions
+
+    def excluded(q):
+        return (q[:, 0] > 0.5) & ~((q[:, 0] > 0.8) & (q[:, 0] < 1.2))
+
+    x = np.column_stack([np.full(3, 0.5 - 1e-12), np.zeros((3, 2))])
+    dx = np.array([[0.3, 0.1, 0.0], [1.0, 0.0, 0.1], [0.2, -0.2, 0.0]])
+    surface, calls = _cut_surface(excluded)
+    a, g = kept_fractions(surface, x, dx, np.zeros((2, 3)))
+    np.testing.assert_array_equal(a, 0.0)
+    assert calls == [3 + 2] and np.isfinite(g).all()
+    assert _bisected(excluded, x, dx)[1] > 0.5  # the halvings' crossing: q1 = 1.2
+
+
 @pytest.mark.parametrize(("rows", "calls_at_most", "per_row_at_most"),
-                         [(1, 6, 3 + 6 * 31), (8, 10, 3 + 10 * 7), (300, 30, 3 + 30)])
+                         [(1, 7, 4 + 6 * 31), (8, 11, 4 + 10 * 7), (300, 31, 4 + 30)])
 def test_a_cut_step_costs_a_few_collision_checks(rows, calls_at_most, per_row_at_most):
     """The cut of ``rows`` steps into collision and their slides with each joint held, counted
-    by a wrapper round the collision test: the held steps (3 joints) go into the first check,
-    and each check serves several halvings of every row: at one row 5 (31 configurations) a
-    check, at 8 rows 3 (7 each), at 300 rows one (plain bisection's 30 configurations a row
-    are then the cost, not the calls). Checked one halving at a time, with the held steps and
+    by a wrapper round the collision test: the held steps (3 joints) and each step's first
+    2^-30 go into the first check, and each check after it serves several halvings of every
+    row: at one row 5 (31 configurations) a check, at 8 rows 3 (7 each), at 300 rows one
+    (plain bisection's 30 configurations a row are then the cost, not the calls). Checked one halving at a time, with the held steps and
     the cut point each on their own, it took 34 calls at any number of rows."""
     from fta.measures.workspace.distance import stop_at_exclusion
 

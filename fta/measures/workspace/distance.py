@@ -393,6 +393,12 @@ def kept_fractions(surface: Surface, x: NDArray[np.float64], dx: NDArray[np.floa
     point checked is one the halvings would check, and ``a`` is bit for bit theirs (on a step
     that crosses the collision boundary more than once, the same crossing).
 
+    One check comes first: of ``extra`` and of each step's first ``2^-BISECTIONS``. A step
+    already left out there (its start on the collision boundary, heading into it: two in
+    three of the steps cut on Panda's descents, which slide along it) is cut to ``a = 0``
+    without its halvings (they find 0 too, unless the step leaves the collision and re-enters
+    it: then this is its first crossing, not theirs).
+
     Args:
         surface: the grid's surface (its chain's ``exclude`` set).
         x, dx: the steps' starts (kept) and steps (N, k).
@@ -402,27 +408,26 @@ def kept_fractions(surface: Surface, x: NDArray[np.float64], dx: NDArray[np.floa
         The fractions (N,) and the cell coordinates (M, d) of ``extra`` (NaN where left out).
     """
     chain, (n, k) = surface.chain, x.shape
-    a, width, done = np.zeros(n), np.ones(n), 0
-    g_extra = np.zeros((0, surface.dim))
-    rows = np.arange(n)
-    while done < BISECTIONS:
-        levels = halvings_per_call(n, BISECTIONS - done)
+    first = chain.project(x + 2.0**-BISECTIONS * dx)
+    g = grid_points(surface, np.concatenate([first, extra]))
+    todo = np.flatnonzero(np.isfinite(g[:n]).all(axis=1))
+    a, width, done = np.zeros(n), 1.0, 0
+    rows = np.arange(todo.size)
+    while done < BISECTIONS and todo.size:
+        levels = halvings_per_call(todo.size, BISECTIONS - done)
         m = 1 << levels
-        f = a[:, None] + width[:, None] * (np.arange(1, m) / m)  # (n, m - 1), exact dyadics
-        conf = chain.project((x[:, None, :] + f[:, :, None] * dx[:, None, :]).reshape(-1, k))
-        gp = grid_points(surface, np.concatenate([conf, extra]) if done == 0 else conf)
-        if done == 0:
-            g_extra = gp[len(conf):]
-        kept = np.isfinite(gp[: len(conf)]).all(axis=1).reshape(n, m - 1)
-        low, high = np.zeros(n, np.int64), np.full(n, m)
+        f = a[todo, None] + width * (np.arange(1, m) / m)  # (rows, m - 1), exact dyadics
+        conf = chain.project((x[todo, None, :] + f[:, :, None] * dx[todo, None, :]).reshape(-1, k))
+        kept = np.isfinite(grid_points(surface, conf)).all(axis=1).reshape(todo.size, m - 1)
+        low, high = np.zeros(todo.size, np.int64), np.full(todo.size, m)
         for _ in range(levels):  # the halvings, on the answers
             mid = (low + high) // 2
             ok = kept[rows, mid - 1]
             low, high = np.where(ok, mid, low), np.where(ok, high, mid)
-        a = a + width * (low / m)
-        width = width / m
+        a[todo] += width * (low / m)
+        width /= m
         done += levels
-    return a, g_extra
+    return a, g[n:]
 
 
 def halvings_per_call(rows: int, left: int) -> int:
