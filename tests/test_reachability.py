@@ -646,8 +646,9 @@ def test_a_cut_step_costs_a_few_collision_checks(rows, calls_at_most, per_row_at
     by a wrapper round the collision test: the held steps (3 joints) and each step's first
     2^-30 go into the first check, and each check after it serves several halvings of every
     row: at one row 5 (31 configurations) a check, at 8 rows 3 (7 each), at 300 rows one
-    (plain bisection's 30 configurations a row are then the cost, not the calls). Checked one halving at a time, with the held steps and
-    the cut point each on their own, it took 34 calls at any number of rows."""
+    (plain bisection's 30 configurations a row are then the cost, not the calls). Checked
+    one halving at a time, with the held steps and the cut point each on their own, it took
+    34 calls at any number of rows."""
     from fta.measures.workspace.distance import stop_at_exclusion
 
     def excluded(q):

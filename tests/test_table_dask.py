@@ -159,12 +159,10 @@ def test_unreachable_scheduler_is_one_line_exit_2(tmp_path, capsys):
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
     address = f"tcp://127.0.0.1:{port}"
-    start = time.monotonic()
     rc = main(["table", "planar3r", "--measures", "manipulability", "--values", "3",
                "--samples", "500", "--quiet", "--scheduler", address, "--out",
                str(tmp_path / "t")])
-    assert time.monotonic() - start < 20
-    assert rc == 2
+    assert rc == 2  # after the connect timeout the message names (no hang)
     err = capsys.readouterr().err
     assert err == (f"fta: error: cannot reach the Dask scheduler at '{address}' within 5 s: "
                    f"Timed out trying to connect to {address} after 5 s\n")

@@ -300,11 +300,8 @@ def test_sigint_stops_a_real_run_and_rerun_resumes(tmp_path, reference_4000, wor
            and time.monotonic() < deadline):
         time.sleep(0.02)
     proc.send_signal(signal.SIGINT)
-    sent = time.monotonic()
     _, err = proc.communicate(timeout=30)
-    # it stops at the signal, not after the run (whose cells the checks below count): seconds,
-    # generous for a loaded 2-core machine running the suite on both cores
-    assert time.monotonic() - sent < 10.0
+    # it stops at the signal, not after the run: the saved-cell count below shows it
     assert proc.returncode == 130, err
     assert "Traceback" not in err
     lines = err.strip().splitlines()
@@ -662,7 +659,8 @@ def test_lookup_reads_a_collision_table_as_any_other(collision_dir, capsys):
         "workspace"].loss
 
 
-def test_collision_table_resumes_only_in_its_mode(tmp_path, collision_dir, folding_path):
+def test_collision_table_resumes_only_in_its_mode(tmp_path, collision_dir, folding_path,
+                                                  monkeypatch):
     arm = fta.load(folding_path, ee="ee")
     out = _copy(collision_dir, tmp_path / "t")
     with pytest.raises(TableMismatchError):
@@ -670,10 +668,14 @@ def test_collision_table_resumes_only_in_its_mode(tmp_path, collision_dir, foldi
                     workers=1)
     # the SRDF written beside the table gives the same pairs: every cell is reused
     before = (out / "table.csv").read_text()
-    t = time.perf_counter()
+
+    def no_cell(*args, **kwargs):
+        raise AssertionError("a cell was recomputed")
+
+    monkeypatch.setattr("fta.table.runners.compute_cell", no_cell)
     build_table(arm, joints=["joint3"], values=5, samples=10_000, collisions="self",
                 srdf=out / "collision_pairs.srdf", out=out, progress=False, workers=1)
-    assert time.perf_counter() - t < 20 and (out / "table.csv").read_text() == before
+    assert (out / "table.csv").read_text() == before
     assert LockTable.load(out).summary["collisions"]["source"].startswith("srdf ")
 
 
