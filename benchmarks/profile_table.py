@@ -7,7 +7,10 @@ maximum stderr of its grid values. Sample counts do not depend on the machine's 
 times do (run it with ``NUMBA_NUM_THREADS=1``, as the table's workers run).
 
 Run: ``NUMBA_NUM_THREADS=1 python benchmarks/profile_table.py [--robot panda] [--values 73]
-[--measures workspace,manipulability] [--joints J1,J2] [--collisions off|self] [--out DIR]``.
+[--measures workspace,manipulability] [--joints J1,J2] [--collisions off|self] [--voxels]
+[--out DIR]``. ``--voxels`` turns the sector method off (``methods.MAX_ARCS = 0``), so a
+collision-free table is measured on the voxels a collision-aware one falls back to: what the
+collision test itself costs, apart from the symmetry it breaks.
 """
 
 from __future__ import annotations
@@ -22,6 +25,7 @@ from typing import Any
 import numpy as np
 
 import fta
+import fta.measures.workspace.methods as methods_module
 import fta.measures.workspace.study as study_module
 from fta.table import cells
 from fta.table.options import table_options
@@ -47,7 +51,10 @@ def main() -> None:
     ap.add_argument("--out", type=Path, default=None)
     ap.add_argument("--joints", default=None, help="comma-separated joint names (default all)")
     ap.add_argument("--collisions", default="off", help="off, self or scene")
+    ap.add_argument("--voxels", action="store_true", help="no sector method (voxels instead)")
     args = ap.parse_args()
+    if args.voxels:
+        methods_module.MAX_ARCS = 0
     study_module.measure_region = _logged(study_module.measure_region)
     arm = fta.load(args.robot)
     opts, points = table_options(
