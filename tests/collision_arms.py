@@ -275,3 +275,75 @@ def floor_volumes(c: float, lock: float) -> tuple[float, float]:
     m = abs(SL2 + SL3 * np.exp(1j * lock))
     full = ball_above(SL1 + SL2 + SL3, c)
     return full, ball_above(SL1 + m, c) - ball_above(abs(SL1 - m), c)
+
+
+#: The fork arm: the outline (x, y) of its base's fork, counter-clockwise, a tall prong at
+#: x in [0.3, 0.4] (up to y = 0.3) and a short one at x in [0.6, 0.7] (up to y = 0), joined by
+#: a bar at y in [-0.3, -0.2]; the prism is 0.1 m thick in z. Not convex: its hull spans the
+#: gap between the prongs.
+FORK = ((0.7, -0.3), (0.7, 0.0), (0.6, 0.0), (0.6, -0.2), (0.4, -0.2), (0.4, 0.3), (0.3, 0.3),
+        (0.3, -0.3))
+#: The fork's outline cut into convex pieces (indices into FORK), each a fan of triangles.
+FORK_PIECES = ((0, 1, 2, 3), (0, 3, 4, 7), (7, 4, 5, 6))
+#: Points per outline edge: more than coal's 32 vertices, where a convex shape's support
+#: starts climbing the mesh's neighbours instead of scanning every vertex.
+FORK_SPLIT = 3
+#: Half side of the cube on the fork arm's end (m).
+CUBE = 0.04
+
+
+def _prism_obj(outline: list[tuple[float, float]], pieces: list[list[int]],
+               half: float) -> str:
+    """An OBJ prism of ``outline`` (z in [-half, half]); caps from the convex ``pieces``."""
+    n = len(outline)
+    lines = [f"v {x:.17g} {y:.17g} {z:.17g}" for z in (-half, half) for x, y in outline]
+    for piece in pieces:
+        for a, b in zip(piece[1:-1], piece[2:], strict=True):
+            lines.append(f"f {piece[0] + 1} {b + 1} {a + 1}")  # bottom, facing -z
+            lines.append(f"f {piece[0] + n + 1} {a + n + 1} {b + n + 1}")
+    for i in range(n):
+        j = (i + 1) % n
+        lines += [f"f {i + 1} {j + 1} {j + n + 1}", f"f {i + 1} {j + n + 1} {i + n + 1}"]
+    return "\n".join(lines) + "\n"
+
+
+def fork_obj() -> str:
+    """The fork's mesh: :data:`FORK` with every edge cut into :data:`FORK_SPLIT` pieces."""
+    outline: list[tuple[float, float]] = []
+    index: dict[int, int] = {}
+    for i, (p, q) in enumerate(zip(FORK, FORK[1:] + FORK[:1], strict=True)):
+        index[i] = len(outline)
+        outline += [(p[0] + (q[0] - p[0]) * s / FORK_SPLIT, p[1] + (q[1] - p[1]) * s / FORK_SPLIT)
+                    for s in range(FORK_SPLIT)]
+    pieces = []
+    for piece in FORK_PIECES:  # each piece's corners and the outline points between them
+        ring: list[int] = []
+        for a, b in zip(piece, piece[1:] + piece[:1], strict=True):
+            ring.append(index[a])
+            if (b - a) % len(FORK) == 1:
+                ring += [index[a] + s for s in range(1, FORK_SPLIT)]
+        pieces.append(ring)
+    return _prism_obj(outline, pieces, 0.05)
+
+
+def cube_obj(half: float = CUBE) -> str:
+    """A cube's mesh, side ``2 half``."""
+    square = [(-half, -half), (half, -half), (half, half), (-half, half)]
+    return _prism_obj(square, [[0, 1, 2, 3]], half)
+
+
+def write_fork(folder: Path) -> Path:
+    """A planar 2R arm (links 0.5 and 0.3 m, joints about z) whose base carries the fork mesh
+    and whose end a cube mesh: one mesh pair, not convex on one side."""
+    (folder / "fork.obj").write_text(fork_obj())
+    (folder / "cube.obj").write_text(cube_obj())
+    path = folder / "fork.urdf"
+    path.write_text(
+        '<?xml version="1.0"?>\n<robot name="fork">\n'
+        '  <link name="base"><collision><geometry><mesh filename="fork.obj"/></geometry>'
+        '</collision></link>\n  <link name="link1"/>\n'
+        '  <link name="link2"><collision><origin xyz="0.3 0 0" rpy="0 0 0"/><geometry>'
+        '<mesh filename="cube.obj"/></geometry></collision></link>\n'
+        + _joint("joint1", "base", "link1", 0.0) + _joint("joint2", "link1", "link2", 0.5)
+        + "</robot>\n")
+    return path

@@ -1,10 +1,13 @@
 """Checking chosen geometry pairs at many configurations: a conservative bounding-sphere test
-first (each geometry's local bounding box's sphere, placed by the compiled kinematics), coal only
-for the pairs whose spheres overlap, one small ``GeometryPool`` per pair (docs/collisions.md)."""
+first (each geometry's local bounding box's sphere, placed by the compiled kinematics), then for
+a pair with a mesh the convex hulls of its meshes (with a security margin, so that they never
+say "free" where the meshes would say "collision"), coal's mesh test only for the pairs that
+pass both, one small ``GeometryPool`` per pair and stage (docs/collisions.md)."""
 
 from __future__ import annotations
 
 import dataclasses
+import warnings
 from collections.abc import Sequence
 from functools import cached_property
 from typing import Any
@@ -20,6 +23,13 @@ from fta.robot import Arm
 PARALLEL_MIN = 2048
 #: Relative slack of the sphere test (round-off in the placements; the test stays conservative).
 SPHERE_SLACK = 1e-9
+#: Security margin (m) of the convex-hull test. Coal says two meshes collide when GJK on a
+#: triangle pair comes within its tolerance (``gjk_tolerance``, 1e-6 m) of contact; on the hulls
+#: GJK says "free" only when the hulls' distance exceeds the margin less that tolerance (its
+#: convergence test, ``(1 + distance) * gjk_tolerance``). So "free" on the hulls implies "free"
+#: on the meshes while the margin exceeds twice the tolerance with room for the round-off of
+#: the placements (docs/collisions.md, Costs): 1e-5 m is five times that.
+HULL_MARGIN = 1e-5
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -74,6 +84,60 @@ def _sphere(arm: Arm, g: pin.GeometryObject) -> _Sphere | None:
     return _Sphere(chain, columns, held, centre, radius)
 
 
+def _hull(g: pin.GeometryObject) -> pin.GeometryObject | None:
+    """A copy of geometry ``g`` whose geometry is the convex hull of its mesh's vertices
+    (qhull); ``None`` for a geometry that is no mesh (a primitive is its own test) or a flat
+    mesh qhull cannot wrap."""
+    geo = g.geometry
+    if not isinstance(geo, pin.coal.BVHModelBase) or geo.num_vertices < 4:
+        return None
+    points = pin.coal.StdVec_Vec3s()
+    for v in np.asarray(geo.vertices(), dtype=float):
+        points.append(v)
+    try:
+        hull = pin.coal.ConvexBase.convexHull(points, False, "Qt")
+    except (RuntimeError, ValueError):  # qhull: flat or degenerate point set
+        return None
+    out = g.copy()
+    out.geometry = hull
+    return out
+
+
+def _pool(arm: Arm, objects: Sequence[pin.GeometryObject], threads: int,
+          margin: float = 0.0) -> Any:
+    """A ``GeometryPool`` of the one pair ``objects`` whose collision requests have security
+    margin ``margin`` and start GJK from coal's default guess at every configuration.
+
+    Pinocchio's own requests start it from the previous call's result (a cached guess), so
+    within GJK's tolerance of contact an answer would depend on which configurations the pool
+    checked before (their order, the batching, the thread and worker count, the pairs and
+    stages before it); with the default guess it is a function of the configuration alone.
+    """
+    small = pin.GeometryModel()
+    for g in objects:
+        small.addGeometryObject(g)
+    small.addCollisionPair(pin.CollisionPair(0, 1))
+    pool = pin.GeometryPool(arm.model, small, threads)
+    for data in pool.getGeometryDatas():
+        for request in data.collisionRequests:
+            request.security_margin = margin
+            request.gjk_initial_guess = pin.coal.GJKInitialGuess.DefaultGuess
+            with warnings.catch_warnings():  # deprecated in coal 3, still read by its solver
+                warnings.simplefilter("ignore", DeprecationWarning)
+                request.enable_cached_gjk_guess = False
+    return pool
+
+
+def _collide(pool: Any, q: NDArray[np.float64], idx: NDArray[np.intp],
+             threads: int) -> NDArray[np.bool_]:
+    """(len(idx),) coal's answer of ``pool``'s pair at the configurations ``q[idx]``."""
+    qs = np.asfortranarray(q[idx].T)
+    # a parallel region per pair: worth its fork and join only for many configurations (on a
+    # busy machine a join waits for a descheduled thread)
+    threads = threads if idx.size >= PARALLEL_MIN * threads else 1
+    return np.asarray(pin.computeCollisionsInParallel(threads, pool, qs, True), dtype=bool)
+
+
 class PairChecker:
     """Collision answers of chosen geometry pairs of ``geometry`` at chain configurations.
 
@@ -81,13 +145,20 @@ class PairChecker:
         arm: the arm whose chain coordinates are given.
         geometry: the collision geometry; ``pairs`` the geometry index pairs to check.
         threads: threads of each batched check (answers do not depend on it).
+        hulls: test a pair with a mesh on the convex hulls first (:data:`HULL_MARGIN`), the
+            meshes only where the hulls collide (the answers are the meshes' either way).
     """
 
     def __init__(self, arm: Arm, geometry: pin.GeometryModel,
-                 pairs: Sequence[tuple[int, int]], threads: int) -> None:
-        self.arm, self.geometry, self.threads = arm, geometry, threads
+                 pairs: Sequence[tuple[int, int]], threads: int, hulls: bool = True) -> None:
+        self.arm, self.geometry, self.threads, self.hulls = arm, geometry, threads, hulls
         self.pairs = tuple((int(a), int(b)) for a, b in pairs)
         self._pools: dict[int, Any] = {}
+        self._hull_pools: dict[int, Any] = {}
+        # per pair: configurations coal checked, and those in collision (the order of the
+        # pairs in a check, most often colliding first; answers do not depend on it)
+        self._tried = np.zeros(len(self.pairs), np.int64)
+        self._hits = np.zeros(len(self.pairs), np.int64)
 
     def __getstate__(self) -> dict[str, Any]:
         """Pickled without the coal pools (they do not pickle; each process builds its own
@@ -95,7 +166,14 @@ class PairChecker:
         whose refinement surface holds the collision test."""
         state = dict(self.__dict__)
         state["_pools"] = {}
+        state["_hull_pools"] = {}
+        state.pop("_hull_objects", None)
         return state
+
+    @cached_property
+    def _hull_objects(self) -> list[pin.GeometryObject | None]:
+        """Each geometry's convex-hull copy (``None``: no mesh), built when first needed."""
+        return [_hull(g) for g in self.geometry.geometryObjects]
 
     @cached_property
     def _spheres(self) -> list[_Sphere | None]:
@@ -143,19 +221,32 @@ class PairChecker:
         return out
 
     def _pool(self, k: int) -> Any:
+        """The coal pool of pair ``k``'s own geometries."""
         if k not in self._pools:
-            small = pin.GeometryModel()
-            for i in self.pairs[k]:
-                small.addGeometryObject(self.geometry.geometryObjects[i])
-            small.addCollisionPair(pin.CollisionPair(0, 1))
-            self._pools[k] = pin.GeometryPool(self.arm.model, small, self.threads)
+            objs = self.geometry.geometryObjects
+            self._pools[k] = _pool(self.arm, [objs[i] for i in self.pairs[k]], self.threads)
         return self._pools[k]
+
+    def _hull_pool(self, k: int) -> Any | None:
+        """The coal pool of pair ``k`` with its meshes' convex hulls and :data:`HULL_MARGIN`;
+        ``None`` when the pair has no mesh (or hulls are off)."""
+        if not self.hulls:
+            return None
+        if k not in self._hull_pools:
+            objs = self.geometry.geometryObjects
+            hulls = [self._hull_objects[i] for i in self.pairs[k]]
+            self._hull_pools[k] = None if all(h is None for h in hulls) else _pool(
+                self.arm, [objs[i] if h is None else h for i, h in zip(self.pairs[k], hulls,
+                                                                       strict=True)],
+                self.threads, HULL_MARGIN)
+        return self._hull_pools[k]
 
     def check(self, theta: NDArray[np.float64],
               which: Sequence[int] | None = None) -> NDArray[np.bool_]:
         """(N,) whether any of the pairs ``which`` (indices into :attr:`pairs`, default all) is
         in collision at each chain configuration ``theta`` (N, n). Coal checks a pair only
-        where the bounding spheres overlap and no earlier pair already collides."""
+        where the bounding spheres overlap and no earlier pair already collides, and a pair
+        with a mesh only where the hulls collide too."""
         theta = np.atleast_2d(np.asarray(theta, dtype=float))
         which = list(range(len(self.pairs))) if which is None else [int(k) for k in which]
         hit = np.zeros(len(theta), bool)
@@ -163,12 +254,23 @@ class PairChecker:
             return hit
         near = self.near(theta, which)
         q = self.arm.configuration(theta)
-        for col, k in enumerate(which):
+        for col in self._order(which):
+            k = which[col]
             idx = np.flatnonzero(near[:, col] & ~hit)
+            self._tried[k] += idx.size
+            hull = self._hull_pool(k) if idx.size else None
+            if hull is not None:
+                idx = idx[_collide(hull, q, idx, self.threads)]
             if idx.size:
-                qs = np.asfortranarray(q[idx].T)
-                # a parallel region per pair: worth its fork and join only for many
-                # configurations (on a busy machine a join waits for a descheduled thread)
-                threads = self.threads if idx.size >= PARALLEL_MIN * self.threads else 1
-                hit[idx] = pin.computeCollisionsInParallel(threads, self._pool(k), qs, True)
+                found = _collide(self._pool(k), q, idx, self.threads)
+                hit[idx] = found
+                self._hits[k] += int(found.sum())
         return hit
+
+    def _order(self, which: Sequence[int]) -> list[int]:
+        """Positions in ``which`` in the order to check them: the pairs that collided most
+        often (share of the configurations checked so far) first, so that the check of a
+        configuration in collision stops early; ties keep their order."""
+        ks = np.asarray(which, dtype=np.int64)
+        share = (self._hits[ks] + 1.0) / (self._tried[ks] + 2.0)
+        return [int(c) for c in np.argsort(-share, kind="stable")]
