@@ -18,8 +18,19 @@ one after the other, wall time and ratio.
 ``--collision-model``) on the same configurations: the Pinocchio loop, fta's check, the share in
 collision of each, and how often they disagree.
 
-Medians over ``--repeat`` runs for (1) and (4); the load average is printed, since the machine
-is shared. Run: ``python benchmarks/bench_collisions.py [--skip-locks] [--models]``.
+(5) With ``--checker``: the cost of one check of one Panda configuration (mesh model, one
+thread), at random configurations and at configurations near contact (those that the boundary
+points' descents of Panda's joint 4 lock at -2.8 check, recorded in a lock at 62,500 samples;
+or ``--boundary FILE.npy``, chain coordinates N x 7), by the stages of ``PairChecker``: the
+meshes alone in the pairs' fixed order (before the seventh round), the convex-hull stage
+before the meshes, and the hulls with the most-colliding pairs first (fta's check); also
+Pinocchio's own requests (GJK warm-started from the pool's last call: the check before the
+seventh round), and how many answers those change. The answers of the three stages must agree
+(asserted).
+
+Medians over ``--repeat`` runs for (1), (4) and (5); the load average is printed, since the
+machine is shared. Run: ``python benchmarks/bench_collisions.py [--skip-locks] [--models]
+[--checker]``.
 """
 
 from __future__ import annotations
@@ -28,7 +39,9 @@ import argparse
 import json
 import os
 import statistics
+import sys
 import time
+import warnings
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -38,18 +51,20 @@ import pinocchio as pin
 
 import fta
 from fta.collision import SelfCollision, self_collision
+from fta.collision import pairs as checker_pairs
 from fta.measures import collisions as collision_filter
 from fta.measures.manipulability import ManipulabilityStudy
 from fta.measures.workspace import WorkspaceStudy, occupancy
 from fta.sampling import uniform
 
 
-def _median(f: Callable[[], Any], repeat: int) -> float:
+def _median(f: Callable[[], Any], repeat: int,
+            clock: Callable[[], float] = time.perf_counter) -> float:
     times = []
     for _ in range(repeat):
-        t = time.perf_counter()
+        t = clock()
         f()
-        times.append(time.perf_counter() - t)
+        times.append(clock() - t)
     return statistics.median(times)
 
 
@@ -187,6 +202,84 @@ def _models(n: int, repeat: int) -> None:
           f"only: {int((~a & b).sum())} of {len(a)}")
 
 
+def descent_configurations(test: SelfCollision, n: int) -> np.ndarray:
+    """``n`` of the configurations (seeded subset) that the boundary points' descents check
+    (``distance.stop_at_exclusion``) in Panda's joint 4 workspace lock at -2.8 at 62,500
+    samples: configurations near the collision boundary, most of them in collision."""
+    seen: list[np.ndarray] = []
+    check = checker_pairs.PairChecker.check
+
+    def inside_descent() -> bool:
+        frame = sys._getframe(2)
+        while frame is not None and frame.f_code.co_name != "stop_at_exclusion":
+            frame = frame.f_back  # type: ignore[assignment]
+        return frame is not None
+
+    def spy(self: Any, theta: np.ndarray, which: Any = None) -> np.ndarray:
+        if inside_descent():
+            seen.append(np.atleast_2d(theta).copy())
+        return check(self, theta, which)
+    checker_pairs.PairChecker.check = spy  # type: ignore[method-assign]
+    try:
+        WorkspaceStudy(test.arm, ["panda_joint4"], samples=62_500, collisions=test,
+                       seed=0).result([-2.8])
+    finally:
+        checker_pairs.PairChecker.check = check  # type: ignore[method-assign]
+    theta = np.concatenate(seen)
+    return theta[np.random.default_rng(0).permutation(len(theta))[:n]]
+
+
+def _cached_guess(checker: checker_pairs.PairChecker) -> None:
+    """Pinocchio's own requests on every pool of ``checker``: GJK warm-started from the pool's
+    last call (the check before the seventh round)."""
+    for k in range(len(checker.pairs)):
+        for data in checker._pool(k).getGeometryDatas():
+            for request in data.collisionRequests:
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore", DeprecationWarning)
+                    request.enable_cached_gjk_guess = True
+
+
+def _checker(n: int, repeat: int, boundary: str | None) -> None:
+    """(5): one check of one Panda configuration, by stage, at random and near-contact
+    configurations."""
+    arm = fta.load("panda")
+    test = self_collision(arm, workers=1)
+    pairs = test._checker.pairs
+    random = uniform(arm.limits, n, seed=0)
+    near = np.load(boundary) if boundary else descent_configurations(test, 4 * n)
+
+    def fixed_order(self: Any, which: Any) -> list[int]:
+        return list(range(len(which)))
+
+    def stage(hulls: bool, order: bool, cached: bool = False) -> Callable[[np.ndarray], Any]:
+        c = checker_pairs.PairChecker(arm, test.geometry, pairs, 1, hulls=hulls)
+        if not order:
+            c._order = fixed_order.__get__(c)  # type: ignore[method-assign]
+        if cached:
+            _cached_guess(c)
+
+        def run(theta: np.ndarray) -> np.ndarray:
+            return np.concatenate([c.check(theta[s:s + 4096])
+                                   for s in range(0, len(theta), 4096)])
+        return run
+    stages = {"meshes, fixed order (before)": stage(False, False),
+              "hulls, then meshes": stage(True, False),
+              "hulls, most-colliding pairs first (fta)": stage(True, True),
+              "meshes, Pinocchio's warm-started GJK": stage(False, False, True)}
+    for label, theta in (("random", random), ("near contact", near)):
+        answers = {k: f(theta) for k, f in stages.items()}  # also builds every pool
+        times = {k: _median(lambda f=f, x=theta: f(x), repeat, time.process_time)
+                 for k, f in stages.items()}
+        want = answers["meshes, fixed order (before)"]
+        print(f"{label} configurations: {len(theta)}, in collision {want.mean():.3f} "
+              f"(load {os.getloadavg()[0]:.2f})")
+        for k, t in times.items():
+            differ = int((answers[k] != want).sum())
+            print(f"  {k:42s} {1e6 * t / len(theta):7.1f} us CPU   answers differing {differ}")
+            assert differ == 0 or "warm" in k, k
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--samples", type=int, default=2000)
@@ -198,6 +291,10 @@ def main() -> None:
     parser.add_argument("--skip-configurations", action="store_true")
     parser.add_argument("--models", action="store_true",
                         help="also compare Panda's collision models (urdf, primitive)")
+    parser.add_argument("--checker", action="store_true",
+                        help="also time the stages of one Panda check (random, near contact)")
+    parser.add_argument("--boundary", metavar="FILE.npy",
+                        help="near-contact configurations for --checker (N x 7)")
     parser.add_argument("--table", metavar="J1,J2", help="also time a Panda table of these joints")
     parser.add_argument("--values", type=int, default=9)
     parser.add_argument("--workers", type=int, default=2)
@@ -217,6 +314,8 @@ def main() -> None:
         _table(args.table, args.values, args.workers, args.table_samples)
     if args.models:
         _models(args.samples, args.repeat)
+    if args.checker:
+        _checker(args.samples, args.repeat, args.boundary)
     print(f"load average after:  {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
 
 
