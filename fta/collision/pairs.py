@@ -202,6 +202,7 @@ class PairChecker:
         unknown): only these can be in collision."""
         c = self.centres(theta, sorted({i for k in which for i in self.pairs[k]}))
         out = np.ones((len(theta), len(which)), bool)
+        balls: list[tuple[int, int, int, float]] = []  # column, a, b, squared reach
         for col, k in enumerate(which):
             a, b = self.pairs[k]
             sa, sb = self._spheres[a], self._spheres[b]
@@ -217,7 +218,10 @@ class PairChecker:
                 out[:, col] = low <= d  # the sphere reaches into the half-space
                 continue
             reach = (sa.radius + sb.radius) * (1.0 + SPHERE_SLACK) + SPHERE_SLACK
-            out[:, col] = np.sum((c[:, a] - c[:, b]) ** 2, axis=1) <= reach * reach
+            balls.append((col, a, b, reach * reach))
+        if balls:  # every pair of spheres at once
+            cols, a_, b_, reach2 = (np.array(v) for v in zip(*balls, strict=True))
+            out[:, cols] = np.sum((c[:, a_] - c[:, b_]) ** 2, axis=2) <= reach2
         return out
 
     def _pool(self, k: int) -> Any:
