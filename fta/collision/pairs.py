@@ -23,12 +23,12 @@ from fta.robot import Arm
 PARALLEL_MIN = 2048
 #: Relative slack of the sphere test (round-off in the placements; the test stays conservative).
 SPHERE_SLACK = 1e-9
-#: Security margin (m) of the convex-hull test. Coal says two meshes collide when GJK on a
-#: triangle pair comes within its tolerance (``gjk_tolerance``, 1e-6 m) of contact; on the hulls
-#: GJK says "free" only when the hulls' distance exceeds the margin less that tolerance (its
-#: convergence test, ``(1 + distance) * gjk_tolerance``). So "free" on the hulls implies "free"
-#: on the meshes while the margin exceeds twice the tolerance with room for the round-off of
-#: the placements (docs/collisions.md, Costs): 1e-5 m is five times that.
+#: Security margin (m) of the convex-hull test. Coal says two meshes collide only when GJK on
+#: a triangle pair ends within its tolerance (``gjk_tolerance``, 1e-6 m) of contact; on the hulls
+#: GJK says "free" only when they are at least ``margin - (1 + margin) * gjk_tolerance`` apart
+#: (its convergence test). A hull holds its mesh, so "free" on the hulls implies "free" on the
+#: meshes for any margin above twice the tolerance (docs/collisions.md, Method): 1e-5 m is five
+#: times that.
 HULL_MARGIN = 1e-5
 
 
@@ -111,7 +111,8 @@ def _pool(arm: Arm, objects: Sequence[pin.GeometryObject], threads: int,
     Pinocchio's own requests start it from the previous call's result (a cached guess), so
     within GJK's tolerance of contact an answer would depend on which configurations the pool
     checked before (their order, the batching, the thread and worker count, the pairs and
-    stages before it); with the default guess it is a function of the configuration alone.
+    stages before it); with the default guess it does not (but for the rare case that
+    docs/collisions.md, Method, describes).
     """
     small = pin.GeometryModel()
     for g in objects:
