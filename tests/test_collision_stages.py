@@ -97,7 +97,10 @@ def test_answers_do_not_depend_on_what_was_checked_before() -> None:
     theta = near_contact(pair, uniform(arm.limits, 20000, seed=2), 34)[0][20000:]
     want = plain(arm, test.geometry, [pairs[k]], theta)
     assert len(theta) >= 34 * 20 and 0.05 < want.mean() < 0.95
+    shuffled = np.random.default_rng(0).permutation(len(theta))
     for hulls in (False, True):
         checker = PairChecker(arm, test.geometry, pairs, 1, hulls=hulls)
-        np.testing.assert_array_equal(checker.check(theta, [k]), want)
-        np.testing.assert_array_equal(checker.check(theta[::-1], [k])[::-1], want)
+        for order in (np.arange(len(theta)), np.arange(len(theta))[::-1], shuffled):
+            got = np.empty(len(theta), bool)
+            got[order] = checker.check(theta[order], [k])
+            np.testing.assert_array_equal(got, want)
