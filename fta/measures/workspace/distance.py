@@ -350,7 +350,7 @@ def stop_at_exclusion(surface: Surface, x: NDArray[np.float64], dx: NDArray[np.f
     the steps with one joint held (``held_step(rows, held)``, as a joint at its limit is held),
     by the distance of the point to the target box [lo, hi]. So a descent ends on the boundary
     of the configurations kept and slides along it, not stalls short of it on rejected steps.
-    The held steps go into the bisection's first collision check: 6 to 30 checks in all (by
+    The held steps go into the first collision check: 7 to 31 checks in all (by
     the number of steps cut, :func:`halvings_per_call`), whatever the number of joints.
 
     Args:
