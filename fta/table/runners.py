@@ -137,6 +137,13 @@ def _stop_pool(pool: ProcessPoolExecutor) -> None:
             p.terminate()
         for p in procs:
             p.join(2.0)
+        # the executor's manager thread notices the dead workers and closes its wakeup pipe;
+        # wait for it, or the interpreter's exit hook (concurrent.futures' _python_exit) can
+        # write to that pipe while it closes and print a traceback (CPython 3.11; seen once
+        # in the SIGINT test on a loaded machine)
+        manager = getattr(pool, "_executor_manager_thread", None)
+        if manager is not None:
+            manager.join(5.0)
     finally:
         if main:
             signal.signal(signal.SIGINT, old)
