@@ -257,10 +257,10 @@ class PairChecker:
         if k not in self._hull_pools:
             objs = self.geometry.geometryObjects
             hulls = [self._hull_objects[i] for i in self.pairs[k]]
-            self._hull_pools[k] = None if all(h is None for h in hulls) else _pool(
-                self.arm, [objs[i] if h is None else h for i, h in zip(self.pairs[k], hulls,
-                                                                       strict=True)],
-                self.threads, HULL_MARGIN)
+            stage = [objs[i] if h is None else h for i, h in zip(self.pairs[k], hulls,
+                                                                 strict=True)]
+            self._hull_pools[k] = (None if all(h is None for h in hulls) else
+                                   _pool(self.arm, stage, self.threads, HULL_MARGIN))
         return self._hull_pools[k]
 
     def check(self, theta: NDArray[np.float64],
