@@ -92,11 +92,13 @@ def test_answers_do_not_depend_on_what_was_checked_before() -> None:
     k = [(objs[a].name, objs[b].name) for a, b in pairs].index(
         ("panda_link0_0", "panda_leftfinger_3"))
 
-    def pair(theta: np.ndarray) -> np.ndarray:
-        return PairChecker(arm, test.geometry, pairs, 1).check(theta, [k])
-    theta = near_contact(pair, uniform(arm.limits, 20000, seed=2), 34)[0][20000:]
+    def pair(theta: np.ndarray) -> np.ndarray:  # a fresh checker each time, no history
+        return PairChecker(arm, test.geometry, pairs, 1, hulls=False).check(theta, [k])
+    # ~250 segments bisected to contact: with Pinocchio's cached guess 8 of their 8,466
+    # configurations changed their answer (20 segments, 884 configurations, showed 1)
+    theta = near_contact(pair, uniform(arm.limits, 200_000, seed=2), 34)[0][200_000:]
     want = plain(arm, test.geometry, [pairs[k]], theta)
-    assert len(theta) >= 34 * 20 and 0.05 < want.mean() < 0.95
+    assert len(theta) >= 34 * 200 and 0.05 < want.mean() < 0.95
     shuffled = np.random.default_rng(0).permutation(len(theta))
     for hulls in (False, True):
         checker = PairChecker(arm, test.geometry, pairs, 1, hulls=hulls)
