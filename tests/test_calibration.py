@@ -434,3 +434,42 @@ def test_a_thin_feature_is_one_between_close_sheets(gap, thin):
     edge = Edge(np.concatenate([low, high]), normals)
     cell = np.array([[0.0, 0.0, gap / 2 - 0.5]])
     assert bool(cell_fractions(edge, cell, False)[3][0]) is thin
+
+
+def test_points_on_a_fold_just_inside_the_boundary_are_dropped():
+    """Boundary points of an exact ball of 18 cells, one in ten moved 0.04 cells inward (as
+    descents that end on a fold of the map just inside Panda's outer sphere): the convex rule
+    takes the least of six surfaces, so they make the sub-cell size small by many error bars;
+    ``unshadowed`` drops moved points only, and the size is back within 3 bars of the
+    exact volume."""
+    from fta.measures.workspace.boundary import Edge, unshadowed
+    from fta.measures.workspace.occupancy import mask_size
+
+    radius, offset, n = 18.0, np.array([0.3, 0.6, 0.1]), 42
+    exact = 4 / 3 * math.pi * radius**3
+    mask = cells_meeting_ball(radius, offset, n)
+    edge = sphere_edge(n / 2 + offset, (radius,), mask)
+    moved = np.random.default_rng(4).random(len(edge.points)) < 0.1
+    p = edge.points - 0.04 * moved[:, None] * edge.normals
+    raw = Edge(p, edge.normals)
+    size, err = mask_size(mask, 1.0, "voxel", edge=raw)
+    assert size - exact < -5 * err  # the fold points' cut
+    kept = unshadowed(raw)
+    dropped = ~(p[:, None, :] == kept.points[None, :, :]).all(axis=2).any(axis=1)
+    assert not np.any(dropped & ~moved)  # no point of the sphere itself
+    assert dropped[moved].mean() > 0.8
+    size, err = mask_size(mask, 1.0, "voxel", edge=kept)
+    assert abs(size - exact) <= 3 * err
+    assert len(unshadowed(edge).points) == len(edge.points)  # nothing to drop on the sphere
+
+
+def test_no_point_of_a_turned_box_is_shadowed():
+    """A box's points as the descents find them, edge points with normals between their faces'
+    among them: none is dropped (without the allowance for the normals' turn, the face points
+    next to an edge were, and the battery's gantry box came out small by 3-4 of its bars)."""
+    from fta.measures.workspace.boundary import unshadowed
+
+    rng = np.random.default_rng(1)
+    for _ in range(3):
+        _, _, edge = box_edge(rng, rng.uniform(5, 14, 3))
+        assert len(unshadowed(edge).points) == len(edge.points)

@@ -126,6 +126,58 @@ class Edge:
     normals: NDArray[np.float64]
 
 
+#: Shadowed boundary points (3-D, :func:`unshadowed`): neighbours within this (cells) whose
+#: normals agree to this cosine are compared, and a point this far (cells) inside one of them is
+#: dropped.
+SHADOW_REACH = 2.0
+SHADOW_COS = 0.9
+SHADOW_DEPTH = 0.01
+
+
+def unshadowed(edge: Edge) -> Edge:
+    """The boundary points without those that lie inside the region seen from a neighbour.
+
+    A descent ends at the boundary point nearest its target or on a fold of the map just inside
+    the boundary (a local maximum of the reach: on Panda with joint 4 locked at -1.5, 12 % of
+    the points on the outer sphere lay on a second sphere 1.9 mm, 0.04 cells, inside it). The
+    fractions take the intersection of the nearest points' surfaces where they turn convex, so
+    one such point among a cell's six cut it: the voxel sizes came out small by up to 16 times
+    their bar (benchmarks/README.md, Eighth round). Two points on one smooth surface with
+    normals n_i, n_j have ``(p_j - p_i) . (n_i + n_j) / 2`` zero on a sphere and of third order
+    in their distance on any smooth surface; it is the depth of p_i below p_j's sheet where the
+    two sheets are parallel. A point is dropped when it lies more than :data:`SHADOW_DEPTH`
+    below a neighbour within :data:`SHADOW_REACH` whose normal agrees with its own to
+    :data:`SHADOW_COS`, beyond what the turn of the normals between them explains (half their
+    distance times the normals' difference: a box's face point next to an edge point, whose
+    normal lies between the faces', is not dropped); sheets that face each other are never
+    compared.
+
+    Args:
+        edge: boundary points and normals (cell coordinates).
+
+    Returns:
+        The points that no neighbour shadows.
+    """
+    p, n = edge.points, edge.normals
+    if len(p) < 2:
+        return edge
+    pairs = spatial.cKDTree(p).query_pairs(SHADOW_REACH, output_type="ndarray")
+    if not len(pairs):
+        return edge
+    i, j = pairs[:, 0], pairs[:, 1]
+    similar = np.einsum("kd,kd->k", n[i], n[j]) > SHADOW_COS
+    i, j = i[similar], j[similar]
+    gap = p[j] - p[i]
+    depth = 0.5 * np.einsum("kd,kd->k", gap, n[i] + n[j])  # of i below j
+    # what the normals' turn between the two explains (curvature, or an edge point's normal
+    # between its faces': there depth is half the gap times the turn, never more)
+    bend = 0.5 * np.linalg.norm(gap, axis=1) * np.linalg.norm(n[i] - n[j], axis=1)
+    drop = np.zeros(len(p), bool)
+    drop[i[depth > SHADOW_DEPTH + bend]] = True
+    drop[j[depth < -SHADOW_DEPTH - bend]] = True
+    return Edge(p[~drop], n[~drop])
+
+
 def box_fraction(n: NDArray[np.float64], b: NDArray[np.float64], a: float) -> NDArray[np.float64]:
     """The fraction of the box ``[0, a]^d`` where ``n . u <= b``, for each row of ``n`` (N, d)
     and ``b`` (N,): the alternating sum over the box's vertices of ``max(0, b - n . v)^d``
