@@ -718,6 +718,31 @@ def test_a_skipped_budget_ends_at_the_fixed_budgets_measurement(half_ball, monke
     assert (r.loss, r.stderr, r.samples) == (f.loss, f.stderr, f.samples)
 
 
+def test_a_coarse_voxel_rung_does_not_stop_a_tolerance_ladder(tmp_path, monkeypatch):
+    """On voxels (a slide before the yaw: no axis fixed in the world) a tolerance the first
+    rung meets: the ladder goes on past the rungs whose default grid is coarser than 30 cells
+    (100k: 22 cells, 200k: 28) to 400k (35 cells); given a resolution, the first rung stops it."""
+    from battery import cases
+
+    case = next(c for c in cases() if c.name.startswith("slide-x"))
+    arm = fta.load(str(write(tmp_path, case.urdf, "slide")))
+    calls: list[int] = []
+    real = study_module.measure_region
+
+    def counted(*args, **kwargs):
+        calls.append(kwargs["samples"])
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(study_module, "measure_region", counted)
+    joint, value = next(iter(case.lock.items()))
+    for resolution, want in ((None, [400_000, 100_000, 400_000]), (24, [400_000, 100_000])):
+        calls.clear()
+        study = WorkspaceStudy(arm, [joint], samples=400_000, tolerance=0.01, seed=1,
+                               resolution=resolution)
+        r = study.result([value])
+        assert calls == want and r.details["method"] == "voxel" and r.stderr <= 0.01
+
+
 def test_locks_before_the_symmetry_axis_share_one_measurement(tmp_path):
     """A tilt joint before the yaw moves the workspace rigidly: every tilt lock gets the size
     measured once, at the middle of its limits, which agrees with measuring that lock itself."""

@@ -34,6 +34,7 @@ from fta.measures.workspace.geometry import BoundingBox, task_dim
 from fta.measures.workspace.methods import (
     DEFAULT_RESOLUTION,
     choose_method,
+    grid_resolution,
     invariant_joints,
     measure_region,
 )
@@ -69,6 +70,12 @@ LOW_RUNG_FLOOR = 62_500
 STALLED = 0.85
 STALL_LIMIT = 2.0
 STALL_FROM = 4
+#: A voxel grid coarser than this (cells along its longest side; the default grid coarsens with
+#: the budget: 19 at 62.5k samples, 24 at 125k, 30 at 250k) does not stop a tolerance ladder:
+#: on 12 Panda locks against the sector method 19^3 voxels were off by up to 0.9 % of a size
+#: (13 of their bars), 30^3 by at most 0.22 % (benchmarks/voxel_calibration.py, README's
+#: eighth round). Voxels are what collision-aware Panda and UR5 locks are measured on.
+VOXEL_STOP = 30
 #: After a budget's measurement misses the tolerance, the rungs its error is predicted not to
 #: reach are skipped (the last one is always measured): the error falls by about this factor
 #: per doubling of the budget (measured on 97 Panda locks of joints 2-6, from 62.5k to 1M
@@ -273,7 +280,8 @@ class WorkspaceStudy(Study):
         are cached, so the loss, reachability and feasibility at one lock share one measurement.
         A tolerance study measures up to ``longest`` growing budgets of its :func:`ladder`,
         the fifth being ``samples`` (see :data:`TOLERANCE_RUNGS`), skipping those the last
-        error predicts to miss (:func:`next_rung`), until one :func:`stops` it. A lock of
+        error predicts to miss (:func:`next_rung`), until one :func:`stops` it (a voxel grid
+        coarser than :data:`VOXEL_STOP` cells never does). A lock of
         joints that all leave the end-effector position unchanged (:attr:`invariant`) is the
         full arm's region."""
         if self.all_invariant:
@@ -291,15 +299,25 @@ class WorkspaceStudy(Study):
                                     cache=self._radii, exclude=self._exclude,
                                     turns_with=self._turns_with)
             err = relative_loss(region.size, self.full.size)[1]
-            if self.tolerance is None or rung == len(budgets) - 1 or stops(
-                    err, self.tolerance, previous, self.samples):
+            coarse = self._coarse_voxels(region.size, n)
+            if self.tolerance is None or rung == len(budgets) - 1 or (not coarse and stops(
+                    err, self.tolerance, previous, self.samples)):
                 break
             previous = (n, err)
             rung = next_rung(budgets, rung, err, self.tolerance)
+            while coarse and rung < len(budgets) - 1 and self._coarse_voxels(region.size,
+                                                                              budgets[rung]):
+                rung += 1
         if len(self._regions) >= REGION_CACHE:
             self._regions.pop(next(iter(self._regions)))
         self._regions[key] = region
         return region
+
+    def _coarse_voxels(self, size: WorkspaceSize, samples: int) -> bool:
+        """Whether a voxel measurement at ``samples`` would be on a default grid coarser than
+        :data:`VOXEL_STOP` cells (such a rung does not stop a tolerance ladder)."""
+        return (size.method == "voxel" and self.resolution is None
+                and grid_resolution("voxel", samples, None) < VOXEL_STOP)
 
     def _canonical(self, values: Sequence[float] | NDArray[np.float64]) -> tuple[float, ...]:
         """The lock ``values`` with every invariant passive joint's value replaced by the middle
