@@ -31,21 +31,17 @@ from fta.measures.workspace.sizes import Region
 
 
 def member(region: Region, q: np.ndarray) -> np.ndarray:
-    """Whether each world point ``q`` (N, 3) lies in a sector region's swept cells."""
+    """Whether each world point ``q`` (N, 3) lies in a sector region's swept cells (the cell
+    test of ``ftw_grid.region_inside`` without its erosion by half a cell at the boundary:
+    the two resolutions below take the whole cell-level excess out)."""
     g = region.grid
-    assert g is not None and g.center is not None and g.axis is not None and g.ref is not None
-    assert g.arcs is not None and g.narcs is not None
-    d = q - g.center
-    z = d @ g.axis
-    r = d - z[:, None] * g.axis
-    psi = np.mod(np.arctan2(r @ np.cross(g.axis, g.ref), r @ g.ref), 2 * np.pi)
-    i = np.floor(np.linalg.norm(r, axis=1) / g.cell).astype(np.int64)
-    j = np.floor((z - g.origin[1]) / g.cell).astype(np.int64)
+    assert g is not None and g.arcs is not None and g.narcs is not None
+    i, j = np.floor((g.coords(q) - g.origin) / g.cell).astype(np.int64).T
     ok = (i >= 0) & (i < g.mask.shape[0]) & (j >= 0) & (j < g.mask.shape[1])
     ii, jj = i[ok], j[ok]
     n = g.narcs[ii, jj]
     arcs = g.arcs[ii, jj]
-    off = np.mod(psi[ok][:, None] - arcs[:, :, 0], 2 * np.pi)
+    off = np.mod(g.azimuth(q[ok])[:, None] - arcs[:, :, 0], 2 * np.pi)
     live = np.arange(arcs.shape[1])[None, :] < n[:, None]
     hit = (n < 0) | np.any(live & (off <= arcs[:, :, 1] + g.sweep), axis=1)
     out = np.zeros(len(q), bool)

@@ -444,9 +444,10 @@ def edge_points(surface: Surface, mask: NDArray[np.bool_], mirror0: bool) -> Edg
     points, normals = reached[ok], r[ok] / gap[ok, None]
     if stopped is not None:  # where collisions begin the residual is no normal
         normals = fitted_normals(points, normals, stopped[ok], mirror0)
+    edge = Edge(points, normals)
     # voxels: without the points on folds just inside the boundary (2-D grids were calibrated
     # with them, and their pair rule takes the nearer of two surfaces, not the least of six)
-    return unshadowed(Edge(points, normals)) if d == 3 else Edge(points, normals)
+    return unshadowed(edge) if d == 3 else edge
 
 
 def surface(occ: Occupancy, chain: FreeJoints, to_grid: Callable[[NDArray], NDArray],
