@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from scipy.integrate import quad
 
 from fta.measures.workspace import occupancy
 from fta.measures.workspace.boundary import Edge
@@ -275,6 +276,37 @@ def floor_volumes(c: float, lock: float) -> tuple[float, float]:
     m = abs(SL2 + SL3 * np.exp(1j * lock))
     full = ball_above(SL1 + SL2 + SL3, c)
     return full, ball_above(SL1 + m, c) - ball_above(abs(SL1 - m), c)
+
+
+def wedge_tipball_urdf(turn: float) -> str:
+    """The spatial tip-ball arm with joint 0 (about z) limited to [-turn, turn]: short of a
+    full turn, so a 3-D workspace is measured by the sector method."""
+    return spatial_tipball_urdf().replace(f'<limit lower="-{PI}" upper="{PI}"',
+                                          f'<limit lower="-{turn!r}" upper="{turn!r}"', 1)
+
+
+def wall_wedge_volume(r_in: float, r_out: float, turn: float, c: float) -> float:
+    """Volume of the shell between radii ``r_in`` and ``r_out`` about the origin, at the
+    azimuths a plane turned by joint 0 in [-turn, turn] reaches (both of its half-planes:
+    [-turn, turn] and [pi - turn, pi + turn], for turn < pi / 2), where x <= c: a 1-D
+    quadrature over the distance r from the z axis of the shell's height at r times the
+    measure of those azimuths phi with r cos(phi) <= c (closed form)."""
+    assert 0 < turn < math.pi / 2
+
+    def azimuths(r: float) -> float:
+        t = c / r
+        near = 2 * turn if t >= 1 else (0.0 if t < math.cos(turn) else
+                                        2 * (turn - math.acos(t)))
+        far = 2 * turn if t >= -math.cos(turn) else (0.0 if t < -1 else
+                                                     2 * math.acos(-t))
+        return near + far
+
+    def height(r: float) -> float:
+        return 2 * (math.sqrt(max(r_out**2 - r**2, 0.0)) - math.sqrt(max(r_in**2 - r**2, 0.0)))
+
+    kinks = [x for x in (c, c / math.cos(turn), r_in) if 0 < x < r_out]
+    return float(quad(lambda r: r * height(r) * azimuths(r), 0.0, r_out, points=kinks or None,
+                      limit=400, epsabs=1e-13)[0])
 
 
 #: The fork arm: the outline (x, y) of its base's fork, counter-clockwise, a tall prong at

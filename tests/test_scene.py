@@ -26,10 +26,15 @@ from tests.collision_arms import (
     L2,
     L3,
     RT,
+    SL1,
+    SL2,
+    SL3,
     floor_volumes,
     record_edges,
     wall_areas,
     wall_manipulability_loss,
+    wall_wedge_volume,
+    wedge_tipball_urdf,
     write_spatial_tipball,
     write_tipball,
 )
@@ -269,3 +274,35 @@ def test_voxel_volumes_above_a_floor_match_the_closed_form(folder: Path) -> None
     assert abs(d["size"] - exact_locked) <= 3 * d["size_stderr"]
     assert abs(d["full_size"] - exact_full) <= 4 * d["full_stderr"]
     assert d["full_stderr"] <= 0.001 * exact_full
+
+
+#: The wedge arm: the spatial tip-ball arm with joint 0 in [-WEDGE_TURN, WEDGE_TURN], behind a
+#: wall its ee ball must stay short of (x <= WEDGE_WALL - RT).
+WEDGE_TURN, WEDGE_WALL = 1.2, 0.35
+
+
+def test_sector_volumes_behind_a_wall_match_the_closed_form(folder: Path) -> None:
+    """A wall that joint 0 turns the arm towards cuts each cross-section sample's sweep short:
+    the sector method keeps only its free azimuths. The ball (full arm) and the shell (joint 3
+    locked) against a quadrature of the closed-form free azimuths, within 3 error bars, with
+    bars below 0.1 % of the sizes. On seeds 0-4 at 200,000 samples the sizes were 0.5-1.8 bars
+    large (the voxels they replace: 0.5-1.0 bars of 2 %); at 1,000,000 samples within 0.7."""
+    path = folder / "wedge_tipball.urdf"
+    path.write_text(wedge_tipball_urdf(WEDGE_TURN))
+    arm = fta.load(path, ee="ee")
+    wall = folder / "wedge_wall.toml"
+    wall.write_text(f"[[halfspace]]\nnormal = [-1.0, 0.0, 0.0]\noffset = {-WEDGE_WALL!r}\n")
+    test = self_collision(arm, scene=wall, workers=1)
+    full = measure_full(arm, task="translation", samples=200_000, seed=0, collisions=test)
+    r = WorkspaceStudy(arm, ["joint3"], task="translation", collisions=test, samples=200_000,
+                       seed=0, full=full).result([FLOOR_LOCK])
+    d = r.details
+    m = abs(SL2 + SL3 * np.exp(1j * FLOOR_LOCK))
+    k = WEDGE_WALL - RT
+    exact_full = wall_wedge_volume(0.0, SL1 + SL2 + SL3, WEDGE_TURN, k)
+    exact_locked = wall_wedge_volume(abs(SL1 - m), SL1 + m, WEDGE_TURN, k)
+    assert exact_full < 0.75 * wall_wedge_volume(0.0, SL1 + SL2 + SL3, WEDGE_TURN, 10.0)
+    assert d["method"] == d["full_method"] == "sector"
+    assert abs(d["full_size"] - exact_full) <= 3 * d["full_stderr"] <= 0.003 * exact_full
+    assert abs(d["size"] - exact_locked) <= 3 * d["size_stderr"] <= 0.003 * exact_locked
+    assert abs(r.loss - (1 - exact_locked / exact_full)) <= 3 * r.stderr

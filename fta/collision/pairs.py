@@ -215,6 +215,16 @@ class PairChecker:
             out[:, k] = engine.positions(s.chain, th, workers=self.threads)
         return out
 
+    @cached_property
+    def radii(self) -> NDArray[np.float64]:
+        """(G,) each geometry's bounding-sphere radius, with :data:`SPHERE_SLACK`; inf where
+        its placement is unknown or it is a half-space (no sphere bounds it)."""
+        out = np.full(len(self._spheres), np.inf)
+        for k, s in enumerate(self._spheres):
+            if s is not None and s.plane is None:
+                out[k] = s.radius * (1.0 + SPHERE_SLACK) + SPHERE_SLACK
+        return out
+
     def near(self, theta: NDArray[np.float64], which: Sequence[int]) -> NDArray[np.bool_]:
         """(N, len(which)) whether the bounding spheres of each pair overlap (True where it is
         unknown): only these can be in collision."""

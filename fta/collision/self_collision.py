@@ -126,6 +126,20 @@ class SelfCollision:
             (straddling if moved & locked else same).append(k)
         return same, straddling
 
+    def spheres(self, theta: NDArray[np.float64]) -> tuple[NDArray[np.float64],
+                                                          NDArray[np.float64]]:
+        """The bounding spheres of every geometry at chain configurations ``theta`` (N, n):
+        world centres (N, G, 3) (NaN where unknown) and radii (G,) (inf where unknown or no
+        sphere bounds the geometry); a pair whose spheres are apart is free."""
+        theta = np.atleast_2d(np.asarray(theta, dtype=float))
+        return self._checker.centres(theta), self._checker.radii
+
+    def turned(self, joint: int) -> NDArray[np.bool_]:
+        """(G,) whether chain joint ``joint`` moves each geometry."""
+        jid = self.arm.joints[joint].id
+        return np.array([jid in _movers(self.arm, g) for g in self.geometry.geometryObjects],
+                        bool)
+
     def fraction(self, theta: NDArray[np.float64]) -> tuple[float, float]:
         """The share of configurations ``theta`` (N, n) in collision, and its standard error
         (binomial)."""

@@ -305,7 +305,8 @@ def bin_parallel(coords, dims, x, n0, counts, rep, arcs, narcs, reps, delta, sec
     for part in prange(nparts):
         first, last = part * ncell // nparts, (part + 1) * ncell // nparts
         outside[part] = bin_range(coords, dims, x, n0, counts, rep, arcs, narcs, reps, delta,
-                                  sector, first, last, part == 0)
+                                  sector, first, last, part == 0, np.zeros(0),
+                                  np.zeros(0, np.int64))
     return outside.sum()
 
 

@@ -50,16 +50,21 @@ def bin_cells(coords, dims, x, n0, counts, rep):  # pragma: no cover - compiled
     the last configuration that landed in each cell. Returns the samples outside the grid."""
     no_arcs, no_n, no_reps = np.zeros((1, 1, 3)), np.zeros(1, np.int64), np.zeros((1, 1, 2, 1))
     return bin_range(coords, dims, x, n0, counts, rep, no_arcs, no_n, no_reps, 0.0, False, 0,
-                     counts.shape[1], True)
+                     counts.shape[1], True, np.zeros(0), np.zeros(0, np.int64))
 
 
 @njit(cache=True)
 def bin_range(coords, dims, x, n0, counts, rep, arcs, narcs, reps, delta, sector, first, last,
-              count_outside):  # pragma: no cover - compiled
+              count_outside, short, index):  # pragma: no cover - compiled
     """Bin the samples that land in cells first..last-1, in their order: count them per cell
     (split by sample parity), keep the last configuration per cell and, with ``sector``, add
     each sample's azimuth (coords column 2) to its cell's arcs (see :func:`bin_sector`).
     Returns the samples outside the grid if ``count_outside``, else 0.
+
+    ``short`` (empty: all 0) is each sample's own arc length less ``delta`` (<= 0): a sample
+    whose sweep collisions cut covers [psi, psi + delta + short] only (one row per free
+    interval, :mod:`~fta.measures.workspace.azimuth`); ``index`` (empty: ``n0`` + row) its
+    sample's index, whose parity and quarter it counts in.
 
     The common cases, an azimuth inside an arc seen before (or a whole ring) and a cell's
     first arc, are handled here; only a new azimuth in a cell with arcs calls
@@ -78,7 +83,9 @@ def bin_range(coords, dims, x, n0, counts, rep, arcs, narcs, reps, delta, sector
             continue
         if flat < first or flat >= last:
             continue
-        counts[(n0 + s) & 1, flat] += 1
+        idx = index[s] if index.size else n0 + s
+        own = short[s] if short.size else 0.0
+        counts[idx & 1, flat] += 1
         for a in range(k):
             rep[flat, a] = x[s, a]
         if not sector:
@@ -88,21 +95,22 @@ def bin_range(coords, dims, x, n0, counts, rep, arcs, narcs, reps, delta, sector
             continue
         psi = wrap_angle(coords[s, 2])
         seen = False
-        q = (n0 + s) & 3
+        q = idx & 3
         for i in range(n):
             off = wrap_angle(psi - arcs[flat, i, 0])
-            if off <= arcs[flat, i, 1]:
+            if off <= arcs[flat, i, 1] - own:
                 arcs[flat, i, 2] += 1.0
                 if arcs.shape[2] > 3:  # the nearest sample of its quarter to each end
                     arcs[flat, i, 3 + q] = min(arcs[flat, i, 3 + q], off)
-                    arcs[flat, i, 7 + q] = min(arcs[flat, i, 7 + q], arcs[flat, i, 1] - off)
+                    arcs[flat, i, 7 + q] = min(arcs[flat, i, 7 + q],
+                                               arcs[flat, i, 1] - own - off)
                 seen = True
                 break
         if seen:
             continue
         if n == 0 and delta < 2 * np.pi:  # a cell's first arc: what arc_insert would store
             arcs[flat, 0, 0] = psi
-            arcs[flat, 0, 1] = 0.0
+            arcs[flat, 0, 1] = own
             arcs[flat, 0, 2] = 1.0
             if arcs.shape[2] > 3:
                 arcs[flat, 0, 3:] = np.inf
@@ -116,7 +124,7 @@ def bin_range(coords, dims, x, n0, counts, rep, arcs, narcs, reps, delta, sector
         for a in range(k):  # a new arc of one sample, its configuration at both ends
             lo[a] = x[s, a]
             hi[a] = x[s, a]
-        arc_insert_sample(arcs, narcs, flat, psi, delta, reps, lo, hi, q)
+        arc_insert_sample(arcs, narcs, flat, psi, own, delta, reps, lo, hi, q)
     return outside
 
 
@@ -129,6 +137,10 @@ def bin_range(coords, dims, x, n0, counts, rep, arcs, narcs, reps, delta, sector
 # and to the end (7-10) from that end: inf where a quarter has none, NaN where unknown (an arc
 # merged from other cells' arcs). How far the quarters and their pairs fall short of the whole
 # tells how far the ends still move with more samples (see sector.end_shortfall).
+# With collisions a sample's sweep can be cut short: its arc is (psi, L) with L < 0, covering
+# [psi, psi + L + delta]; arcs of any L >= -delta merge wherever they overlap (the rules below
+# test each arc's start against the other's covered interval), but their gaps can then be below
+# delta, so more arcs than max_arcs can be needed (occupy keeps more).
 
 #: Columns of an arc with its quarters' ends (arrays of 3 columns keep (s, L, m) only).
 ARC_FIELDS = 11
@@ -155,10 +167,11 @@ def arc_insert(arcs, narcs, c, s, L, m, delta, reps, lo, hi, track):  # pragma: 
 
 
 @njit(cache=True)
-def arc_insert_sample(arcs, narcs, c, psi, delta, reps, lo, hi, q):  # pragma: no cover
-    """:func:`arc_insert` of one sample at azimuth ``psi`` in quarter ``q`` (index mod 4) of
-    the samples, tracking the arc ends' configurations and the quarters' ends."""
-    _arc_insert(arcs, narcs, c, psi, 0.0, 1.0, delta, reps, lo, hi, True, q)
+def arc_insert_sample(arcs, narcs, c, psi, L, delta, reps, lo, hi, q):  # pragma: no cover
+    """:func:`arc_insert` of one sample at azimuth ``psi`` (its arc length ``L``: 0, or below
+    0 where collisions cut its sweep) in quarter ``q`` (index mod 4) of the samples, tracking
+    the arc ends' configurations and the quarters' ends."""
+    _arc_insert(arcs, narcs, c, psi, L, 1.0, delta, reps, lo, hi, True, q)
 
 
 @njit(cache=True)
@@ -246,7 +259,17 @@ def bin_sector(coords, dims, x, n0, counts, rep, arcs, narcs, reps,
     counted in the arc it falls in, else a new arc merged with those it comes within delta of
     (:func:`arc_insert`)."""
     return bin_range(coords, dims, x, n0, counts, rep, arcs, narcs, reps, delta, True, 0,
-                     counts.shape[1], True)
+                     counts.shape[1], True, np.zeros(0), np.zeros(0, np.int64))
+
+
+@njit(cache=True)
+def bin_sector_cut(coords, dims, x, index, short, counts, rep, arcs, narcs, reps,
+                   delta):  # pragma: no cover - compiled
+    """As :func:`bin_sector` for samples whose sweeps collisions cut: row s covers
+    [psi, psi + delta + short[s]] and counts as sample ``index[s]`` (one row per free
+    interval of a sample, its azimuth shifted to the interval's start)."""
+    return bin_range(coords, dims, x, 0, counts, rep, arcs, narcs, reps, delta, True, 0,
+                     counts.shape[1], True, short, index)
 
 
 @njit(cache=True)
@@ -337,3 +360,33 @@ def sector_distances(rho, z, psi, mask, arcs, narcs, z0, cell, delta,
                     best = d2
         dist[p] = np.sqrt(best)
 
+
+
+@njit(cache=True)
+def arc_news(coords, dims, arcs, narcs, n0, out):  # pragma: no cover - compiled
+    """Whether each sample (rho, z, psi), swept whole, could change its cell's arcs: its cell
+    has none yet, or its sweep leaves every arc, or it would be its quarter's sample nearest
+    to an end of the arc it lies in. A sample whose sweep collisions cut covers part of that
+    sweep only, so where this is False it changes nothing either (NaN-safe: outside the grid,
+    False)."""
+    for s in range(coords.shape[0]):
+        out[s] = False
+        flat = cell_index(coords, s, dims, 2)
+        if flat < 0:
+            continue
+        n = narcs[flat]
+        if n < 0:
+            continue
+        if n == 0:
+            out[s] = True
+            continue
+        psi = wrap_angle(coords[s, 2])
+        q = (n0 + s) & 3
+        inside = False
+        for i in range(n):
+            off = wrap_angle(psi - arcs[flat, i, 0])
+            if off <= arcs[flat, i, 1]:
+                inside = (off >= arcs[flat, i, 3 + q]
+                          and arcs[flat, i, 1] - off >= arcs[flat, i, 7 + q])
+                break
+        out[s] = not inside

@@ -11,9 +11,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from fta import kinematics
+from fta.collision import SelfCollision
 from fta.errors import OptionError
 from fta.kinematics import joint_axis
 from fta.measures.workspace.annulus import annulus_radii
+from fta.measures.workspace.azimuth import FreeAzimuths
 from fta.measures.workspace.collision_boundary import FACES_NEEDED, collision_cells_missed
 from fta.measures.workspace.distance import cut_cells_missed
 from fta.measures.workspace.fused import CARTESIAN, MERIDIAN, SECTOR, GridMap
@@ -140,6 +142,7 @@ def measure_region(
     exclude: Callable[[NDArray[np.float64], NDArray[np.int64] | None],
                       NDArray[np.bool_]] | None = None,
     turns_with: Callable[[int], bool] | None = None,
+    collision: SelfCollision | None = None,
 ) -> Region:
     """The workspace of ``arm`` with joints ``passive`` locked at ``values``, measured.
 
@@ -159,7 +162,10 @@ def measure_region(
             methods are off: ``plane`` or ``voxel``; unless ``turns_with(a0)`` says the test
             is invariant under the axis joint ``a0``'s rotation (no checked pair straddles
             it, no scene): then the ``meridian`` method stays (its cross-section's samples are
-            checked; the annulus's radii and the sector's arcs would not be).
+            checked; the annulus's radii would not be).
+        collision: the collision test behind ``exclude``: with it the ``sector`` method stays
+            too, each cross-section sample sweeping only its free azimuths
+            (:mod:`~fta.measures.workspace.azimuth`).
     """
     dim = task_dim(task)
     passive = list(passive)
@@ -177,8 +183,9 @@ def measure_region(
     rng = generator(seed)
     a0 = symmetry_joint(arm, active, fixed, dim)
     method = choose_method(arm, a0, dim)
-    if exclude is not None and not (method == "meridian" and a0 is not None
-                                    and turns_with is not None and turns_with(a0)):
+    cut = method == "sector" and exclude is not None and collision is not None
+    if exclude is not None and not cut and not (method == "meridian" and a0 is not None
+                                                and turns_with is not None and turns_with(a0)):
         method = "plane" if dim == 2 else "voxel"
     if method == "plane" or method == "voxel":
         return _cartesian(FreeJoints(arm, active, fixed, exclude), method, dim, box, samples,
@@ -190,7 +197,14 @@ def measure_region(
     for i, v in fixed0.items():
         theta0[i] = v
     c, u = joint_axis(arm, theta0, a0)
-    chain = FreeJoints(arm, [i for i in active if i != a0], fixed0, exclude)
+    j0 = arm.joints[a0]
+    azimuths = None
+    if cut:
+        assert collision is not None
+        azimuths = FreeAzimuths(collision, a0, float(j0.lower), float(j0.upper - j0.lower),
+                                c, u)
+    chain = FreeJoints(arm, [i for i in active if i != a0], fixed0,
+                       azimuths.blocked if azimuths is not None else exclude)
     if method == "annulus":
         # the radii depend only on the joints after a0 (the axis carries the rest)
         key = (a0, tuple(sorted((i, v) for i, v in fixed.items() if i > a0)))
@@ -204,19 +218,18 @@ def measure_region(
         err = 2 * math.pi * 1e-8 * rmax**2  # optimizer tolerance
         return Region(WorkspaceSize(size, err, n, 0.0, "annulus", 2), center=c, axis=u,
                       rho_min=rmin, rho_max=rmax)
-    j0 = arm.joints[a0]
-    swept = FreeJoints(arm, active, fixed) if method == "sector" else None
+    swept = FreeJoints(arm, active, fixed, exclude) if method == "sector" else None
     return _section(chain, method, c, u, float(j0.upper - j0.lower), box, samples, rng,
-                    resolution, swept, active.index(a0))
+                    resolution, swept, active.index(a0), azimuths)
 
 
 def _section(chain: FreeJoints, kind: GridKind, c: NDArray[np.float64], u: NDArray[np.float64],
              sweep: float, box: BoundingBox, samples: int, rng: np.random.Generator,
              resolution: int | None, swept: FreeJoints | None = None,
-             axis_joint: int = 0) -> Region:
+             axis_joint: int = 0, azimuths: FreeAzimuths | None = None) -> Region:
     """A ``meridian`` or ``sector`` measurement: a (rho, z) grid about the axis (c, u);
     ``swept``: a sector's arm with its sweeping joint free too (``axis_joint``-th), for the
-    distance refinements."""
+    distance refinements; ``azimuths``: a sector's free azimuths with collisions."""
     # the same grid (axis through c, reach of the full arm) for the full and locked arms
     R = box.reach(c)
     res = grid_resolution(kind, samples, resolution)
@@ -232,7 +245,8 @@ def _section(chain: FreeJoints, kind: GridKind, c: NDArray[np.float64], u: NDArr
 
     check_cells(shape, res, kind, len(chain.free))
     if sector:
-        occ = occupy(chain, to_grid, shape, cell, R, samples, rng, sweep=sweep)
+        occ = occupy(chain, to_grid, shape, cell, R, samples, rng, sweep=sweep,
+                     azimuths=azimuths)
         section = surface(occ, chain, to_grid, True)
         edge = edge_points(section, occ.occupied, True) if SUBCELL else None
         size, err, mask, arcs, narcs, frac = sector_size(occ, cell, sweep, edge)

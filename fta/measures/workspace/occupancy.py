@@ -14,6 +14,7 @@ from numpy.typing import NDArray
 from scipy import ndimage
 
 from fta import kinematics
+from fta.measures.workspace.azimuth import FreeAzimuths
 from fta.measures.workspace.boundary import (
     PUSH_REACH,
     TARGET_MET,
@@ -28,7 +29,14 @@ from fta.measures.workspace.collision_boundary import collision_free_targets, fi
 from fta.measures.workspace.distance import Surface, project_targets
 from fta.measures.workspace.fused import FusedDraw, GridMap, bin_parallel, supports
 from fta.measures.workspace.geometry import FreeJoints
-from fta.measures.workspace.kernels import ARC_FIELDS, bin_cells, bin_sector, max_arcs
+from fta.measures.workspace.kernels import (
+    ARC_FIELDS,
+    arc_news,
+    bin_cells,
+    bin_sector,
+    bin_sector_cut,
+    max_arcs,
+)
 
 #: Configurations per kinematics call: peak memory does not grow with the sample count.
 CHUNK = 2**16
@@ -48,6 +56,9 @@ RESIDUAL = 0.03
 #: Sector method: the perturbation rounds also start from both ends of every azimuth arc seen
 #: by at most this many samples.
 RARE_ARC = 4
+#: Sector method with collisions: arcs a cell may keep beyond :func:`max_arcs` (collisions cut
+#: sweeps short, so the gaps between arcs can be narrower than the sweep).
+CUT_ARCS = 6
 
 
 def uniform_chunks(limits: NDArray[np.float64], n: int,
@@ -111,12 +122,14 @@ class Occupancy:
 
 def occupy(chain: FreeJoints, to_grid: Callable[[NDArray], NDArray], shape: tuple[int, ...],
            cell: float, lever: float, samples: int, rng: np.random.Generator,
-           sweep: float | None = None, mirror_axis: bool = False) -> Occupancy:
+           sweep: float | None = None, mirror_axis: bool = False,
+           azimuths: FreeAzimuths | None = None) -> Occupancy:
     """Sample the free joints (uniform, then perturbations of boundary cells) into a grid.
 
     ``to_grid`` maps ee positions (N, 3) to continuous cell coordinates (N, d); with ``sweep``
     (the sector method) it also returns each position's azimuth as column d, which goes into
-    the cell's arcs.
+    the cell's arcs. With ``azimuths`` (a sector with collisions) each sample sweeps only its
+    free azimuths (:func:`cut_arcs`).
     """
     ncell = int(np.prod(shape))
     counts = np.zeros((2, ncell), np.int64)
@@ -125,7 +138,7 @@ def occupy(chain: FreeJoints, to_grid: Callable[[NDArray], NDArray], shape: tupl
     dims = np.array(shape, np.int64)
     arcs = narcs = reps = None
     if sweep is not None:
-        K = max_arcs(sweep)
+        K = max_arcs(sweep) + (CUT_ARCS if azimuths is not None else 0)
         arcs = np.zeros((ncell, K, ARC_FIELDS))
         narcs = np.zeros(ncell, np.int64)
         reps = np.zeros((ncell, K, 2, len(chain.free)))  # configurations at the arc ends
@@ -139,6 +152,12 @@ def occupy(chain: FreeJoints, to_grid: Callable[[NDArray], NDArray], shape: tupl
             a, na, r = (arcs, narcs, reps) if sweep is not None else no
             state["outside"] += bin_parallel(coords, dims, x, state["n"], counts, rep, a, na, r,
                                              sweep or 0.0, sweep is not None, BIN_PARTS)
+            state["n"] += len(x)
+            return
+        if azimuths is not None:
+            assert arcs is not None and narcs is not None and reps is not None
+            state["outside"] += cut_arcs(chain, to_grid, x, state["n"], azimuths, dims, counts,
+                                         rep, arcs, narcs, reps)
             state["n"] += len(x)
             return
         if chain.exclude is not None:  # lazily: only where a sample can add a cell
@@ -246,6 +265,39 @@ def checked_coords(chain: FreeJoints, to_grid: Callable[[NDArray], NDArray],
             seen[flat[free]] = True
     coords[~keep] = np.nan
     return np.ascontiguousarray(coords)
+
+
+def cut_arcs(chain: FreeJoints, to_grid: Callable[[NDArray], NDArray], x: NDArray[np.float64],
+             n0: int, azimuths: FreeAzimuths, dims: NDArray[np.int64], counts: NDArray,
+             rep: NDArray, arcs: NDArray, narcs: NDArray, reps: NDArray) -> int:
+    """Bin samples ``x`` (numbered from ``n0``) of a sector with collisions, each sweeping only
+    its free azimuths (one arc per free interval, :class:`FreeAzimuths`). Only a sample whose
+    whole sweep could change its cell's arcs (:func:`~fta.measures.workspace.kernels.arc_news`,
+    in batches of :data:`CHECK_BATCH`, in order) is checked; one that could not is left out
+    unchecked, as :func:`checked_coords` does. Returns the samples outside the grid or in
+    collision at every azimuth."""
+    theta = chain.theta(x)
+    coords = np.ascontiguousarray(to_grid(kinematics.positions(chain.arm, theta)),
+                                  dtype=np.float64)
+    xc = np.ascontiguousarray(x, dtype=np.float64)
+    need = np.empty(len(x), bool)
+    cells = np.floor(coords[:, :2])
+    outside = int(len(x) - np.all((cells >= 0) & (cells < dims), axis=1).sum())  # NaN: out
+    for s in range(0, len(x), CHECK_BATCH):
+        e = min(s + CHECK_BATCH, len(x))
+        arc_news(coords[s:e], dims, arcs, narcs, n0 + s, need[s:e])
+        rows = s + np.flatnonzero(need[s:e])
+        if not rows.size:
+            continue
+        iv = azimuths.intervals(theta[rows])
+        outside += rows.size - np.unique(iv.owner).size
+        at = rows[iv.owner]
+        c = coords[at].copy()
+        c[:, 2] += iv.start
+        bin_sector_cut(c, dims, xc[at], (n0 + at).astype(np.int64),
+                       iv.length - azimuths.sweep, counts, rep, arcs, narcs, reps,
+                       azimuths.sweep)
+    return outside
 
 
 def _key(rng: np.random.Generator) -> int:

@@ -224,7 +224,8 @@ def sector_size(occ: Occupancy, cell: float, sweep: float,
     lattice = math.sqrt(lattice**2 + float(((ring * spread) ** 2).sum()) + drift**2)
     w = ring.ravel()
     live = np.arange(arcs.shape[1])[None, :] < narcs[:, None]
-    L, m = arcs[:, :, 1], arcs[:, :, 2]
+    # (an arc whose samples' sweeps collisions cut short has L < 0: no spread of starts)
+    L, m = np.maximum(arcs[:, :, 1], 0.0), arcs[:, :, 2]
     twice = L[live & (m == 2)]
     once = 3.0 * float(twice.mean()) if twice.size else 0.0
     short = np.where(m >= 2, 2.0 * L / np.maximum(m - 1.0, 1.0), once)

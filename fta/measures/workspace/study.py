@@ -166,7 +166,8 @@ def measure_full(arm: Arm, *, task: str | None = None, samples: int = DEFAULT_SA
     region = measure_region(arm, (), (), t, box=box, samples=samples, seed=seed,
                             resolution=resolution,
                             exclude=test.excluded if test.on else None,
-                            turns_with=test.turns_with if test.on else None)
+                            turns_with=test.turns_with if test.on else None,
+                            collision=test.test)
     return FullWorkspace(box, region, t, samples, int(seed), resolution, test.mode)
 
 
@@ -272,7 +273,8 @@ class WorkspaceStudy(Study):
         """The full arm's workspace, measured (on the study's grid bounds and seed)."""
         return measure_region(self.arm, (), (), self.task, box=self.box,
                               samples=self.samples, seed=self.seed, resolution=self.resolution,
-                              exclude=self._exclude, turns_with=self._turns_with)
+                              exclude=self._exclude, turns_with=self._turns_with,
+                              collision=self.collisions.test)
 
     def region(self, values: Sequence[float] | NDArray[np.float64], *,
                longest: int = TOLERANCE_RUNGS) -> Region:
@@ -297,7 +299,8 @@ class WorkspaceStudy(Study):
             region = measure_region(self.arm, self.passive, key, self.task, box=self.box,
                                     samples=n, seed=self.seed, resolution=self.resolution,
                                     cache=self._radii, exclude=self._exclude,
-                                    turns_with=self._turns_with)
+                                    turns_with=self._turns_with,
+                                    collision=self.collisions.test)
             err = relative_loss(region.size, self.full.size)[1]
             coarse = self._coarse_voxels(region.size, n)
             if self.tolerance is None or rung == len(budgets) - 1 or (not coarse and stops(
@@ -573,7 +576,8 @@ def measured_grid(
     region = measure_region(full, passive, values, t, box=box, samples=_check_samples(samples),
                             seed=seed, resolution=resolution,
                             exclude=test.excluded if test.on else None,
-                            turns_with=test.turns_with if test.on else None)
+                            turns_with=test.turns_with if test.on else None,
+                            collision=test.test)
     if region.grid is not None:
         return region.size, region.grid
     dim = task_dim(t)
