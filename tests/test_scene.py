@@ -303,6 +303,7 @@ def test_sector_volumes_behind_a_wall_match_the_closed_form(folder: Path) -> Non
     exact_locked = wall_wedge_volume(abs(SL1 - m), SL1 + m, WEDGE_TURN, k)
     assert exact_full < 0.75 * wall_wedge_volume(0.0, SL1 + SL2 + SL3, WEDGE_TURN, 10.0)
     assert d["method"] == d["full_method"] == "sector"
+    assert "free azimuths" in r.note
     assert abs(d["full_size"] - exact_full) <= 3 * d["full_stderr"] <= 0.003 * exact_full
     assert abs(d["size"] - exact_locked) <= 3 * d["size_stderr"] <= 0.003 * exact_locked
     assert abs(r.loss - (1 - exact_locked / exact_full)) <= 3 * r.stderr

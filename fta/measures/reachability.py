@@ -33,7 +33,7 @@ from fta.measures.workspace import (
     WorkspaceStudy,
 )
 from fta.measures.workspace.distance import RESOLVED
-from fta.measures.workspace.study import COLLISION_NOTE
+from fta.measures.workspace.study import collision_note
 from fta.robot import Arm
 
 __all__ = ["ReachabilityStudy", "feasible_intervals", "load_points", "reachability_loss"]
@@ -149,7 +149,8 @@ class ReachabilityStudy(Study):
         if unreachable:
             note = (f"infeasible lock: task point(s) {', '.join(map(str, unreachable))} (0-based) "
                     "lie outside the locked workspace")
-        return Evaluation(loss, err, region.size.samples, self._collision_note(note), {
+        return Evaluation(loss, err, region.size.samples, self._collision_note(
+            note, region.size.method), {
             "reachable": not unreachable,
             "unreachable": unreachable,
             "distances": [float(x) if ok else float("nan")
@@ -164,11 +165,13 @@ class ReachabilityStudy(Study):
             **self._collision_details(values),
         })
 
-    def _collision_note(self, note: str | None) -> str | None:
-        """``note`` with the workspace's collision note when collisions are on."""
+    def _collision_note(self, note: str | None, method: str) -> str | None:
+        """``note`` with the workspace's collision note (the locked arm measured by ``method``)
+        when collisions are on."""
         if not self.collisions.on:
             return note
-        return COLLISION_NOTE if note is None else f"{note}; {COLLISION_NOTE}"
+        extra = collision_note(method, self.workspace.full.size.method)
+        return extra if note is None else f"{note}; {extra}"
 
     def _collision_details(self, values: NDArray[np.float64]) -> dict[str, Any]:
         """The collision test and the shares in collision of the full and the locked arm

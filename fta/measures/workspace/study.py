@@ -58,6 +58,12 @@ SYMMETRIC_COLLISION_NOTE = (
     "configurations in collision are left out of both workspaces; no checked pair straddles "
     "the first active joint, so the collision test turns with it and the meridian method stays "
     "where it applies (the annulus and sector methods are off: plane/voxel grids)")
+#: The note of a workspace with collisions on the sector method: a pair straddles its axis
+#: joint (or there is a scene), so each cross-section sample sweeps only its free azimuths.
+SECTOR_COLLISION_NOTE = (
+    "configurations in collision are left out of both workspaces; the sector method keeps "
+    "each cross-section sample's free azimuths of the first active joint (a checked pair "
+    "straddles it)")
 #: A ``tolerance`` study measures a lock with growing budgets, samples / 16, / 8, / 4, / 2, then
 #: samples (the rungs below samples / 4 only where they hold at least LOW_RUNG_FLOOR samples),
 #: stopping at the first whose loss stderr is within the tolerance, or within STALL_LIMIT
@@ -437,8 +443,7 @@ class WorkspaceStudy(Study):
         loss, err = relative_loss(s, f)
         note = with_estimate_note(zero_size_note(s), loss, err)
         if self.collisions.on:
-            kept = SYMMETRIC_COLLISION_NOTE if "meridian" in (s.method, f.method) else None
-            extra = kept or COLLISION_NOTE
+            extra = collision_note(s.method, f.method)
             note = extra if note is None else f"{note}; {extra}"
         return Evaluation(loss, err, s.samples, note, {
             "size": s.value, "size_stderr": s.stderr, "method": s.method,
@@ -447,6 +452,14 @@ class WorkspaceStudy(Study):
             "unit": "m^2" if self.dim == 2 else "m^3",
             **self.collisions.details(values),
         })
+
+
+def collision_note(*methods: str) -> str:
+    """The note of a collision-aware measurement by ``methods`` (the locked and full arm's):
+    which symmetric method stayed, if any."""
+    if "meridian" in methods:
+        return SYMMETRIC_COLLISION_NOTE
+    return SECTOR_COLLISION_NOTE if "sector" in methods else COLLISION_NOTE
 
 
 def zero_size_note(size: WorkspaceSize) -> str | None:
