@@ -145,12 +145,12 @@ def test_bounding_spheres_hold_every_vertex_and_sit_where_pinocchio_places_them(
     for s, q in enumerate(arm.configuration(theta)):
         pin.updateGeometryPlacements(arm.model, data, geom, gdata, q)
         for k, g in enumerate(geom.geometryObjects):
-            sphere = checker._spheres[k]
+            sphere = checker.spheres[k]
             assert sphere is not None
             local = g.geometry.aabb_center
             np.testing.assert_allclose(centres[s, k], gdata.oMg[k].act(local), atol=1e-12)
     for k, g in enumerate(geom.geometryObjects):
-        sphere = checker._spheres[k]
+        sphere = checker.spheres[k]
         if hasattr(g.geometry, "vertices"):  # meshes: every vertex inside
             v = np.asarray(g.geometry.vertices())
             far = np.linalg.norm(v - g.geometry.aabb_center, axis=1).max()

@@ -194,16 +194,18 @@ class PairChecker:
         return [_hull(g) for g in self.geometry.geometryObjects]
 
     @cached_property
-    def _spheres(self) -> list[_Sphere | None]:
+    def spheres(self) -> list[_Sphere | None]:
+        """Each geometry's bounding sphere (or half-space) and how to place it (``None``:
+        unknown)."""
         return [_sphere(self.arm, g) for g in self.geometry.geometryObjects]
 
     def centres(self, theta: NDArray[np.float64],
                 geometries: Sequence[int] | None = None) -> NDArray[np.float64]:
         """(N, G, 3) world centres of the bounding spheres of ``geometries`` (default all;
         the others, and those of unknown placement, NaN)."""
-        out = np.full((len(theta), len(self._spheres), 3), np.nan)
-        for k in range(len(self._spheres)) if geometries is None else geometries:
-            s = self._spheres[k]
+        out = np.full((len(theta), len(self.spheres), 3), np.nan)
+        for k in range(len(self.spheres)) if geometries is None else geometries:
+            s = self.spheres[k]
             if s is None:  # unknown placement: stays NaN
                 continue
             if s.chain is None:
@@ -219,8 +221,8 @@ class PairChecker:
     def radii(self) -> NDArray[np.float64]:
         """(G,) each geometry's bounding-sphere radius, with :data:`SPHERE_SLACK`; inf where
         its placement is unknown or it is a half-space (no sphere bounds it)."""
-        out = np.full(len(self._spheres), np.inf)
-        for k, s in enumerate(self._spheres):
+        out = np.full(len(self.spheres), np.inf)
+        for k, s in enumerate(self.spheres):
             if s is not None and s.plane is None:
                 out[k] = s.radius * (1.0 + SPHERE_SLACK) + SPHERE_SLACK
         return out
@@ -233,7 +235,7 @@ class PairChecker:
         balls: list[tuple[int, int, int, float]] = []  # column, a, b, squared reach
         for col, k in enumerate(which):
             a, b = self.pairs[k]
-            sa, sb = self._spheres[a], self._spheres[b]
+            sa, sb = self.spheres[a], self.spheres[b]
             if sa is None or sb is None:
                 continue
             if sa.plane is not None and sb.plane is not None:

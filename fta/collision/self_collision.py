@@ -134,6 +134,11 @@ class SelfCollision:
         theta = np.atleast_2d(np.asarray(theta, dtype=float))
         return self._checker.centres(theta), self._checker.radii
 
+    def planes(self) -> list[tuple[NDArray[np.float64], float] | None]:
+        """Per geometry, the half-space it is (normal, offset: every x with normal . x <= offset,
+        in the world), or ``None``."""
+        return [None if s is None else s.plane for s in self._checker.spheres]
+
     def turned(self, joint: int) -> NDArray[np.bool_]:
         """(G,) whether chain joint ``joint`` moves each geometry."""
         jid = self.arm.joints[joint].id

@@ -3,13 +3,14 @@ sweeping joint, the part of its sweep at which nothing collides (docs/collisions
 
 A pair neither of whose geometries the sweeping joint moves, or both, gives one answer at every
 angle of it: it is checked once per sample. A pair it *straddles* (one geometry turned, the
-other not: an arm's base against its wrist) can collide at some angles only. Turning by ``t``
-about the axis moves the turned geometry's bounding-sphere centre on a circle, so the angles at
-which the two spheres meet form one window, in closed form; outside every window the pair is
-free. Inside, coal checks the pair on a grid of angles :data:`STEP` apart, and each change
-between neighbouring grid angles is bisected to :data:`TOLERANCE`. A sample in collision at the
-first :data:`COARSE` grid angles of a refining bisection (both ends, the middle, the quarters,
-... : 0.36 rad apart on Panda's sweep) is taken as in collision at every angle.
+other not: an arm's base against its wrist, a link against an obstacle) can collide at some
+angles only. Turning by ``t`` about the axis moves the turned geometry's bounding-sphere centre
+on a circle, so the angles at which it meets the other's bounding sphere (or reaches into a
+half-space obstacle) form one window, in closed form; outside every window the pair is free.
+Inside, coal checks the pair on a grid of angles :data:`STEP` apart, and each change between
+neighbouring grid angles is bisected to :data:`TOLERANCE`. A sample in collision at the first
+grid angles of a refining bisection (both ends, the middle, the quarters, ...; see
+:data:`COARSE_SPACING`) is taken as in collision at every angle.
 """
 
 from __future__ import annotations
@@ -30,14 +31,15 @@ STEP = 0.05
 TOLERANCE = 1e-5
 #: Grid angles per round of :meth:`FreeAzimuths.blocked` (coarse to fine, stopping at a free one).
 BLOCK = 8
-#: Grid angles a sample must collide at before it is taken as in collision at all of them: the
-#: first this many of a refining bisection of the grid. On three Panda measurements (62.5k
-#: samples, joint 2 at -1.2 and 0.3, the full arm) 5,792 samples collided at these 17 angles;
-#: 4 of them were free at some grid angle, at 13 grid angles of the 2.36M free ones in all
-#: (a share 5.5e-6 of the free azimuths), and checking them took 60 % of the checks inside
-#: the windows (benchmarks/README.md, ninth round).
-COARSE = 17
-
+#: A sample in collision at the first 2^k + 1 grid angles of a refining bisection of the grid
+#: (both ends, the middle, the quarters, ...), k the least with sweep / 2^k at most this
+#: (rad), is taken as in collision at every angle: 17 angles on Panda's sweep, 0.35-0.55 rad
+#: apart (its grid's 116 steps halve unevenly). On three Panda measurements (62.5k samples,
+#: joint 2 at -1.2 and 0.3, the full arm) 5,792 samples collided at those 17; 4 of them were
+#: free at some grid angle, at 13 grid angles of the 2.36M free ones in all (a share 5.5e-6 of
+#: the free azimuths), and checking them took 60 % of the checks inside the windows
+#: (benchmarks/README.md, ninth round).
+COARSE_SPACING = 0.4
 
 @dataclass(frozen=True)
 class Intervals:
@@ -75,6 +77,12 @@ class FreeAzimuths:
         self.centre, self.axis = np.asarray(centre, float), np.asarray(axis, float)
         self.grid = np.linspace(0.0, sweep, max(2, math.ceil(sweep / STEP) + 1))
         self._spread = _coarse_to_fine(self.grid.size)
+        levels = max(0, math.ceil(math.log2(sweep / COARSE_SPACING)))
+        #: the grid angles a sample in collision at every angle is recognised by
+        self.coarse = self._spread[:min(self.grid.size, 2**levels + 1)]
+        planes = test.planes()
+        #: per straddling pair, the half-space its unturned geometry is (normal, offset)
+        self._planes = [planes[g] for g in self._still]
 
     def _with_angle(self, theta: NDArray[np.float64],
                     t: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -109,6 +117,14 @@ class FreeAzimuths:
         reach = (radii[self._still] + radii[self._turned]) ** 2
         c, s = np.cos(self.grid), np.sin(self.grid)
         for p in range(len(self.straddling)):
+            plane = self._planes[p]
+            if plane is not None:  # the turned sphere reaches into a half-space
+                n, offset = plane
+                low = (n @ self.centre + zb[:, p] * (n @ u) - radii[self._turned[p]])[:, None]
+                low = low + (rb[:, p] @ n)[:, None] * c + (np.cross(u, rb[:, p]) @ n)[:, None] * s
+                unknown = ~np.isfinite(low[:, 0])
+                out |= (low <= offset) | unknown[:, None]
+                continue
             d2 = base[:, p, None] - 2 * (cos_part[:, p, None] * c + sin_part[:, p, None] * s)
             unknown = ~np.isfinite(reach[p]) | ~np.isfinite(base[:, p])
             out |= (d2 <= reach[p]) | unknown[:, None]
@@ -116,13 +132,13 @@ class FreeAzimuths:
 
     def _grid_free(self, theta: NDArray[np.float64]) -> NDArray[np.bool_]:
         """(N, len(grid)) whether each sample is free at each grid angle (the pairs on one side
-        of the joint included). A sample in collision at each of the first :data:`COARSE`
+        of the joint included). A sample in collision at each of the first :attr:`coarse`
         grid angles of a refining bisection is taken as in collision at every one."""
         free = np.ones((len(theta), self.grid.size), bool)
         if self.same and len(theta):
             free &= ~self.test.check(theta, self.same)[:, None]
         check = self.windows(theta) & free
-        coarse = self._spread[:COARSE]
+        coarse = self.coarse
         rows, k = np.nonzero(check[:, coarse])
         free[rows, coarse[k]] = ~self._straddling_hit(theta[rows], self.grid[coarse[k]])
         everywhere = ~free[:, coarse].any(axis=1)
@@ -136,7 +152,7 @@ class FreeAzimuths:
     def blocked(self, theta: NDArray[np.float64],
                 rows: NDArray[np.int64] | None = None) -> NDArray[np.bool_]:
         """Whether each configuration (its joint at ``lower``) collides at every grid angle
-        (at the first :data:`COARSE` of a refining bisection): a workspace ``exclude`` for the
+        (at the first :attr:`coarse` of a refining bisection): a workspace ``exclude`` for the
         cross-section's samples (``rows``: only those)."""
         theta = theta if rows is None else theta[rows]
         out = np.zeros(len(theta), bool)
@@ -148,7 +164,7 @@ class FreeAzimuths:
         win = win[win.all(axis=1)]
         out[live] = True
         # the others: grid angles coarse to fine, a row done at its first free one
-        spread = self._spread[:COARSE]
+        spread = self.coarse
         for cols in np.array_split(spread, max(1, spread.size // BLOCK)):
             if not live.size:
                 break

@@ -156,8 +156,9 @@ def occupy(chain: FreeJoints, to_grid: Callable[[NDArray], NDArray], shape: tupl
             return
         if azimuths is not None:
             assert arcs is not None and narcs is not None and reps is not None
+            assert sweep is not None
             state["outside"] += cut_arcs(chain, to_grid, x, state["n"], azimuths, dims, counts,
-                                         rep, arcs, narcs, reps)
+                                         rep, arcs, narcs, reps, sweep)
             state["n"] += len(x)
             return
         if chain.exclude is not None:  # lazily: only where a sample can add a cell
@@ -269,8 +270,11 @@ def checked_coords(chain: FreeJoints, to_grid: Callable[[NDArray], NDArray],
 
 def cut_arcs(chain: FreeJoints, to_grid: Callable[[NDArray], NDArray], x: NDArray[np.float64],
              n0: int, azimuths: FreeAzimuths, dims: NDArray[np.int64], counts: NDArray,
-             rep: NDArray, arcs: NDArray, narcs: NDArray, reps: NDArray) -> int:
-    """Bin samples ``x`` (numbered from ``n0``) of a sector with collisions, each sweeping only
+             rep: NDArray, arcs: NDArray, narcs: NDArray, reps: NDArray,
+             sweep: float) -> int:
+    """Bin samples ``x`` (numbered from ``n0``) of a sector of ``sweep`` (at most a turn: a
+    free interval of a longer joint range covers at most the whole ring) with collisions,
+    each sweeping only
     its free azimuths (one arc per free interval, :class:`FreeAzimuths`). Only a sample whose
     whole sweep could change its cell's arcs (:func:`~fta.measures.workspace.kernels.arc_news`,
     in batches of :data:`CHECK_BATCH`, in order) is checked; one that could not is left out
@@ -295,8 +299,8 @@ def cut_arcs(chain: FreeJoints, to_grid: Callable[[NDArray], NDArray], x: NDArra
         c = coords[at].copy()
         c[:, 2] += iv.start
         bin_sector_cut(c, dims, xc[at], (n0 + at).astype(np.int64),
-                       iv.length - azimuths.sweep, counts, rep, arcs, narcs, reps,
-                       azimuths.sweep)
+                       np.minimum(iv.length, sweep) - sweep, counts, rep, arcs, narcs, reps,
+                       sweep)
     return outside
 
 
