@@ -7,9 +7,10 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+from numpy.typing import NDArray
 
 import fta
-from fta.collision import self_collision
+from fta.collision import SelfCollision, self_collision
 from fta.kinematics import joint_axis
 from fta.measures.workspace.azimuth import STEP, FreeAzimuths
 from fta.sampling import uniform
@@ -19,59 +20,67 @@ from tests.collision_arms import wedge_tipball_urdf
 SCAN = STEP / 10
 
 
-def test_free_intervals_match_a_scan_of_the_sweep() -> None:
-    """Cross-section samples (joint 1 at its lower limit) whose straddling pairs' bounding
-    spheres meet somewhere in the sweep: every scan angle is free exactly where an interval
-    covers it (but within a scan step of an interval's end), and the scan sees collisions
-    both inside some sweeps and over whole ones."""
-    arm = fta.load("panda")
-    test = self_collision(arm, workers=1)
+def cross_section(arm: fta.Arm, test: SelfCollision, n: int,
+                  seed: int) -> tuple[FreeAzimuths, NDArray[np.float64]]:
+    """The free azimuths of joint 1 and ``n`` uniform samples with joint 1 at its lower limit."""
     j = arm.joints[0]
-    lower, sweep = float(j.lower), float(j.upper - j.lower)
-    theta = uniform(arm.limits, 20_000, np.random.default_rng(3))
-    theta[:, 0] = lower
+    theta = uniform(arm.limits, n, np.random.default_rng(seed))
+    theta[:, 0] = float(j.lower)
     centre, axis = joint_axis(arm, theta[0], 0)
-    az = FreeAzimuths(test, 0, lower, sweep, centre, axis)
-    theta = theta[az.windows(theta).any(axis=1)][:60]
-    assert len(theta) == 60
-    iv = az.intervals(theta)
-    t = np.arange(0.0, sweep, SCAN)
+    return FreeAzimuths(test, 0, float(j.lower), float(j.upper - j.lower), centre, axis), theta
+
+
+def scan(az: FreeAzimuths, theta: NDArray[np.float64],
+         step: float) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+    """Scan angles ``step`` apart over the sweep, and whether each sample is free at each (a
+    plain check of every configuration)."""
+    t = np.arange(0.0, az.sweep, step)
     q = np.repeat(theta, t.size, axis=0)
-    q[:, 0] = lower + np.tile(t, len(theta))
-    scan = ~test.in_collision(q).reshape(len(theta), t.size)
-    covered = np.zeros_like(scan)
-    near_end = np.zeros_like(scan)
+    q[:, 0] = az.lower + np.tile(t, len(theta))
+    return t, ~az.test.in_collision(q).reshape(len(theta), t.size)
+
+
+def assert_intervals_match(az: FreeAzimuths, theta: NDArray[np.float64]) -> NDArray[np.bool_]:
+    """Every scan angle is free exactly where one of its sample's free intervals covers it,
+    but within a scan step of an interval's end; returns the scan."""
+    iv = az.intervals(theta)
+    t, free = scan(az, theta, SCAN)
+    covered = np.zeros_like(free)
+    near_end = np.zeros_like(free)
     for k, s, L in zip(iv.owner, iv.start, iv.length, strict=True):
         covered[k] |= (t >= s) & (t <= s + L)
         near_end[k] |= (np.abs(t - s) <= SCAN) | (np.abs(t - s - L) <= SCAN)
-    assert np.array_equal(scan & ~near_end, covered & ~near_end)
-    partly = scan.any(axis=1) & ~scan.all(axis=1)
-    assert partly.sum() >= 5 and (~scan.any(axis=1)).sum() >= 5
+    assert np.array_equal(free & ~near_end, covered & ~near_end)
     # the intervals lie in the sweep, in order, apart
-    assert np.all(iv.start >= 0) and np.all(iv.start + iv.length <= sweep + 1e-12)
+    assert np.all(iv.start >= 0) and np.all(iv.start + iv.length <= az.sweep + 1e-12)
     same = iv.owner[1:] == iv.owner[:-1]
     assert np.all(iv.start[1:][same] > (iv.start + iv.length)[:-1][same])
+    return free
+
+
+def test_free_intervals_match_a_scan_of_the_sweep() -> None:
+    """Cross-section samples (joint 1 at its lower limit) whose straddling pairs' bounding
+    spheres meet somewhere in the sweep: the free intervals against a scan, which sees
+    collisions both inside some sweeps and over whole ones."""
+    arm = fta.load("panda")
+    az, theta = cross_section(arm, self_collision(arm, workers=1), 20_000, 3)
+    theta = theta[az.windows(theta).any(axis=1)][:60]
+    assert len(theta) == 60
+    free = assert_intervals_match(az, theta)
+    partly = free.any(axis=1) & ~free.all(axis=1)
+    assert partly.sum() >= 5 and (~free.any(axis=1)).sum() >= 5
 
 
 def test_blocked_samples_collide_at_every_angle_of_the_scan() -> None:
     """:meth:`FreeAzimuths.blocked`, the cross-section's exclusion, says "in collision at every
     angle" only of samples the scan finds in collision at every angle (and of some)."""
     arm = fta.load("panda")
-    test = self_collision(arm, workers=1)
-    j = arm.joints[0]
-    lower, sweep = float(j.lower), float(j.upper - j.lower)
-    theta = uniform(arm.limits, 20_000, np.random.default_rng(4))
-    theta[:, 0] = lower
-    centre, axis = joint_axis(arm, theta[0], 0)
-    az = FreeAzimuths(test, 0, lower, sweep, centre, axis)
+    az, theta = cross_section(arm, self_collision(arm, workers=1), 20_000, 4)
     theta = theta[az.windows(theta).all(axis=1)][:60]
     blocked = az.blocked(theta)
-    t = np.arange(0.0, sweep, SCAN * 4)
-    q = np.repeat(theta, t.size, axis=0)
-    q[:, 0] = lower + np.tile(t, len(theta))
-    scan = test.in_collision(q).reshape(len(theta), t.size)
+    _, free = scan(az, theta, SCAN * 4)
     assert blocked.sum() >= 5 and (~blocked).sum() >= 5
-    assert np.array_equal(blocked, scan.all(axis=1))
+    assert np.array_equal(blocked, ~free.any(axis=1))
 
 
 def test_free_intervals_behind_a_wall_match_a_scan_of_the_sweep(tmp_path: Path) -> None:
@@ -83,25 +92,8 @@ def test_free_intervals_behind_a_wall_match_a_scan_of_the_sweep(tmp_path: Path) 
     arm = fta.load(path, ee="ee")
     wall = tmp_path / "wall.toml"
     wall.write_text("[[halfspace]]\nnormal = [-1.0, 0.0, 0.0]\noffset = -0.35\n")
-    test = self_collision(arm, scene=wall, workers=1)
-    j = arm.joints[0]
-    lower, sweep = float(j.lower), float(j.upper - j.lower)
-    theta = uniform(arm.limits, 4000, np.random.default_rng(5))
-    theta[:, 0] = lower
-    centre, axis = joint_axis(arm, theta[0], 0)
-    az = FreeAzimuths(test, 0, lower, sweep, centre, axis)
+    az, theta = cross_section(arm, self_collision(arm, scene=wall, workers=1), 4000, 5)
     win = az.windows(theta)
     assert 0.05 < win.mean() < 0.9  # the windows are neither empty nor everywhere
-    theta = theta[win.any(axis=1)][:200]
-    iv = az.intervals(theta)
-    t = np.arange(0.0, sweep, SCAN)
-    q = np.repeat(theta, t.size, axis=0)
-    q[:, 0] = lower + np.tile(t, len(theta))
-    scan = ~test.in_collision(q).reshape(len(theta), t.size)
-    covered = np.zeros_like(scan)
-    near_end = np.zeros_like(scan)
-    for k, s, L in zip(iv.owner, iv.start, iv.length, strict=True):
-        covered[k] |= (t >= s) & (t <= s + L)
-        near_end[k] |= (np.abs(t - s) <= SCAN) | (np.abs(t - s - L) <= SCAN)
-    assert np.array_equal(scan & ~near_end, covered & ~near_end)
-    assert (scan.any(axis=1) & ~scan.all(axis=1)).sum() >= 20
+    free = assert_intervals_match(az, theta[win.any(axis=1)][:200])
+    assert (free.any(axis=1) & ~free.all(axis=1)).sum() >= 20
