@@ -64,11 +64,14 @@ def test_free_intervals_match_a_scan_of_the_sweep() -> None:
     collisions both inside some sweeps and over whole ones."""
     arm = fta.load("panda")
     az, theta = cross_section(arm, self_collision(arm, workers=1), 20_000, 3)
-    theta = theta[az.windows(theta).any(axis=1)][:60]
-    assert len(theta) == 60
-    free = assert_intervals_match(az, theta)
+    some = az.windows(theta).any(axis=1)
+    free = assert_intervals_match(az, theta[some][:60])
     partly = free.any(axis=1) & ~free.all(axis=1)
     assert partly.sum() >= 5 and (~free.any(axis=1)).sum() >= 5
+    # samples without a window: the scan finds them free at every angle or at none (a pair
+    # that joint 1 does not straddle)
+    free = assert_intervals_match(az, theta[~some][:60])
+    assert np.all(free.all(axis=1) | ~free.any(axis=1)) and free.all(axis=1).sum() >= 50
 
 
 def test_blocked_samples_collide_at_every_angle_of_the_scan() -> None:
@@ -81,6 +84,18 @@ def test_blocked_samples_collide_at_every_angle_of_the_scan() -> None:
     _, free = scan(az, theta, SCAN * 4)
     assert blocked.sum() >= 5 and (~blocked).sum() >= 5
     assert np.array_equal(blocked, ~free.any(axis=1))
+
+
+def test_blocked_samples_are_those_without_free_intervals() -> None:
+    """On random cross-section samples, windows or not, the exclusion and the free intervals
+    agree: a sample is excluded exactly when it has no free interval."""
+    arm = fta.load("panda")
+    az, theta = cross_section(arm, self_collision(arm, workers=1), 3000, 6)
+    owners = np.unique(az.intervals(theta).owner)
+    none = np.ones(len(theta), bool)
+    none[owners] = False
+    assert none.sum() >= 20
+    assert np.array_equal(az.blocked(theta), none)
 
 
 def test_free_intervals_behind_a_wall_match_a_scan_of_the_sweep(tmp_path: Path) -> None:

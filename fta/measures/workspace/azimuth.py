@@ -33,12 +33,12 @@ TOLERANCE = 1e-5
 BLOCK = 8
 #: A sample in collision at the first 2^k + 1 grid angles of a refining bisection of the grid
 #: (both ends, the middle, the quarters, ...), k the least with sweep / 2^k at most this
-#: (rad), is taken as in collision at every angle: 17 angles on Panda's sweep, 0.35-0.55 rad
-#: apart (its grid's 116 steps halve unevenly). On three Panda measurements (62.5k samples,
-#: joint 2 at -1.2 and 0.3, the full arm) 5,792 samples collided at those 17; 4 of them were
-#: free at some grid angle, at 13 grid angles of the 2.36M free ones in all (a share 5.5e-6 of
-#: the free azimuths), and checking them took 60 % of the checks inside the windows
-#: (benchmarks/README.md, ninth round).
+#: (rad), is taken as in collision at every angle: 17 angles on Panda's joint 1, 0.20-0.55 rad
+#: apart (the grid's 116 steps halve unevenly), at most 0.40 on its joint 2. On three Panda
+#: measurements (62.5k samples, joint 2 at -1.2 and 0.3, the full arm) 5,792 samples collided
+#: at those 17; 4 of them were free at some grid angle, at 13 grid angles of the 2.36M free
+#: ones in all (a share 5.5e-6 of the free azimuths), and checking them took 60 % of the
+#: checks inside the windows (benchmarks/README.md, ninth round).
 COARSE_SPACING = 0.4
 
 @dataclass(frozen=True)
@@ -137,11 +137,13 @@ class FreeAzimuths:
         free = np.ones((len(theta), self.grid.size), bool)
         if self.same and len(theta):
             free &= ~self.test.check(theta, self.same)[:, None]
-        check = self.windows(theta) & free
+        win = self.windows(theta)
+        check = win & free
         coarse = self.coarse
         rows, k = np.nonzero(check[:, coarse])
         free[rows, coarse[k]] = ~self._straddling_hit(theta[rows], self.grid[coarse[k]])
-        everywhere = ~free[:, coarse].any(axis=1)
+        # (a grid angle outside every window is free: such a sample is not, as in blocked)
+        everywhere = ~free[:, coarse].any(axis=1) & (win.all(axis=1) | ~free.any(axis=1))
         free[everywhere] = False
         check[:, coarse] = False
         check[everywhere] = False

@@ -52,18 +52,14 @@ COLLISION_NOTE = ("configurations in collision are left out of both workspaces; 
                   "symmetric methods (annulus, meridian, sector) are off, since a collision "
                   "test is not invariant under the first joint's rotation in general, so both "
                   "are measured on the plane/voxel grid")
-#: The note of a workspace with collisions whose test turns with the axis joint (no checked
-#: pair straddles it): the meridian method stays (its cross-section's samples are checked).
-SYMMETRIC_COLLISION_NOTE = (
-    "configurations in collision are left out of both workspaces; no checked pair straddles "
-    "the first active joint, so the collision test turns with it and the meridian method stays "
-    "where it applies (the annulus and sector methods are off: plane/voxel grids)")
-#: The note of a workspace with collisions on the sector method: a pair straddles its axis
-#: joint (or there is a scene), so each cross-section sample sweeps only its free azimuths.
-SECTOR_COLLISION_NOTE = (
-    "configurations in collision are left out of both workspaces; the sector method keeps "
-    "each cross-section sample's free azimuths of the first active joint (a checked pair "
-    "straddles it)")
+#: Parts of the note of a workspace with collisions measured by a symmetric method: the
+#: meridian stays where the collision test turns with the axis joint (no checked pair straddles
+#: it: its cross-section's samples are checked); the sector keeps each cross-section sample's
+#: free azimuths (a checked pair straddles its axis joint, or there is a scene).
+MERIDIAN_COLLISION_PART = ("the meridian method stays where no checked pair straddles the first "
+                           "active joint (the collision test turns with it)")
+SECTOR_COLLISION_PART = ("the sector method keeps each cross-section sample's free azimuths of "
+                         "the first active joint")
 #: A ``tolerance`` study measures a lock with growing budgets, samples / 16, / 8, / 4, / 2, then
 #: samples (the rungs below samples / 4 only where they hold at least LOW_RUNG_FLOOR samples),
 #: stopping at the first whose loss stderr is within the tolerance, or within STALL_LIMIT
@@ -456,10 +452,15 @@ class WorkspaceStudy(Study):
 
 def collision_note(*methods: str) -> str:
     """The note of a collision-aware measurement by ``methods`` (the locked and full arm's):
-    which symmetric method stayed, if any."""
-    if "meridian" in methods:
-        return SYMMETRIC_COLLISION_NOTE
-    return SECTOR_COLLISION_NOTE if "sector" in methods else COLLISION_NOTE
+    which symmetric method stayed, if any, and the grid of the other."""
+    kept = [part for m, part in (("meridian", MERIDIAN_COLLISION_PART),
+                                 ("sector", SECTOR_COLLISION_PART)) if m in methods]
+    if not kept:
+        return COLLISION_NOTE
+    grids = sorted({m for m in methods if m in ("plane", "voxel")})
+    tail = [f"the other arm is measured on the {grids[0]} grid"] if grids else []
+    return "; ".join(["configurations in collision are left out of both workspaces", *kept,
+                      *tail])
 
 
 def zero_size_note(size: WorkspaceSize) -> str | None:
