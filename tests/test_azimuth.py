@@ -7,12 +7,15 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import pytest
 from numpy.typing import NDArray
 
 import fta
 from fta.collision import SelfCollision, self_collision
 from fta.kinematics import joint_axis
 from fta.measures.workspace.azimuth import STEP, FreeAzimuths
+from fta.measures.workspace.kernels import ARC_FIELDS, bin_sector_cut, max_arcs
+from fta.measures.workspace.occupancy import CUT_ARCS
 from fta.sampling import uniform
 from tests.collision_arms import wedge_tipball_urdf
 
@@ -112,3 +115,35 @@ def test_free_intervals_behind_a_wall_match_a_scan_of_the_sweep(tmp_path: Path) 
     assert 0.05 < win.mean() < 0.9  # the windows are neither empty nor everywhere
     free = assert_intervals_match(az, theta[win.any(axis=1)][:200])
     assert (free.any(axis=1) & ~free.all(axis=1)).sum() >= 20
+
+
+@pytest.mark.parametrize("seed", [7, 8, 9])
+def test_cut_arcs_cover_the_union_of_the_free_intervals(seed: int) -> None:
+    """The arc kernel with sweeps cut short (:func:`~fta.measures.workspace.kernels.
+    bin_sector_cut`): a cell's arcs cover exactly the union of its samples' intervals
+    [psi, psi + length] (a plain union on a fine circle) after each sample, whole sweeps and
+    cut ones mixed, the first one cut."""
+    delta = 2.4  # the sweep
+    rng = np.random.default_rng(seed)
+    n = 40
+    psi = rng.uniform(0.0, 2 * np.pi, n)
+    length = np.where(rng.random(n) < 0.3, delta, rng.uniform(0.05, delta, n))
+    length[0] = 0.5
+    coords = np.column_stack([np.full(n, 0.5), np.full(n, 0.5), psi])
+    dims = np.array([1, 1], np.int64)
+    x = rng.random((n, 2))
+    K = max_arcs(delta) + CUT_ARCS
+    counts, rep = np.zeros((2, 1), np.int64), np.zeros((1, 2))
+    arcs, narcs = np.zeros((1, K, ARC_FIELDS)), np.zeros(1, np.int64)
+    reps = np.zeros((1, K, 2, 2))
+    phi = np.linspace(0.0, 2 * np.pi, 20_000, endpoint=False)
+    want = np.zeros(phi.size, bool)
+    for k in range(n):  # one at a time, checking the cover after each
+        bin_sector_cut(coords[k:k + 1], dims, x[k:k + 1], np.array([k], np.int64),
+                       length[k:k + 1] - delta, counts, rep, arcs, narcs, reps, delta)
+        want |= np.mod(phi - psi[k], 2 * np.pi) <= length[k]
+        got = np.full(phi.size, bool(narcs[0] < 0))
+        for s, L in arcs[0, :max(narcs[0], 0), :2]:
+            got |= np.mod(phi - s, 2 * np.pi) <= L + delta
+        assert np.array_equal(got, want), k
+    assert counts.sum() == n
