@@ -248,6 +248,15 @@ def test_scene_options_need_each_other(tipball: fta.Arm, wall: Path) -> None:
 FLOOR, FLOOR_LOCK = -0.3, 2.2
 
 
+def joint3_behind(arm: fta.Arm, scene: Path) -> fta.LossResult:
+    """The spatial tip-ball arm's workspace loss with joint 3 locked at FLOOR_LOCK, against the
+    obstacles of ``scene`` (200,000 samples, seed 0, the translation task)."""
+    test = self_collision(arm, scene=scene, workers=1)
+    full = measure_full(arm, task="translation", samples=200_000, seed=0, collisions=test)
+    return WorkspaceStudy(arm, ["joint3"], task="translation", collisions=test,
+                          samples=200_000, seed=0, full=full).result([FLOOR_LOCK])
+
+
 def test_voxel_volumes_above_a_floor_match_the_closed_form(folder: Path) -> None:
     """A scene turns the symmetric methods off, so a 3-D arm is measured on voxels, with
     sub-cell fractions from the collision-aware boundary points: the ball (full arm) and the
@@ -262,10 +271,7 @@ def test_voxel_volumes_above_a_floor_match_the_closed_form(folder: Path) -> None
     arm = fta.load(write_spatial_tipball(folder), ee="ee")
     floor = folder / "floor_3d.toml"
     floor.write_text(f"[floor]\nheight = {FLOOR - RT!r}\n")
-    test = self_collision(arm, scene=floor, workers=1)
-    full = measure_full(arm, task="translation", samples=200_000, seed=0, collisions=test)
-    r = WorkspaceStudy(arm, ["joint3"], task="translation", collisions=test, samples=200_000,
-                       seed=0, full=full).result([FLOOR_LOCK])
+    r = joint3_behind(arm, floor)
     d = r.details
     exact_full, exact_locked = floor_volumes(FLOOR, FLOOR_LOCK)
     assert d["method"] == d["full_method"] == "voxel"
@@ -292,10 +298,7 @@ def test_sector_volumes_behind_a_wall_match_the_closed_form(folder: Path) -> Non
     arm = fta.load(path, ee="ee")
     wall = folder / "wedge_wall.toml"
     wall.write_text(f"[[halfspace]]\nnormal = [-1.0, 0.0, 0.0]\noffset = {-WEDGE_WALL!r}\n")
-    test = self_collision(arm, scene=wall, workers=1)
-    full = measure_full(arm, task="translation", samples=200_000, seed=0, collisions=test)
-    r = WorkspaceStudy(arm, ["joint3"], task="translation", collisions=test, samples=200_000,
-                       seed=0, full=full).result([FLOOR_LOCK])
+    r = joint3_behind(arm, wall)
     d = r.details
     m = abs(SL2 + SL3 * np.exp(1j * FLOOR_LOCK))
     k = WEDGE_WALL - RT

@@ -76,10 +76,9 @@ class FreeAzimuths:
         self._still = np.where(t, seconds, firsts)
         self.centre, self.axis = np.asarray(centre, float), np.asarray(axis, float)
         self.grid = np.linspace(0.0, sweep, max(2, math.ceil(sweep / STEP) + 1))
-        self._spread = _coarse_to_fine(self.grid.size)
         levels = max(0, math.ceil(math.log2(sweep / COARSE_SPACING)))
         #: the grid angles a sample in collision at every angle is recognised by
-        self.coarse = self._spread[:min(self.grid.size, 2**levels + 1)]
+        self.coarse = _coarse_to_fine(self.grid.size)[:min(self.grid.size, 2**levels + 1)]
         planes = test.planes()
         #: per straddling pair, the half-space its unturned geometry is (normal, offset)
         self._planes = [planes[g] for g in self._still]
@@ -161,9 +160,7 @@ class FreeAzimuths:
         if self.same and len(theta):
             out = self.test.check(theta, self.same)
         live = np.flatnonzero(~out)
-        win = self.windows(theta[live])
-        live = live[win.all(axis=1)]  # a grid angle outside every window is free
-        win = win[win.all(axis=1)]
+        live = live[self.windows(theta[live]).all(axis=1)]  # outside every window: free
         out[live] = True
         # the others: grid angles coarse to fine, a row done at its first free one
         spread = self.coarse

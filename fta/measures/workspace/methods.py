@@ -198,11 +198,11 @@ def measure_region(
         theta0[i] = v
     c, u = joint_axis(arm, theta0, a0)
     j0 = arm.joints[a0]
+    sweep = float(j0.upper - j0.lower)
     azimuths = None
     if cut:
         assert collision is not None
-        azimuths = FreeAzimuths(collision, a0, float(j0.lower), float(j0.upper - j0.lower),
-                                c, u)
+        azimuths = FreeAzimuths(collision, a0, float(j0.lower), sweep, c, u)
     chain = FreeJoints(arm, [i for i in active if i != a0], fixed0,
                        azimuths.blocked if azimuths is not None else exclude)
     if method == "annulus":
@@ -219,8 +219,8 @@ def measure_region(
         return Region(WorkspaceSize(size, err, n, 0.0, "annulus", 2), center=c, axis=u,
                       rho_min=rmin, rho_max=rmax)
     swept = FreeJoints(arm, active, fixed, exclude) if method == "sector" else None
-    return _section(chain, method, c, u, float(j0.upper - j0.lower), box, samples, rng,
-                    resolution, swept, active.index(a0), azimuths)
+    return _section(chain, method, c, u, sweep, box, samples, rng, resolution, swept,
+                    active.index(a0), azimuths)
 
 
 def _section(chain: FreeJoints, kind: GridKind, c: NDArray[np.float64], u: NDArray[np.float64],

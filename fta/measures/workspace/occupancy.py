@@ -274,12 +274,11 @@ def cut_arcs(chain: FreeJoints, to_grid: Callable[[NDArray], NDArray], x: NDArra
              sweep: float) -> int:
     """Bin samples ``x`` (numbered from ``n0``) of a sector of ``sweep`` (at most a turn: a
     free interval of a longer joint range covers at most the whole ring) with collisions,
-    each sweeping only
-    its free azimuths (one arc per free interval, :class:`FreeAzimuths`). Only a sample whose
-    whole sweep could change its cell's arcs (:func:`~fta.measures.workspace.kernels.arc_news`,
-    in batches of :data:`CHECK_BATCH`, in order) is checked; one that could not is left out
-    unchecked, as :func:`checked_coords` does. Returns the samples outside the grid or in
-    collision at every azimuth."""
+    each sweeping only its free azimuths (one arc per free interval, :class:`FreeAzimuths`).
+    Only a sample whose whole sweep could change its cell's arcs
+    (:func:`~fta.measures.workspace.kernels.arc_news`, in batches of :data:`CHECK_BATCH`, in
+    order) is checked; one that could not is left out unchecked, as :func:`checked_coords`
+    does. Returns the samples outside the grid or in collision at every azimuth."""
     theta = chain.theta(x)
     coords = np.ascontiguousarray(to_grid(kinematics.positions(chain.arm, theta)),
                                   dtype=np.float64)

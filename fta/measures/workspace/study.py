@@ -76,7 +76,7 @@ STALL_FROM = 4
 #: the budget: 19 at 62.5k samples, 24 at 125k, 30 at 250k) does not stop a tolerance ladder:
 #: on 12 Panda locks against the sector method 19^3 voxels were off by up to 0.9 % of a size
 #: (13 of their bars), 30^3 by at most 0.22 % (benchmarks/voxel_calibration.py, README's
-#: eighth round). Voxels are what collision-aware Panda and UR5 locks are measured on.
+#: eighth round). With collisions, voxels measure UR5's locks and a full-turn first joint's.
 VOXEL_STOP = 30
 #: After a budget's measurement misses the tolerance, the rungs its error is predicted not to
 #: reach are skipped (the last one is always measured): the error falls by about this factor
