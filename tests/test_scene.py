@@ -287,17 +287,23 @@ def test_voxel_volumes_above_a_floor_match_the_closed_form(folder: Path) -> None
 WEDGE_TURN, WEDGE_WALL = 1.2, 0.35
 
 
+def wedge_and_wall(folder: Path) -> tuple[fta.Arm, Path]:
+    """The wedge arm (the spatial tip-ball arm, joint 0 in [-WEDGE_TURN, WEDGE_TURN]) and the
+    scene of the wall at x = WEDGE_WALL."""
+    path = folder / "wedge_tipball.urdf"
+    path.write_text(wedge_tipball_urdf(WEDGE_TURN))
+    wall = folder / "wedge_wall.toml"
+    wall.write_text(f"[[halfspace]]\nnormal = [-1.0, 0.0, 0.0]\noffset = {-WEDGE_WALL!r}\n")
+    return fta.load(path, ee="ee"), wall
+
+
 def test_sector_volumes_behind_a_wall_match_the_closed_form(folder: Path) -> None:
     """A wall that joint 0 turns the arm towards cuts each cross-section sample's sweep short:
     the sector method keeps only its free azimuths. The ball (full arm) and the shell (joint 3
     locked) against a quadrature of the closed-form free azimuths, within 3 error bars, with
     bars below 0.1 % of the sizes. On seeds 0-4 at 200,000 samples the sizes were 0.5-1.8 bars
     large (the voxels they replace: 0.5-1.0 bars of 2 %); at 1,000,000 samples within 0.7."""
-    path = folder / "wedge_tipball.urdf"
-    path.write_text(wedge_tipball_urdf(WEDGE_TURN))
-    arm = fta.load(path, ee="ee")
-    wall = folder / "wedge_wall.toml"
-    wall.write_text(f"[[halfspace]]\nnormal = [-1.0, 0.0, 0.0]\noffset = {-WEDGE_WALL!r}\n")
+    arm, wall = wedge_and_wall(folder)
     r = joint3_behind(arm, wall)
     d = r.details
     m = abs(SL2 + SL3 * np.exp(1j * FLOOR_LOCK))
@@ -310,3 +316,22 @@ def test_sector_volumes_behind_a_wall_match_the_closed_form(folder: Path) -> Non
     assert abs(d["full_size"] - exact_full) <= 3 * d["full_stderr"] <= 0.003 * exact_full
     assert abs(d["size"] - exact_locked) <= 3 * d["size_stderr"] <= 0.003 * exact_locked
     assert abs(r.loss - (1 - exact_locked / exact_full)) <= 3 * r.stderr
+
+
+
+def test_sector_bars_behind_a_wall_are_calibrated_at_the_first_rung(folder: Path) -> None:
+    """At 62,500 samples (where the Panda table's collision-aware locks stop) the full wedge
+    arm behind the wall, seeds 0-2: the mean error over its bar within 1.2 of 0. Where the wall
+    opens a gap in a cell's arcs, or its cut ends drift more than ``SAME_ARC`` from one cell to
+    the next, no arc matches across the cells; the coverage's drift stands in for the ends'
+    (``arc_overshoot``). Without it the errors were +2.3, +2.6, +2.3 bars; with it -0.3, -0.2,
+    -0.6."""
+    arm, wall = wedge_and_wall(folder)
+    test = self_collision(arm, scene=wall, workers=1)
+    exact = wall_wedge_volume(0.0, SL1 + SL2 + SL3, WEDGE_TURN, WEDGE_WALL - RT)
+    z = []
+    for seed in range(3):
+        s = measure_full(arm, task="translation", samples=62_500, seed=seed,
+                         collisions=test).region.size
+        z.append((s.value - exact) / s.stderr)
+    assert abs(float(np.mean(z))) <= 1.2, z
