@@ -13,7 +13,7 @@ import pytest
 import fta
 from fta.cli import main
 from fta.collision import self_collision
-from fta.measures.collisions import CollisionFilter, LockSideCache
+from fta.measures.collisions import LockSideCache
 from fta.measures.ftw import failure_tolerant_workspace, lock_values
 from fta.measures.manipulability import ManipulabilityStudy
 from fta.measures.reachability import ReachabilityStudy
@@ -466,8 +466,8 @@ def test_meridian_stays_where_no_checked_pair_straddles_the_axis_joint(
     scene = tmp_path / "floor.toml"
     scene.write_text("[floor]\nheight = -2.0\n")
     with_scene = self_collision(arm, scene=scene, workers=1)
-    assert CollisionFilter(arm, (), with_scene, None, 0).turns_with(0) is False
-    assert CollisionFilter(arm, (), "self", None, 0).turns_with(0) is True
+    assert with_scene.turns_with(0) is False
+    assert self_collision(arm, workers=1).turns_with(0) is True
 
 
 def test_a_collision_table_s_tolerance_entry_leaves_collisions_out(folding: fta.Arm,

@@ -17,9 +17,11 @@ from fta.collision import self_collision
 from fta.collision.scene import parse_scene
 from fta.errors import CollisionError, OptionError
 from fta.kinematics import pinocchio_positions
-from fta.measures.collisions import LockSideCache
+from fta.measures.collisions import CollisionFilter, LockSideCache
+from fta.measures.ftw import failure_tolerant_workspace
+from fta.measures.ftw_grid import membership_excess, region_inside
 from fta.measures.manipulability import ManipulabilityStudy
-from fta.measures.workspace import WorkspaceStudy, measure_full
+from fta.measures.workspace import BoundingBox, WorkspaceStudy, measure_full, measure_region
 from fta.sampling import uniform
 from tests.collision_arms import (
     L1,
@@ -316,6 +318,64 @@ def test_sector_volumes_behind_a_wall_match_the_closed_form(folder: Path) -> Non
     assert abs(d["full_size"] - exact_full) <= 3 * d["full_stderr"] <= 0.003 * exact_full
     assert abs(d["size"] - exact_locked) <= 3 * d["size_stderr"] <= 0.003 * exact_locked
     assert abs(r.loss - (1 - exact_locked / exact_full)) <= 3 * r.stderr
+
+
+#: The wedge arm's shell with joint 3 at pi: between |SL1 - m| and SL1 + m, m = SL2 - SL3.
+SHELL = (SL1 - (SL2 - SL3), SL1 + SL2 - SL3)
+
+
+def test_sector_membership_behind_a_wall_keeps_the_cut_arcs(folder: Path) -> None:
+    """The membership of a sector workspace whose sweeps the wall cuts short (its cells' arcs
+    have L < 0), against the closed-form region (the shell with joint 3 at pi, at the wedge's
+    azimuths, short of the wall), at 1,000,000 uniform points: every point more than two
+    cells from its boundary is classified right, and the points beyond the wall it holds have
+    the volume :func:`membership_excess` says the union of the arcs adds (measured 0.0081
+    against 0.0083)."""
+    arm, wall = wedge_and_wall(folder)
+    test = self_collision(arm, scene=wall, workers=1)
+    box = BoundingBox.of(arm, 0)
+    region = measure_region(arm, (3,), (math.pi,), "translation", box=box, samples=62_500,
+                            seed=0, **CollisionFilter(arm, (3,), test, None, 0).region_options())
+    assert region.size.method == "sector"
+    k = WEDGE_WALL - RT
+    assert abs(region.size.value - wall_wedge_volume(*SHELL, WEDGE_TURN, k)) <= (
+        3 * region.size.stderr)
+    half = SHELL[1] + 0.02
+    pts = np.random.default_rng(1).uniform(-half, half, (1_000_000, 3))
+    r = np.linalg.norm(pts, axis=1)
+    phi = np.abs(np.arctan2(pts[:, 1], pts[:, 0]))
+    away = np.minimum(phi, math.pi - phi)  # azimuth from the x axis, either half-plane
+    truth = (r >= SHELL[0]) & (r <= SHELL[1]) & (away <= WEDGE_TURN) & (pts[:, 0] <= k)
+    rho = np.hypot(pts[:, 0], pts[:, 1])
+    margin = 2 * region.size.resolution
+    clear = ((np.abs(r - SHELL[0]) > margin) & (np.abs(r - SHELL[1]) > margin)
+             & (rho * np.abs(np.sin(away - WEDGE_TURN)) > margin)
+             & (np.abs(pts[:, 0] - k) > margin))
+    inside = region_inside(region, pts)
+    assert clear.sum() > 0.5 * len(pts) and truth[clear].sum() > 0.1 * len(pts)
+    assert np.array_equal(inside[clear], truth[clear])
+    beyond = float((inside & (pts[:, 0] > k)).mean()) * (2 * half) ** 3
+    assert beyond == pytest.approx(membership_excess(region), rel=0.2)
+
+
+def test_ftw_behind_a_wall_measures_its_regions_on_the_sector(folder: Path) -> None:
+    """The failure-tolerant workspace of joint 3 behind the wall: every locked region on the
+    sector method with free azimuths (the fifth call site of the collision test; it used to
+    fall back to voxels, 2 % bars); the tolerated region is the shell with joint 3 at pi, cut
+    by the wall, against the closed form. The bar is conservative: its ``arcs`` term (the
+    union of the arcs against their drift) is about three times the error (+0.0031 at seed 0,
+    0.56 % of the size, 2.5 times the bar without that term)."""
+    arm, wall = wedge_and_wall(folder)
+    test = self_collision(arm, scene=wall, workers=1)
+    r = failure_tolerant_workspace(arm, joints=["joint3"], locks=8, samples=62_500, seed=0,
+                                   collisions=test)
+    k = WEDGE_WALL - RT
+    exact = wall_wedge_volume(*SHELL, WEDGE_TURN, k)
+    exact_full = wall_wedge_volume(0.0, SL1 + SL2 + SL3, WEDGE_TURN, k)
+    assert r.region_methods == ("sector",)
+    assert abs(r.full_size - exact_full) <= 3 * r.full_stderr <= 0.005 * exact_full
+    assert abs(r.size - exact) <= 3 * r.stderr <= 0.06 * exact
+    assert r.errors["arcs"] > 0
 
 
 

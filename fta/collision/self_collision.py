@@ -126,6 +126,13 @@ class SelfCollision:
             (straddling if moved & locked else same).append(k)
         return same, straddling
 
+    def turns_with(self, joint: int) -> bool:
+        """Whether the test gives the same answer at every angle of chain joint ``joint``:
+        no checked pair straddles it (both geometries before it, or both turned by it; a scene
+        obstacle against a link it turns straddles it). A symmetric workspace method about
+        that joint's axis then stays valid."""
+        return not self.sides([joint])[1]
+
     def spheres(self, theta: NDArray[np.float64]) -> tuple[NDArray[np.float64],
                                                           NDArray[np.float64]]:
         """The bounding spheres of every geometry at chain configurations ``theta`` (N, n):

@@ -53,19 +53,13 @@ class CollisionFilter:
         """``off``, ``self`` or ``scene``."""
         return "off" if self.test is None else self.test.mode
 
-    def turns_with(self, joint: int) -> bool:
-        """Whether the test gives the same answer at every angle of chain joint ``joint``:
-        no checked pair straddles it (both geometries before it, or both turned by it; a scene
-        obstacle against a link it turns straddles it). A symmetric workspace method about
-        that joint's axis then stays valid.
-
-        Args:
-            joint: a chain index.
-
-        Returns:
-            ``False`` with collisions off (nothing to keep invariant).
-        """
-        return self.test is not None and not self.test.sides([joint])[1]
+    def region_options(self) -> dict[str, Any]:
+        """The collision arguments of
+        :func:`~fta.measures.workspace.methods.measure_region` (``exclude`` and
+        ``collision``, both ``None`` when off): every measurement of a study passes the same
+        two, so a workspace measured for a loss, a table or the fault-tolerant workspace is
+        measured by the same method."""
+        return {"exclude": self.excluded if self.on else None, "collision": self.test}
 
     def in_collision(self, theta: NDArray[np.float64],
                      rows: NDArray[np.int64] | None = None) -> NDArray[np.bool_]:

@@ -24,7 +24,7 @@ from fta.collision.scene import Obstacle
 from fta.errors import LockError, OptionError
 from fta.locking import parse_value
 from fta.measures.collisions import CollisionFilter
-from fta.measures.ftw_grid import CommonGrid, region_inside
+from fta.measures.ftw_grid import CommonGrid, membership_excess, region_inside
 from fta.measures.workspace import (
     BoundingBox,
     GridKind,
@@ -66,7 +66,9 @@ class TolerantWorkspace:
             quadrature sum of ``errors`` (``grid``: change when the common cells double;
             ``locks``: a third of the change when the lock spacing doubles (the overshoot of
             an intersection over discrete locks grows as the spacing squared); ``regions``:
-            the largest relative error of a locked workspace, carried over).
+            the largest relative error of a locked workspace, carried over; ``arcs``: the
+            largest relative excess of a sector workspace's membership over its size, the
+            union of each cell's arcs against their drift across the cell).
         full_size, full_stderr: the full arm's workspace (with the ranges).
         fraction, fraction_stderr: ``size / full_size``.
         method: the common grid, ``plane`` or ``voxel``; ``region_methods`` how the locked
@@ -313,7 +315,7 @@ def failure_tolerant_workspace(
     test = resolve(arm, collisions, srdf=srdf)
     filters = {i: CollisionFilter(ranged, (i,) if i >= 0 else (), test or "off", None, int(seed))
                for i in [-1, *failing]}
-    full = measure_region(ranged, (), (), t, **_exclusion(filters[-1]), **kw)
+    full = measure_region(ranged, (), (), t, **filters[-1].region_options(), **kw)
     unit = "area" if dim == 2 else "volume"
     if full.size.value <= 0:
         raise OptionError(f"the full arm's workspace has zero {unit} in task '{t}' "
@@ -322,31 +324,35 @@ def failure_tolerant_workspace(
     halves, coarses = {}, {}
     methods, zero = set(), None
     rels: dict[int, float] = {}
+    unions: dict[int, float] = {}
     for i in failing:
-        rel = 0.0
+        rel = union = 0.0
         m_all = np.ones(fine.shape, bool)
         m_half, m_coarse = m_all.copy(), np.ones(coarse.shape, bool)
         cache: dict = {}  # annulus radii: the same for every lock of joint i
         for k, v in enumerate(lock_values(ranged, i, locks)):
             region = measure_region(ranged, (i,), (float(v),), t, cache=cache,
-                                    **_exclusion(filters[i]), **kw)
+                                    **filters[i].region_options(), **kw)
             s = region.size
             methods.add(s.method)
             if s.value <= 0:
                 zero = zero or (i, float(v))
             else:
                 rel = max(rel, s.stderr / s.value)
+                union = max(union, membership_excess(region) / s.value)
             inside = region_inside(region, fine.points).reshape(fine.shape)
             m_all &= inside
             if k % 2 == 0:
                 m_half &= inside
             m_coarse &= region_inside(region, coarse.points).reshape(coarse.shape)
-        masks[i], halves[i], coarses[i], rels[i] = m_all, m_half, m_coarse, rel
+        masks[i], halves[i], coarses[i], rels[i], unions[i] = m_all, m_half, m_coarse, rel, union
     every = list(masks)
     mask = np.logical_and.reduce(list(masks.values()))
-    size, errors = _estimate(fine, coarse, masks, halves, coarses, every, max(rels.values()))
+    size, errors = _estimate(fine, coarse, masks, halves, coarses, every, max(rels.values()),
+                             max(unions.values()))
     err = math.sqrt(sum(e * e for e in errors.values()))
-    alone = {i: _estimate(fine, coarse, masks, halves, coarses, [i], rels[i]) for i in every}
+    alone = {i: _estimate(fine, coarse, masks, halves, coarses, [i], rels[i], unions[i])
+             for i in every}
     F, Fe = full.size.value, full.size.stderr
     kind: GridKind = "plane" if dim == 2 else "voxel"
     grid = WorkspaceGrid(kind, mask, mask.astype(np.int64), fine.origin, fine.cell)
@@ -371,7 +377,8 @@ def failure_tolerant_workspace(
 
 def _estimate(fine: CommonGrid, coarse: CommonGrid, masks: Mapping[int, NDArray[np.bool_]],
               halves: Mapping[int, NDArray[np.bool_]], coarses: Mapping[int, NDArray[np.bool_]],
-              joints: Sequence[int], rel: float) -> tuple[float, dict[str, float]]:
+              joints: Sequence[int], rel: float, union: float
+              ) -> tuple[float, dict[str, float]]:
     """The size of the positions every one of ``joints`` tolerates, and its error terms.
 
     Args:
@@ -380,26 +387,22 @@ def _estimate(fine: CommonGrid, coarse: CommonGrid, masks: Mapping[int, NDArray[
             over every other one, and on the coarse grid.
         joints: the failing joints whose regions intersect.
         rel: the largest relative error of their locked workspaces.
+        union: the largest relative excess of their memberships over their sizes
+            (:func:`~fta.measures.ftw_grid.membership_excess`).
 
     Returns:
         The size, and ``grid`` (its change when the cells double), ``locks`` (a third of its
         change when the lock spacing doubles: the intersection over discrete locks overshoots
-        by about the squared spacing) and ``regions`` (``rel`` of it).
+        by about the squared spacing), ``regions`` (``rel`` of it) and ``arcs`` (``union`` of
+        it).
     """
     size = fine.size(np.logical_and.reduce([masks[i] for i in joints]))
     return size, {
         "grid": abs(size - coarse.size(np.logical_and.reduce([coarses[i] for i in joints]))),
         "locks": abs(fine.size(np.logical_and.reduce([halves[i] for i in joints])) - size) / 3,
         "regions": size * rel,
+        "arcs": size * union,
     }
-
-
-def _exclusion(filt: CollisionFilter) -> dict[str, Any]:
-    """The ``exclude`` and ``turns_with`` of :func:`measure_region` for a collision filter
-    (``None`` when off)."""
-    if not filt.on:
-        return {"exclude": None, "turns_with": None}
-    return {"exclude": filt.excluded, "turns_with": filt.turns_with}
 
 
 def _collision_details(arm: Arm, filters: Mapping[int, CollisionFilter],

@@ -16,6 +16,8 @@ import numpy as np
 from numba import njit, prange
 from numpy.typing import NDArray
 
+from fta.measures.workspace.occupancy import cell_measures
+from fta.measures.workspace.sector import coverage_fractions
 from fta.measures.workspace.sizes import ZERO_HOLE, Region
 
 
@@ -114,6 +116,21 @@ def region_inside(region: Region, points: NDArray[np.float64]) -> NDArray[np.boo
         hit = np.any(live & (off <= arcs[:, :, 1] + g.sweep), axis=1)
         inside[pick] = (n < 0) | hit
     return inside
+
+
+def membership_excess(region: Region) -> float:
+    """How much more than its measured size the membership of a sector region
+    (:func:`region_inside`) holds: each cell's ring counts there by the union of its arcs,
+    where the size takes off their ends' drift across the cell
+    (:func:`~fta.measures.workspace.sector.arc_overshoot`); 0 for other methods."""
+    g = region.grid
+    if g is None or g.kind != "sector" or g.coverage is None:
+        return 0.0
+    assert g.arcs is not None and g.narcs is not None
+    union = coverage_fractions(g.arcs.reshape(-1, *g.arcs.shape[2:]), g.narcs.ravel(),
+                               g.mask.shape, g.sweep)
+    ring = cell_measures(g.mask.shape, g.cell, "sector")
+    return float((ring * np.maximum(union - g.coverage, 0.0))[g.mask].sum())
 
 
 @dataclass(frozen=True)

@@ -141,7 +141,6 @@ def measure_region(
     cache: dict[Any, tuple[float, float, int]] | None = None,
     exclude: Callable[[NDArray[np.float64], NDArray[np.int64] | None],
                       NDArray[np.bool_]] | None = None,
-    turns_with: Callable[[int], bool] | None = None,
     collision: SelfCollision | None = None,
 ) -> Region:
     """The workspace of ``arm`` with joints ``passive`` locked at ``values``, measured.
@@ -159,13 +158,13 @@ def measure_region(
         exclude: configurations left out (self-collision; full chain coordinates (N, n) and
             the rows to check (``None``: all) in, one boolean per row out). A collision test
             is not invariant under the first joint's rotation in general, so the symmetric
-            methods are off: ``plane`` or ``voxel``; unless ``turns_with(a0)`` says the test
-            is invariant under the axis joint ``a0``'s rotation (no checked pair straddles
-            it, no scene): then the ``meridian`` method stays (its cross-section's samples are
-            checked; the annulus's radii would not be).
-        collision: the collision test behind ``exclude``: with it the ``sector`` method stays
-            too, each cross-section sample sweeping only its free azimuths
-            (:mod:`~fta.measures.workspace.azimuth`).
+            methods are off: ``plane`` or ``voxel``, unless ``collision`` is given.
+        collision: the collision test behind ``exclude``: the ``meridian`` method stays when
+            it is invariant under the axis joint ``a0``'s rotation
+            (:meth:`~fta.collision.SelfCollision.turns_with`: no checked pair straddles it,
+            no scene; its cross-section's samples are checked, the annulus's radii would not
+            be), and the ``sector`` method stays, each cross-section sample sweeping only its
+            free azimuths (:mod:`~fta.measures.workspace.azimuth`).
     """
     dim = task_dim(task)
     passive = list(passive)
@@ -185,7 +184,8 @@ def measure_region(
     method = choose_method(arm, a0, dim)
     cut = method == "sector" and exclude is not None and collision is not None
     if exclude is not None and not cut and not (method == "meridian" and a0 is not None
-                                                and turns_with is not None and turns_with(a0)):
+                                                and collision is not None
+                                                and collision.turns_with(a0)):
         method = "plane" if dim == 2 else "voxel"
     if method == "plane" or method == "voxel":
         return _cartesian(FreeJoints(arm, active, fixed, exclude), method, dim, box, samples,

@@ -167,9 +167,7 @@ def measure_full(arm: Arm, *, task: str | None = None, samples: int = DEFAULT_SA
     test = CollisionFilter(arm, (), collisions, None, int(seed))
     region = measure_region(arm, (), (), t, box=box, samples=samples, seed=seed,
                             resolution=resolution,
-                            exclude=test.excluded if test.on else None,
-                            turns_with=test.turns_with if test.on else None,
-                            collision=test.test)
+                            **test.region_options())
     return FullWorkspace(box, region, t, samples, int(seed), resolution, test.mode)
 
 
@@ -226,8 +224,6 @@ class WorkspaceStudy(Study):
     ) -> None:
         super().__init__(arm, passive, task=task, samples=samples, seed=seed)
         self.collisions = CollisionFilter(arm, self.passive, collisions, srdf, self.seed)
-        self._exclude = self.collisions.excluded if self.collisions.on else None
-        self._turns_with = self.collisions.turns_with if self.collisions.on else None
         self.tolerance = check_tolerance(tolerance)
         self._plain: WorkspaceStudy | None = None  # the same study without collisions
         self._orbit: dict[float, WorkspaceSize] = {}
@@ -275,8 +271,7 @@ class WorkspaceStudy(Study):
         """The full arm's workspace, measured (on the study's grid bounds and seed)."""
         return measure_region(self.arm, (), (), self.task, box=self.box,
                               samples=self.samples, seed=self.seed, resolution=self.resolution,
-                              exclude=self._exclude, turns_with=self._turns_with,
-                              collision=self.collisions.test)
+                              **self.collisions.region_options())
 
     def region(self, values: Sequence[float] | NDArray[np.float64], *,
                longest: int = TOLERANCE_RUNGS) -> Region:
@@ -300,9 +295,7 @@ class WorkspaceStudy(Study):
             n = budgets[rung]
             region = measure_region(self.arm, self.passive, key, self.task, box=self.box,
                                     samples=n, seed=self.seed, resolution=self.resolution,
-                                    cache=self._radii, exclude=self._exclude,
-                                    turns_with=self._turns_with,
-                                    collision=self.collisions.test)
+                                    cache=self._radii, **self.collisions.region_options())
             err = relative_loss(region.size, self.full.size)[1]
             coarse = self._coarse_voxels(region.size, n)
             if self.tolerance is None or rung == len(budgets) - 1 or (not coarse and stops(
@@ -589,9 +582,7 @@ def measured_grid(
     test = CollisionFilter(full, passive, collisions, None, int(seed))
     region = measure_region(full, passive, values, t, box=box, samples=_check_samples(samples),
                             seed=seed, resolution=resolution,
-                            exclude=test.excluded if test.on else None,
-                            turns_with=test.turns_with if test.on else None,
-                            collision=test.test)
+                            **test.region_options())
     if region.grid is not None:
         return region.size, region.grid
     dim = task_dim(t)
