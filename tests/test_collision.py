@@ -233,7 +233,7 @@ def _outside(points: np.ndarray, shape: object, placement: pin.SE3) -> np.ndarra
 def test_primitive_model_is_placed_on_panda_s_links_as_its_urdf_says(registry: None) -> None:
     arm = fta.load("panda")
     models = collision_models(arm)
-    assert list(models) == ["urdf", "primitive"] and models["urdf"] is None
+    assert list(models) == ["urdf", "hull", "primitive"] and models["urdf"] is None
     path = models["primitive"]
     assert path is not None and path.name == "panda_collision.urdf"
     geom = collision_geometry(arm, model="primitive")
@@ -316,8 +316,9 @@ def test_collision_model_bad_input_is_one_line(registry: None, folding: fta.Arm,
     assert (code, capsys.readouterr().err) == (
         2, "fta: error: --collision-model needs --collisions self or scene\n")
     with pytest.raises(OptionError, match=r"^unknown collision model 'primitive' for "
-                                          r"'folding'; its models are: urdf$"):
+                                          r"'folding'; its models are: urdf, hull$"):
         self_collision(folding, model="primitive")
     assert main(["info", "panda"]) == 0
     assert ("collision models (--collision-model): urdf (the URDF's 17 <collision> elements), "
-            "primitive (panda_collision.urdf)") in capsys.readouterr().out
+            "hull (each mesh of those by its convex hull), primitive (panda_collision.urdf)"
+            ) in capsys.readouterr().out

@@ -15,7 +15,7 @@ import fta
 from fta.collision import self_collision
 from fta.collision.pairs import PairChecker
 from fta.sampling import uniform
-from tests.collision_arms import write_fork
+from tests.collision_arms import CUBE, FORK, write_fork
 
 
 def plain(arm: fta.Arm, geom: pin.GeometryModel, pairs: list[tuple[int, int]],
@@ -106,3 +106,58 @@ def test_answers_do_not_depend_on_what_was_checked_before() -> None:
             got = np.empty(len(theta), bool)
             got[order] = checker.check(theta[order], [k])
             np.testing.assert_array_equal(got, want)
+
+
+def _square(theta: np.ndarray) -> np.ndarray:
+    """(N, 4, 2) the corners of the fork arm's cube (its xy square) at configurations theta."""
+    a1, a = theta[:, 0], theta[:, 0] + theta[:, 1]
+    c = (np.stack([0.5 * np.cos(a1), 0.5 * np.sin(a1)], 1)
+         + 0.3 * np.stack([np.cos(a), np.sin(a)], 1))
+    local = np.array([[-CUBE, -CUBE], [CUBE, -CUBE], [CUBE, CUBE], [-CUBE, CUBE]])
+    rot = np.stack([np.stack([np.cos(a), -np.sin(a)], 1), np.stack([np.sin(a), np.cos(a)], 1)],
+                   1)  # (N, 2, 2)
+    return c[:, None, :] + np.einsum("nij,kj->nki", rot, local)
+
+
+def _apart(p: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """Whether convex polygons p (N, k, 2) and q (m, 2) (counter-clockwise) are apart: some
+    edge normal of either separates them (the separating axis theorem)."""
+    out = np.zeros(len(p), bool)
+    for poly, per in ((p, True), (q[None], False)):
+        edges = np.roll(poly, -1, axis=1) - poly
+        normals = np.stack([edges[..., 1], -edges[..., 0]], -1)  # outward, counter-clockwise
+        for e in range(poly.shape[1]):
+            n = normals[:, e] if per else np.broadcast_to(normals[0, e], (len(p), 2))
+            a = np.einsum("nkj,nj->nk", p, n)
+            b = np.einsum("kj,nj->nk", q, n)
+            out |= (a.max(1) < b.min(1)) | (b.max(1) < a.min(1))
+    return out
+
+
+def test_the_hull_model_answers_as_the_convex_hulls_and_sees_a_link_inside_another(
+        tmp_path: Path) -> None:
+    """The ``hull`` model on the fork arm, against the separating axis theorem on the cube's
+    square and the convex hull of the fork's outline (both prisms overlap in z): the same
+    answer at 3000 random configurations; its hull spans the gap between the prongs, where the
+    mesh is free. And with the cube wholly inside the tall prong, coal's mesh test calls the
+    pair free (it intersects triangles), the hull model in collision."""
+    arm = fta.load(str(write_fork(tmp_path)))
+    hull = self_collision(arm, workers=1, model="hull")
+    mesh = self_collision(arm, workers=1)
+    assert len(hull.pairs) == len(mesh.pairs) == 1
+    theta = uniform(arm.limits, 3000, seed=5)
+    polygon = np.array([FORK[i] for i in (0, 1, 5, 6, 7)])  # the outline's hull
+    want = ~_apart(_square(theta), polygon)
+    np.testing.assert_array_equal(hull.check(theta), want)
+    gap = want & ~mesh.check(theta)
+    assert gap.sum() > 20  # in the hull, not in the mesh
+    # the cube inside the tall prong (x in [0.3, 0.4], y in [-0.2, 0.3]), clear of its faces
+    grid = np.stack(np.meshgrid(np.linspace(-3.1, 3.1, 600), np.linspace(-3.1, 3.1, 600)),
+                    -1).reshape(-1, 2)
+    corners = _square(grid)
+    inside = np.all((corners[..., 0] > 0.305) & (corners[..., 0] < 0.395)
+                    & (corners[..., 1] > -0.195) & (corners[..., 1] < 0.295), axis=1)
+    held = grid[inside]
+    assert len(held) > 5
+    assert not mesh.check(held).any()
+    assert hull.check(held).all()

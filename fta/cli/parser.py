@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING, NoReturn
 
 from fta._version import __version__
 from fta.cli import ftw, measures, robots, settle, sources, tables, tolerance, view
-from fta.collision import COLLISIONS, URDF_MODEL
+from fta.collision import COLLISIONS, HULL_MODEL, URDF_MODEL
 from fta.errors import OptionError
 from fta.gravity import REACH_SAMPLES
 from fta.measures.manipulability import INDICES
@@ -152,8 +152,10 @@ def _add_collisions(p: argparse.ArgumentParser) -> None:
                         "needs --collisions scene")
     p.add_argument("--collision-model", metavar="M", default=URDF_MODEL,
                    help=f"collision geometry: {URDF_MODEL} (default: the URDF's <collision> "
-                        "elements) or a lighter model the robot ships ('fta info' lists "
-                        "them: Panda's 'primitive' capsules)")
+                        f"elements), {HULL_MODEL} (the same, each mesh's convex hull: about "
+                        "half the time on Panda, and a link inside another collides) or a "
+                        "lighter model the robot ships ('fta info' lists them: Panda's "
+                        "'primitive' capsules)")
 
 
 def _add_lock(p: argparse.ArgumentParser) -> None:

@@ -7,7 +7,7 @@ import math
 
 from fta.cli.output import emit, lock_text
 from fta.cli.sources import load_arm
-from fta.collision import collision_models, own_collision_elements
+from fta.collision import HULL_MODEL, URDF_MODEL, collision_models, own_collision_elements
 from fta.export import export_locked_urdf
 from fta.locking import parse_lock
 from fta.robot import builtin_robots
@@ -57,8 +57,9 @@ def info(args: argparse.Namespace) -> None:
     own = ("the URDF's <collision> elements" if count is None else
            "the URDF has no <collision> element: nothing for --collisions to check" if count == 0
            else f"the URDF's {count} <collision> element{'s' if count > 1 else ''}")
+    what = {URDF_MODEL: own, HULL_MODEL: "each mesh of those by its convex hull"}
     lines.append("  collision models (--collision-model): " + ", ".join(
-        f"{k} ({own if v is None else v.name})" for k, v in models.items()))
+        f"{k} ({what[k] if v is None else v.name})" for k, v in models.items()))
     if arm.ee_note:
         lines.append(f"  note: {arm.ee_note}")
     emit(payload, "\n".join(lines), args.json)

@@ -2,6 +2,7 @@
 pairs removed, or an automatic list) and a batched check (docs/collisions.md)."""
 
 from fta.collision.geometry import (
+    HULL_MODEL,
     URDF_MODEL,
     collision_geometry,
     collision_models,
@@ -22,6 +23,7 @@ from fta.collision.srdf import disabled_pairs, read_srdf, shipped_srdf
 
 __all__ = [
     "COLLISIONS",
+    "HULL_MODEL",
     "URDF_MODEL",
     "Collisions",
     "DisabledPair",

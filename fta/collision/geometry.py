@@ -15,6 +15,10 @@ from fta.robot import Arm, builtin_robots, sources
 
 #: The collision model every arm has: its description's own ``<collision>`` elements.
 URDF_MODEL = "urdf"
+#: The collision model every arm with a mesh has: its own elements, each mesh replaced by the
+#: convex hull of its vertices (a hull holds its mesh: never "free" where the mesh collides,
+#: and a link wholly inside another collides, which coal's mesh test calls free).
+HULL_MODEL = "hull"
 #: How closely (m) a sphere must sit on a cylinder's end and match its radius to make a capsule.
 CAPSULE_TOLERANCE = 1e-9
 
@@ -55,11 +59,12 @@ def collision_models(arm: Arm) -> dict[str, Path | None]:
         arm: the arm; a built-in robot's models are found by its URDF path.
 
     Returns:
-        ``{"urdf": None, ...}``: ``urdf`` is the description's own ``<collision>`` elements;
-        the others, those its registry entry lists (Panda's ``primitive`` capsules), each a
-        URDF file.
+        ``{"urdf": None, "hull": None, ...}``: ``urdf`` is the description's own
+        ``<collision>`` elements, ``hull`` the same with each mesh's convex hull
+        (:data:`HULL_MODEL`); the others, those its registry entry lists (Panda's
+        ``primitive`` capsules), each a URDF file.
     """
-    out: dict[str, Path | None] = {URDF_MODEL: None}
+    out: dict[str, Path | None] = {URDF_MODEL: None, HULL_MODEL: None}
     if arm.urdf_path is None:
         return out
     here = Path(arm.urdf_path).resolve()
@@ -76,7 +81,8 @@ def model_file(arm: Arm, model: str) -> Path | None:
         arm: the arm; model: a name of :func:`collision_models`.
 
     Returns:
-        The model's URDF file, or ``None`` for ``urdf`` (the arm's own description).
+        The model's URDF file, or ``None`` for ``urdf`` and ``hull`` (the arm's own
+        description).
 
     Raises:
         OptionError: a model the arm does not have, naming those it has.
@@ -97,7 +103,8 @@ def collision_geometry(arm: Arm, package_dirs: Mapping[str, str | Path] | None =
         arm: the arm (URDF, xacro or MJCF).
         package_dirs: package name -> folder for ``package://`` references (default: the
             arm's own, as for a xacro, else the nearest folder of that name above the URDF).
-        model: ``urdf`` (the description's own ``<collision>`` elements) or another of
+        model: ``urdf`` (the description's own ``<collision>`` elements), ``hull`` (the
+            same, each mesh's convex hull: :func:`hulls`) or another of
             :func:`collision_models`: that URDF's ``<collision>`` elements, placed on the
             arm's links of the same names (its joints are not read).
 
@@ -106,6 +113,8 @@ def collision_geometry(arm: Arm, package_dirs: Mapping[str, str | Path] | None =
         OptionError: an unknown model.
     """
     path = model_file(arm, model)
+    if model == HULL_MODEL:
+        return hulls(collision_geometry(arm, package_dirs))
     if path is not None:
         return _model_geometry(arm, path, package_dirs)
     if arm.source is not None and arm.source.kind == "mjcf":
@@ -174,6 +183,42 @@ def capsules(geom: pin.GeometryModel) -> pin.GeometryModel:
             out.addGeometryObject(capsule)
         elif i not in used:
             out.addGeometryObject(g)
+    return out
+
+
+def convex_hull(g: pin.GeometryObject) -> pin.GeometryObject | None:
+    """A copy of geometry ``g`` whose geometry is the convex hull of its mesh's vertices
+    (qhull); ``None`` for a geometry that is no mesh (a primitive is its own hull) or a flat
+    mesh qhull cannot wrap."""
+    geo = g.geometry
+    if not isinstance(geo, pin.coal.BVHModelBase) or geo.num_vertices < 4:
+        return None
+    points = pin.coal.StdVec_Vec3s()
+    for v in np.asarray(geo.vertices(), dtype=float):
+        points.append(v)
+    try:
+        hull = pin.coal.ConvexBase.convexHull(points, False, "Qt")
+    except (RuntimeError, ValueError):  # qhull: flat or degenerate point set
+        return None
+    out = g.copy()
+    out.geometry = hull
+    return out
+
+
+def hulls(geom: pin.GeometryModel) -> pin.GeometryModel:
+    """``geom`` with each mesh replaced by its convex hull (:func:`convex_hull`; a flat mesh
+    qhull cannot wrap is kept), in order and name.
+
+    Args:
+        geom: a collision geometry (no collision pairs yet).
+
+    Returns:
+        A new geometry model.
+    """
+    out = pin.GeometryModel()
+    for g in geom.geometryObjects:
+        h = convex_hull(g)
+        out.addGeometryObject(g if h is None else h)
     return out
 
 

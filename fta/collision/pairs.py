@@ -16,6 +16,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
+from fta.collision.geometry import convex_hull
 from fta.kinematics import Chain, UnsupportedChain, engine
 from fta.robot import Arm
 
@@ -105,25 +106,6 @@ def _sphere(arm: Arm, g: pin.GeometryObject) -> _Sphere | None:
     return _Sphere(chain, columns, held, centre, radius)
 
 
-def _hull(g: pin.GeometryObject) -> pin.GeometryObject | None:
-    """A copy of geometry ``g`` whose geometry is the convex hull of its mesh's vertices
-    (qhull); ``None`` for a geometry that is no mesh (a primitive is its own test) or a flat
-    mesh qhull cannot wrap."""
-    geo = g.geometry
-    if not isinstance(geo, pin.coal.BVHModelBase) or geo.num_vertices < 4:
-        return None
-    points = pin.coal.StdVec_Vec3s()
-    for v in np.asarray(geo.vertices(), dtype=float):
-        points.append(v)
-    try:
-        hull = pin.coal.ConvexBase.convexHull(points, False, "Qt")
-    except (RuntimeError, ValueError):  # qhull: flat or degenerate point set
-        return None
-    out = g.copy()
-    out.geometry = hull
-    return out
-
-
 def _pool(arm: Arm, objects: Sequence[pin.GeometryObject], threads: int,
           margin: float = 0.0) -> Any:
     """A ``GeometryPool`` of the one pair ``objects`` whose collision requests have security
@@ -191,7 +173,7 @@ class PairChecker:
     @cached_property
     def _hull_objects(self) -> list[pin.GeometryObject | None]:
         """Each geometry's convex-hull copy (``None``: no mesh), built when first needed."""
-        return [_hull(g) for g in self.geometry.geometryObjects]
+        return [convex_hull(g) for g in self.geometry.geometryObjects]
 
     @cached_property
     def spheres(self) -> list[_Sphere | None]:
