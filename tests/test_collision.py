@@ -310,7 +310,7 @@ def test_collision_model_bad_input_is_one_line(registry: None, folding: fta.Arm,
                  "--collision-model", "spheres"])
     assert (code, capsys.readouterr().err) == (2, "fta: error: unknown collision model "
                                                   "'spheres' for 'panda'; its models are: urdf, "
-                                                  "primitive\n")
+                                                  "hull, primitive\n")
     code = main(["workspace", "panda", "--lock", "panda_joint4=-1", "--collision-model",
                  "primitive"])
     assert (code, capsys.readouterr().err) == (

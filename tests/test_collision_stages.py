@@ -4,6 +4,7 @@ within 1e-9 rad of contact, on Panda's meshes and on a non-convex mesh (the fork
 
 from __future__ import annotations
 
+import pickle
 import warnings
 from collections.abc import Callable
 from pathlib import Path
@@ -149,6 +150,8 @@ def test_the_hull_model_answers_as_the_convex_hulls_and_sees_a_link_inside_anoth
     polygon = np.array([FORK[i] for i in (0, 1, 5, 6, 7)])  # the outline's hull
     want = ~_apart(_square(theta), polygon)
     np.testing.assert_array_equal(hull.check(theta), want)
+    # the model goes to a table's workers whole (its hulls keep their faces so as to pickle)
+    np.testing.assert_array_equal(pickle.loads(pickle.dumps(hull)).check(theta), want)
     gap = want & ~mesh.check(theta)
     assert gap.sum() > 20  # in the hull, not in the mesh
     # the cube inside the tall prong (x in [0.3, 0.4], y in [-0.2, 0.3]), clear of its faces

@@ -186,10 +186,12 @@ def capsules(geom: pin.GeometryModel) -> pin.GeometryModel:
     return out
 
 
-def convex_hull(g: pin.GeometryObject) -> pin.GeometryObject | None:
+def convex_hull(g: pin.GeometryObject, faces: bool = False) -> pin.GeometryObject | None:
     """A copy of geometry ``g`` whose geometry is the convex hull of its mesh's vertices
     (qhull); ``None`` for a geometry that is no mesh (a primitive is its own hull) or a flat
-    mesh qhull cannot wrap."""
+    mesh qhull cannot wrap. ``faces``: keep the hull's triangles, which makes it a coal
+    ``Convex`` that pickles (a model's geometry goes to every worker of a table); without,
+    a bare ``ConvexBase`` (the staged test's own hulls, built in each process)."""
     geo = g.geometry
     if not isinstance(geo, pin.coal.BVHModelBase) or geo.num_vertices < 4:
         return None
@@ -197,7 +199,7 @@ def convex_hull(g: pin.GeometryObject) -> pin.GeometryObject | None:
     for v in np.asarray(geo.vertices(), dtype=float):
         points.append(v)
     try:
-        hull = pin.coal.ConvexBase.convexHull(points, False, "Qt")
+        hull = pin.coal.ConvexBase.convexHull(points, faces, "Qt")
     except (RuntimeError, ValueError):  # qhull: flat or degenerate point set
         return None
     out = g.copy()
@@ -217,7 +219,7 @@ def hulls(geom: pin.GeometryModel) -> pin.GeometryModel:
     """
     out = pin.GeometryModel()
     for g in geom.geometryObjects:
-        h = convex_hull(g)
+        h = convex_hull(g, faces=True)
         out.addGeometryObject(g if h is None else h)
     return out
 
