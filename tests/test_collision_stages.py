@@ -164,3 +164,18 @@ def test_the_hull_model_answers_as_the_convex_hulls_and_sees_a_link_inside_anoth
     assert len(held) > 5
     assert not mesh.check(held).any()
     assert hull.check(held).all()
+
+
+def test_the_hull_model_checks_the_pairs_the_meshes_check(tmp_path: Path) -> None:
+    """Without an SRDF the pairs left out are chosen on the meshes, also for the ``hull``
+    model: the fork arm with its cube in the gap between the prongs at the neutral pose, where
+    the hulls collide and the meshes do not (the automatic list leaves out pairs in collision
+    at the neutral pose)."""
+    path = write_fork(tmp_path)
+    path.write_text(path.read_text().replace('<origin xyz="0.3 0 0" rpy="0 0 0"/><geometry>',
+                                             '<origin xyz="0 0 0" rpy="0 0 0"/><geometry>'))
+    arm = fta.load(str(path))
+    zero = np.zeros((1, arm.n))
+    mesh, hull = self_collision(arm, workers=1), self_collision(arm, workers=1, model="hull")
+    assert mesh.srdf is None and len(mesh.pairs) == 1 and not mesh.check(zero)[0]
+    assert hull.pairs == mesh.pairs and hull.check(zero)[0]

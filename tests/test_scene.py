@@ -330,7 +330,8 @@ def test_sector_membership_behind_a_wall_keeps_the_cut_arcs(folder: Path) -> Non
     azimuths, short of the wall), at 1,000,000 uniform points: every point more than two
     cells from its boundary is classified right, and the points beyond the wall it holds have
     the volume :func:`membership_excess` says the union of the arcs adds (measured 0.0081
-    against 0.0083)."""
+    against 0.0083): the two read the same arcs, so this checks that they agree, and the
+    closed form checks the rest."""
     arm, wall = wedge_and_wall(folder)
     test = self_collision(arm, scene=wall, workers=1)
     box = BoundingBox.of(arm, 0)
@@ -360,8 +361,8 @@ def test_sector_membership_behind_a_wall_keeps_the_cut_arcs(folder: Path) -> Non
 
 def test_ftw_behind_a_wall_measures_its_regions_on_the_sector(folder: Path) -> None:
     """The failure-tolerant workspace of joint 3 behind the wall: every locked region on the
-    sector method with free azimuths (the fifth call site of the collision test; it used to
-    fall back to voxels, 2 % bars); the tolerated region is the shell with joint 3 at pi, cut
+    sector method with free azimuths (ftw passed no collision test to its regions, so it
+    fell back to voxels, 2 % bars); the tolerated region is the shell with joint 3 at pi, cut
     by the wall, against the closed form. The bar is conservative: its ``arcs`` term (the
     union of the arcs against their drift) is about three times the error (+0.0031 at seed 0,
     0.56 % of the size, 2.5 times the bar without that term)."""
@@ -375,8 +376,8 @@ def test_ftw_behind_a_wall_measures_its_regions_on_the_sector(folder: Path) -> N
     assert r.region_methods == ("sector",)
     assert abs(r.full_size - exact_full) <= 3 * r.full_stderr <= 0.005 * exact_full
     assert abs(r.size - exact) <= 3 * r.stderr <= 0.06 * exact
-    assert r.errors["arcs"] > 0
-
+    # the membership's excess is what the other terms leave uncovered
+    assert abs(r.size - exact) <= r.errors["arcs"] <= 0.025 * exact
 
 
 def test_sector_bars_behind_a_wall_are_calibrated_at_the_first_rung(folder: Path) -> None:

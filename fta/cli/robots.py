@@ -57,7 +57,8 @@ def info(args: argparse.Namespace) -> None:
     own = ("the URDF's <collision> elements" if count is None else
            "the URDF has no <collision> element: nothing for --collisions to check" if count == 0
            else f"the URDF's {count} <collision> element{'s' if count > 1 else ''}")
-    what = {URDF_MODEL: own, HULL_MODEL: "each mesh of those by its convex hull"}
+    what = {URDF_MODEL: own, HULL_MODEL: "each mesh of those by its convex hull"
+            if count != 0 else "the same"}
     lines.append("  collision models (--collision-model): " + ", ".join(
         f"{k} ({what[k] if v is None else v.name})" for k, v in models.items()))
     if arm.ee_note:

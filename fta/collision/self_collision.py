@@ -14,7 +14,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from fta.collision.geometry import URDF_MODEL, collision_geometry, model_file
+from fta.collision.geometry import HULL_MODEL, URDF_MODEL, collision_geometry, model_file
 from fta.collision.pairs import PairChecker, memoryless
 from fta.collision.scene import Obstacle, read_scene
 from fta.collision.srdf import disabled_pairs, read_srdf, shipped_srdf
@@ -294,7 +294,10 @@ def self_collision(arm: Arm, *, srdf: str | Path | None = None,
             if why is not None:
                 reasons[(i, j)] = why
     elif candidates:
-        reasons = _automatic(arm, geom, candidates)
+        # the hull model's pairs are the meshes' (hulls() keeps every geometry in its place):
+        # the hulls, larger, would disable pairs the meshes check
+        found = collision_geometry(arm, package_dirs) if model == HULL_MODEL else geom
+        reasons = _automatic(arm, found, candidates)
     kept = [p for p in candidates if p not in reasons]
     for o in obstacles:
         geom.addGeometryObject(o.object(arm.rotation))

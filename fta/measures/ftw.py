@@ -75,7 +75,7 @@ class TolerantWorkspace:
             workspaces were measured; ``resolution`` the common cell size (m).
         joints: the failing joints; ``ranges`` the artificial ranges given (rad or m).
         joint_sizes: per failing joint, the size of the positions it alone tolerates;
-            ``joint_stderrs`` their error estimates (the same three terms, for that joint).
+            ``joint_stderrs`` their error estimates (the same four terms, for that joint).
         note: why the region is empty, when it is, naming the joint.
         grid: the region's mask on the common grid; ``full_grid`` the full workspace's;
             ``joint_masks`` each joint's own tolerant region. ``arm``: the arm with the ranges.
