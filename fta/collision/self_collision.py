@@ -14,7 +14,13 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from fta.collision.geometry import HULL_MODEL, URDF_MODEL, collision_geometry, model_file
+from fta.collision.geometry import (
+    HULL_MODEL,
+    URDF_MODEL,
+    collision_geometry,
+    hulls,
+    model_file,
+)
 from fta.collision.pairs import PairChecker, memoryless
 from fta.collision.scene import Obstacle, read_scene
 from fta.collision.srdf import disabled_pairs, read_srdf, shipped_srdf
@@ -272,7 +278,10 @@ def self_collision(arm: Arm, *, srdf: str | Path | None = None,
             robot lacks, a missing mesh, a robot without collision geometry on the links its
             chain moves.
     """
-    geom = collision_geometry(arm, package_dirs, model)
+    # the hull model's pairs are chosen on its meshes (hulls() keeps every geometry in its
+    # place): the hulls, larger, would disable pairs the meshes check
+    meshes = collision_geometry(arm, package_dirs, URDF_MODEL if model == HULL_MODEL else model)
+    geom = hulls(meshes) if model == HULL_MODEL else meshes
     candidates = _candidates(arm, geom)
     kinematics, objs = arm.model, geom.geometryObjects
     names = [_link(kinematics, g) for g in objs]
@@ -294,10 +303,7 @@ def self_collision(arm: Arm, *, srdf: str | Path | None = None,
             if why is not None:
                 reasons[(i, j)] = why
     elif candidates:
-        # the hull model's pairs are the meshes' (hulls() keeps every geometry in its place):
-        # the hulls, larger, would disable pairs the meshes check
-        found = collision_geometry(arm, package_dirs) if model == HULL_MODEL else geom
-        reasons = _automatic(arm, found, candidates)
+        reasons = _automatic(arm, meshes, candidates)
     kept = [p for p in candidates if p not in reasons]
     for o in obstacles:
         geom.addGeometryObject(o.object(arm.rotation))
