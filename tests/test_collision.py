@@ -9,10 +9,12 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
+from scipy import optimize
 
 import fta
 from fta.cli import main
 from fta.collision import collision_geometry, collision_models, self_collision, shipped_srdf
+from fta.collision.bounds import capsules_apart, hull_points
 from fta.errors import CollisionError, OptionError
 from fta.robot import registry as reg
 from fta.sampling import uniform
@@ -161,20 +163,91 @@ def test_bounding_spheres_hold_every_vertex_and_sit_where_pinocchio_places_them(
             assert sphere.radius == pytest.approx(np.linalg.norm(half), rel=1e-12)
 
 
-def test_no_pair_in_collision_has_apart_bounding_spheres() -> None:
+@pytest.mark.parametrize("model", ["urdf", "hull", "primitive"])
+def test_no_pair_in_collision_has_apart_bounding_spheres_or_capsules(model: str) -> None:
     # per pair, against Pinocchio checking every pair at every configuration (no stop)
     arm = fta.load("panda")
-    test = self_collision(arm, workers=1)
+    test = self_collision(arm, workers=1, model=model)
     geom, checker = test.geometry, test._checker
     theta = uniform(arm.limits, 400, seed=5)
-    near = checker.near(theta, range(len(checker.pairs)))
+    every = range(len(checker.pairs))
+    spheres = checker.near(theta, every, capsules=False)
+    near = checker.near(theta, every)
     data, gdata = arm.model.createData(), geom.createData()
     hits = np.zeros_like(near)
     for s, q in enumerate(arm.configuration(theta)):
         pin.computeCollisions(arm.model, data, geom, gdata, q, False)
         hits[s] = [r.isCollision() for r in gdata.collisionResults]
     assert hits.any() and not (hits & ~near).any()
-    assert near.mean() < 0.2  # the test spares most pairs
+    assert not (near & ~spheres).any()
+    assert spheres.mean() < 0.2  # the spheres spare most pairs
+    if model != "primitive":  # and the capsules most of the rest (on capsules: no gain)
+        assert near.sum() < 0.5 * spheres.sum()
+
+
+def segment_distance_by_search(p: np.ndarray, q: np.ndarray, r: np.ndarray,
+                               s: np.ndarray) -> float:
+    """The distance of segments pq and rs by a 401 x 401 grid of their points, refined by
+    scipy's bounded minimiser from the best one."""
+    u = np.linspace(0.0, 1.0, 401)
+    a, b = p + u[:, None] * (q - p), r + u[:, None] * (s - r)
+    d = np.linalg.norm(a[:, None] - b[None], axis=2)
+    i, j = np.unravel_index(np.argmin(d), d.shape)
+    res = optimize.minimize(lambda x: np.linalg.norm(p + x[0] * (q - p) - r - x[1] * (s - r)),
+                            [u[i], u[j]], bounds=[(0, 1), (0, 1)], method="L-BFGS-B",
+                            options={"ftol": 1e-15, "gtol": 1e-12})
+    return float(min(res.fun, d[i, j]))
+
+
+def test_capsule_distances_match_closed_forms_and_a_search() -> None:
+    def dist(p: list, q: list, r: list, s: list) -> float:
+        """The reach at which the test stops calling the segments apart (bisected)."""
+        ends = np.array([[p, q], [r, s]], float)[None]
+        lo, hi = 0.0, 10.0
+        for _ in range(60):
+            near = np.ones((1, 1), bool)
+            capsules_apart(ends, np.array([0.5 * (lo + hi)]), np.array([0]), np.array([1]),
+                           near)
+            lo, hi = (lo, 0.5 * (lo + hi)) if near[0, 0] else (0.5 * (lo + hi), hi)
+        return hi
+    # skew perpendicular lines 1 apart, crossing within both: distance 1
+    assert dist([-1, 0, 0], [1, 0, 0], [0, -1, 1], [0, 1, 1]) == pytest.approx(1.0, abs=1e-4)
+    # parallel, overlapping: the offset; parallel, end to end: the gap between the ends
+    assert dist([0, 0, 0], [2, 0, 0], [1, 0.5, 0], [3, 0.5, 0]) == pytest.approx(0.5, abs=1e-4)
+    assert dist([0, 0, 0], [1, 0, 0], [2, 0, 0], [3, 0, 0]) == pytest.approx(1.0, abs=1e-4)
+    # a point against a segment, and two points
+    assert dist([0, 0, 0], [0, 0, 0], [1, -1, 0], [1, 1, 0]) == pytest.approx(1.0, abs=1e-4)
+    assert dist([0, 0, 0], [0, 0, 0], [0.6, 0.8, 0], [0.6, 0.8, 0]) == pytest.approx(
+        1.0, abs=1e-4)
+    rng = np.random.default_rng(11)
+    for _ in range(40):
+        p, q, r, s = rng.normal(size=(4, 3))
+        want = segment_distance_by_search(p, q, r, s)
+        for reach, apart in ((want * (1 - 1e-6) - 1e-9, True), (want * (1 + 1e-6) + 1e-9,
+                                                                 False)):
+            near = np.ones((1, 1), bool)
+            capsules_apart(np.array([[p, q], [r, s]])[None], np.array([reach]), np.array([0]),
+                           np.array([1]), near)
+            assert near[0, 0] != apart
+
+
+def test_bounding_capsules_hold_every_vertex_and_are_no_larger_than_the_spheres() -> None:
+    arm = fta.load("panda")
+    for model in ("urdf", "hull"):
+        checker = self_collision(arm, workers=1, model=model)._checker
+        for g, sphere in zip(checker.geometry.geometryObjects, checker.spheres, strict=True):
+            assert sphere is not None and sphere.ends is not None
+            v = hull_points(g.geometry)
+            assert v is not None
+            v = np.array([g.placement.act(x) for x in v])  # the joint's frame, as the ends
+            u = np.linspace(0.0, 1.0, 20001)
+            along = sphere.ends[0] + u[:, None] * (sphere.ends[1] - sphere.ends[0])
+            step = np.linalg.norm(sphere.ends[1] - sphere.ends[0]) / 20000
+            far = max(np.linalg.norm(along - x, axis=1).min() for x in v)
+            assert far <= sphere.capsule_radius + step
+            r, length = sphere.capsule_radius, np.linalg.norm(sphere.ends[1] - sphere.ends[0])
+            volume = np.pi * r * r * length + 4 / 3 * np.pi * r ** 3
+            assert volume <= 4 / 3 * np.pi * sphere.radius ** 3 * (1 + 1e-9)
 
 
 def test_pair_sides_of_a_lock(folding: fta.Arm) -> None:

@@ -16,6 +16,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
+from fta.collision.bounds import bounding_capsule, capsules_apart
 from fta.collision.geometry import convex_hull
 from fta.kinematics import Chain, UnsupportedChain, engine
 from fta.robot import Arm
@@ -31,6 +32,10 @@ SPHERE_SLACK = 1e-9
 #: meshes for any margin above twice the tolerance (docs/collisions.md, Method): 1e-5 m is five
 #: times that.
 HULL_MARGIN = 1e-5
+#: Slack (m) of the capsule test: a pair whose capsules are nearer than this may be in
+#: collision. Coal calls meshes or hulls in collision up to GJK's tolerance (1e-6 m) short of
+#: contact, and the hull stage up to :data:`HULL_MARGIN`; ten times that covers both.
+CAPSULE_SLACK = 10 * HULL_MARGIN
 
 
 def memoryless(data: Any) -> Any:
@@ -56,16 +61,28 @@ def memoryless(data: Any) -> Any:
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class _Sphere:
-    """Where one geometry's bounding sphere is: a chain whose ee is its centre (``None``: fixed
-    in the world at ``fixed``), which chain coordinates drive it, and its radius."""
+    """Where one geometry's bounding sphere and capsule are: the joint that carries it
+    (``None``: fixed in the world), the sphere's centre and the capsule's segment in that
+    joint's frame (or the world's), and their radii."""
 
-    chain: Chain | None
-    columns: tuple[int, ...]  # arm chain index per chain joint, or -1: held at ``held``
-    held: tuple[float, ...]
-    fixed: NDArray[np.float64]
+    joint: int | None  # Pinocchio id of the parent joint; None: fixed in the world
+    centre: NDArray[np.float64]  # (3,)
     radius: float
+    #: the capsule's segment (2, 3) and radius (``None``: no capsule is fitted to it)
+    ends: NDArray[np.float64] | None = None
+    capsule_radius: float = 0.0
     #: a half-space fixed in the world: (normal, offset), every x with normal . x <= offset
     plane: tuple[NDArray[np.float64], float] | None = None
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class _Carrier:
+    """A joint that carries geometries: the chain that ends in its frame and which chain
+    coordinates drive it."""
+
+    chain: Chain
+    columns: tuple[int, ...]  # arm chain index per chain joint, or -1: held at ``held``
+    held: tuple[float, ...]
 
 
 def _held_value(model: pin.Model, jid: int) -> float:
@@ -75,35 +92,43 @@ def _held_value(model: pin.Model, jid: int) -> float:
     return float(np.arctan2(q0[i + 1], q0[i])) if nq == 2 else float(q0[i])
 
 
-def _sphere(arm: Arm, g: pin.GeometryObject) -> _Sphere | None:
-    """The bounding sphere of geometry ``g`` and how to place it; ``None`` when its joints are
-    not all ones the compiled kinematics handles (the pair is then always checked)."""
+def _carrier(arm: Arm, jid: int) -> _Carrier | None:
+    """The chain to joint ``jid``'s frame; ``None`` when its joints are not all ones the
+    compiled kinematics handles (its geometries' pairs are then always checked)."""
+    model = arm.model
+    frame = model.getFrameId(model.names[jid], pin.FrameType.JOINT)
+    try:
+        chain = Chain.from_model(model, frame)
+    except (UnsupportedChain, ValueError):
+        return None
+    chain = dataclasses.replace(chain, ee_rotation=np.eye(3), ee_translation=np.zeros(3))
+    index = {j.name: k for k, j in enumerate(arm.joints)}
+    columns = tuple(index.get(name, -1) for name in chain.joint_names)
+    held = tuple(0.0 if c >= 0 else _held_value(model, model.getJointId(name))
+                 for c, name in zip(columns, chain.joint_names, strict=True))
+    return _Carrier(chain, columns, held)
+
+
+def _sphere(g: pin.GeometryObject) -> _Sphere | None:
+    """The bounding sphere and capsule of geometry ``g`` in its parent joint's frame (the
+    world's for a geometry fixed in it); ``None`` when no sphere bounds it."""
     geo = g.geometry
     if isinstance(geo, pin.coal.Halfspace):
         if g.parentJoint != 0:
             return None
         n = np.asarray(g.placement.rotation @ np.asarray(geo.n, dtype=float))
         d = float(geo.d) + float(n @ np.asarray(g.placement.translation))
-        return _Sphere(None, (), (), np.zeros(3), 0.0, (n, d))
+        return _Sphere(None, np.zeros(3), 0.0, plane=(n, d))
     geo.computeLocalAABB()
     centre = np.asarray(g.placement.act(np.asarray(geo.aabb_center, dtype=float)), dtype=float)
     radius = float(geo.aabb_radius)
     if not np.isfinite(radius) or not np.isfinite(centre).all():
         return None
-    model = arm.model
-    if g.parentJoint == 0:
-        return _Sphere(None, (), (), centre, radius)
-    frame = model.getFrameId(model.names[g.parentJoint], pin.FrameType.JOINT)
-    try:
-        chain = Chain.from_model(model, frame)
-    except (UnsupportedChain, ValueError):
-        return None
-    chain = dataclasses.replace(chain, ee_rotation=np.eye(3), ee_translation=centre)
-    index = {j.name: k for k, j in enumerate(arm.joints)}
-    columns = tuple(index.get(name, -1) for name in chain.joint_names)
-    held = tuple(0.0 if c >= 0 else _held_value(model, model.getJointId(name))
-                 for c, name in zip(columns, chain.joint_names, strict=True))
-    return _Sphere(chain, columns, held, centre, radius)
+    capsule = bounding_capsule(geo)
+    ends, capsule_radius = (None, 0.0) if capsule is None else (
+        np.array([g.placement.act(e) for e in capsule[0]]), capsule[1])
+    return _Sphere(None if g.parentJoint == 0 else int(g.parentJoint), centre, radius, ends,
+                   capsule_radius)
 
 
 def _pool(arm: Arm, objects: Sequence[pin.GeometryObject], threads: int,
@@ -177,27 +202,78 @@ class PairChecker:
 
     @cached_property
     def spheres(self) -> list[_Sphere | None]:
-        """Each geometry's bounding sphere (or half-space) and how to place it (``None``:
-        unknown)."""
-        return [_sphere(self.arm, g) for g in self.geometry.geometryObjects]
+        """Each geometry's bounding sphere and capsule (or half-space) in its parent joint's
+        frame (``None``: unknown, or a joint the compiled kinematics cannot place)."""
+        out: list[_Sphere | None] = []
+        for g in self.geometry.geometryObjects:
+            s = _sphere(g)
+            out.append(None if s is None or (s.joint is not None and
+                                             self._carriers.get(s.joint) is None) else s)
+        return out
+
+    @cached_property
+    def _carriers(self) -> dict[int, _Carrier | None]:
+        """The chains to every joint that carries a geometry."""
+        joints = {int(g.parentJoint) for g in self.geometry.geometryObjects} - {0}
+        return {j: _carrier(self.arm, j) for j in sorted(joints)}
+
+    @cached_property
+    def _joint_points(self) -> dict[int, tuple[list[int], list[int], NDArray[np.float64]]]:
+        """Per joint that carries geometries: those geometries, those of them with a capsule,
+        and the points to place (their sphere centres, then their capsules' ends)."""
+        out: dict[int, tuple[list[int], list[int], NDArray[np.float64]]] = {}
+        for joint in self._carriers:
+            ks = [k for k, s in enumerate(self.spheres) if s is not None and s.joint == joint]
+            if not ks:
+                continue
+            spheres = [self.spheres[k] for k in ks]
+            capsuled = [k for k, s in zip(ks, spheres, strict=True)
+                        if s is not None and s.ends is not None]
+            local = [s.centre for s in spheres if s is not None]
+            local += [e for k in capsuled for e in self.spheres[k].ends]  # type: ignore[union-attr]
+            out[joint] = ks, capsuled, np.array(local)
+        return out
+
+    def place(self, theta: NDArray[np.float64], geometries: Sequence[int] | None = None,
+              capsules: bool = False) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """World centres (N, G, 3) of the bounding spheres of ``geometries`` (default all) and
+        of the other geometries on their joints (the rest, and those of unknown placement,
+        NaN), and with ``capsules`` the capsules' segments (N, G, 2, 3) (NaN where none; else
+        an empty array): one forward kinematics per joint that carries geometries."""
+        G = len(self.spheres)
+        centres = np.full((len(theta), G, 3), np.nan)
+        ends = np.full((len(theta), G if capsules else 0, 2, 3), np.nan)
+        joints: set[int] = set()
+        for k in range(G) if geometries is None else geometries:
+            s = self.spheres[k]
+            if s is None:  # unknown placement: stays NaN
+                continue
+            if s.joint is not None:
+                joints.add(s.joint)
+                continue
+            centres[:, k] = s.centre
+            if capsules and s.ends is not None:
+                ends[:, k] = s.ends
+        for joint in sorted(joints):
+            carrier = self._carriers[joint]
+            assert carrier is not None
+            ks, capsuled, local = self._joint_points[joint]
+            if not capsules:
+                local = local[:len(ks)]
+            th = np.empty((len(theta), len(carrier.columns)))
+            for c, (col, v) in enumerate(zip(carrier.columns, carrier.held, strict=True)):
+                th[:, c] = theta[:, col] if col >= 0 else v
+            world = engine.points(carrier.chain, th, local, workers=self.threads)
+            centres[:, ks] = world[:, :len(ks)]
+            if capsules and capsuled:
+                ends[:, capsuled] = world[:, len(ks):].reshape(len(theta), len(capsuled), 2, 3)
+        return centres, ends
 
     def centres(self, theta: NDArray[np.float64],
                 geometries: Sequence[int] | None = None) -> NDArray[np.float64]:
         """(N, G, 3) world centres of the bounding spheres of ``geometries`` (default all;
         the others, and those of unknown placement, NaN)."""
-        out = np.full((len(theta), len(self.spheres), 3), np.nan)
-        for k in range(len(self.spheres)) if geometries is None else geometries:
-            s = self.spheres[k]
-            if s is None:  # unknown placement: stays NaN
-                continue
-            if s.chain is None:
-                out[:, k] = s.fixed
-                continue
-            th = np.empty((len(theta), len(s.columns)))
-            for c, (col, v) in enumerate(zip(s.columns, s.held, strict=True)):
-                th[:, c] = theta[:, col] if col >= 0 else v
-            out[:, k] = engine.positions(s.chain, th, workers=self.threads)
-        return out
+        return self.place(theta, geometries)[0]
 
     @cached_property
     def radii(self) -> NDArray[np.float64]:
@@ -209,10 +285,13 @@ class PairChecker:
                 out[k] = s.radius * (1.0 + SPHERE_SLACK) + SPHERE_SLACK
         return out
 
-    def near(self, theta: NDArray[np.float64], which: Sequence[int]) -> NDArray[np.bool_]:
-        """(N, len(which)) whether the bounding spheres of each pair overlap (True where it is
-        unknown): only these can be in collision."""
-        c = self.centres(theta, sorted({i for k in which for i in self.pairs[k]}))
+    def near(self, theta: NDArray[np.float64], which: Sequence[int],
+             capsules: bool = True) -> NDArray[np.bool_]:
+        """(N, len(which)) whether the bounding spheres of each pair overlap and (with
+        ``capsules``) their capsules too (True where it is unknown): only these can be in
+        collision."""
+        involved = sorted({i for k in which for i in self.pairs[k]})
+        c, ends = self.place(theta, involved, capsules)
         out = np.ones((len(theta), len(which)), bool)
         balls: list[tuple[int, int, int, float]] = []  # column, a, b, squared reach
         for col, k in enumerate(which):
@@ -234,7 +313,28 @@ class PairChecker:
         if balls:  # every pair of spheres at once
             cols, a_, b_, reach2 = (np.array(v) for v in zip(*balls, strict=True))
             out[:, cols] = np.sum((c[:, a_] - c[:, b_]) ** 2, axis=2) <= reach2
+        if capsules and len(theta):
+            first, second, apart = self._capsule_pairs(which)
+            if (apart >= 0).any():
+                capsules_apart(ends, apart, first, second, out)
         return out
+
+    def _capsule_pairs(self, which: Sequence[int]) -> tuple[NDArray[np.int64],
+                                                          NDArray[np.int64],
+                                                          NDArray[np.float64]]:
+        """Per pair of ``which``: its geometries and the distance of their capsules' segments
+        below which they may touch (:data:`CAPSULE_SLACK` added; -1: no capsule test, for a
+        pair with a half-space or a geometry without a capsule)."""
+        first = np.array([self.pairs[k][0] for k in which], np.int64)
+        second = np.array([self.pairs[k][1] for k in which], np.int64)
+        reach = np.full(len(which), -1.0)
+        for col, k in enumerate(which):
+            sa, sb = (self.spheres[i] for i in self.pairs[k])
+            if sa is None or sb is None or sa.ends is None or sb.ends is None:
+                continue
+            reach[col] = ((sa.capsule_radius + sb.capsule_radius) * (1.0 + SPHERE_SLACK)
+                          + CAPSULE_SLACK)
+        return first, second, reach
 
     def _pool(self, k: int) -> Any:
         """The coal pool of pair ``k``'s own geometries."""

@@ -109,6 +109,12 @@ class Chain:
         )
 
     @cached_property
+    def last_axes(self) -> NDArray:
+        """``(3, 3)`` the rotation from the last joint's frame to its z-aligned frame, acting on
+        row vectors: ``p @ last_axes`` is point ``p`` in the frame the kernels end in."""
+        return _z_basis(self.axes[-1])
+
+    @cached_property
     def z_aligned(self) -> tuple[NDArray, NDArray, NDArray, NDArray]:
         """Placements in z-aligned joint frames, as the kernels take them:
         ``(kinds (n,) int64, rot (n, 9), trans (n, 3), ee_t (3,))``.

@@ -1,0 +1,139 @@
+"""Bounding capsules of collision geometries, and a compiled test of which pairs of them are
+apart: the staged check's second filter, between the bounding spheres and coal
+(docs/collisions.md, Method).
+
+A capsule (the points within ``radius`` of a segment) is convex, so one that holds a geometry's
+vertices holds their convex hull, which holds the geometry. Two geometries whose capsules are
+apart are therefore apart. A link is longer than it is wide, so its capsule is much closer
+than its sphere: on random Panda configurations the capsules are apart for about three in four
+of the pairs whose spheres overlap.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+from numba import njit
+from numpy.typing import NDArray
+
+#: Shortenings of the fitted segment tried, as shares of the points' extent along the axis.
+SHRINKS = np.linspace(0.0, 1.0, 41)
+
+
+def hull_points(geo: object) -> NDArray[np.float64] | None:
+    """Points whose convex hull holds coal geometry ``geo`` (its own frame): a mesh's or a
+    convex's vertices, a box's corners; ``None`` for other shapes."""
+    if isinstance(geo, pin.coal.BVHModelBase):
+        return np.asarray(geo.vertices(), dtype=float) if geo.num_vertices else None
+    if isinstance(geo, pin.coal.ConvexBase):
+        return np.asarray(geo.points(), dtype=float) if geo.num_points else None
+    if isinstance(geo, pin.coal.Box):
+        h = np.asarray(geo.halfSide, dtype=float)
+        signs = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], float)
+        return signs * h
+    return None
+
+
+def segment_reach(points: NDArray[np.float64], ends: NDArray[np.float64]) -> float:
+    """The largest distance of ``points`` (P, 3) from the segment ``ends`` (2, 3)."""
+    d = ends[1] - ends[0]
+    length2 = float(d @ d)
+    t = np.zeros(len(points)) if length2 == 0.0 else np.clip((points - ends[0]) @ d / length2,
+                                                             0.0, 1.0)
+    return float(np.linalg.norm(points - ends[0] - t[:, None] * d, axis=1).max())
+
+
+def bounding_capsule(geo: object) -> tuple[NDArray[np.float64], float] | None:
+    """A capsule that holds coal geometry ``geo``: its segment's ends (2, 3) in the geometry's
+    own frame, and its radius; ``None`` for a shape none is fitted to (a half-space, a cone,
+    an ellipsoid ...).
+
+    A sphere, a capsule and a cylinder are their own (a cylinder's capsule has its radius and
+    axis). For points (:func:`hull_points`), the capsule of least volume among: the sphere
+    about the centre of their bounding box, and the segments on each of their three principal
+    axes through their mean, spanning them and shortened at both ends by each of
+    :data:`SHRINKS` in turn; the radius is the largest distance of a point from the segment
+    (so no capsule is larger than the sphere about the box's centre).
+    """
+    if isinstance(geo, pin.coal.Sphere):
+        return np.zeros((2, 3)), float(geo.radius)
+    if isinstance(geo, pin.coal.Capsule | pin.coal.Cylinder):
+        h = float(geo.halfLength)
+        return np.array([[0.0, 0.0, -h], [0.0, 0.0, h]]), float(geo.radius)
+    points = hull_points(geo)
+    if points is None or not np.isfinite(points).all():
+        return None
+    box = 0.5 * (points.min(axis=0) + points.max(axis=0))
+    ends = np.array([box, box])  # the sphere about the box's centre, as a start
+    r = segment_reach(points, ends)
+    best = (4.0 / 3.0 * np.pi * r ** 3, ends, r)
+    centre = points.mean(axis=0)
+    spread = points - centre
+    for axis in np.linalg.eigh(spread.T @ spread)[1].T:
+        along = spread @ axis
+        lo, hi = float(along.min()), float(along.max())
+        for shrink in SHRINKS:
+            cut = 0.5 * shrink * (hi - lo)
+            ends = centre + np.outer([lo + cut, hi - cut], axis)
+            r = segment_reach(points, ends)
+            volume = np.pi * r * r * (hi - lo - 2 * cut) + 4.0 / 3.0 * np.pi * r ** 3
+            if volume < best[0]:
+                best = (volume, ends, r)
+    return best[1], best[2]
+
+
+@njit(cache=True)
+def _segment_distance2(p0, p1, p2, q0, q1, q2, r0, r1, r2, s0, s1, s2):
+    """Squared distance between segments pq and rs (Ericson, Real-Time Collision Detection,
+    5.1.9), each end given by its three coordinates."""
+    d10, d11, d12 = q0 - p0, q1 - p1, q2 - p2
+    d20, d21, d22 = s0 - r0, s1 - r1, s2 - r2
+    w0, w1, w2 = p0 - r0, p1 - r1, p2 - r2
+    a = d10 * d10 + d11 * d11 + d12 * d12
+    e = d20 * d20 + d21 * d21 + d22 * d22
+    f = d20 * w0 + d21 * w1 + d22 * w2
+    eps = 1e-300
+    if a <= eps and e <= eps:
+        x, y = 0.0, 0.0
+    elif a <= eps:
+        x, y = 0.0, min(max(f / e, 0.0), 1.0)
+    else:
+        c = d10 * w0 + d11 * w1 + d12 * w2
+        if e <= eps:
+            x, y = min(max(-c / a, 0.0), 1.0), 0.0
+        else:
+            b = d10 * d20 + d11 * d21 + d12 * d22
+            denom = a * e - b * b
+            x = min(max((b * f - c * e) / denom, 0.0), 1.0) if denom > 0.0 else 0.0
+            y = (b * x + f) / e
+            if y < 0.0:
+                x, y = min(max(-c / a, 0.0), 1.0), 0.0
+            elif y > 1.0:
+                x, y = min(max((b - c) / a, 0.0), 1.0), 1.0
+    g0 = w0 + x * d10 - y * d20
+    g1 = w1 + x * d11 - y * d21
+    g2 = w2 + x * d12 - y * d22
+    return g0 * g0 + g1 * g1 + g2 * g2
+
+
+@njit(cache=True)
+def capsules_apart(ends, reach, first, second, near):
+    """Clear ``near[i, k]`` (N, K) where pair k's capsules are apart at configuration i.
+
+    ``ends`` (N, G, 2, 3): each geometry's segment in the world; ``first``, ``second`` (K,):
+    the pair's geometries; ``reach`` (K,): the distance of the segments below which the pair
+    may touch (negative: no capsule test for that pair). Only entries already set are tested;
+    a NaN distance never clears one."""
+    N, K = near.shape
+    for i in range(N):
+        for k in range(K):
+            if not near[i, k] or reach[k] < 0.0:
+                continue
+            a, b = first[k], second[k]
+            d2 = _segment_distance2(
+                ends[i, a, 0, 0], ends[i, a, 0, 1], ends[i, a, 0, 2],
+                ends[i, a, 1, 0], ends[i, a, 1, 1], ends[i, a, 1, 2],
+                ends[i, b, 0, 0], ends[i, b, 0, 1], ends[i, b, 0, 2],
+                ends[i, b, 1, 0], ends[i, b, 1, 1], ends[i, b, 1, 2])
+            if d2 > reach[k] * reach[k]:
+                near[i, k] = False
