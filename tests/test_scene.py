@@ -7,6 +7,7 @@ from __future__ import annotations
 import json
 import math
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -15,13 +16,19 @@ import fta
 from fta.cli import main
 from fta.collision import self_collision
 from fta.collision.scene import parse_scene
-from fta.errors import CollisionError, OptionError
+from fta.errors import CollisionError, InternalError, OptionError
 from fta.kinematics import pinocchio_positions
 from fta.measures.collisions import CollisionFilter, LockSideCache
 from fta.measures.ftw import failure_tolerant_workspace
 from fta.measures.ftw_grid import membership_excess, region_inside
 from fta.measures.manipulability import ManipulabilityStudy
-from fta.measures.workspace import BoundingBox, WorkspaceStudy, measure_full, measure_region
+from fta.measures.workspace import (
+    BoundingBox,
+    WorkspaceStudy,
+    measure_full,
+    measure_region,
+    methods,
+)
 from fta.sampling import uniform
 from tests.collision_arms import (
     L1,
@@ -396,3 +403,40 @@ def test_sector_bars_behind_a_wall_are_calibrated_at_the_first_rung(folder: Path
                          collisions=test).region.size
         z.append((s.value - exact) / s.stderr)
     assert abs(float(np.mean(z))) <= 1.2, z
+
+
+def test_a_cell_with_more_cut_arcs_than_its_slots_is_measured_again(
+        folder: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """A cell whose arcs fill their slots may have joined two of them over the gap between
+    (the kernels' way out, which over-counts): the sector is measured again with more slots.
+    With no spare slot at all, the wall's two free intervals per sample overflow the cells'
+    single slot; the measurement repeats until they fit, and gives the default's numbers to
+    the last digit. Without the repeat the size is larger (the gaps joined)."""
+    arm, wall = wedge_and_wall(folder)
+    test = self_collision(arm, scene=wall, workers=1)
+
+    def size() -> tuple[float, float, int]:
+        s = measure_full(arm, task="translation", samples=62_500, seed=0,
+                         collisions=test).region.size
+        return s.value, s.stderr, s.samples
+    want = size()
+    spares: list[int] = []
+    real = methods.occupy
+
+    def occupy(*args: Any, **kwargs: Any) -> Any:
+        spares.append(kwargs["spare_arcs"])
+        return real(*args, **kwargs)
+    monkeypatch.setattr(methods, "occupy", occupy)
+    monkeypatch.setattr(methods, "CUT_ARCS", 0)
+    assert size() == want
+    assert spares[:2] == [0, 1]
+    monkeypatch.setattr(methods, "MAX_CUT_ARCS", 1)
+    with pytest.raises(InternalError, match=r"^a cross-section cell keeps more than \d+ arcs"):
+        size()
+
+    def once(chain: Any, to_grid: Any, shape: Any, cell: float, R: float, samples: int,
+             rng: Any, sweep: float, azimuths: Any) -> Any:  # no repeat: the gaps joined
+        return real(chain, to_grid, shape, cell, R, samples, rng, sweep=sweep,
+                    azimuths=azimuths, spare_arcs=0)
+    monkeypatch.setattr(methods, "_occupy_sector", once)
+    assert size()[0] > want[0] + 10 * want[1]

@@ -12,7 +12,7 @@ from numpy.typing import NDArray
 
 from fta import kinematics
 from fta.collision import SelfCollision
-from fta.errors import OptionError
+from fta.errors import InternalError, OptionError
 from fta.kinematics import joint_axis
 from fta.measures.workspace.annulus import annulus_radii
 from fta.measures.workspace.azimuth import FreeAzimuths
@@ -29,6 +29,9 @@ from fta.measures.workspace.geometry import (
 )
 from fta.measures.workspace.kernels import max_arcs
 from fta.measures.workspace.occupancy import (
+    CUT_ARCS,
+    MAX_CUT_ARCS,
+    Occupancy,
     edge_points,
     grid_size,
     occupy,
@@ -223,6 +226,29 @@ def measure_region(
                     active.index(a0), azimuths)
 
 
+def _occupy_sector(chain: FreeJoints, to_grid: GridMap, shape: tuple[int, ...], cell: float,
+                   R: float, samples: int, rng: np.random.Generator, sweep: float,
+                   azimuths: FreeAzimuths | None) -> Occupancy:
+    """A sector's occupancy. With free azimuths a cell whose arcs filled their slots may have
+    joined two over the gap between them: the same samples are drawn again with twice the
+    spare slots, until no cell fills them (raises :class:`InternalError` past
+    :data:`MAX_CUT_ARCS`)."""
+    spare, start = CUT_ARCS, rng.bit_generator.state
+    while True:
+        occ = occupy(chain, to_grid, shape, cell, R, samples, rng, sweep=sweep,
+                     azimuths=azimuths, spare_arcs=spare)
+        if azimuths is None or occ.narcs is None or occ.arcs is None:
+            return occ
+        if int(occ.narcs.max(initial=0)) < occ.arcs.shape[1]:
+            return occ
+        if spare >= MAX_CUT_ARCS:
+            raise InternalError(f"a cross-section cell keeps more than {occ.arcs.shape[1]} "
+                                "arcs of free azimuths: the collisions cut the sweep finer "
+                                "than the sector method follows", context="sector arcs")
+        spare = min(max(2 * spare, 1), MAX_CUT_ARCS)
+        rng.bit_generator.state = start
+
+
 def _section(chain: FreeJoints, kind: GridKind, c: NDArray[np.float64], u: NDArray[np.float64],
              sweep: float, box: BoundingBox, samples: int, rng: np.random.Generator,
              resolution: int | None, swept: FreeJoints | None = None,
@@ -245,8 +271,7 @@ def _section(chain: FreeJoints, kind: GridKind, c: NDArray[np.float64], u: NDArr
 
     check_cells(shape, res, kind, len(chain.free))
     if sector:
-        occ = occupy(chain, to_grid, shape, cell, R, samples, rng, sweep=sweep,
-                     azimuths=azimuths)
+        occ = _occupy_sector(chain, to_grid, shape, cell, R, samples, rng, sweep, azimuths)
         section = surface(occ, chain, to_grid, True)
         edge = edge_points(section, occ.occupied, True) if SUBCELL else None
         size, err, mask, arcs, narcs, frac = sector_size(occ, cell, sweep, edge)

@@ -57,8 +57,13 @@ RESIDUAL = 0.03
 #: by at most this many samples.
 RARE_ARC = 4
 #: Sector method with collisions: arcs a cell may keep beyond :func:`max_arcs` (collisions cut
-#: sweeps short, so the gaps between arcs can be narrower than the sweep).
+#: sweeps short, so the gaps between arcs can be narrower than the sweep). A cell that fills
+#: them may have joined two arcs over the gap between them (the kernels' way out), so the
+#: measurement is repeated with twice as many (``occupy``'s ``spare_arcs``), up to
+#: :data:`MAX_CUT_ARCS`; Panda's cells use at most 4 of the first 7.
 CUT_ARCS = 6
+#: The most arcs beyond :func:`max_arcs` a cell may keep.
+MAX_CUT_ARCS = 96
 
 
 def uniform_chunks(limits: NDArray[np.float64], n: int,
@@ -123,13 +128,14 @@ class Occupancy:
 def occupy(chain: FreeJoints, to_grid: Callable[[NDArray], NDArray], shape: tuple[int, ...],
            cell: float, lever: float, samples: int, rng: np.random.Generator,
            sweep: float | None = None, mirror_axis: bool = False,
-           azimuths: FreeAzimuths | None = None) -> Occupancy:
+           azimuths: FreeAzimuths | None = None, spare_arcs: int = CUT_ARCS) -> Occupancy:
     """Sample the free joints (uniform, then perturbations of boundary cells) into a grid.
 
     ``to_grid`` maps ee positions (N, 3) to continuous cell coordinates (N, d); with ``sweep``
     (the sector method) it also returns each position's azimuth as column d, which goes into
     the cell's arcs. With ``azimuths`` (a sector with collisions) each sample sweeps only its
-    free azimuths (:func:`cut_arcs`).
+    free azimuths (:func:`cut_arcs`), and a cell keeps up to ``spare_arcs`` arcs more than
+    :func:`max_arcs`.
     """
     ncell = int(np.prod(shape))
     counts = np.zeros((2, ncell), np.int64)
@@ -138,7 +144,7 @@ def occupy(chain: FreeJoints, to_grid: Callable[[NDArray], NDArray], shape: tupl
     dims = np.array(shape, np.int64)
     arcs = narcs = reps = None
     if sweep is not None:
-        K = max_arcs(sweep) + (CUT_ARCS if azimuths is not None else 0)
+        K = max_arcs(sweep) + (spare_arcs if azimuths is not None else 0)
         arcs = np.zeros((ncell, K, ARC_FIELDS))
         narcs = np.zeros(ncell, np.int64)
         reps = np.zeros((ncell, K, 2, len(chain.free)))  # configurations at the arc ends
