@@ -136,21 +136,25 @@ def test_unknown_mode_and_srdf_without_self_are_refused(folding: fta.Arm) -> Non
         fta.collision.resolve(folding, "off", srdf="x.srdf")
 
 
-def test_bounding_spheres_hold_every_vertex_and_sit_where_pinocchio_places_them() -> None:
+def test_spheres_hold_every_vertex_and_sit_with_the_capsules_where_pinocchio_places_them() -> None:
     arm = fta.load("panda")
     test = self_collision(arm, workers=1)
     checker = test._checker
     geom = test.geometry
     theta = uniform(arm.limits, 50, seed=2)
     centres = checker.centres(theta)
+    ends = checker.place(theta, capsules=True)[1]
     data, gdata = arm.model.createData(), geom.createData()
     for s, q in enumerate(arm.configuration(theta)):
         pin.updateGeometryPlacements(arm.model, data, geom, gdata, q)
         for k, g in enumerate(geom.geometryObjects):
             sphere = checker.spheres[k]
-            assert sphere is not None
+            assert sphere is not None and sphere.ends is not None
             local = g.geometry.aabb_center
             np.testing.assert_allclose(centres[s, k], gdata.oMg[k].act(local), atol=1e-12)
+            joint = data.oMi[g.parentJoint]  # the capsule's ends are in its joint's frame
+            np.testing.assert_allclose(ends[s, k], [joint.act(e) for e in sphere.ends],
+                                       atol=1e-12)
     for k, g in enumerate(geom.geometryObjects):
         sphere = checker.spheres[k]
         if hasattr(g.geometry, "vertices"):  # meshes: every vertex inside

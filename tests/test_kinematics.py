@@ -15,7 +15,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from fta.kinematics import Chain, UnsupportedChain
-from fta.kinematics.engine import jacobians, locked_ratio, points, positions
+from fta.kinematics.engine import jacobians, locked_ratio, positions
 from fta.kinematics.layout import KERNEL_BLOCK
 from fta.kinematics.logexp import EXP_RANGE, exp_array, log_array
 from fta.kinematics.trig import sincos_array
@@ -141,18 +141,6 @@ def test_positions_match_pinocchio(arm):
     theta = sample(model, chain, 200, seed=1)
     pos, _ = pinocchio_truth(model, fid, chain, theta)
     np.testing.assert_allclose(positions(chain, theta), pos, rtol=0, atol=TOL)
-
-
-def test_points_in_the_last_joint_s_frame_match_pinocchio(arm):
-    model, _, chain = arm
-    theta = sample(model, chain, 100, seed=4)
-    local = np.random.default_rng(4).normal(scale=0.3, size=(5, 3))
-    got = points(chain, theta, local)
-    data, last = model.createData(), model.getJointId(chain.joint_names[-1])
-    for row, world in zip(theta, got, strict=True):
-        pin.forwardKinematics(model, data, full_q(model, chain, row))
-        want = [data.oMi[last].act(p) for p in local]
-        np.testing.assert_allclose(world, want, rtol=0, atol=TOL)
 
 
 def test_jacobians_match_pinocchio(arm):

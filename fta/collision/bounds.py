@@ -117,23 +117,124 @@ def _segment_distance2(p0, p1, p2, q0, q1, q2, r0, r1, r2, s0, s1, s2):
 
 
 @njit(cache=True)
-def capsules_apart(ends, reach, first, second, near):
-    """Clear ``near[i, k]`` (N, K) where pair k's capsules are apart at configuration i.
+def pairs_near(centres, ends, first, second, sphere_reach, capsule_reach,
+               near):  # pragma: no cover - compiled
+    """Clear ``near[i, k]`` (N, K) where pair k's bounding spheres, or else its capsules, are
+    apart at configuration i.
 
-    ``ends`` (N, G, 2, 3): each geometry's segment in the world; ``first``, ``second`` (K,):
-    the pair's geometries; ``reach`` (K,): the distance of the segments below which the pair
-    may touch (negative: no capsule test for that pair). Only entries already set are tested;
-    a NaN distance never clears one."""
+    ``centres`` (N, G, 3) and ``ends`` (N, G, 2, 3): each geometry's sphere centre and capsule
+    segment in the world; ``first``, ``second`` (K,): the pair's geometries;
+    ``sphere_reach`` (K,): the distance of the centres below which the spheres may meet, and
+    ``capsule_reach`` (K,) the same for the segments (negative: no such test for that pair).
+    Only entries already set are tested; a NaN distance never clears one."""
     N, K = near.shape
     for i in range(N):
         for k in range(K):
-            if not near[i, k] or reach[k] < 0.0:
+            if not near[i, k]:
                 continue
             a, b = first[k], second[k]
-            d2 = _segment_distance2(
+            r = sphere_reach[k]
+            if r >= 0.0:
+                d0 = centres[i, a, 0] - centres[i, b, 0]
+                d1 = centres[i, a, 1] - centres[i, b, 1]
+                d2 = centres[i, a, 2] - centres[i, b, 2]
+                if d0 * d0 + d1 * d1 + d2 * d2 > r * r:
+                    near[i, k] = False
+                    continue
+            r = capsule_reach[k]
+            if r < 0.0:
+                continue
+            g = _segment_distance2(
                 ends[i, a, 0, 0], ends[i, a, 0, 1], ends[i, a, 0, 2],
                 ends[i, a, 1, 0], ends[i, a, 1, 1], ends[i, a, 1, 2],
                 ends[i, b, 0, 0], ends[i, b, 0, 1], ends[i, b, 0, 2],
                 ends[i, b, 1, 0], ends[i, b, 1, 1], ends[i, b, 1, 2])
-            if d2 > reach[k] * reach[k]:
+            if g > r * r:
                 near[i, k] = False
+
+
+def capsules_apart(ends: NDArray[np.float64], reach: NDArray[np.float64],
+                   first: NDArray[np.int64], second: NDArray[np.int64],
+                   near: NDArray[np.bool_]) -> None:
+    """Clear ``near[i, k]`` (N, K) where pair k's capsules are apart at configuration i
+    (:func:`pairs_near` without the spheres): ``ends`` (N, G, 2, 3) each geometry's segment,
+    ``reach`` (K,) the distance of the segments below which the pair may touch."""
+    centres = np.zeros((len(ends), ends.shape[1], 3))
+    pairs_near(centres, ends, first, second, np.full(len(reach), -1.0), reach, near)
+
+
+@njit(cache=True)
+def place_points(theta, kinds, rot, trans, length, column, held, parent, carrier, local, want,
+                 out):  # pragma: no cover - compiled
+    """World positions ``out`` (N, P, 3) of points fixed in the frames of several chains'
+    last joints: per configuration, one forward kinematics of each chain from where its
+    ``parent`` chain ends.
+
+    Chain c has ``length[c]`` joints: ``kinds[c, j]``, z-aligned placements ``rot[c, j]``
+    (9,) and ``trans[c, j]`` (3,) (as :attr:`Chain.z_aligned <fta.kinematics.Chain>`), its
+    coordinate ``theta[:, column[c, j]]`` (or ``held[c, j]`` where the column is -1). Its first
+    ``length[parent[c]]`` joints are chain ``parent[c]``'s (an earlier chain; -1: none).
+    Point p belongs to chain ``carrier[p]`` and is given in that chain's z-aligned last frame
+    (``local[p]``); only the points with ``want[p]`` are placed (the others untouched), and only
+    the chains they need are evaluated."""
+    N = theta.shape[0]
+    C = length.shape[0]
+    P = local.shape[0]
+    needed = np.zeros(C, np.bool_)
+    for p in range(P):
+        if want[p]:
+            needed[carrier[p]] = True
+    for c in range(C - 1, -1, -1):  # a needed chain needs its parent
+        if needed[c] and parent[c] >= 0:
+            needed[parent[c]] = True
+    frames = np.zeros((C, 12))
+    for i in range(N):
+        for c in range(C):
+            if not needed[c]:
+                continue
+            f = frames[c]
+            b = parent[c]
+            if b >= 0:
+                f[:] = frames[b]
+                first = length[b]
+            else:
+                f[:] = 0.0
+                f[0] = f[4] = f[8] = 1.0
+                first = 0
+            r0, r1, r2, r3, r4, r5, r6, r7, r8 = f[0], f[1], f[2], f[3], f[4], f[5], f[6], f[7], \
+                f[8]
+            t0, t1, t2 = f[9], f[10], f[11]
+            for j in range(first, length[c]):
+                a = trans[c, j]
+                t0 += r0 * a[0] + r1 * a[1] + r2 * a[2]
+                t1 += r3 * a[0] + r4 * a[1] + r5 * a[2]
+                t2 += r6 * a[0] + r7 * a[1] + r8 * a[2]
+                m = rot[c, j]
+                r0, r1, r2, r3, r4, r5, r6, r7, r8 = (
+                    r0 * m[0] + r1 * m[3] + r2 * m[6], r0 * m[1] + r1 * m[4] + r2 * m[7],
+                    r0 * m[2] + r1 * m[5] + r2 * m[8], r3 * m[0] + r4 * m[3] + r5 * m[6],
+                    r3 * m[1] + r4 * m[4] + r5 * m[7], r3 * m[2] + r4 * m[5] + r5 * m[8],
+                    r6 * m[0] + r7 * m[3] + r8 * m[6], r6 * m[1] + r7 * m[4] + r8 * m[7],
+                    r6 * m[2] + r7 * m[5] + r8 * m[8])
+                k = column[c, j]
+                q = held[c, j] if k < 0 else theta[i, k]
+                if kinds[c, j] == 0:  # revolute: about the frame's z
+                    cq, sq = np.cos(q), np.sin(q)
+                    r0, r1 = r0 * cq + r1 * sq, r1 * cq - r0 * sq
+                    r3, r4 = r3 * cq + r4 * sq, r4 * cq - r3 * sq
+                    r6, r7 = r6 * cq + r7 * sq, r7 * cq - r6 * sq
+                else:  # prismatic: along it
+                    t0 += r2 * q
+                    t1 += r5 * q
+                    t2 += r8 * q
+            f[0], f[1], f[2], f[3], f[4], f[5], f[6], f[7], f[8] = r0, r1, r2, r3, r4, r5, r6, r7, \
+                r8
+            f[9], f[10], f[11] = t0, t1, t2
+        for p in range(P):
+            if not want[p]:
+                continue
+            f = frames[carrier[p]]
+            x, y, z = local[p, 0], local[p, 1], local[p, 2]
+            out[i, p, 0] = f[9] + f[0] * x + f[1] * y + f[2] * z
+            out[i, p, 1] = f[10] + f[3] * x + f[4] * y + f[5] * z
+            out[i, p, 2] = f[11] + f[6] * x + f[7] * y + f[8] * z

@@ -16,9 +16,9 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from fta.collision.bounds import bounding_capsule, capsules_apart
+from fta.collision.bounds import bounding_capsule, pairs_near, place_points
 from fta.collision.geometry import convex_hull
-from fta.kinematics import Chain, UnsupportedChain, engine
+from fta.kinematics import Chain, UnsupportedChain
 from fta.robot import Arm
 
 #: Fewest configurations per thread for which a pair's check runs on several threads.
@@ -184,6 +184,7 @@ class PairChecker:
         # pairs in a check, most often colliding first; answers do not depend on it)
         self._tried = np.zeros(len(self.pairs), np.int64)
         self._hits = np.zeros(len(self.pairs), np.int64)
+        self._pair_tests_kept: dict[tuple[int, ...], tuple[Any, ...]] = {}
 
     def __getstate__(self) -> dict[str, Any]:
         """Pickled without the coal pools (they do not pickle; each process builds its own
@@ -218,55 +219,79 @@ class PairChecker:
         return {j: _carrier(self.arm, j) for j in sorted(joints)}
 
     @cached_property
-    def _joint_points(self) -> dict[int, tuple[list[int], list[int], NDArray[np.float64]]]:
-        """Per joint that carries geometries: those geometries, those of them with a capsule,
-        and the points to place (their sphere centres, then their capsules' ends)."""
-        out: dict[int, tuple[list[int], list[int], NDArray[np.float64]]] = {}
-        for joint in self._carriers:
-            ks = [k for k, s in enumerate(self.spheres) if s is not None and s.joint == joint]
-            if not ks:
+    def _packed(self) -> tuple[Any, ...]:
+        """The carriers' chains and every geometry's points as :func:`place_points` takes
+        them: point g is geometry g's sphere centre, points G + 2g and G + 2g + 1 its capsule's
+        ends (carrier -1: fixed in the world, unknown, or no capsule)."""
+        # shorter chains first, so that a chain's parent (the longest earlier chain that
+        # begins it) is evaluated before it
+        joints = sorted((j for j, c in self._carriers.items() if c is not None),
+                        key=lambda j: len(self._carriers[j].columns))  # type: ignore[union-attr]
+        carriers = [self._carriers[j] for j in joints]
+        C, G = len(carriers), len(self.spheres)
+        nmax = max([len(c.columns) for c in carriers if c is not None], default=1)
+        kinds = np.zeros((C, nmax), np.int64)
+        rot = np.zeros((C, nmax, 9))
+        trans = np.zeros((C, nmax, 3))
+        length = np.zeros(C, np.int64)
+        column = np.full((C, nmax), -1, np.int64)
+        held = np.zeros((C, nmax))
+        for c, carrier in enumerate(carriers):
+            assert carrier is not None
+            k, r, t, _ = carrier.chain.z_aligned
+            n = len(carrier.columns)
+            kinds[c, :n], rot[c, :n], trans[c, :n], length[c] = k, r, t, n
+            column[c, :n], held[c, :n] = carrier.columns, carrier.held
+        parent = np.full(C, -1, np.int64)
+        for c, carrier in enumerate(carriers):
+            assert carrier is not None
+            names = carrier.chain.joint_names
+            for b in range(c):
+                other = carriers[b].chain.joint_names  # type: ignore[union-attr]
+                if len(other) < len(names) and names[:len(other)] == other and (
+                        parent[c] < 0 or len(other) > length[parent[c]]):
+                    parent[c] = b
+        owner = np.full(3 * G, -1, np.int64)
+        local = np.zeros((3 * G, 3))
+        index = {j: c for c, j in enumerate(joints)}
+        for g, s in enumerate(self.spheres):
+            if s is None or s.joint is None:
                 continue
-            spheres = [self.spheres[k] for k in ks]
-            capsuled = [k for k, s in zip(ks, spheres, strict=True)
-                        if s is not None and s.ends is not None]
-            local = [s.centre for s in spheres if s is not None]
-            local += [e for k in capsuled for e in self.spheres[k].ends]  # type: ignore[union-attr]
-            out[joint] = ks, capsuled, np.array(local)
-        return out
+            c = index[s.joint]
+            axes = carriers[c].chain.last_axes  # type: ignore[union-attr]
+            owner[g], local[g] = c, s.centre @ axes
+            if s.ends is not None:
+                owner[G + 2 * g: G + 2 * g + 2] = c
+                local[G + 2 * g: G + 2 * g + 2] = s.ends @ axes
+        return kinds, rot, trans, length, column, held, parent, owner, local
 
     def place(self, theta: NDArray[np.float64], geometries: Sequence[int] | None = None,
               capsules: bool = False) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """World centres (N, G, 3) of the bounding spheres of ``geometries`` (default all) and
-        of the other geometries on their joints (the rest, and those of unknown placement,
-        NaN), and with ``capsules`` the capsules' segments (N, G, 2, 3) (NaN where none; else
-        an empty array): one forward kinematics per joint that carries geometries."""
+        """World centres (N, G, 3) of the bounding spheres of ``geometries`` (default all; the
+        others, and those of unknown placement, NaN), and with ``capsules`` the capsules'
+        segments (N, G, 2, 3) (NaN where none; else an empty array): one compiled forward
+        kinematics per configuration and joint that carries geometries."""
+        kinds, rot, trans, length, column, held, parent, owner, local = self._packed
         G = len(self.spheres)
-        centres = np.full((len(theta), G, 3), np.nan)
-        ends = np.full((len(theta), G if capsules else 0, 2, 3), np.nan)
-        joints: set[int] = set()
-        for k in range(G) if geometries is None else geometries:
+        ks = np.arange(G) if geometries is None else np.asarray(list(geometries), np.int64)
+        want = np.zeros(3 * G, bool)
+        want[ks] = True
+        if capsules:
+            want[G + 2 * ks] = want[G + 2 * ks + 1] = True
+        want &= owner >= 0
+        out = np.full((len(theta), 3 * G, 3), np.nan)
+        if want.any():
+            place_points(np.ascontiguousarray(theta, dtype=float), kinds, rot, trans, length,
+                         column, held, parent, owner, local, want, out)
+        centres = out[:, :G]
+        ends = out[:, G:].reshape(len(theta), G, 2, 3) if capsules else np.empty(
+            (len(theta), 0, 2, 3))
+        for k in ks:  # geometries fixed in the world
             s = self.spheres[k]
-            if s is None:  # unknown placement: stays NaN
-                continue
-            if s.joint is not None:
-                joints.add(s.joint)
-                continue
-            centres[:, k] = s.centre
-            if capsules and s.ends is not None:
-                ends[:, k] = s.ends
-        for joint in sorted(joints):
-            carrier = self._carriers[joint]
-            assert carrier is not None
-            ks, capsuled, local = self._joint_points[joint]
-            if not capsules:
-                local = local[:len(ks)]
-            th = np.empty((len(theta), len(carrier.columns)))
-            for c, (col, v) in enumerate(zip(carrier.columns, carrier.held, strict=True)):
-                th[:, c] = theta[:, col] if col >= 0 else v
-            world = engine.points(carrier.chain, th, local, workers=self.threads)
-            centres[:, ks] = world[:, :len(ks)]
-            if capsules and capsuled:
-                ends[:, capsuled] = world[:, len(ks):].reshape(len(theta), len(capsuled), 2, 3)
+            if s is not None and s.joint is None:
+                centres[:, k] = s.centre
+                if capsules and s.ends is not None:
+                    ends[:, k] = s.ends
         return centres, ends
 
     def centres(self, theta: NDArray[np.float64],
@@ -289,52 +314,51 @@ class PairChecker:
              capsules: bool = True) -> NDArray[np.bool_]:
         """(N, len(which)) whether the bounding spheres of each pair overlap and (with
         ``capsules``) their capsules too (True where it is unknown): only these can be in
-        collision."""
+        collision. A half-space is tested against the other geometry's sphere."""
         involved = sorted({i for k in which for i in self.pairs[k]})
         c, ends = self.place(theta, involved, capsules)
         out = np.ones((len(theta), len(which)), bool)
-        balls: list[tuple[int, int, int, float]] = []  # column, a, b, squared reach
-        for col, k in enumerate(which):
-            a, b = self.pairs[k]
+        first, second, sphere, capsule, planes = self._pair_tests(tuple(which))
+        if len(theta):
+            pairs_near(c, ends if capsules else np.zeros((len(theta), 0, 2, 3)), first,
+                       second, sphere, capsule if capsules else np.full(len(which), -1.0), out)
+        for col in planes:  # a sphere against a half-space
+            a, b = self.pairs[which[col]]
             sa, sb = self.spheres[a], self.spheres[b]
-            if sa is None or sb is None:
-                continue
-            if sa.plane is not None and sb.plane is not None:
-                continue
-            if sa.plane is not None or sb.plane is not None:
-                half, ball, other = (sa, sb, b) if sa.plane is not None else (sb, sa, a)
-                assert half.plane is not None
-                n, d = half.plane
-                low = c[:, other] @ n - ball.radius * (1.0 + SPHERE_SLACK) - SPHERE_SLACK
-                out[:, col] = low <= d  # the sphere reaches into the half-space
-                continue
-            reach = (sa.radius + sb.radius) * (1.0 + SPHERE_SLACK) + SPHERE_SLACK
-            balls.append((col, a, b, reach * reach))
-        if balls:  # every pair of spheres at once
-            cols, a_, b_, reach2 = (np.array(v) for v in zip(*balls, strict=True))
-            out[:, cols] = np.sum((c[:, a_] - c[:, b_]) ** 2, axis=2) <= reach2
-        if capsules and len(theta):
-            first, second, apart = self._capsule_pairs(which)
-            if (apart >= 0).any():
-                capsules_apart(ends, apart, first, second, out)
+            assert sa is not None and sb is not None
+            half, ball, other = (sa, sb, b) if sa.plane is not None else (sb, sa, a)
+            assert half.plane is not None
+            n, d = half.plane
+            low = c[:, other] @ n - ball.radius * (1.0 + SPHERE_SLACK) - SPHERE_SLACK
+            out[:, col] = low <= d  # the sphere reaches into the half-space
         return out
 
-    def _capsule_pairs(self, which: Sequence[int]) -> tuple[NDArray[np.int64],
-                                                          NDArray[np.int64],
-                                                          NDArray[np.float64]]:
-        """Per pair of ``which``: its geometries and the distance of their capsules' segments
-        below which they may touch (:data:`CAPSULE_SLACK` added; -1: no capsule test, for a
-        pair with a half-space or a geometry without a capsule)."""
+    def _pair_tests(self, which: tuple[int, ...]) -> tuple[Any, ...]:
+        """Per pair of ``which``: its geometries, the distance of their sphere centres and of
+        their capsules' segments below which they may touch (:data:`SPHERE_SLACK` and
+        :data:`CAPSULE_SLACK` added; -1: no such test), and the positions of the pairs of a
+        sphere and a half-space (kept for each ``which`` asked for)."""
+        cache = self._pair_tests_kept
+        if which in cache:
+            return cache[which]
         first = np.array([self.pairs[k][0] for k in which], np.int64)
         second = np.array([self.pairs[k][1] for k in which], np.int64)
-        reach = np.full(len(which), -1.0)
+        sphere = np.full(len(which), -1.0)
+        capsule = np.full(len(which), -1.0)
+        planes: list[int] = []
         for col, k in enumerate(which):
             sa, sb = (self.spheres[i] for i in self.pairs[k])
-            if sa is None or sb is None or sa.ends is None or sb.ends is None:
+            if sa is None or sb is None or (sa.plane is not None and sb.plane is not None):
+                continue  # unknown, or two half-spaces: always checked
+            if sa.plane is not None or sb.plane is not None:
+                planes.append(col)
                 continue
-            reach[col] = ((sa.capsule_radius + sb.capsule_radius) * (1.0 + SPHERE_SLACK)
-                          + CAPSULE_SLACK)
-        return first, second, reach
+            sphere[col] = (sa.radius + sb.radius) * (1.0 + SPHERE_SLACK) + SPHERE_SLACK
+            if sa.ends is not None and sb.ends is not None:
+                capsule[col] = ((sa.capsule_radius + sb.capsule_radius) * (1.0 + SPHERE_SLACK)
+                                + CAPSULE_SLACK)
+        cache[which] = first, second, sphere, capsule, planes
+        return cache[which]
 
     def _pool(self, k: int) -> Any:
         """The coal pool of pair ``k``'s own geometries."""

@@ -26,7 +26,6 @@ __all__ = [
     "check_theta",
     "jacobians",
     "locked_ratio",
-    "points",
     "positions",
     "run_blocks",
 ]
@@ -90,34 +89,6 @@ def _run(theta, kinds, rot, trans, ee_t, nchunks, mode, rows, passive, out_pos, 
                 det_identity_minus_gram(y[:k], mk, det)
             for b in range(cnt):
                 out_ratio[s0 + b] = np.nan if singular[b] else np.sqrt(det[b])
-
-
-@njit(cache=True, parallel=True, fastmath=FASTMATH)
-def _run_points(theta, kinds, rot, trans, ee_t, nchunks, local, out):
-    """World positions out (N, K, 3) of the points ``local`` (K, 3), given in the z-aligned
-    frame of the chain's last joint, over theta (N, n) in ``nchunks`` parallel chunks."""
-    N, n = theta.shape
-    K = local.shape[0]
-    nblocks = (N + KERNEL_BLOCK - 1) // KERNEL_BLOCK
-    for chunk in prange(nchunks):
-        th = np.empty((n, KERNEL_BLOCK))
-        sn = np.empty((n, KERNEL_BLOCK))
-        cs = np.empty((n, KERNEL_BLOCK))
-        st = np.empty((12, KERNEL_BLOCK))
-        ee = np.empty((3, KERNEL_BLOCK))
-        jac = np.empty((6, n, 1))  # not written without Jacobians
-        for blk in range(chunk * nblocks // nchunks, (chunk + 1) * nblocks // nchunks):
-            s0 = blk * KERNEL_BLOCK
-            cnt = min(KERNEL_BLOCK, N - s0)
-            gather(theta, s0, cnt, th)
-            block_trig(th, kinds, sn, cs)
-            forward_kinematics(th, sn, cs, kinds, rot, trans, ee_t, st, ee, jac, False)
-            for b in range(cnt):
-                for k in range(K):
-                    x, y, z = local[k, 0], local[k, 1], local[k, 2]
-                    out[s0 + b, k, 0] = st[9, b] + st[0, b] * x + st[1, b] * y + st[2, b] * z
-                    out[s0 + b, k, 1] = st[10, b] + st[3, b] * x + st[4, b] * y + st[5, b] * z
-                    out[s0 + b, k, 2] = st[11, b] + st[6, b] * x + st[7, b] * y + st[8, b] * z
 
 
 _EMPTY2 = np.empty((0, 0))
@@ -204,27 +175,6 @@ def positions(chain: Chain, theta: NDArray, *, workers: int | None = None) -> ND
     out = np.empty((th.shape[0], 3))
     run_blocks(_run, chain, th, _POSITIONS, np.arange(6), _NO_PASSIVE, out, _EMPTY3, _EMPTY1,
                _EMPTY1, workers=workers)
-    return out
-
-
-def points(chain: Chain, theta: NDArray, local: NDArray, *,
-           workers: int | None = None) -> NDArray[np.float64]:
-    """World positions of points fixed in the frame of the chain's last joint (where its ee
-    translation is given): one forward kinematics for all of them.
-
-    Args:
-        chain: the serial chain (its ee placement is not used).
-        theta: ``(N, n)`` joint coordinates.
-        local: ``(K, 3)`` the points in the last joint's frame.
-        workers: threads to use; ``None`` uses all cores. Results do not depend on it.
-
-    Returns:
-        ``(N, K, 3)`` positions.
-    """
-    th = check_theta(chain, theta)
-    pts = np.ascontiguousarray(np.asarray(local, dtype=float).reshape(-1, 3) @ chain.last_axes)
-    out = np.empty((th.shape[0], pts.shape[0], 3))
-    run_blocks(_run_points, chain, th, pts, out, workers=workers)
     return out
 
 
