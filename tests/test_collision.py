@@ -14,7 +14,7 @@ from scipy import optimize
 import fta
 from fta.cli import main
 from fta.collision import collision_geometry, collision_models, self_collision, shipped_srdf
-from fta.collision.bounds import capsules_apart, hull_points
+from fta.collision.bounds import bounding_capsule, capsules_apart, hull_points
 from fta.errors import CollisionError, OptionError
 from fta.robot import registry as reg
 from fta.sampling import uniform
@@ -399,3 +399,13 @@ def test_collision_model_bad_input_is_one_line(registry: None, folding: fta.Arm,
     assert ("collision models (--collision-model): urdf (the URDF's 17 <collision> elements), "
             "hull (each mesh of those by its convex hull), primitive (panda_collision.urdf)"
             ) in capsys.readouterr().out
+
+
+def test_a_swept_sphere_radius_widens_the_capsule() -> None:
+    # coal inflates a shape by its swept-sphere radius (its bounding box too)
+    plain, swollen = pin.coal.Box(0.2, 0.1, 0.4), pin.coal.Box(0.2, 0.1, 0.4)
+    swollen.setSweptSphereRadius(0.05)
+    a, b = bounding_capsule(plain), bounding_capsule(swollen)
+    assert a is not None and b is not None
+    np.testing.assert_array_equal(a[0], b[0])
+    assert b[1] == pytest.approx(a[1] + 0.05, abs=1e-15)

@@ -1,6 +1,7 @@
-"""The staged pair check (bounding spheres, convex hulls with a margin, meshes) against coal's
-plain mesh test: the same answer at every configuration, random ones and ones bisected to
-within 1e-9 rad of contact, on Panda's meshes and on a non-convex mesh (the fork arm)."""
+"""The staged pair check (bounding spheres and capsules, convex hulls with a margin, meshes)
+against coal's plain mesh test: the same answer at every configuration, random ones and ones
+bisected to within 1e-9 rad of contact, on Panda's meshes and on a non-convex mesh (the fork
+arm)."""
 
 from __future__ import annotations
 

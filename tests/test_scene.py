@@ -25,6 +25,7 @@ from fta.measures.manipulability import ManipulabilityStudy
 from fta.measures.workspace import (
     BoundingBox,
     WorkspaceStudy,
+    kernels,
     measure_full,
     measure_region,
     methods,
@@ -410,8 +411,8 @@ def test_a_cell_with_more_cut_arcs_than_its_slots_is_measured_again(
     """A cell whose arcs fill their slots may have joined two of them over the gap between
     (the kernels' way out, which over-counts): the sector is measured again with more slots.
     With no spare slot at all, the wall's two free intervals per sample overflow the cells'
-    single slot; the measurement repeats until they fit, and gives the default's numbers to
-    the last digit. Without the repeat the size is larger (the gaps joined)."""
+    single slot; the measurement repeats until they fit, and gives the default's numbers (to
+    round-off). Without the repeat the size is larger (the gaps joined)."""
     arm, wall = wedge_and_wall(folder)
     test = self_collision(arm, scene=wall, workers=1)
 
@@ -428,9 +429,9 @@ def test_a_cell_with_more_cut_arcs_than_its_slots_is_measured_again(
         return real(*args, **kwargs)
     monkeypatch.setattr(methods, "occupy", occupy)
     monkeypatch.setattr(methods, "CUT_ARCS", 0)
-    assert size() == want
+    assert size() == pytest.approx(want, rel=1e-12)  # (the arrays' shapes differ: round-off)
     assert spares[:2] == [0, 1]
-    monkeypatch.setattr(methods, "MAX_CUT_ARCS", 1)
+    monkeypatch.setattr(methods, "MAX_CUT_ARCS", 0)
     with pytest.raises(InternalError, match=r"^a cross-section cell keeps more than \d+ arcs"):
         size()
 
@@ -440,3 +441,20 @@ def test_a_cell_with_more_cut_arcs_than_its_slots_is_measured_again(
                     azimuths=azimuths, spare_arcs=0)
     monkeypatch.setattr(methods, "_occupy_sector", once)
     assert size()[0] > want[0] + 10 * want[1]
+
+
+def test_a_join_of_two_arcs_is_flagged_even_where_it_frees_slots() -> None:
+    """With no slot left the arc kernel joins the new arc with a kept one; the joined arc can
+    swallow the arcs between them, leaving the cell below its slot count, so the slots' use
+    cannot tell: the entry past the cells says so."""
+    def insert(slots: int, starts: list[float]) -> tuple[int, int]:
+        arcs = np.zeros((1, slots, 3))
+        narcs = np.zeros(2, np.int64)  # one cell, and the flag
+        none = np.zeros((1, 1, 2, 1))
+        for s in starts:
+            kernels.arc_insert(arcs, narcs, 0, s, 0.1, 1.0, 0.01, none, np.zeros(1),
+                               np.zeros(1), False)
+        return int(narcs[0]), int(narcs[1])
+    assert insert(3, [0.0, 1.0, 1.5]) == (3, 0)
+    kept, joined = insert(2, [0.0, 1.0, 1.5])
+    assert joined == 1 and kept < 2  # joined with the first arc, over the one between

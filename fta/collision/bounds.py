@@ -55,6 +55,15 @@ def bounding_capsule(geo: object) -> tuple[NDArray[np.float64], float] | None:
     :data:`SHRINKS` in turn; the radius is the largest distance of a point from the segment
     (so no capsule is larger than the sphere about the box's centre).
     """
+    capsule = _own_capsule(geo)
+    if capsule is None:
+        return None
+    swept = geo.getSweptSphereRadius() if hasattr(geo, "getSweptSphereRadius") else 0.0
+    return capsule[0], capsule[1] + float(swept)  # coal inflates a shape by its swept sphere
+
+
+def _own_capsule(geo: object) -> tuple[NDArray[np.float64], float] | None:
+    """:func:`bounding_capsule` of the shape itself (without its swept sphere)."""
     if isinstance(geo, pin.coal.Sphere):
         return np.zeros((2, 3)), float(geo.radius)
     if isinstance(geo, pin.coal.Capsule | pin.coal.Cylinder):

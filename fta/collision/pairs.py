@@ -1,6 +1,7 @@
-"""Checking chosen geometry pairs at many configurations: a conservative bounding-sphere test
-first (each geometry's local bounding box's sphere, placed by the compiled kinematics), then for
-a pair with a mesh the convex hulls of its meshes (with a security margin, so that they never
+"""Checking chosen geometry pairs at many configurations: conservative bounding-sphere and
+bounding-capsule tests first (each geometry's local bounding box's sphere and its capsule,
+placed by one compiled pass per configuration), then for a pair with a mesh the convex hulls
+of its meshes (with a security margin, so that they never
 say "free" where the meshes would say "collision"), coal's mesh test only for the pairs that
 pass both, one small ``GeometryPool`` per pair and stage (docs/collisions.md)."""
 
@@ -23,7 +24,7 @@ from fta.robot import Arm
 
 #: Fewest configurations per thread for which a pair's check runs on several threads.
 PARALLEL_MIN = 2048
-#: Relative slack of the sphere test (round-off in the placements; the test stays conservative).
+#: Relative slack of the sphere and capsule tests (round-off in the placements).
 SPHERE_SLACK = 1e-9
 #: Security margin (m) of the convex-hull test. Coal says two meshes collide only when GJK on
 #: a triangle pair ends within its tolerance (``gjk_tolerance``, 1e-6 m) of contact; on the hulls
@@ -32,10 +33,11 @@ SPHERE_SLACK = 1e-9
 #: meshes for any margin above twice the tolerance (docs/collisions.md, Method): 1e-5 m is five
 #: times that.
 HULL_MARGIN = 1e-5
-#: Slack (m) of the capsule test: a pair whose capsules are nearer than this may be in
-#: collision. Coal calls meshes or hulls in collision up to GJK's tolerance (1e-6 m) short of
-#: contact, and the hull stage up to :data:`HULL_MARGIN`; ten times that covers both.
-CAPSULE_SLACK = 10 * HULL_MARGIN
+#: Slack (m) of the sphere and capsule tests: a pair whose bounds are nearer than this may be in
+#: collision. Coal calls shapes in collision up to about GJK's tolerance (1e-6 m) short of
+#: contact (two boxes corner to corner: "collision" at gaps up to 1e-6, and a box's corners lie
+#: on its sphere); this is a hundred times that.
+BOUND_SLACK = 1e-4
 
 
 def memoryless(data: Any) -> Any:
@@ -302,12 +304,13 @@ class PairChecker:
 
     @cached_property
     def radii(self) -> NDArray[np.float64]:
-        """(G,) each geometry's bounding-sphere radius, with :data:`SPHERE_SLACK`; inf where
-        its placement is unknown or it is a half-space (no sphere bounds it)."""
+        """(G,) each geometry's bounding-sphere radius, with :data:`SPHERE_SLACK` and
+        :data:`BOUND_SLACK`; inf where its placement is unknown or it is a half-space (no
+        sphere bounds it)."""
         out = np.full(len(self.spheres), np.inf)
         for k, s in enumerate(self.spheres):
             if s is not None and s.plane is None:
-                out[k] = s.radius * (1.0 + SPHERE_SLACK) + SPHERE_SLACK
+                out[k] = s.radius * (1.0 + SPHERE_SLACK) + BOUND_SLACK
         return out
 
     def near(self, theta: NDArray[np.float64], which: Sequence[int],
@@ -329,14 +332,14 @@ class PairChecker:
             half, ball, other = (sa, sb, b) if sa.plane is not None else (sb, sa, a)
             assert half.plane is not None
             n, d = half.plane
-            low = c[:, other] @ n - ball.radius * (1.0 + SPHERE_SLACK) - SPHERE_SLACK
+            low = c[:, other] @ n - ball.radius * (1.0 + SPHERE_SLACK) - BOUND_SLACK
             out[:, col] = low <= d  # the sphere reaches into the half-space
         return out
 
     def _pair_tests(self, which: tuple[int, ...]) -> tuple[Any, ...]:
         """Per pair of ``which``: its geometries, the distance of their sphere centres and of
         their capsules' segments below which they may touch (:data:`SPHERE_SLACK` and
-        :data:`CAPSULE_SLACK` added; -1: no such test), and the positions of the pairs of a
+        :data:`BOUND_SLACK` added; -1: no such test), and the positions of the pairs of a
         sphere and a half-space (kept for each ``which`` asked for)."""
         cache = self._pair_tests_kept
         if which in cache:
@@ -353,10 +356,10 @@ class PairChecker:
             if sa.plane is not None or sb.plane is not None:
                 planes.append(col)
                 continue
-            sphere[col] = (sa.radius + sb.radius) * (1.0 + SPHERE_SLACK) + SPHERE_SLACK
+            sphere[col] = (sa.radius + sb.radius) * (1.0 + SPHERE_SLACK) + BOUND_SLACK
             if sa.ends is not None and sb.ends is not None:
                 capsule[col] = ((sa.capsule_radius + sb.capsule_radius) * (1.0 + SPHERE_SLACK)
-                                + CAPSULE_SLACK)
+                                + BOUND_SLACK)
         cache[which] = first, second, sphere, capsule, planes
         return cache[which]
 
@@ -385,7 +388,8 @@ class PairChecker:
               which: Sequence[int] | None = None) -> NDArray[np.bool_]:
         """(N,) whether any of the pairs ``which`` (indices into :attr:`pairs`, default all) is
         in collision at each chain configuration ``theta`` (N, n). Coal checks a pair only
-        where the bounding spheres overlap and no earlier pair already collides, and a pair
+        where the bounding spheres and capsules overlap and no earlier pair already collides,
+        and a pair
         with a mesh only where the hulls collide too."""
         theta = np.atleast_2d(np.asarray(theta, dtype=float))
         which = list(range(len(self.pairs))) if which is None else [int(k) for k in which]

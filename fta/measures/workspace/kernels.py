@@ -212,7 +212,10 @@ def _arc_insert(arcs, narcs, c, s, L, m, delta, reps, lo, hi, track, q):  # prag
         if hit < 0:
             if n < K:
                 break
-            # more arcs than n delta < 2 pi allows (rounding): join the nearest, over-covering
+            # no slot left (more arcs than n delta < 2 pi allows: rounding, or collisions that
+            # cut the sweeps): join the first arc, over-covering, and say so in the entry past
+            # the cells (a destination without one must never run out)
+            narcs[narcs.shape[0] - 1] = 1
             sb, Lb = arcs[c, 0, 0], arcs[c, 0, 1]
             e1 = max(L, wrap_angle(sb - s) + Lb)
             e2 = max(Lb, wrap_angle(s - sb) + L)

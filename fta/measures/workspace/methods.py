@@ -27,9 +27,10 @@ from fta.measures.workspace.geometry import (
     reference_direction,
     task_dim,
 )
-from fta.measures.workspace.kernels import max_arcs
+from fta.measures.workspace.kernels import ARC_FIELDS, max_arcs
 from fta.measures.workspace.occupancy import (
     CUT_ARCS,
+    MAX_ARC_BYTES,
     MAX_CUT_ARCS,
     Occupancy,
     edge_points,
@@ -229,23 +230,26 @@ def measure_region(
 def _occupy_sector(chain: FreeJoints, to_grid: GridMap, shape: tuple[int, ...], cell: float,
                    R: float, samples: int, rng: np.random.Generator, sweep: float,
                    azimuths: FreeAzimuths | None) -> Occupancy:
-    """A sector's occupancy. With free azimuths a cell whose arcs filled their slots may have
-    joined two over the gap between them: the same samples are drawn again with twice the
-    spare slots, until no cell fills them (raises :class:`InternalError` past
-    :data:`MAX_CUT_ARCS`)."""
+    """A sector's occupancy. With free azimuths, where a cell ran out of arc slots and joined
+    two arcs over the gap between them (:attr:`Occupancy.joined`), the same samples are drawn
+    again with twice the spare slots, until none does (:class:`InternalError` past
+    :data:`MAX_CUT_ARCS` spare slots, or past :data:`MAX_ARC_BYTES` of arcs)."""
     spare, start = CUT_ARCS, rng.bit_generator.state
     while True:
         occ = occupy(chain, to_grid, shape, cell, R, samples, rng, sweep=sweep,
                      azimuths=azimuths, spare_arcs=spare)
-        if azimuths is None or occ.narcs is None or occ.arcs is None:
+        if azimuths is None or not occ.joined:
             return occ
-        if int(occ.narcs.max(initial=0)) < occ.arcs.shape[1]:
-            return occ
-        if spare >= MAX_CUT_ARCS:
-            raise InternalError(f"a cross-section cell keeps more than {occ.arcs.shape[1]} "
-                                "arcs of free azimuths: the collisions cut the sweep finer "
-                                "than the sector method follows", context="sector arcs")
-        spare = min(max(2 * spare, 1), MAX_CUT_ARCS)
+        assert occ.arcs is not None
+        slots = occ.arcs.shape[1]
+        del occ  # (its arcs before the next's)
+        spare = max(2 * spare, 1)
+        wider = (max_arcs(sweep) + spare) * int(np.prod(shape)) * (
+            ARC_FIELDS + 2 * len(chain.free)) * 8
+        if spare > MAX_CUT_ARCS or wider > MAX_ARC_BYTES:
+            raise InternalError(f"a cross-section cell keeps more than {slots} arcs of free "
+                                "azimuths: the collisions cut the sweep finer than the sector "
+                                "method follows", context="sector arcs")
         rng.bit_generator.state = start
 
 

@@ -64,6 +64,8 @@ RARE_ARC = 4
 CUT_ARCS = 6
 #: The most arcs beyond :func:`max_arcs` a cell may keep.
 MAX_CUT_ARCS = 96
+#: The most memory (bytes) the arcs of a repeated sector measurement may take.
+MAX_ARC_BYTES = 1 << 30
 
 
 def uniform_chunks(limits: NDArray[np.float64], n: int,
@@ -112,6 +114,9 @@ class Occupancy:
     arcs: NDArray[np.float64] | None = None  # sector: (ncell, K, ARC_FIELDS) arcs (s, L, m, ends)
     narcs: NDArray[np.int64] | None = None  # sector: (ncell,), -1 = the whole ring
     rep: NDArray[np.float64] | None = None  # (ncell, k): a configuration that landed in each
+    #: sector: some cell ran out of arc slots, and two of its arcs were joined over the gap
+    #: between them (which then counts as reached)
+    joined: bool = False
 
     @cached_property
     def total(self) -> NDArray[np.int64]:
@@ -146,7 +151,8 @@ def occupy(chain: FreeJoints, to_grid: Callable[[NDArray], NDArray], shape: tupl
     if sweep is not None:
         K = max_arcs(sweep) + (spare_arcs if azimuths is not None else 0)
         arcs = np.zeros((ncell, K, ARC_FIELDS))
-        narcs = np.zeros(ncell, np.int64)
+        # (the entry past the cells is set when a cell runs out of slots: see Occupancy.joined)
+        narcs = np.zeros(ncell + 1, np.int64)
         reps = np.zeros((ncell, K, 2, len(chain.free)))  # configurations at the arc ends
 
     fused = FusedDraw(chain, to_grid, CHUNK) if isinstance(to_grid, GridMap) and supports(
@@ -213,7 +219,7 @@ def occupy(chain: FreeJoints, to_grid: Callable[[NDArray], NDArray], shape: tupl
             # cells and neighbours may miss an arc, or see a short one), and the ends of the
             # arcs whose shortfall, as if their samples were uniform (2 L/(m - 1)), exceeds a
             # cell at their radius
-            live = np.arange(K)[None, :] < narcs[:, None]
+            live = np.arange(K)[None, :] < narcs[:ncell, None]
             L, m = arcs[:, :, 1], arcs[:, :, 2]
             rho = (np.arange(ncell) // shape[1] + 0.5)[:, None]  # in cells
             short = live & (m > 1) & (rho * 2 * L / np.maximum(m - 1, 1) > 1.0)
@@ -236,8 +242,9 @@ def occupy(chain: FreeJoints, to_grid: Callable[[NDArray], NDArray], shape: tupl
             add(chain.project(seeds[b] + step))
         remaining -= ids.size
     push_out(mirror)
-    return Occupancy(counts.reshape((2, *shape)), state["n"], state["outside"], arcs, narcs,
-                     rep)
+    joined = narcs is not None and bool(narcs[ncell])
+    return Occupancy(counts.reshape((2, *shape)), state["n"], state["outside"], arcs,
+                     None if narcs is None else narcs[:ncell], rep, joined)
 
 
 def checked_coords(chain: FreeJoints, to_grid: Callable[[NDArray], NDArray],

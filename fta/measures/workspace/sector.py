@@ -19,6 +19,29 @@ from fta.measures.workspace.occupancy import (
 )
 
 
+def union_arcs(arcs: NDArray, narcs: NDArray, groups: NDArray[np.int64],
+               sweep: float) -> tuple[NDArray, NDArray]:
+    """Per row of ``groups`` (cell indices, -1 = none), the union of those cells' arcs, with
+    as many slots as the largest union needs (at most the cells' slots times the group size:
+    no union runs out of them, so none joins two arcs over a gap)."""
+    slots = arcs.shape[1] * groups.shape[1]
+    ha = np.zeros((len(groups), slots, arcs.shape[2]))
+    hn = np.zeros(len(groups) + 1, np.int64)  # (the entry past the rows: a join; never set)
+    arc_union(arcs, narcs, groups, ha, hn, sweep)
+    assert hn[-1] == 0, "a union of arcs ran out of slots"
+    need = max(arcs.shape[1], int(hn[:-1].max(initial=0)))
+    return ha[:, :need], hn[:-1]
+
+
+def widen(arcs: NDArray, slots: int) -> NDArray:
+    """``arcs`` (ncell, K, F) with at least ``slots`` slots (the new ones empty)."""
+    if arcs.shape[1] >= slots:
+        return arcs
+    out = np.zeros((arcs.shape[0], slots, arcs.shape[2]))
+    out[:, :arcs.shape[1]] = arcs
+    return out
+
+
 def fill_hole_arcs(arcs: NDArray, narcs: NDArray, mask: NDArray[np.bool_],
                    sweep: float) -> tuple[NDArray, NDArray]:
     """The arcs, with pinhole cells of ``mask`` (filled, no samples) given the union of their
@@ -33,10 +56,9 @@ def fill_hole_arcs(arcs: NDArray, narcs: NDArray, mask: NDArray[np.bool_],
             ii, jj = i + di, j + dj
             ok = (ii >= 0) & (ii < nr) & (jj >= 0) & (jj < nz)
             nb[ok, k] = ii[ok] * nz + jj[ok]
-        ha = np.zeros((holes.size, *a.shape[1:]))
-        hn = np.zeros(holes.size, np.int64)
-        arc_union(a, n, nb, ha, hn, sweep)
+        ha, hn = union_arcs(a, n, nb, sweep)
         ha[:, :, 2] = 0.0  # no sample of their own
+        a = widen(a, ha.shape[1])
         a[holes], n[holes] = ha, hn
     return a, n
 
@@ -74,9 +96,8 @@ def fill_angular_pinholes(arcs: NDArray, narcs: NDArray, mask: NDArray[np.bool_]
     rare, nb, around = rare[pick], nb[pick], around[pick]
     a, n = arcs.copy(), narcs.copy()
     if rare.size:
-        ha = np.zeros((rare.size, *a.shape[1:]))
-        hn = np.zeros(rare.size, np.int64)
-        arc_union(arcs, narcs, nb, ha, hn, sweep)
+        ha, hn = union_arcs(arcs, narcs, nb, sweep)
+        a = widen(a, ha.shape[1])
         a[rare], n[rare] = ha, hn
         spread[rare] = around.max(axis=1) - around.min(axis=1)
     return a, n, spread.reshape(mask.shape)
