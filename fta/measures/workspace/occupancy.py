@@ -57,11 +57,12 @@ RESIDUAL = 0.03
 #: by at most this many samples.
 RARE_ARC = 4
 #: Sector method with collisions: arcs a cell may keep beyond :func:`max_arcs` (collisions cut
-#: sweeps short, so the gaps between arcs can be narrower than the sweep). A cell that fills
-#: them may have joined two arcs over the gap between them (the kernels' way out), so the
-#: measurement is repeated with twice as many (``occupy``'s ``spare_arcs``), up to
-#: :data:`MAX_CUT_ARCS`; Panda's cells use at most 4 of the first 7.
-CUT_ARCS = 6
+#: sweeps short, so the gaps between arcs can be narrower than the sweep). A cell that runs out
+#: of them joins two arcs over the gap between them (the kernels' way out), so the measurement
+#: is then repeated with twice as many (``occupy``'s ``spare_arcs``), up to
+#: :data:`MAX_CUT_ARCS`. With 6, Panda's joint-1 locks ran out of them (a cell's arcs fragment
+#: before they merge) and were measured twice; with 12 neither they nor the full arm do.
+CUT_ARCS = 12
 #: The most arcs beyond :func:`max_arcs` a cell may keep.
 MAX_CUT_ARCS = 96
 #: The most memory (bytes) the arcs of a repeated sector measurement may take.
