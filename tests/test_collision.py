@@ -409,3 +409,33 @@ def test_a_swept_sphere_radius_widens_the_capsule() -> None:
     assert a is not None and b is not None
     np.testing.assert_array_equal(a[0], b[0])
     assert b[1] == pytest.approx(a[1] + 0.05, abs=1e-15)
+
+
+def test_spheres_and_capsules_sit_where_pinocchio_places_them_on_a_branching_robot() -> None:
+    # Tiago: a prismatic torso, an arm, a head and wheels: chains that branch, joints outside
+    # the arm's chain held at their neutral, chains continuing from others
+    arm = fta.load("tiago")
+    test = self_collision(arm, workers=1)
+    checker, geom = test._checker, test.geometry
+    kinds, _, _, length, column, _, parent, _, _ = checker._packed
+    joints = np.arange(column.shape[1]) < length[:, None]
+    assert (kinds[joints] == 1).any() and (parent >= 0).any()  # prismatic; continued chains
+    assert (column[joints] < 0).any()  # held
+    theta = uniform(arm.limits, 20, seed=4)
+    centres, ends = checker.place(theta, capsules=True)
+    data, gdata = arm.model.createData(), geom.createData()
+    placed = 0
+    for s, q in enumerate(arm.configuration(theta)):
+        pin.updateGeometryPlacements(arm.model, data, geom, gdata, q)
+        for k, g in enumerate(geom.geometryObjects):
+            sphere = checker.spheres[k]
+            if sphere is None or sphere.plane is not None:
+                continue
+            np.testing.assert_allclose(centres[s, k], gdata.oMg[k].act(g.geometry.aabb_center),
+                                       atol=1e-12)
+            if sphere.ends is not None:
+                joint = data.oMi[g.parentJoint]
+                np.testing.assert_allclose(ends[s, k], [joint.act(e) for e in sphere.ends],
+                                           atol=1e-12)
+            placed += 1
+    assert placed >= 20 * 40
