@@ -14,7 +14,7 @@ from scipy import optimize
 import fta
 from fta.cli import main
 from fta.collision import collision_geometry, collision_models, self_collision, shipped_srdf
-from fta.collision.bounds import bounding_capsule, capsules_apart, hull_points
+from fta.collision.bounds import bounding_capsule, hull_points, pairs_near
 from fta.errors import CollisionError, OptionError
 from fta.robot import registry as reg
 from fta.sampling import uniform
@@ -203,16 +203,23 @@ def segment_distance_by_search(p: np.ndarray, q: np.ndarray, r: np.ndarray,
     return float(min(res.fun, d[i, j]))
 
 
+def capsules_apart(ends: np.ndarray, reach: float) -> bool:
+    """Whether the compiled test calls the capsules of segments ``ends`` (2, 2, 3) with radii
+    summing to ``reach`` apart (the spheres' test off)."""
+    near = np.ones((1, 1), bool)
+    pairs_near(np.zeros((1, 2, 3)), ends[None], np.array([0]), np.array([1]),
+               np.array([-1.0]), np.array([reach]), near)
+    return not near[0, 0]
+
+
 def test_capsule_distances_match_closed_forms_and_a_search() -> None:
     def dist(p: list, q: list, r: list, s: list) -> float:
         """The reach at which the test stops calling the segments apart (bisected)."""
-        ends = np.array([[p, q], [r, s]], float)[None]
+        ends = np.array([[p, q], [r, s]], float)
         lo, hi = 0.0, 10.0
         for _ in range(60):
-            near = np.ones((1, 1), bool)
-            capsules_apart(ends, np.array([0.5 * (lo + hi)]), np.array([0]), np.array([1]),
-                           near)
-            lo, hi = (lo, 0.5 * (lo + hi)) if near[0, 0] else (0.5 * (lo + hi), hi)
+            apart = capsules_apart(ends, 0.5 * (lo + hi))
+            lo, hi = (0.5 * (lo + hi), hi) if apart else (lo, 0.5 * (lo + hi))
         return hi
     # skew perpendicular lines 1 apart, crossing within both: distance 1
     assert dist([-1, 0, 0], [1, 0, 0], [0, -1, 1], [0, 1, 1]) == pytest.approx(1.0, abs=1e-4)
@@ -229,10 +236,7 @@ def test_capsule_distances_match_closed_forms_and_a_search() -> None:
         want = segment_distance_by_search(p, q, r, s)
         for reach, apart in ((want * (1 - 1e-6) - 1e-9, True), (want * (1 + 1e-6) + 1e-9,
                                                                  False)):
-            near = np.ones((1, 1), bool)
-            capsules_apart(np.array([[p, q], [r, s]])[None], np.array([reach]), np.array([0]),
-                           np.array([1]), near)
-            assert near[0, 0] != apart
+            assert capsules_apart(np.array([[p, q], [r, s]]), reach) == apart
 
 
 def test_bounding_capsules_hold_every_vertex_and_are_no_larger_than_the_spheres() -> None:

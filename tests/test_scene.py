@@ -408,8 +408,8 @@ def test_sector_bars_behind_a_wall_are_calibrated_at_the_first_rung(folder: Path
 
 def test_a_cell_with_more_cut_arcs_than_its_slots_is_measured_again(
         folder: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    """A cell whose arcs fill their slots may have joined two of them over the gap between
-    (the kernels' way out, which over-counts): the sector is measured again with more slots.
+    """A cell that runs out of arc slots joins two of its arcs over the gap between them (the
+    kernels' way out, which over-counts): the sector is measured again with more slots.
     With no spare slot at all, the wall's two free intervals per sample overflow the cells'
     single slot; the measurement repeats until they fit, and gives the default's numbers (to
     round-off). Without the repeat the size is larger (the gaps joined)."""

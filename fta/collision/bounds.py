@@ -162,16 +162,6 @@ def pairs_near(centres, ends, first, second, sphere_reach, capsule_reach,
                 near[i, k] = False
 
 
-def capsules_apart(ends: NDArray[np.float64], reach: NDArray[np.float64],
-                   first: NDArray[np.int64], second: NDArray[np.int64],
-                   near: NDArray[np.bool_]) -> None:
-    """Clear ``near[i, k]`` (N, K) where pair k's capsules are apart at configuration i
-    (:func:`pairs_near` without the spheres): ``ends`` (N, G, 2, 3) each geometry's segment,
-    ``reach`` (K,) the distance of the segments below which the pair may touch."""
-    centres = np.zeros((len(ends), ends.shape[1], 3))
-    pairs_near(centres, ends, first, second, np.full(len(reach), -1.0), reach, near)
-
-
 @njit(cache=True)
 def place_points(theta, kinds, rot, trans, length, column, held, parent, carrier, local, want,
                  out):  # pragma: no cover - compiled

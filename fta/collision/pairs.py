@@ -1,9 +1,9 @@
 """Checking chosen geometry pairs at many configurations: conservative bounding-sphere and
 bounding-capsule tests first (each geometry's local bounding box's sphere and its capsule,
 placed by one compiled pass per configuration), then for a pair with a mesh the convex hulls
-of its meshes (with a security margin, so that they never
-say "free" where the meshes would say "collision"), coal's mesh test only for the pairs that
-pass both, one small ``GeometryPool`` per pair and stage (docs/collisions.md)."""
+of its meshes (with a security margin, so that they never say "free" where the meshes would
+say "collision"), coal's mesh test only for the pairs that pass both, one small
+``GeometryPool`` per pair and stage (docs/collisions.md)."""
 
 from __future__ import annotations
 
@@ -227,11 +227,11 @@ class PairChecker:
         ends (carrier -1: fixed in the world, unknown, or no capsule)."""
         # shorter chains first, so that a chain's parent (the longest earlier chain that
         # begins it) is evaluated before it
-        joints = sorted((j for j, c in self._carriers.items() if c is not None),
-                        key=lambda j: len(self._carriers[j].columns))  # type: ignore[union-attr]
-        carriers = [self._carriers[j] for j in joints]
+        known = {j: c for j, c in self._carriers.items() if c is not None}
+        joints = sorted(known, key=lambda j: len(known[j].columns))
+        carriers = [known[j] for j in joints]
         C, G = len(carriers), len(self.spheres)
-        nmax = max([len(c.columns) for c in carriers if c is not None], default=1)
+        nmax = max([len(c.columns) for c in carriers], default=1)
         kinds = np.zeros((C, nmax), np.int64)
         rot = np.zeros((C, nmax, 9))
         trans = np.zeros((C, nmax, 3))
@@ -239,17 +239,15 @@ class PairChecker:
         column = np.full((C, nmax), -1, np.int64)
         held = np.zeros((C, nmax))
         for c, carrier in enumerate(carriers):
-            assert carrier is not None
             k, r, t, _ = carrier.chain.z_aligned
             n = len(carrier.columns)
             kinds[c, :n], rot[c, :n], trans[c, :n], length[c] = k, r, t, n
             column[c, :n], held[c, :n] = carrier.columns, carrier.held
         parent = np.full(C, -1, np.int64)
         for c, carrier in enumerate(carriers):
-            assert carrier is not None
             names = carrier.chain.joint_names
             for b in range(c):
-                other = carriers[b].chain.joint_names  # type: ignore[union-attr]
+                other = carriers[b].chain.joint_names
                 if len(other) < len(names) and names[:len(other)] == other and (
                         parent[c] < 0 or len(other) > length[parent[c]]):
                     parent[c] = b
@@ -260,12 +258,17 @@ class PairChecker:
             if s is None or s.joint is None:
                 continue
             c = index[s.joint]
-            axes = carriers[c].chain.last_axes  # type: ignore[union-attr]
+            axes = carriers[c].chain.last_axes
             owner[g], local[g] = c, s.centre @ axes
             if s.ends is not None:
                 owner[G + 2 * g: G + 2 * g + 2] = c
                 local[G + 2 * g: G + 2 * g + 2] = s.ends @ axes
         return kinds, rot, trans, length, column, held, parent, owner, local
+
+    @cached_property
+    def _fixed(self) -> list[int]:
+        """The geometries fixed in the world (their sphere and capsule placed once)."""
+        return [k for k, s in enumerate(self.spheres) if s is not None and s.joint is None]
 
     def place(self, theta: NDArray[np.float64], geometries: Sequence[int] | None = None,
               capsules: bool = False) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -288,9 +291,11 @@ class PairChecker:
         centres = out[:, :G]
         ends = out[:, G:].reshape(len(theta), G, 2, 3) if capsules else np.empty(
             (len(theta), 0, 2, 3))
-        for k in ks:  # geometries fixed in the world
+        asked = np.zeros(G, bool)
+        asked[ks] = True
+        for k in self._fixed:
             s = self.spheres[k]
-            if s is not None and s.joint is None:
+            if asked[k] and s is not None:
                 centres[:, k] = s.centre
                 if capsules and s.ends is not None:
                     ends[:, k] = s.ends
@@ -322,18 +327,17 @@ class PairChecker:
         c, ends = self.place(theta, involved, capsules)
         out = np.ones((len(theta), len(which)), bool)
         first, second, sphere, capsule, planes = self._pair_tests(tuple(which))
-        if len(theta):
-            pairs_near(c, ends if capsules else np.zeros((len(theta), 0, 2, 3)), first,
-                       second, sphere, capsule if capsules else np.full(len(which), -1.0), out)
+        if len(theta):  # (without capsules, ``ends`` is empty and no pair has a capsule test)
+            pairs_near(c, ends, first, second, sphere,
+                       capsule if capsules else np.full(len(which), -1.0), out)
         for col in planes:  # a sphere against a half-space
             a, b = self.pairs[which[col]]
             sa, sb = self.spheres[a], self.spheres[b]
             assert sa is not None and sb is not None
-            half, ball, other = (sa, sb, b) if sa.plane is not None else (sb, sa, a)
+            half, other = (sa, b) if sa.plane is not None else (sb, a)
             assert half.plane is not None
             n, d = half.plane
-            low = c[:, other] @ n - ball.radius * (1.0 + SPHERE_SLACK) - BOUND_SLACK
-            out[:, col] = low <= d  # the sphere reaches into the half-space
+            out[:, col] = c[:, other] @ n - self.radii[other] <= d  # the sphere reaches in
         return out
 
     def _pair_tests(self, which: tuple[int, ...]) -> tuple[Any, ...]:
@@ -389,8 +393,7 @@ class PairChecker:
         """(N,) whether any of the pairs ``which`` (indices into :attr:`pairs`, default all) is
         in collision at each chain configuration ``theta`` (N, n). Coal checks a pair only
         where the bounding spheres and capsules overlap and no earlier pair already collides,
-        and a pair
-        with a mesh only where the hulls collide too."""
+        and a pair with a mesh only where the hulls collide too."""
         theta = np.atleast_2d(np.asarray(theta, dtype=float))
         which = list(range(len(self.pairs))) if which is None else [int(k) for k in which]
         hit = np.zeros(len(theta), bool)
