@@ -5,8 +5,8 @@ apart: the staged check's second filter, between the bounding spheres and coal
 A capsule (the points within ``radius`` of a segment) is convex, so one that holds a geometry's
 vertices holds their convex hull, which holds the geometry. Two geometries whose capsules are
 apart are therefore apart. A link is longer than it is wide, so its capsule is much closer
-than its sphere: on random Panda configurations the capsules are apart for about three in four
-of the pairs whose spheres overlap.
+than its sphere: on random Panda configurations the capsules are apart for 70-75 % of the
+pairs whose spheres overlap.
 """
 
 from __future__ import annotations
