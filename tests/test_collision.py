@@ -14,7 +14,7 @@ from scipy import optimize
 import fta
 from fta.cli import main
 from fta.collision import collision_geometry, collision_models, self_collision, shipped_srdf
-from fta.collision.bounds import bounding_capsule, hull_points, pairs_near
+from fta.collision.bounds import PLANES, bounding_capsule, hull_points, pairs_near, support_planes
 from fta.errors import CollisionError, OptionError
 from fta.robot import registry as reg
 from fta.sampling import uniform
@@ -207,8 +207,10 @@ def capsules_apart(ends: np.ndarray, reach: float) -> bool:
     """Whether the compiled test calls the capsules of segments ``ends`` (2, 2, 3) with radii
     summing to ``reach`` apart (the spheres' test off)."""
     near = np.ones((1, 1), bool)
-    pairs_near(np.zeros((1, 2, 3)), ends[None], np.array([0]), np.array([1]),
-               np.array([-1.0]), np.array([reach]), near)
+    none = np.zeros(2, np.int64)  # no planes
+    pairs_near(np.zeros((1, 2, 3)), ends[None], np.zeros((1, 2, 4, 3)), np.array([0]),
+               np.array([1]), np.array([-1.0]), np.array([reach]), np.full(2, -1.0), none, none,
+               np.zeros((0, 3)), np.zeros(0), near)
     return not near[0, 0]
 
 
@@ -405,6 +407,81 @@ def test_collision_model_bad_input_is_one_line(registry: None, folding: fta.Arm,
             ) in capsys.readouterr().out
 
 
+def test_support_planes_hold_every_vertex_and_are_a_box_s_faces() -> None:
+    # a box: its six faces, in closed form; a swept sphere moves them out by its radius
+    box = pin.coal.Box(0.2, 0.1, 0.4)
+    box.setSweptSphereRadius(0.01)
+    planes = support_planes(box)
+    assert planes is not None
+    n, d = planes
+    faces = {(tuple(np.round(v).astype(int)), round(float(o), 12)) for v, o in zip(n, d,
+                                                                                 strict=True)}
+    assert faces == {((sx * (i == 0), sx * (i == 1), sx * (i == 2)), round(h + 0.01, 12))
+                     for i, h in enumerate((0.1, 0.05, 0.2)) for sx in (-1, 1)}
+    assert support_planes(pin.coal.Sphere(0.1)) is None  # no points: no planes
+    # Panda's meshes and hulls: unit normals, every vertex inside every plane, the largest kept
+    checker = self_collision(fta.load("panda"), workers=1, model="hull")._checker
+    for g, sphere in zip(checker.geometry.geometryObjects, checker.spheres, strict=True):
+        assert sphere is not None and sphere.planes is not None
+        n, d = sphere.planes  # the joint's frame, as the capsule
+        v = np.array([g.placement.act(x) for x in hull_points(g.geometry)])
+        assert len(d) == min(PLANES, len(d)) and len(d) >= 6
+        np.testing.assert_allclose(np.linalg.norm(n, axis=1), 1.0, atol=1e-12)
+        assert (v @ n.T <= d + 1e-12).all()
+        assert np.isclose(v @ n.T, d, atol=1e-12).any(axis=0).all()  # each touches the hull
+
+
+def test_plane_test_clears_a_capsule_beyond_a_face_only() -> None:
+    # a cube of half side 1 (its planes in the world), against capsules about the segment x = 1.5,
+    # y in [-1, 1]: beyond the face x = 1 when the radius is below 0.5; near the edge x = y = 1
+    # a capsule apart from the cube but beyond no face is left to coal (conservative)
+    cube = support_planes(pin.coal.Box(2.0, 2.0, 2.0))
+    assert cube is not None
+    frames = np.zeros((1, 2, 4, 3))
+    frames[0, :, 1:] = np.eye(3)
+    start, count = np.array([0, 0]), np.array([6, 0])
+
+    def near(ends: np.ndarray, radius: float) -> bool:
+        out = np.ones((1, 1), bool)
+        pairs_near(np.zeros((1, 2, 3)), np.stack([np.zeros((2, 3)), ends])[None], frames,
+                   np.array([0]), np.array([1]), np.array([-1.0]), np.array([10.0]),
+                   np.array([-1.0, radius]), start, count, cube[0], cube[1], out)
+        return bool(out[0, 0])
+
+    side = np.array([[1.5, -1.0, 0.0], [1.5, 1.0, 0.0]])
+    assert not near(side, 0.49) and near(side, 0.51)
+    assert near(np.array([[1.5, -1.0, 0.0], [0.9, 1.0, 0.0]]), 0.1)  # one end inside the face
+    edge = np.array([[1.3, 1.3, -0.5], [1.3, 1.3, 0.5]])  # 0.42 from the edge, 0.3 from faces
+    assert near(edge, 0.35)
+
+
+@pytest.mark.parametrize("model", ["urdf", "hull"])
+def test_pairs_the_planes_clear_are_apart_by_coal_s_distance(model: str) -> None:
+    # near contact: configurations where some pair's capsules meet, bisected towards collision
+    arm = fta.load("panda")
+    test = self_collision(arm, workers=1, model=model)
+    geom, checker = test.geometry, test._checker
+    every = list(range(len(checker.pairs)))
+    theta = uniform(arm.limits, 3000, seed=11)
+    capsules = checker.near(theta, every, planes=False)
+    rows = np.flatnonzero(capsules.any(axis=1))
+    theta, capsules = theta[rows], capsules[rows]
+    planes = checker.near(theta, every)
+    assert not (planes & ~capsules).any()
+    cleared = np.argwhere(capsules & ~planes)
+    assert len(cleared) > 0.3 * capsules.sum()  # most of what the capsules leave
+    data, gdata = arm.model.createData(), geom.createData()
+    qs = arm.configuration(theta)
+    for s, k in cleared[:: max(1, len(cleared) // 400)]:
+        pin.updateGeometryPlacements(arm.model, data, geom, gdata, qs[s])
+        a, b = checker.pairs[k]
+        result = pin.coal.DistanceResult()
+        pin.coal.distance(geom.geometryObjects[a].geometry, gdata.oMg[a],
+                          geom.geometryObjects[b].geometry, gdata.oMg[b],
+                          pin.coal.DistanceRequest(), result)
+        assert result.min_distance >= 1e-4 - 1e-6  # BOUND_SLACK, within GJK's tolerance
+
+
 def test_a_swept_sphere_radius_widens_the_capsule() -> None:
     # coal inflates a shape by its swept-sphere radius (its bounding box too)
     plain, swollen = pin.coal.Box(0.2, 0.1, 0.4), pin.coal.Box(0.2, 0.1, 0.4)
@@ -426,7 +503,7 @@ def test_spheres_and_capsules_sit_where_pinocchio_places_them_on_a_branching_rob
     assert (kinds[joints] == 1).any() and (parent >= 0).any()  # prismatic; continued chains
     assert (column[joints] < 0).any()  # held
     theta = uniform(arm.limits, 20, seed=4)
-    centres, ends = checker.place(theta, capsules=True)
+    centres, ends, frames = checker.place(theta, capsules=True)
     data, gdata = arm.model.createData(), geom.createData()
     placed = 0
     for s, q in enumerate(arm.configuration(theta)):
@@ -441,5 +518,9 @@ def test_spheres_and_capsules_sit_where_pinocchio_places_them_on_a_branching_rob
                 joint = data.oMi[g.parentJoint]
                 np.testing.assert_allclose(ends[s, k], [joint.act(e) for e in sphere.ends],
                                            atol=1e-12)
+                # the planes' frame: the parent joint's origin and axes
+                np.testing.assert_allclose(frames[s, k, 0], joint.translation, atol=1e-12)
+                np.testing.assert_allclose(frames[s, k, 1:] - frames[s, k, 0],
+                                           joint.rotation.T, atol=1e-12)
             placed += 1
     assert placed >= 20 * 40

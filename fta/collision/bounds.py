@@ -15,9 +15,16 @@ import numpy as np
 import pinocchio as pin
 from numba import njit
 from numpy.typing import NDArray
+from scipy.spatial import ConvexHull, QhullError
 
 #: Shortenings of the fitted segment tried, as shares of the points' extent along the axis.
 SHRINKS = np.linspace(0.0, 1.0, 41)
+#: Supporting planes kept per geometry for the plane test (:func:`support_planes`): on 20,000
+#: pairs of Panda hulls that coal found apart after their capsules met, the capsule on the far
+#: side of one of the 32 largest facets of the other's hull for 80 %, of any facet for 83 %.
+PLANES = 32
+#: Facet normals that agree to this (per coordinate) are one plane.
+COPLANAR = 1e-6
 
 
 def hull_points(geo: object) -> NDArray[np.float64] | None:
@@ -91,6 +98,37 @@ def _own_capsule(geo: object) -> tuple[NDArray[np.float64], float] | None:
     return best[1], best[2]
 
 
+def support_planes(geo: object, count: int = PLANES
+                   ) -> tuple[NDArray[np.float64], NDArray[np.float64]] | None:
+    """Up to ``count`` planes that hold coal geometry ``geo``: unit normals ``n`` (K, 3) and
+    offsets ``d`` (K,), every point ``x`` of the geometry (its own frame) with ``n . x <= d``.
+    They are the facets of its points' convex hull (:func:`hull_points`; coplanar facets as
+    one), largest area first, each offset the largest ``n . p`` of the points plus the shape's
+    swept-sphere radius (so any normal gives a supporting plane); ``None`` where there are no
+    points or their hull is flat.
+    """
+    points = hull_points(geo)
+    if points is None or len(points) < 4 or not np.isfinite(points).all():
+        return None
+    try:
+        hull = ConvexHull(points)
+    except QhullError:  # flat, or too few distinct points
+        return None
+    normals = hull.equations[:, :3]
+    corners = points[hull.simplices]
+    area = 0.5 * np.linalg.norm(np.cross(corners[:, 1] - corners[:, 0],
+                                         corners[:, 2] - corners[:, 0]), axis=1)
+    _, group = np.unique(np.round(normals / COPLANAR), axis=0, return_inverse=True)
+    group = group.ravel()
+    summed = np.zeros((group.max() + 1, 3))
+    np.add.at(summed, group, normals)
+    areas = np.bincount(group, weights=area)
+    keep = np.argsort(-areas, kind="stable")[:count]
+    n = summed[keep] / np.linalg.norm(summed[keep], axis=1)[:, None]
+    swept = geo.getSweptSphereRadius() if hasattr(geo, "getSweptSphereRadius") else 0.0
+    return n, (points @ n.T).max(axis=0) + float(swept)
+
+
 @njit(cache=True)
 def _segment_distance2(p0, p1, p2, q0, q1, q2, r0, r1, r2, s0, s1, s2):
     """Squared distance between segments pq and rs (Ericson, Real-Time Collision Detection,
@@ -126,15 +164,22 @@ def _segment_distance2(p0, p1, p2, q0, q1, q2, r0, r1, r2, s0, s1, s2):
 
 
 @njit(cache=True)
-def pairs_near(centres, ends, first, second, sphere_reach, capsule_reach,
+def pairs_near(centres, ends, frames, first, second, sphere_reach, capsule_reach, radius,
+               plane_start, plane_count, normals, offsets,
                near):  # pragma: no cover - compiled
     """Clear ``near[i, k]`` (N, K) where pair k's bounding spheres, or else its capsules, are
-    apart at configuration i.
+    apart at configuration i, or else one geometry's capsule lies beyond one of the other's
+    supporting planes.
 
     ``centres`` (N, G, 3) and ``ends`` (N, G, 2, 3): each geometry's sphere centre and capsule
     segment in the world; ``first``, ``second`` (K,): the pair's geometries;
     ``sphere_reach`` (K,): the distance of the centres below which the spheres may meet, and
     ``capsule_reach`` (K,) the same for the segments (negative: no such test for that pair).
+    ``frames`` (N, G, 4, 3): where the origin and the three unit axes of the frame of
+    geometry g's planes are in the world; its planes are ``normals[j] . x <= offsets[j]`` for
+    ``j`` in ``plane_start[g]`` + 0 .. ``plane_count[g]`` - 1 (in that frame); ``radius`` (G,):
+    each capsule's radius with the tests' slack (negative: no capsule). The capsule of b is
+    beyond a plane of a when both ends of its segment are farther than its radius from it.
     Only entries already set are tested; a NaN distance never clears one."""
     N, K = near.shape
     for i in range(N):
@@ -160,6 +205,39 @@ def pairs_near(centres, ends, first, second, sphere_reach, capsule_reach,
                 ends[i, b, 1, 0], ends[i, b, 1, 1], ends[i, b, 1, 2])
             if g > r * r:
                 near[i, k] = False
+                continue
+            if _beyond_planes(i, a, b, ends, frames, radius, plane_start, plane_count, normals,
+                              offsets) or _beyond_planes(i, b, a, ends, frames, radius,
+                                                         plane_start, plane_count, normals,
+                                                         offsets):
+                near[i, k] = False
+
+
+@njit(cache=True)
+def _beyond_planes(i, a, b, ends, frames, radius, plane_start, plane_count, normals,
+                   offsets):  # pragma: no cover - compiled
+    """Whether geometry b's capsule lies beyond one of geometry a's planes at configuration i
+    (see :func:`pairs_near`)."""
+    count = plane_count[a]
+    r = radius[b]
+    if count == 0 or r < 0.0:
+        return False
+    o0, o1, o2 = frames[i, a, 0, 0], frames[i, a, 0, 1], frames[i, a, 0, 2]
+    x0, x1, x2 = frames[i, a, 1, 0] - o0, frames[i, a, 1, 1] - o1, frames[i, a, 1, 2] - o2
+    y0, y1, y2 = frames[i, a, 2, 0] - o0, frames[i, a, 2, 1] - o1, frames[i, a, 2, 2] - o2
+    z0, z1, z2 = frames[i, a, 3, 0] - o0, frames[i, a, 3, 1] - o1, frames[i, a, 3, 2] - o2
+    w0, w1, w2 = ends[i, b, 0, 0] - o0, ends[i, b, 0, 1] - o1, ends[i, b, 0, 2] - o2
+    p0, p1, p2 = x0 * w0 + x1 * w1 + x2 * w2, y0 * w0 + y1 * w1 + y2 * w2, \
+        z0 * w0 + z1 * w1 + z2 * w2
+    w0, w1, w2 = ends[i, b, 1, 0] - o0, ends[i, b, 1, 1] - o1, ends[i, b, 1, 2] - o2
+    q0, q1, q2 = x0 * w0 + x1 * w1 + x2 * w2, y0 * w0 + y1 * w1 + y2 * w2, \
+        z0 * w0 + z1 * w1 + z2 * w2
+    for j in range(plane_start[a], plane_start[a] + count):
+        n0, n1, n2 = normals[j, 0], normals[j, 1], normals[j, 2]
+        limit = offsets[j] + r
+        if n0 * p0 + n1 * p1 + n2 * p2 > limit and n0 * q0 + n1 * q1 + n2 * q2 > limit:
+            return True
+    return False
 
 
 @njit(cache=True)

@@ -1,6 +1,7 @@
-"""Checking chosen geometry pairs at many configurations: conservative bounding-sphere and
-bounding-capsule tests first (each geometry's local bounding box's sphere and its capsule,
-placed by one compiled pass per configuration), then for a pair with a mesh the convex hulls
+"""Checking chosen geometry pairs at many configurations: conservative bounding-sphere,
+bounding-capsule and supporting-plane tests first (each geometry's local bounding box's sphere,
+its capsule and its hull's largest facets, placed by one compiled pass per configuration), then
+for a pair with a mesh the convex hulls
 of its meshes (with a security margin, so that they never say "free" where the meshes would
 say "collision"), coal's mesh test only for the pairs that pass both, one small
 ``GeometryPool`` per pair and stage (docs/collisions.md)."""
@@ -17,7 +18,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from fta.collision.bounds import bounding_capsule, pairs_near, place_points
+from fta.collision.bounds import bounding_capsule, pairs_near, place_points, support_planes
 from fta.collision.geometry import convex_hull
 from fta.kinematics import Chain, UnsupportedChain
 from fta.robot import Arm
@@ -38,6 +39,9 @@ HULL_MARGIN = 1e-5
 #: contact (two boxes corner to corner: "collision" at gaps up to 1e-6, and a box's corners lie
 #: on its sphere); this is a hundred times that.
 BOUND_SLACK = 1e-4
+#: A frame's origin and unit axes, the points :meth:`PairChecker.place` places to carry a
+#: geometry's planes into the world.
+_FRAME = np.vstack([np.zeros(3), np.eye(3)])
 
 
 def memoryless(data: Any) -> Any:
@@ -63,9 +67,9 @@ def memoryless(data: Any) -> Any:
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class _Sphere:
-    """Where one geometry's bounding sphere and capsule are: the joint that carries it
-    (``None``: fixed in the world), the sphere's centre and the capsule's segment in that
-    joint's frame (or the world's), and their radii."""
+    """Where one geometry's bounding sphere, capsule and supporting planes are: the joint that
+    carries it (``None``: fixed in the world), the sphere's centre, the capsule's segment and
+    the planes in that joint's frame (or the world's), and the radii."""
 
     joint: int | None  # Pinocchio id of the parent joint; None: fixed in the world
     centre: NDArray[np.float64]  # (3,)
@@ -75,6 +79,9 @@ class _Sphere:
     capsule_radius: float = 0.0
     #: a half-space fixed in the world: (normal, offset), every x with normal . x <= offset
     plane: tuple[NDArray[np.float64], float] | None = None
+    #: planes that hold the geometry: unit normals (K, 3) and offsets (K,), n . x <= d
+    #: (:func:`~fta.collision.bounds.support_planes`; ``None``: none)
+    planes: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -129,8 +136,13 @@ def _sphere(g: pin.GeometryObject) -> _Sphere | None:
     capsule = bounding_capsule(geo)
     ends, capsule_radius = (None, 0.0) if capsule is None else (
         np.array([g.placement.act(e) for e in capsule[0]]), capsule[1])
+    planes = support_planes(geo)
+    if planes is not None:  # n . x <= d in the geometry's frame, x = R^T (y - t) in the joint's
+        rotation = np.asarray(g.placement.rotation, dtype=float)
+        normals = planes[0] @ rotation.T
+        planes = (normals, planes[1] + normals @ np.asarray(g.placement.translation, float))
     return _Sphere(None if g.parentJoint == 0 else int(g.parentJoint), centre, radius, ends,
-                   capsule_radius)
+                   capsule_radius, planes=planes)
 
 
 def _pool(arm: Arm, objects: Sequence[pin.GeometryObject], threads: int,
@@ -224,7 +236,8 @@ class PairChecker:
     def _packed(self) -> tuple[Any, ...]:
         """The carriers' chains and every geometry's points as :func:`place_points` takes
         them: point g is geometry g's sphere centre, points G + 2g and G + 2g + 1 its capsule's
-        ends (carrier -1: fixed in the world, unknown, or no capsule)."""
+        ends, points 3G + 4g ... 3G + 4g + 3 the origin and unit axes of its joint's frame (its
+        planes' frame) (carrier -1: fixed in the world, unknown, or no capsule)."""
         # shorter chains first, so that a chain's parent (the longest earlier chain that
         # begins it) is evaluated before it
         known = {j: c for j, c in self._carriers.items() if c is not None}
@@ -251,8 +264,8 @@ class PairChecker:
                 if len(other) < len(names) and names[:len(other)] == other and (
                         parent[c] < 0 or len(other) > length[parent[c]]):
                     parent[c] = b
-        owner = np.full(3 * G, -1, np.int64)
-        local = np.zeros((3 * G, 3))
+        owner = np.full(7 * G, -1, np.int64)
+        local = np.zeros((7 * G, 3))
         index = {j: c for c, j in enumerate(joints)}
         for g, s in enumerate(self.spheres):
             if s is None or s.joint is None:
@@ -263,6 +276,8 @@ class PairChecker:
             if s.ends is not None:
                 owner[G + 2 * g: G + 2 * g + 2] = c
                 local[G + 2 * g: G + 2 * g + 2] = s.ends @ axes
+                owner[3 * G + 4 * g: 3 * G + 4 * g + 4] = c
+                local[3 * G + 4 * g: 3 * G + 4 * g + 4] = _FRAME @ axes
         return kinds, rot, trans, length, column, held, parent, owner, local
 
     @cached_property
@@ -271,26 +286,32 @@ class PairChecker:
         return [k for k, s in enumerate(self.spheres) if s is not None and s.joint is None]
 
     def place(self, theta: NDArray[np.float64], geometries: Sequence[int] | None = None,
-              capsules: bool = False) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+              capsules: bool = False
+              ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
         """World centres (N, G, 3) of the bounding spheres of ``geometries`` (default all; the
         others, and those of unknown placement, NaN), and with ``capsules`` the capsules'
-        segments (N, G, 2, 3) (NaN where none; else an empty array): one compiled forward
-        kinematics per configuration and joint that carries geometries."""
+        segments (N, G, 2, 3) and the origin and unit axes of their planes' frames
+        (N, G, 4, 3) (NaN where none; else empty arrays): one compiled forward kinematics per
+        configuration and joint that carries geometries."""
         kinds, rot, trans, length, column, held, parent, owner, local = self._packed
         G = len(self.spheres)
         ks = np.arange(G) if geometries is None else np.asarray(list(geometries), np.int64)
-        want = np.zeros(3 * G, bool)
+        want = np.zeros(7 * G, bool)
         want[ks] = True
         if capsules:
             want[G + 2 * ks] = want[G + 2 * ks + 1] = True
+            for m in range(4):
+                want[3 * G + 4 * ks + m] = True
         want &= owner >= 0
-        out = np.full((len(theta), 3 * G, 3), np.nan)
+        out = np.full((len(theta), 7 * G if capsules else G, 3), np.nan)
         if want.any():
             place_points(np.ascontiguousarray(theta, dtype=float), kinds, rot, trans, length,
                          column, held, parent, owner, local, want, out)
         centres = out[:, :G]
-        ends = out[:, G:].reshape(len(theta), G, 2, 3) if capsules else np.empty(
+        ends = out[:, G:3 * G].reshape(len(theta), G, 2, 3) if capsules else np.empty(
             (len(theta), 0, 2, 3))
+        frames = out[:, 3 * G:].reshape(len(theta), G, 4, 3) if capsules else np.empty(
+            (len(theta), 0, 4, 3))
         asked = np.zeros(G, bool)
         asked[ks] = True
         for k in self._fixed:
@@ -299,7 +320,8 @@ class PairChecker:
                 centres[:, k] = s.centre
                 if capsules and s.ends is not None:
                     ends[:, k] = s.ends
-        return centres, ends
+                    frames[:, k] = _FRAME
+        return centres, ends, frames
 
     def centres(self, theta: NDArray[np.float64],
                 geometries: Sequence[int] | None = None) -> NDArray[np.float64]:
@@ -319,18 +341,21 @@ class PairChecker:
         return out
 
     def near(self, theta: NDArray[np.float64], which: Sequence[int],
-             capsules: bool = True) -> NDArray[np.bool_]:
+             capsules: bool = True, planes: bool = True) -> NDArray[np.bool_]:
         """(N, len(which)) whether the bounding spheres of each pair overlap and (with
-        ``capsules``) their capsules too (True where it is unknown): only these can be in
-        collision. A half-space is tested against the other geometry's sphere."""
+        ``capsules``) their capsules too, and (with ``planes`` too) neither capsule lies
+        beyond one of the other geometry's supporting planes (True where it is unknown): only
+        these can be in collision. A half-space is tested against the other geometry's
+        sphere."""
         involved = sorted({i for k in which for i in self.pairs[k]})
-        c, ends = self.place(theta, involved, capsules)
+        c, ends, frames = self.place(theta, involved, capsules)
         out = np.ones((len(theta), len(which)), bool)
-        first, second, sphere, capsule, planes = self._pair_tests(tuple(which))
+        first, second, sphere, capsule, halves = self._pair_tests(tuple(which))
         if len(theta):  # (without capsules, ``ends`` is empty and no pair has a capsule test)
-            pairs_near(c, ends, first, second, sphere,
-                       capsule if capsules else np.full(len(which), -1.0), out)
-        for col in planes:  # a sphere against a half-space
+            pairs_near(c, ends, frames, first, second, sphere,
+                       capsule if capsules else np.full(len(which), -1.0),
+                       *(self._planes if planes else self._no_planes), out)
+        for col in halves:  # a sphere against a half-space
             a, b = self.pairs[which[col]]
             sa, sb = self.spheres[a], self.spheres[b]
             assert sa is not None and sb is not None
@@ -339,6 +364,35 @@ class PairChecker:
             n, d = half.plane
             out[:, col] = c[:, other] @ n - self.radii[other] <= d  # the sphere reaches in
         return out
+
+    @cached_property
+    def _planes(self) -> tuple[NDArray[np.float64], NDArray[np.int64], NDArray[np.int64],
+                               NDArray[np.float64], NDArray[np.float64]]:
+        """The plane test's arrays (:func:`~fta.collision.bounds.pairs_near`): each geometry's
+        capsule radius with :data:`SPHERE_SLACK` and :data:`BOUND_SLACK` (-1: no capsule), and
+        its planes (start, count; normals, offsets), none where it has no capsule."""
+        G = len(self.spheres)
+        radius = np.full(G, -1.0)
+        start, count = np.zeros(G, np.int64), np.zeros(G, np.int64)
+        normals, offsets = [np.zeros((0, 3))], [np.zeros(0)]
+        total = 0
+        for g, s in enumerate(self.spheres):
+            if s is None or s.ends is None:
+                continue
+            radius[g] = s.capsule_radius * (1.0 + SPHERE_SLACK) + BOUND_SLACK
+            if s.planes is not None:
+                start[g], count[g] = total, len(s.planes[1])
+                normals.append(s.planes[0])
+                offsets.append(s.planes[1])
+                total += count[g]
+        return (radius, start, count, np.ascontiguousarray(np.vstack(normals)),
+                np.concatenate(offsets))
+
+    @cached_property
+    def _no_planes(self) -> tuple[Any, ...]:
+        """:attr:`_planes` without any plane."""
+        radius, start, count, normals, offsets = self._planes
+        return radius, start, np.zeros_like(count), normals, offsets
 
     def _pair_tests(self, which: tuple[int, ...]) -> tuple[Any, ...]:
         """Per pair of ``which``: its geometries, the distance of their sphere centres and of
