@@ -65,6 +65,11 @@ def memoryless(data: Any) -> Any:
     return data
 
 
+#: Per geometry: capsule radius, first plane, plane count; and every plane's normal and offset.
+_PlaneArrays = tuple[NDArray[np.float64], NDArray[np.int64], NDArray[np.int64],
+                     NDArray[np.float64], NDArray[np.float64]]
+
+
 @dataclasses.dataclass(frozen=True, eq=False)
 class _Sphere:
     """Where one geometry's bounding sphere, capsule and supporting planes are: the joint that
@@ -366,8 +371,7 @@ class PairChecker:
         return out
 
     @cached_property
-    def _planes(self) -> tuple[NDArray[np.float64], NDArray[np.int64], NDArray[np.int64],
-                               NDArray[np.float64], NDArray[np.float64]]:
+    def _planes(self) -> _PlaneArrays:
         """The plane test's arrays (:func:`~fta.collision.bounds.pairs_near`): each geometry's
         capsule radius with :data:`SPHERE_SLACK` and :data:`BOUND_SLACK` (-1: no capsule), and
         its planes (start, count; normals, offsets), none where it has no capsule."""
@@ -389,7 +393,7 @@ class PairChecker:
                 np.concatenate(offsets))
 
     @cached_property
-    def _no_planes(self) -> tuple[Any, ...]:
+    def _no_planes(self) -> _PlaneArrays:
         """:attr:`_planes` without any plane."""
         radius, start, count, normals, offsets = self._planes
         return radius, start, np.zeros_like(count), normals, offsets
