@@ -251,7 +251,11 @@ def sector_size(occ: Occupancy, cell: float, sweep: float,
     counts = occ.counts
     shape = counts.shape[1:]
     mask = fill_pinholes(occ.occupied, True)
-    arcs, narcs = fill_hole_arcs(occ.arcs, occ.narcs, mask, sweep)
+    # the slots no cell uses hold no arc (a cell with collisions keeps spare ones): dropped,
+    # every step below reads only a cell's first ``narcs`` slots, so nothing else changes
+    assert occ.arcs is not None and occ.narcs is not None  # a sector occupancy
+    used = max(1, int(occ.narcs.max(initial=0)))
+    arcs, narcs = fill_hole_arcs(occ.arcs[:, :used], occ.narcs, mask, sweep)
     frac = coverage_fractions(arcs, narcs, shape, sweep)
     arcs, narcs, spread = fill_angular_pinholes(arcs, narcs, mask, frac, sweep)
     frac = coverage_fractions(arcs, narcs, shape, sweep)
