@@ -77,6 +77,27 @@ def test_free_intervals_match_a_scan_of_the_sweep() -> None:
     assert np.all(free.all(axis=1) | ~free.any(axis=1)) and free.all(axis=1).sum() >= 50
 
 
+@pytest.mark.parametrize("model", ["urdf", "hull", "primitive"])
+def test_windows_are_the_check_s_own_bounds_at_every_grid_angle(model: str) -> None:
+    """The windows turn the bounding spheres, capsules and planes placed at the cross-section
+    about joint 1's axis: at each grid angle they say "may collide" exactly where the check's
+    own first stage does at the configuration placed there by the kinematics, and they hold
+    every grid angle at which coal finds a straddling pair in collision."""
+    arm = fta.load("panda")
+    test = self_collision(arm, workers=1, model=model)
+    az, theta = cross_section(arm, test, 1500, 8)
+    win = az.windows(theta)
+    n, t = win.shape
+    q = np.repeat(theta, t, axis=0)
+    q[:, 0] = az.lower + np.tile(az.grid, n)
+    bounds = test._checker.near(q, az.straddling).any(axis=1).reshape(n, t)
+    spheres = test._checker.near(q, az.straddling, capsules=False).any(axis=1).reshape(n, t)
+    np.testing.assert_array_equal(win, bounds)
+    assert 0 < win.sum() < 0.6 * spheres.sum()  # tighter than the spheres' windows
+    hit = test.check(q, az.straddling).reshape(n, t)
+    assert hit.any() and not (hit & ~win).any()
+
+
 def test_blocked_samples_collide_at_every_angle_of_the_scan() -> None:
     """:meth:`FreeAzimuths.blocked`, the cross-section's exclusion, says "in collision at every
     angle" only of samples the scan finds in collision at every angle (and of some)."""

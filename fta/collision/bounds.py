@@ -11,6 +11,8 @@ pairs whose spheres overlap.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pinocchio as pin
 from numba import njit
@@ -25,6 +27,9 @@ SHRINKS = np.linspace(0.0, 1.0, 41)
 PLANES = 32
 #: Facet normals that agree to this (per coordinate) are one plane.
 COPLANAR = 1e-6
+#: The closed-form window of angles at which two bounding spheres may meet is widened by this
+#: (rad) on each side before its grid angles are tested (round-off in the window's ends).
+WINDOW_SLACK = 1e-9
 
 
 def hull_points(geo: object) -> NDArray[np.float64] | None:
@@ -214,30 +219,151 @@ def pairs_near(centres, ends, frames, first, second, sphere_reach, capsule_reach
 
 
 @njit(cache=True)
-def _beyond_planes(i, a, b, ends, frames, radius, plane_start, plane_count, normals,
-                   offsets):  # pragma: no cover - compiled
-    """Whether geometry b's capsule lies beyond one of geometry a's planes at configuration i
-    (see :func:`pairs_near`)."""
-    count = plane_count[a]
-    r = radius[b]
+def swept_near(centres, ends, frames, still, turned, centre, axis, step, cos, sin,
+               sphere_reach, capsule_reach, radius, plane_start, plane_count, normals,
+               offsets, near):  # pragma: no cover - compiled
+    """Set ``near[i, j]`` (N, T) where some pair may collide at configuration i with the
+    geometries ``turned`` (P,) turned by angle ``j * step`` about the axis (``centre``, unit
+    ``axis``) and the geometries ``still`` (P,) not: the tests of :func:`pairs_near` on the
+    placements (``centres``, ``ends``, ``frames``: as there, at angle 0) turned by each angle
+    (``cos``, ``sin`` (T,)), ``sphere_reach`` and ``capsule_reach`` (P,) per pair.
+
+    The turned sphere's centre moves on a circle, so the angles at which the two spheres may
+    meet form one window in closed form; only the grid angles in it (widened by
+    :data:`WINDOW_SLACK`) are tested, each by every test. Entries already set stay set; a
+    NaN never clears one."""
+    N, T = near.shape
+    P = still.shape[0]
+    u0, u1, u2 = axis[0], axis[1], axis[2]
+    # per point, the turned geometry's sphere centre and capsule ends and the still one's
+    # capsule ends: its part along the axis (with the axis' point), across it, and u x across
+    par = np.empty((5, 3))
+    perp = np.empty((5, 3))
+    cross = np.empty((5, 3))
+    moved = np.empty((5, 3))
+    for i in range(N):
+        for p in range(P):
+            a, b = still[p], turned[p]
+            for m in range(5):
+                if m == 0:
+                    x0, x1, x2 = centres[i, b, 0], centres[i, b, 1], centres[i, b, 2]
+                elif m < 3:
+                    x0, x1, x2 = ends[i, b, m - 1, 0], ends[i, b, m - 1, 1], ends[i, b, m - 1, 2]
+                else:
+                    x0, x1, x2 = ends[i, a, m - 3, 0], ends[i, a, m - 3, 1], ends[i, a, m - 3, 2]
+                v0, v1, v2 = x0 - centre[0], x1 - centre[1], x2 - centre[2]
+                along = u0 * v0 + u1 * v1 + u2 * v2
+                par[m, 0], par[m, 1], par[m, 2] = (centre[0] + along * u0, centre[1] + along * u1,
+                                                   centre[2] + along * u2)
+                perp[m, 0], perp[m, 1], perp[m, 2] = v0 - along * u0, v1 - along * u1, \
+                    v2 - along * u2
+                cross[m, 0], cross[m, 1], cross[m, 2] = (u1 * v2 - u2 * v1, u2 * v0 - u0 * v2,
+                                                         u0 * v1 - u1 * v0)
+            # the window: |ca - par - cos t perp - sin t cross|^2 = D - 2 (A cos t + B sin t)
+            # (perp and cross are orthogonal and as long), below reach^2 where
+            # cos(t - phi) >= kappa
+            r = sphere_reach[p]
+            lo_j, hi_j, phi, half = 0, T - 1, 0.0, 0.0
+            whole = True
+            if r >= 0.0:
+                w0 = centres[i, a, 0] - par[0, 0]
+                w1 = centres[i, a, 1] - par[0, 1]
+                w2 = centres[i, a, 2] - par[0, 2]
+                A = w0 * perp[0, 0] + w1 * perp[0, 1] + w2 * perp[0, 2]
+                B = w0 * cross[0, 0] + w1 * cross[0, 1] + w2 * cross[0, 2]
+                D = (w0 * w0 + w1 * w1 + w2 * w2 + perp[0, 0] ** 2 + perp[0, 1] ** 2
+                     + perp[0, 2] ** 2)
+                R = math.sqrt(A * A + B * B)
+                if D - 2.0 * R > r * r * (1.0 + 1e-12) + 1e-300:
+                    continue  # the spheres never meet (NaN: go on, tested below)
+                if R > 0.0 and D + 2.0 * R > r * r:  # (else they meet at every angle)
+                    kappa = (D - r * r) / (2.0 * R)
+                    half = math.acos(min(max(kappa, -1.0), 1.0)) + WINDOW_SLACK
+                    phi = math.atan2(B, A)
+                    whole = half >= math.pi
+            for k in range(-1, 3) if not whole else range(1):
+                if not whole:
+                    centre_t = phi + 2.0 * math.pi * k
+                    lo_j = max(0, math.ceil((centre_t - half) / step))
+                    hi_j = min(T - 1, math.floor((centre_t + half) / step))
+                for j in range(lo_j, hi_j + 1):
+                    if near[i, j]:
+                        continue
+                    c, s = cos[j], sin[j]
+                    _turn(par, perp, cross, 0, 1, c, s, moved)
+                    if r >= 0.0:
+                        d0 = centres[i, a, 0] - moved[0, 0]
+                        d1 = centres[i, a, 1] - moved[0, 1]
+                        d2 = centres[i, a, 2] - moved[0, 2]
+                        if d0 * d0 + d1 * d1 + d2 * d2 > r * r:
+                            continue
+                    rc = capsule_reach[p]
+                    if rc < 0.0:
+                        near[i, j] = True
+                        continue
+                    _turn(par, perp, cross, 1, 3, c, s, moved)
+                    g = _segment_distance2(
+                        ends[i, a, 0, 0], ends[i, a, 0, 1], ends[i, a, 0, 2],
+                        ends[i, a, 1, 0], ends[i, a, 1, 1], ends[i, a, 1, 2],
+                        moved[1, 0], moved[1, 1], moved[1, 2], moved[2, 0], moved[2, 1],
+                        moved[2, 2])
+                    if g > rc * rc:
+                        continue
+                    _turn(par, perp, cross, 3, 5, c, -s, moved)  # the still ends, by -t
+                    # the turned capsule against the still planes (their frame at angle 0),
+                    # and the still capsule turned back by t against the turned planes
+                    if _capsule_beyond(frames[i, a], moved[1], moved[2], radius[b],
+                                       plane_start[a], plane_count[a], normals, offsets):
+                        continue
+                    if _capsule_beyond(frames[i, b], moved[3], moved[4], radius[a],
+                                       plane_start[b], plane_count[b], normals, offsets):
+                        continue
+                    near[i, j] = True
+
+
+@njit(cache=True)
+def _turn(par, perp, cross, first, last, c, s, out):  # pragma: no cover - compiled
+    """Points ``first`` .. ``last - 1`` turned by the angle of cosine ``c`` and sine ``s``
+    (from their parts along the axis, across it and the axis times across it) into ``out``."""
+    for m in range(first, last):
+        out[m, 0] = par[m, 0] + c * perp[m, 0] + s * cross[m, 0]
+        out[m, 1] = par[m, 1] + c * perp[m, 1] + s * cross[m, 1]
+        out[m, 2] = par[m, 2] + c * perp[m, 2] + s * cross[m, 2]
+
+
+@njit(cache=True)
+def _capsule_beyond(frame, e, f, r, start, count, normals,
+                    offsets):  # pragma: no cover - compiled
+    """Whether the capsule of segment ``e``-``f`` (world) and radius ``r`` lies beyond one of
+    the ``count`` planes from ``start`` given in the frame whose origin and unit axes are
+    ``frame`` (4, 3) in the world (no planes, or ``r`` negative: False)."""
     if count == 0 or r < 0.0:
         return False
-    o0, o1, o2 = frames[i, a, 0, 0], frames[i, a, 0, 1], frames[i, a, 0, 2]
-    x0, x1, x2 = frames[i, a, 1, 0] - o0, frames[i, a, 1, 1] - o1, frames[i, a, 1, 2] - o2
-    y0, y1, y2 = frames[i, a, 2, 0] - o0, frames[i, a, 2, 1] - o1, frames[i, a, 2, 2] - o2
-    z0, z1, z2 = frames[i, a, 3, 0] - o0, frames[i, a, 3, 1] - o1, frames[i, a, 3, 2] - o2
-    w0, w1, w2 = ends[i, b, 0, 0] - o0, ends[i, b, 0, 1] - o1, ends[i, b, 0, 2] - o2
+    o0, o1, o2 = frame[0, 0], frame[0, 1], frame[0, 2]
+    x0, x1, x2 = frame[1, 0] - o0, frame[1, 1] - o1, frame[1, 2] - o2
+    y0, y1, y2 = frame[2, 0] - o0, frame[2, 1] - o1, frame[2, 2] - o2
+    z0, z1, z2 = frame[3, 0] - o0, frame[3, 1] - o1, frame[3, 2] - o2
+    w0, w1, w2 = e[0] - o0, e[1] - o1, e[2] - o2
     p0, p1, p2 = x0 * w0 + x1 * w1 + x2 * w2, y0 * w0 + y1 * w1 + y2 * w2, \
         z0 * w0 + z1 * w1 + z2 * w2
-    w0, w1, w2 = ends[i, b, 1, 0] - o0, ends[i, b, 1, 1] - o1, ends[i, b, 1, 2] - o2
+    w0, w1, w2 = f[0] - o0, f[1] - o1, f[2] - o2
     q0, q1, q2 = x0 * w0 + x1 * w1 + x2 * w2, y0 * w0 + y1 * w1 + y2 * w2, \
         z0 * w0 + z1 * w1 + z2 * w2
-    for j in range(plane_start[a], plane_start[a] + count):
+    for j in range(start, start + count):
         n0, n1, n2 = normals[j, 0], normals[j, 1], normals[j, 2]
         limit = offsets[j] + r
         if n0 * p0 + n1 * p1 + n2 * p2 > limit and n0 * q0 + n1 * q1 + n2 * q2 > limit:
             return True
     return False
+
+
+@njit(cache=True)
+def _beyond_planes(i, a, b, ends, frames, radius, plane_start, plane_count, normals,
+                   offsets):  # pragma: no cover - compiled
+    """Whether geometry b's capsule lies beyond one of geometry a's planes at configuration i
+    (see :func:`pairs_near`)."""
+    return _capsule_beyond(frames[i, a], ends[i, b, 0], ends[i, b, 1], radius[b],
+                           plane_start[a], plane_count[a], normals, offsets)
 
 
 @njit(cache=True)

@@ -18,7 +18,13 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from fta.collision.bounds import bounding_capsule, pairs_near, place_points, support_planes
+from fta.collision.bounds import (
+    bounding_capsule,
+    pairs_near,
+    place_points,
+    support_planes,
+    swept_near,
+)
 from fta.collision.geometry import convex_hull
 from fta.kinematics import Chain, UnsupportedChain
 from fta.robot import Arm
@@ -370,6 +376,33 @@ class PairChecker:
             out[:, col] = c[:, other] @ n - self.radii[other] <= d  # the sphere reaches in
         return out
 
+    def swept_near(self, theta: NDArray[np.float64], which: Sequence[int],
+                   turned: Sequence[int] | NDArray[np.int64], centre: NDArray[np.float64],
+                   axis: NDArray[np.float64], angles: NDArray[np.float64]) -> NDArray[np.bool_]:
+        """(N, len(angles)) whether some pair of ``which`` may collide at each configuration
+        ``theta`` (N, n) with its geometry ``turned[p]`` (one of the pair's) turned by each of
+        ``angles`` (a uniform grid from 0) about the axis through ``centre`` along unit ``axis``
+        and the other not: the tests of :meth:`near` (spheres, capsules, planes) on the turned
+        placements. No pair may be a half-space's."""
+        out = np.zeros((len(theta), len(angles)), bool)
+        if not len(which) or not len(theta):
+            return out
+        involved = sorted({i for k in which for i in self.pairs[k]})
+        c, ends, frames = self.place(theta, involved, True)
+        _, _, sphere, capsule, halves = self._pair_tests(tuple(which))
+        assert not halves
+        moved = np.asarray(turned, np.int64)
+        still = np.array([a + b - t for (a, b), t in zip((self.pairs[k] for k in which), moved,
+                                                          strict=True)], np.int64)
+        angles = np.asarray(angles, dtype=float)
+        step = float(angles[1] - angles[0]) if len(angles) > 1 else 1.0
+        assert angles[0] == 0.0 and np.allclose(angles, step * np.arange(len(angles)),
+                                                rtol=0.0, atol=1e-12)
+        swept_near(c, ends, frames, still, moved, np.asarray(centre, float),
+                   np.asarray(axis, float), step, np.cos(angles), np.sin(angles), sphere,
+                   capsule, *self._planes, out)
+        return out
+
     @cached_property
     def _planes(self) -> _PlaneArrays:
         """The plane test's arrays (:func:`~fta.collision.bounds.pairs_near`): each geometry's
@@ -458,8 +491,13 @@ class PairChecker:
         if not which or not len(theta):
             return hit
         near = self.near(theta, which)
+        some = near.any(axis=0)  # the pairs coal may be asked about (the rest: nothing to do)
+        if not some.any():
+            return hit
         q = self.arm.configuration(theta)
         for col in self._order(which):
+            if not some[col]:
+                continue
             k = which[col]
             idx = np.flatnonzero(near[:, col] & ~hit)
             self._tried[k] += idx.size

@@ -147,6 +147,21 @@ class SelfCollision:
         theta = np.atleast_2d(np.asarray(theta, dtype=float))
         return self._checker.centres(theta), self._checker.radii
 
+    def swept_near(self, theta: NDArray[np.float64], which: Sequence[int],
+                   turned: Sequence[int] | NDArray[np.int64], centre: NDArray[np.float64],
+                   axis: NDArray[np.float64], angles: NDArray[np.float64]) -> NDArray[np.bool_]:
+        """(N, len(angles)) whether some geometry pair of ``which`` (no half-space among them)
+        may collide at each chain configuration ``theta`` (N, n) with its geometry
+        ``turned[p]`` turned by each of ``angles`` about the axis (``centre``, unit ``axis``)
+        and the other one not: the bounding spheres, capsules and planes of :meth:`check`'s
+        first stage, so a pair it clears is free there."""
+        theta = np.atleast_2d(np.asarray(theta, dtype=float))
+        out = np.zeros((len(theta), len(angles)), bool)
+        for s in range(0, len(theta), CHUNK):
+            out[s:s + CHUNK] = self._checker.swept_near(theta[s:s + CHUNK], which, turned,
+                                                        centre, axis, angles)
+        return out
+
     def planes(self) -> list[tuple[NDArray[np.float64], float] | None]:
         """Per geometry, the half-space it is (normal, offset: every x with normal . x <= offset,
         in the world), or ``None``."""

@@ -97,36 +97,36 @@ class FreeAzimuths:
         return self.test.check(self._with_angle(theta, t), self.straddling)
 
     def windows(self, theta: NDArray[np.float64]) -> NDArray[np.bool_]:
-        """(N, len(grid)) whether some straddling pair's bounding spheres meet at each grid
-        angle (only there can it collide)."""
+        """(N, len(grid)) whether some straddling pair may collide at each grid angle: its
+        bounding spheres, capsules and planes turned there (:meth:`SelfCollision.swept_near`),
+        or for a half-space obstacle the turned sphere reaching into it (only there can it
+        collide)."""
         out = np.zeros((len(theta), self.grid.size), bool)
         if not self.straddling or not len(theta):
             return out
+        solid = [p for p in range(len(self.straddling)) if self._planes[p] is None]
+        if solid:
+            out |= self.test.swept_near(theta, [self.straddling[p] for p in solid],
+                                        self._turned[solid], self.centre, self.axis, self.grid)
+        if len(solid) == len(self.straddling):
+            return out
         centres, radii = self.test.spheres(theta)
         u = self.axis
-        a = centres[:, self._still] - self.centre  # (N, P, 3)
-        b = centres[:, self._turned] - self.centre
-        za, zb = a @ u, b @ u
-        ra, rb = a - za[..., None] * u, b - zb[..., None] * u  # radial parts
-        # |a - R(t) b|^2 = |ra|^2 + |rb|^2 - 2 (ra . R(t) rb) + dz^2, R(t) rb = cos t rb +
-        # sin t (u x rb)
-        cos_part = np.sum(ra * rb, axis=2)
-        sin_part = np.sum(ra * np.cross(u, rb), axis=2)
-        base = np.sum(ra * ra, axis=2) + np.sum(rb * rb, axis=2) + (za - zb) ** 2
-        reach = (radii[self._still] + radii[self._turned]) ** 2
         c, s = np.cos(self.grid), np.sin(self.grid)
         for p in range(len(self.straddling)):
             plane = self._planes[p]
-            if plane is not None:  # the turned sphere reaches into a half-space
-                n, offset = plane
-                low = (n @ self.centre + zb[:, p] * (n @ u) - radii[self._turned[p]])[:, None]
-                low = low + (rb[:, p] @ n)[:, None] * c + (np.cross(u, rb[:, p]) @ n)[:, None] * s
-                unknown = ~np.isfinite(low[:, 0])
-                out |= (low <= offset) | unknown[:, None]
+            if plane is None:
                 continue
-            d2 = base[:, p, None] - 2 * (cos_part[:, p, None] * c + sin_part[:, p, None] * s)
-            unknown = ~np.isfinite(reach[p]) | ~np.isfinite(base[:, p])
-            out |= (d2 <= reach[p]) | unknown[:, None]
+            # the turned sphere reaches into a half-space: its lowest point along the normal,
+            # turned by t about the axis
+            n, offset = plane
+            b = centres[:, self._turned[p]] - self.centre  # (N, 3)
+            zb = b @ u
+            rb = b - zb[:, None] * u  # radial part
+            low = (n @ self.centre + zb * (n @ u) - radii[self._turned[p]])[:, None]
+            low = low + (rb @ n)[:, None] * c + (np.cross(u, rb) @ n)[:, None] * s
+            unknown = ~np.isfinite(low[:, 0])
+            out |= (low <= offset) | unknown[:, None]
         return out
 
     def _grid_free(self, theta: NDArray[np.float64]) -> NDArray[np.bool_]:
