@@ -491,7 +491,7 @@ class PairChecker:
         if not which or not len(theta):
             return hit
         near = self.near(theta, which)
-        some = near.any(axis=0)  # the pairs coal may be asked about (the rest: nothing to do)
+        some = np.any(near, axis=0, keepdims=True)[0]  # the pairs coal may be asked about
         if not some.any():
             return hit
         q = self.arm.configuration(theta)
