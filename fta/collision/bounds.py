@@ -1,12 +1,14 @@
-"""Bounding capsules of collision geometries, and a compiled test of which pairs of them are
-apart: the staged check's second filter, between the bounding spheres and coal
-(docs/collisions.md, Method).
+"""Bounding capsules and supporting planes of collision geometries, and compiled tests of which
+pairs of them are apart, at given configurations or turned about a joint's axis: the staged
+check's filters between the bounding spheres and coal (docs/collisions.md, Method).
 
 A capsule (the points within ``radius`` of a segment) is convex, so one that holds a geometry's
 vertices holds their convex hull, which holds the geometry. Two geometries whose capsules are
 apart are therefore apart. A link is longer than it is wide, so its capsule is much closer
 than its sphere: on random Panda configurations the capsules are apart for 70-75 % of the
-pairs whose spheres overlap.
+pairs whose spheres overlap. A plane that holds one geometry's points with the other's capsule
+wholly beyond it separates the two as well: the largest facets of a convex hull clear most of
+the pairs whose capsules meet but which coal finds apart.
 """
 
 from __future__ import annotations

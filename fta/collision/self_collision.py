@@ -111,7 +111,8 @@ class SelfCollision:
               which: Sequence[int] | None = None) -> NDArray[np.bool_]:
         """(N,) whether any of the geometry pairs ``which`` (indices into the geometry's
         collision pairs; default all) collides at each chain configuration ``theta`` (N, n):
-        bounding spheres first, coal where they overlap, in chunks of :data:`CHUNK`."""
+        bounding spheres, capsules and planes first, coal where they leave a pair, in chunks
+        of :data:`CHUNK`."""
         theta = np.atleast_2d(np.asarray(theta, dtype=float))
         out = np.zeros(len(theta), bool)
         for s in range(0, len(theta), CHUNK):
