@@ -93,7 +93,7 @@ def test_windows_are_the_check_s_own_bounds_at_every_grid_angle(model: str) -> N
     bounds = test._checker.near(q, az.straddling).any(axis=1).reshape(n, t)
     spheres = test._checker.near(q, az.straddling, capsules=False).any(axis=1).reshape(n, t)
     np.testing.assert_array_equal(win, bounds)
-    assert 0 < win.sum() < 0.6 * spheres.sum()  # tighter than the spheres' windows
+    assert 0 < win.sum() < 0.7 * spheres.sum()  # tighter than the spheres' windows
     hit = test.check(q, az.straddling).reshape(n, t)
     assert hit.any() and not (hit & ~win).any()
 

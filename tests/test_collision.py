@@ -14,7 +14,14 @@ from scipy import optimize
 import fta
 from fta.cli import main
 from fta.collision import collision_geometry, collision_models, self_collision, shipped_srdf
-from fta.collision.bounds import PLANES, bounding_capsule, hull_points, pairs_near, support_planes
+from fta.collision.bounds import (
+    PLANES,
+    bounding_capsule,
+    hull_points,
+    inner_radius,
+    pairs_near,
+    support_planes,
+)
 from fta.errors import CollisionError, OptionError
 from fta.robot import registry as reg
 from fta.sampling import uniform
@@ -209,8 +216,8 @@ def capsules_apart(ends: np.ndarray, reach: float) -> bool:
     near = np.ones((1, 1), bool)
     none = np.zeros(2, np.int64)  # no planes
     pairs_near(np.zeros((1, 2, 3)), ends[None], np.zeros((1, 2, 4, 3)), np.array([0]),
-               np.array([1]), np.array([-1.0]), np.array([reach]), np.full(2, -1.0), none, none,
-               np.zeros((0, 3)), np.zeros(0), near)
+               np.array([1]), np.array([-1.0]), np.array([reach]), np.full(2, -1.0), np.zeros(2),
+               none, none, np.zeros((0, 3)), np.zeros(0), near)
     return not near[0, 0]
 
 
@@ -431,6 +438,16 @@ def test_support_planes_hold_every_vertex_and_are_a_box_s_faces() -> None:
         assert np.isclose(v @ n.T, d, atol=1e-12).any(axis=0).all()  # each touches the hull
 
 
+def test_inner_capsule_of_a_box_in_closed_form() -> None:
+    # a 0.2 x 0.1 x 0.4 box, the segment on its long axis to 0.15 of its centre: the inner
+    # radius is the nearest face, the side at 0.05 (the end faces are 0.2 - 0.15 away)
+    box = pin.coal.Box(0.2, 0.1, 0.4)
+    assert inner_radius(box, np.array([[0, 0, -0.15], [0, 0, 0.15]])) == pytest.approx(0.05)
+    assert inner_radius(box, np.array([[0, 0, -0.18], [0, 0, 0.18]])) == pytest.approx(0.02)
+    assert inner_radius(box, np.array([[0, 0, 0.0], [0, 0, 0.3]])) == 0.0  # an end outside
+    assert inner_radius(pin.coal.Sphere(0.1), np.zeros((2, 3))) == 0.0  # no points
+
+
 def test_plane_test_clears_a_capsule_beyond_a_face_only() -> None:
     # a cube of half side 1 (its planes in the world), against capsules about the segment x = 1.5,
     # y in [-1, 1]: beyond the face x = 1 when the radius is below 0.5; near the edge x = y = 1
@@ -445,7 +462,7 @@ def test_plane_test_clears_a_capsule_beyond_a_face_only() -> None:
         out = np.ones((1, 1), bool)
         pairs_near(np.zeros((1, 2, 3)), np.stack([np.zeros((2, 3)), ends])[None], frames,
                    np.array([0]), np.array([1]), np.array([-1.0]), np.array([10.0]),
-                   np.array([-1.0, radius]), start, count, cube[0], cube[1], out)
+                   np.array([2.0, radius]), np.zeros(2), start, count, cube[0], cube[1], out)
         return bool(out[0, 0])
 
     side = np.array([[1.5, -1.0, 0.0], [1.5, 1.0, 0.0]])
@@ -480,6 +497,23 @@ def test_pairs_the_planes_clear_are_apart_by_coal_s_distance(model: str) -> None
                           geom.geometryObjects[b].geometry, gdata.oMg[b],
                           pin.coal.DistanceRequest(), result)
         assert result.min_distance >= 1e-4 - 1e-6  # BOUND_SLACK, within GJK's tolerance
+    # where the inner capsules meet (no plane is tried there) the hulls are in collision
+    if model == "hull":
+        _, ends, _ = checker.place(theta, capsules=True)
+        inner = checker._planes[1]
+        deep = 0
+        for s, k in np.argwhere(capsules)[::7]:
+            a, b = checker.pairs[k]
+            d = segment_distance_by_search(*ends[s, a], *ends[s, b])
+            if inner[a] > 0 and inner[b] > 0 and d < inner[a] + inner[b] - 1e-9:
+                pin.updateGeometryPlacements(arm.model, data, geom, gdata, qs[s])
+                result = pin.coal.CollisionResult()
+                pin.coal.collide(geom.geometryObjects[a].geometry, gdata.oMg[a],
+                                 geom.geometryObjects[b].geometry, gdata.oMg[b],
+                                 pin.coal.CollisionRequest(), result)
+                assert result.isCollision()
+                deep += 1
+        assert deep >= 10
 
 
 def test_a_swept_sphere_radius_widens_the_capsule() -> None:

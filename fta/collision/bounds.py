@@ -136,6 +136,22 @@ def support_planes(geo: object, count: int = PLANES
     return n, (points @ n.T).max(axis=0) + float(swept)
 
 
+def inner_radius(geo: object, ends: NDArray[np.float64]) -> float:
+    """The radius of the largest capsule about segment ``ends`` (2, 3) inside the convex hull
+    of coal geometry ``geo``'s points (:func:`hull_points`; its own frame): the least distance
+    of the two ends from the hull's facets (the hull is convex, so every point of the segment
+    is at least that far from each); 0 where the points have no hull or an end lies outside."""
+    points = hull_points(geo)
+    if points is None or len(points) < 4 or not np.isfinite(points).all():
+        return 0.0
+    try:
+        hull = ConvexHull(points)
+    except QhullError:
+        return 0.0
+    depth = -(np.asarray(ends) @ hull.equations[:, :3].T + hull.equations[:, 3])
+    return max(0.0, float(depth.min()))
+
+
 @njit(cache=True)
 def _segment_distance2(p0, p1, p2, q0, q1, q2, r0, r1, r2, s0, s1, s2):
     """Squared distance between segments pq and rs (Ericson, Real-Time Collision Detection,
@@ -172,7 +188,7 @@ def _segment_distance2(p0, p1, p2, q0, q1, q2, r0, r1, r2, s0, s1, s2):
 
 @njit(cache=True)
 def pairs_near(centres, ends, frames, first, second, sphere_reach, capsule_reach, radius,
-               plane_start, plane_count, normals, offsets,
+               inner, plane_start, plane_count, normals, offsets,
                near):  # pragma: no cover - compiled
     """Clear ``near[i, k]`` (N, K) where pair k's bounding spheres, or else its capsules, are
     apart at configuration i, or else one geometry's capsule lies beyond one of the other's
@@ -186,7 +202,11 @@ def pairs_near(centres, ends, frames, first, second, sphere_reach, capsule_reach
     geometry g's planes are in the world; its planes are ``normals[j] . x <= offsets[j]`` for
     ``j`` in ``plane_start[g]`` + 0 .. ``plane_count[g]`` - 1 (in that frame); ``radius`` (G,):
     each capsule's radius with the tests' slack (negative: no capsule). The capsule of b is
-    beyond a plane of a when both ends of its segment are farther than its radius from it.
+    beyond a plane of a when both ends of its segment are farther than its radius from it;
+    only the planes of the geometry with the larger capsule are tried (on Panda the other's
+    clear a tenth as many pairs), and none where the segments are nearer than the two
+    geometries' ``inner`` radii (G,) (0: none), the radii of capsules about the same segments
+    inside their hulls: the hulls then meet, and no plane can separate them.
     Only entries already set are tested; a NaN distance never clears one."""
     N, K = near.shape
     for i in range(N):
@@ -213,16 +233,25 @@ def pairs_near(centres, ends, frames, first, second, sphere_reach, capsule_reach
             if g > r * r:
                 near[i, k] = False
                 continue
-            if _beyond_planes(i, a, b, ends, frames, radius, plane_start, plane_count, normals,
-                              offsets) or _beyond_planes(i, b, a, ends, frames, radius,
-                                                         plane_start, plane_count, normals,
-                                                         offsets):
+            if _inner_meet(g, inner[a], inner[b]):
+                continue
+            big, small = (a, b) if radius[a] >= radius[b] else (b, a)
+            if _capsule_beyond(frames[i, big], ends[i, small, 0], ends[i, small, 1],
+                               radius[small], plane_start[big], plane_count[big], normals,
+                               offsets):
                 near[i, k] = False
 
 
 @njit(cache=True)
+def _inner_meet(g, ra, rb):  # pragma: no cover - compiled
+    """Whether capsules of radii ``ra`` and ``rb`` (0: none) about segments ``sqrt(g)`` apart
+    meet."""
+    return ra > 0.0 and rb > 0.0 and g < (ra + rb) * (ra + rb)
+
+
+@njit(cache=True)
 def swept_near(centres, ends, frames, still, turned, centre, axis, step, cos, sin,
-               sphere_reach, capsule_reach, radius, plane_start, plane_count, normals,
+               sphere_reach, capsule_reach, radius, inner, plane_start, plane_count, normals,
                offsets, near):  # pragma: no cover - compiled
     """Set ``near[i, j]`` (N, T) where some pair may collide at configuration i with the
     geometries ``turned`` (P,) turned by angle ``j * step`` about the axis (``centre``, unit
@@ -236,7 +265,6 @@ def swept_near(centres, ends, frames, still, turned, centre, axis, step, cos, si
     NaN never clears one."""
     N, T = near.shape
     P = still.shape[0]
-    u0, u1, u2 = axis[0], axis[1], axis[2]
     # per point, the turned geometry's sphere centre and capsule ends and the still one's
     # capsule ends: its part along the axis (with the axis' point), across it, and u x across
     par = np.empty((5, 3))
@@ -246,21 +274,7 @@ def swept_near(centres, ends, frames, still, turned, centre, axis, step, cos, si
     for i in range(N):
         for p in range(P):
             a, b = still[p], turned[p]
-            for m in range(5):
-                if m == 0:
-                    x0, x1, x2 = centres[i, b, 0], centres[i, b, 1], centres[i, b, 2]
-                elif m < 3:
-                    x0, x1, x2 = ends[i, b, m - 1, 0], ends[i, b, m - 1, 1], ends[i, b, m - 1, 2]
-                else:
-                    x0, x1, x2 = ends[i, a, m - 3, 0], ends[i, a, m - 3, 1], ends[i, a, m - 3, 2]
-                v0, v1, v2 = x0 - centre[0], x1 - centre[1], x2 - centre[2]
-                along = u0 * v0 + u1 * v1 + u2 * v2
-                par[m, 0], par[m, 1], par[m, 2] = (centre[0] + along * u0, centre[1] + along * u1,
-                                                   centre[2] + along * u2)
-                perp[m, 0], perp[m, 1], perp[m, 2] = v0 - along * u0, v1 - along * u1, \
-                    v2 - along * u2
-                cross[m, 0], cross[m, 1], cross[m, 2] = (u1 * v2 - u2 * v1, u2 * v0 - u0 * v2,
-                                                         u0 * v1 - u1 * v0)
+            _split(centres[i, b], centre, axis, 0, par, perp, cross)
             # the window: |ca - par - cos t perp - sin t cross|^2 = D - 2 (A cos t + B sin t)
             # (perp and cross are orthogonal and as long), below reach^2 where
             # cos(t - phi) >= kappa
@@ -283,6 +297,10 @@ def swept_near(centres, ends, frames, still, turned, centre, axis, step, cos, si
                     half = math.acos(min(max(kappa, -1.0), 1.0)) + WINDOW_SLACK
                     phi = math.atan2(B, A)
                     whole = half >= math.pi
+            _split(ends[i, b, 0], centre, axis, 1, par, perp, cross)
+            _split(ends[i, b, 1], centre, axis, 2, par, perp, cross)
+            _split(ends[i, a, 0], centre, axis, 3, par, perp, cross)
+            _split(ends[i, a, 1], centre, axis, 4, par, perp, cross)
             for k in range(-1, 3) if not whole else range(1):
                 if not whole:
                     centre_t = phi + 2.0 * math.pi * k
@@ -311,16 +329,36 @@ def swept_near(centres, ends, frames, still, turned, centre, axis, step, cos, si
                         moved[2, 2])
                     if g > rc * rc:
                         continue
-                    _turn(par, perp, cross, 3, 5, c, -s, moved)  # the still ends, by -t
-                    # the turned capsule against the still planes (their frame at angle 0),
-                    # and the still capsule turned back by t against the turned planes
-                    if _capsule_beyond(frames[i, a], moved[1], moved[2], radius[b],
-                                       plane_start[a], plane_count[a], normals, offsets):
+                    if _inner_meet(g, inner[a], inner[b]):
+                        near[i, j] = True
                         continue
-                    if _capsule_beyond(frames[i, b], moved[3], moved[4], radius[a],
-                                       plane_start[b], plane_count[b], normals, offsets):
-                        continue
+                    # the larger capsule's planes (as pairs_near): the turned capsule against
+                    # the still planes (their frame at angle 0), or the still capsule turned
+                    # back by t against the turned planes at angle 0
+                    if radius[a] >= radius[b]:
+                        if _capsule_beyond(frames[i, a], moved[1], moved[2], radius[b],
+                                           plane_start[a], plane_count[a], normals, offsets):
+                            continue
+                    else:
+                        _turn(par, perp, cross, 3, 5, c, -s, moved)  # the still ends, by -t
+                        if _capsule_beyond(frames[i, b], moved[3], moved[4], radius[a],
+                                           plane_start[b], plane_count[b], normals, offsets):
+                            continue
                     near[i, j] = True
+
+
+@njit(cache=True)
+def _split(x, centre, axis, m, par, perp, cross):  # pragma: no cover - compiled
+    """Point ``x`` (3,) as ``par[m]`` (its foot on the axis through ``centre`` along unit
+    ``axis``), ``perp[m]`` (from there to it) and ``cross[m]`` (axis x perp)."""
+    v0, v1, v2 = x[0] - centre[0], x[1] - centre[1], x[2] - centre[2]
+    u0, u1, u2 = axis[0], axis[1], axis[2]
+    along = u0 * v0 + u1 * v1 + u2 * v2
+    par[m, 0], par[m, 1], par[m, 2] = (centre[0] + along * u0, centre[1] + along * u1,
+                                       centre[2] + along * u2)
+    perp[m, 0], perp[m, 1], perp[m, 2] = v0 - along * u0, v1 - along * u1, v2 - along * u2
+    cross[m, 0], cross[m, 1], cross[m, 2] = (u1 * v2 - u2 * v1, u2 * v0 - u0 * v2,
+                                             u0 * v1 - u1 * v0)
 
 
 @njit(cache=True)
@@ -357,15 +395,6 @@ def _capsule_beyond(frame, e, f, r, start, count, normals,
         if n0 * p0 + n1 * p1 + n2 * p2 > limit and n0 * q0 + n1 * q1 + n2 * q2 > limit:
             return True
     return False
-
-
-@njit(cache=True)
-def _beyond_planes(i, a, b, ends, frames, radius, plane_start, plane_count, normals,
-                   offsets):  # pragma: no cover - compiled
-    """Whether geometry b's capsule lies beyond one of geometry a's planes at configuration i
-    (see :func:`pairs_near`)."""
-    return _capsule_beyond(frames[i, a], ends[i, b, 0], ends[i, b, 1], radius[b],
-                           plane_start[a], plane_count[a], normals, offsets)
 
 
 @njit(cache=True)

@@ -20,6 +20,7 @@ from numpy.typing import NDArray
 
 from fta.collision.bounds import (
     bounding_capsule,
+    inner_radius,
     pairs_near,
     place_points,
     support_planes,
@@ -71,9 +72,10 @@ def memoryless(data: Any) -> Any:
     return data
 
 
-#: Per geometry: capsule radius, first plane, plane count; and every plane's normal and offset.
-_PlaneArrays = tuple[NDArray[np.float64], NDArray[np.int64], NDArray[np.int64],
-                     NDArray[np.float64], NDArray[np.float64]]
+#: Per geometry: capsule radius, inner capsule radius, first plane, plane count; and every
+#: plane's normal and offset.
+_PlaneArrays = tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.int64],
+                     NDArray[np.int64], NDArray[np.float64], NDArray[np.float64]]
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -93,6 +95,8 @@ class _Sphere:
     #: planes that hold the geometry: unit normals (K, 3) and offsets (K,), n . x <= d
     #: (:func:`~fta.collision.bounds.support_planes`; ``None``: none)
     planes: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None
+    #: the radius of a capsule about the same segment inside the geometry's hull (0: none)
+    inner_radius: float = 0.0
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -148,12 +152,13 @@ def _sphere(g: pin.GeometryObject) -> _Sphere | None:
     ends, capsule_radius = (None, 0.0) if capsule is None else (
         np.array([g.placement.act(e) for e in capsule[0]]), capsule[1])
     planes = support_planes(geo)
+    inner = 0.0 if capsule is None else inner_radius(geo, capsule[0])
     if planes is not None:  # n . x <= d in the geometry's frame, x = R^T (y - t) in the joint's
         rotation = np.asarray(g.placement.rotation, dtype=float)
         normals = planes[0] @ rotation.T
         planes = (normals, planes[1] + normals @ np.asarray(g.placement.translation, float))
     return _Sphere(None if g.parentJoint == 0 else int(g.parentJoint), centre, radius, ends,
-                   capsule_radius, planes=planes)
+                   capsule_radius, planes=planes, inner_radius=inner)
 
 
 def _pool(arm: Arm, objects: Sequence[pin.GeometryObject], threads: int,
@@ -406,10 +411,11 @@ class PairChecker:
     @cached_property
     def _planes(self) -> _PlaneArrays:
         """The plane test's arrays (:func:`~fta.collision.bounds.pairs_near`): each geometry's
-        capsule radius with :data:`SPHERE_SLACK` and :data:`BOUND_SLACK` (-1: no capsule), and
-        its planes (start, count; normals, offsets), none where it has no capsule."""
+        capsule radius with :data:`SPHERE_SLACK` and :data:`BOUND_SLACK` (-1: no capsule), its
+        inner capsule's radius (0: none), and its planes (start, count; normals, offsets),
+        none where it has no capsule."""
         G = len(self.spheres)
-        radius = np.full(G, -1.0)
+        radius, inner = np.full(G, -1.0), np.zeros(G)
         start, count = np.zeros(G, np.int64), np.zeros(G, np.int64)
         normals, offsets = [np.zeros((0, 3))], [np.zeros(0)]
         total = 0
@@ -417,19 +423,20 @@ class PairChecker:
             if s is None or s.ends is None:
                 continue
             radius[g] = s.capsule_radius * (1.0 + SPHERE_SLACK) + BOUND_SLACK
+            inner[g] = s.inner_radius
             if s.planes is not None:
                 start[g], count[g] = total, len(s.planes[1])
                 normals.append(s.planes[0])
                 offsets.append(s.planes[1])
                 total += count[g]
-        return (radius, start, count, np.ascontiguousarray(np.vstack(normals)),
+        return (radius, inner, start, count, np.ascontiguousarray(np.vstack(normals)),
                 np.concatenate(offsets))
 
     @cached_property
     def _no_planes(self) -> _PlaneArrays:
         """:attr:`_planes` without any plane."""
-        radius, start, count, normals, offsets = self._planes
-        return radius, start, np.zeros_like(count), normals, offsets
+        radius, inner, start, count, normals, offsets = self._planes
+        return radius, inner, start, np.zeros_like(count), normals, offsets
 
     def _pair_tests(self, which: tuple[int, ...]) -> tuple[Any, ...]:
         """Per pair of ``which``: its geometries, the distance of their sphere centres and of
