@@ -679,6 +679,17 @@ def test_collision_table_resumes_only_in_its_mode(tmp_path, collision_dir, foldi
     assert LockTable.load(out).summary["collisions"]["source"].startswith("srdf ")
 
 
+def test_a_split_collision_table_of_a_first_joint_is_the_unsplit_one(tmp_path, folding_path):
+    """With collisions joint 1's workspace cell is shared out in parts on two workers (each
+    lock is measured): the serial table's bytes."""
+    arm = fta.load(folding_path, ee="ee")
+    opts = dict(joints=["joint1"], measures=["workspace"], values=3, samples=2_000,
+                collisions="self", progress=False)
+    build_table(arm, out=tmp_path / "one", workers=1, **opts)
+    build_table(arm, out=tmp_path / "two", workers=2, **opts)
+    _same_files(tmp_path / "one", tmp_path / "two")
+
+
 def test_collision_table_bad_options(tmp_path, folding_path, planar3r, capsys):
     arm = fta.load(folding_path, ee="ee")
     with pytest.raises(OptionError, match=r"^--srdf needs --collisions self or scene$"):
@@ -742,6 +753,25 @@ def test_the_plan_splits_workspace_cells_and_keeps_the_rest_whole(tmp_path, pand
     assert waiting == {cells[3].key: parts}
     shares = np.vstack([j.locks for j in jobs if j.part is not None])
     assert sorted(map(tuple, shares)) == sorted(map(tuple, locks))  # each value once
+
+
+def test_with_collisions_a_first_joint_s_workspace_cell_is_split_too(tmp_path, panda):
+    """With collisions each lock of joint 1 is measured (its base pairs straddle it), so its
+    workspace cell is shared out in parts like any other; without them it stays whole (one
+    size serves every lock)."""
+    kw = dict(joints="panda_joint1", pairs=False, measures="workspace", values=5, task=None,
+              index="yoshikawa", samples=1000, seed=0, points=None)
+    for collisions, split in (("off", False), ("self", True)):
+        model = "urdf" if collisions == "off" else "hull"
+        opts, _ = table_options(panda, collisions=collisions, collision_model=model, **kw)
+        cells = table_cells(panda, opts)
+        jobs, waiting = plan(panda, cells, opts, None, tmp_path / collisions,
+                             shared_full(panda, opts, cells))
+        assert (jobs[0].part is not None) == split and bool(waiting) == split
+        if split:
+            shares = np.vstack([j.locks for j in jobs])
+            assert sorted(map(tuple, shares)) == sorted(map(tuple, cell_locks(panda, cells[0],
+                                                                             opts)))
 
 
 def test_a_mirrored_joint_s_parts_share_out_its_distinct_locks(tmp_path, panda):

@@ -129,7 +129,7 @@ def _compute(arm: Arm, opts: TableOptions, points: NDArray[np.float64] | None, o
     runner: Runner = run_serial
     if scheduler is not None:
         runner = cluster(scheduler)
-    elif workers > 1 and (len(todo) > 1 or any(splits(c) for c in todo)):
+    elif workers > 1 and (len(todo) > 1 or any(splits(c, opts) for c in todo)):
         runner = process_pool(workers)
     run_cells(runner, todo, cells, arm, opts, points, folder, out, progress=progress)
     groups: dict[tuple[str, ...], dict[str, Record]] = {}

@@ -45,13 +45,16 @@ class Job:
     locks: NDArray[np.float64] | None = field(default=None, compare=False)
 
 
-def splits(cell: Cell) -> bool:
+def splits(cell: Cell, opts: TableOptions) -> bool:
     """Whether to split ``cell``: its measure measures a workspace per lock (costly), and its
     locked joints are not all before every active one (such locks may only move the
-    workspace rigidly, one size measured once per Study: parts would each measure it)."""
+    workspace rigidly, one size measured once per Study: parts would each measure it) or
+    collisions are on (a lock before the first active joint then changes what collides with
+    the base, and each lock is measured: Panda's joint 1 was half a table's CPU on one
+    worker)."""
     if not registry.measure(cell.measure).uses_workspace:
         return False
-    return tuple(cell.indices) != tuple(range(len(cell.indices)))
+    return opts.collisions != "off" or tuple(cell.indices) != tuple(range(len(cell.indices)))
 
 
 def plan(arm: Arm, todo: Sequence[Cell], opts: TableOptions,
@@ -71,7 +74,7 @@ def plan(arm: Arm, todo: Sequence[Cell], opts: TableOptions,
     light: list[Job] = []
     waiting: dict[str, int] = {}
     for cell in todo:
-        if not splits(cell):
+        if not splits(cell, opts):
             heavy = registry.measure(cell.measure).uses_workspace
             (whole if heavy else light).append(Job(cell))
             continue
