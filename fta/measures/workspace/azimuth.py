@@ -7,8 +7,10 @@ other not: an arm's base against its wrist, a link against an obstacle) can coll
 angles only. Turning by ``t`` about the axis moves the turned geometry's bounding-sphere centre
 on a circle, so the angles at which it meets the other's bounding sphere (or reaches into a
 half-space obstacle) form one window, in closed form; outside every window the pair is free.
-Inside, coal checks the pair on a grid of angles :data:`STEP` apart, and each change between
-neighbouring grid angles is bisected to :data:`TOLERANCE`. A sample in collision at the first
+Inside, the capsules and planes placed at the sample, turned to each grid angle :data:`STEP`
+apart, leave the angles the check's first stage would leave; there coal checks the pair, and
+each change between neighbouring grid angles is bisected to :data:`TOLERANCE`. A sample in
+collision at the first
 grid angles of a refining bisection (both ends, the middle, the quarters, ...; see
 :data:`COARSE_SPACING`) is taken as in collision at every angle.
 """
