@@ -114,13 +114,10 @@ def support_planes(geo: object, count: int = PLANES
     swept-sphere radius (so any normal gives a supporting plane); ``None`` where there are no
     points or their hull is flat.
     """
-    points = hull_points(geo)
-    if points is None or len(points) < 4 or not np.isfinite(points).all():
+    found = _hull(geo)
+    if found is None:
         return None
-    try:
-        hull = ConvexHull(points)
-    except QhullError:  # flat, or too few distinct points
-        return None
+    points, hull = found
     normals = hull.equations[:, :3]
     corners = points[hull.simplices]
     area = 0.5 * np.linalg.norm(np.cross(corners[:, 1] - corners[:, 0],
@@ -141,15 +138,24 @@ def inner_radius(geo: object, ends: NDArray[np.float64]) -> float:
     of coal geometry ``geo``'s points (:func:`hull_points`; its own frame): the least distance
     of the two ends from the hull's facets (the hull is convex, so every point of the segment
     is at least that far from each); 0 where the points have no hull or an end lies outside."""
+    found = _hull(geo)
+    if found is None:
+        return 0.0
+    equations = found[1].equations
+    depth = -(np.asarray(ends) @ equations[:, :3].T + equations[:, 3])
+    return max(0.0, float(depth.min()))
+
+
+def _hull(geo: object) -> tuple[NDArray[np.float64], ConvexHull] | None:
+    """Coal geometry ``geo``'s points (:func:`hull_points`) and their convex hull; ``None``
+    where there are no points or their hull is flat."""
     points = hull_points(geo)
     if points is None or len(points) < 4 or not np.isfinite(points).all():
-        return 0.0
+        return None
     try:
-        hull = ConvexHull(points)
-    except QhullError:
-        return 0.0
-    depth = -(np.asarray(ends) @ hull.equations[:, :3].T + hull.equations[:, 3])
-    return max(0.0, float(depth.min()))
+        return points, ConvexHull(points)
+    except QhullError:  # flat, or too few distinct points
+        return None
 
 
 @njit(cache=True)

@@ -1,10 +1,9 @@
 """Checking chosen geometry pairs at many configurations: conservative bounding-sphere,
 bounding-capsule and supporting-plane tests first (each geometry's local bounding box's sphere,
 its capsule and its hull's largest facets, placed by one compiled pass per configuration), then
-for a pair with a mesh the convex hulls
-of its meshes (with a security margin, so that they never say "free" where the meshes would
-say "collision"), coal's mesh test only for the pairs that pass both, one small
-``GeometryPool`` per pair and stage (docs/collisions.md)."""
+for a pair with a mesh the convex hulls of its meshes (with a security margin, so that they
+never say "free" where the meshes would say "collision"), coal's mesh test only for the pairs
+that pass both, one small ``GeometryPool`` per pair and stage (docs/collisions.md)."""
 
 from __future__ import annotations
 
@@ -498,12 +497,12 @@ class PairChecker:
         if not which or not len(theta):
             return hit
         near = self.near(theta, which)
-        some = np.any(near, axis=0, keepdims=True)[0]  # the pairs coal may be asked about
-        if not some.any():
+        asked = set(np.flatnonzero(near.any(axis=0)).tolist())  # the pairs coal may see
+        if not asked:
             return hit
         q = self.arm.configuration(theta)
         for col in self._order(which):
-            if not some[col]:
+            if col not in asked:
                 continue
             k = which[col]
             idx = np.flatnonzero(near[:, col] & ~hit)

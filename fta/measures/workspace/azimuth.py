@@ -10,9 +10,8 @@ half-space obstacle) form one window, in closed form; outside every window the p
 Inside, the capsules and planes placed at the sample, turned to each grid angle :data:`STEP`
 apart, leave the angles the check's first stage would leave; there coal checks the pair, and
 each change between neighbouring grid angles is bisected to :data:`TOLERANCE`. A sample in
-collision at the first
-grid angles of a refining bisection (both ends, the middle, the quarters, ...; see
-:data:`COARSE_SPACING`) is taken as in collision at every angle.
+collision at the first grid angles of a refining bisection (both ends, the middle, the
+quarters, ...; see :data:`COARSE_SPACING`) is taken as in collision at every angle.
 """
 
 from __future__ import annotations
