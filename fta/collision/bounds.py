@@ -210,7 +210,7 @@ def pairs_near(centres, ends, frames, first, second, sphere_reach, capsule_reach
     each capsule's radius with the tests' slack (negative: no capsule). The capsule of b is
     beyond a plane of a when both ends of its segment are farther than its radius from it;
     only the planes of the geometry with the larger capsule are tried (on Panda the other's
-    clear a tenth as many pairs), and none where the segments are nearer than the two
+    clear a fifth as many pairs), and none where the segments are nearer than the two
     geometries' ``inner`` radii (G,) (0: none), the radii of capsules about the same segments
     inside their hulls: the hulls then meet, and no plane can separate them.
     Only entries already set are tested; a NaN distance never clears one."""
