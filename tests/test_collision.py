@@ -216,8 +216,9 @@ def capsules_apart(ends: np.ndarray, reach: float) -> bool:
     near = np.ones((1, 1), bool)
     none = np.zeros(2, np.int64)  # no planes
     pairs_near(np.zeros((1, 2, 3)), ends[None], np.zeros((1, 2, 4, 3)), np.array([0]),
-               np.array([1]), np.array([-1.0]), np.array([reach]), np.full(2, -1.0), np.zeros(2),
-               none, none, np.zeros((0, 3)), np.zeros(0), near)
+               np.array([1]), np.array([-1.0]), np.array([reach]), np.array([-1.0]),
+               np.full(2, -1.0), np.zeros(2), none, none, np.zeros((0, 3)), np.zeros(0), near,
+               np.zeros((1, 1), bool))
     return not near[0, 0]
 
 
@@ -445,7 +446,11 @@ def test_inner_capsule_of_a_box_in_closed_form() -> None:
     assert inner_radius(box, np.array([[0, 0, -0.15], [0, 0, 0.15]])) == pytest.approx(0.05)
     assert inner_radius(box, np.array([[0, 0, -0.18], [0, 0, 0.18]])) == pytest.approx(0.02)
     assert inner_radius(box, np.array([[0, 0, 0.0], [0, 0, 0.3]])) == 0.0  # an end outside
-    assert inner_radius(pin.coal.Sphere(0.1), np.zeros((2, 3))) == 0.0  # no points
+    # a sphere and a capsule are their own inner capsules, about their own segments only
+    assert inner_radius(pin.coal.Sphere(0.1), np.zeros((2, 3))) == 0.1
+    assert inner_radius(pin.coal.Capsule(0.1, 0.4), np.array([[0, 0, -0.2], [0, 0, 0.2]])) == 0.1
+    assert inner_radius(pin.coal.Capsule(0.1, 0.4), np.array([[0, 0, -0.1], [0, 0, 0.2]])) == 0.0
+    assert inner_radius(pin.coal.Cylinder(0.1, 0.4), np.array([[0, 0, -0.2], [0, 0, 0.2]])) == 0.0
 
 
 def test_plane_test_clears_a_capsule_beyond_a_face_only() -> None:
@@ -462,7 +467,8 @@ def test_plane_test_clears_a_capsule_beyond_a_face_only() -> None:
         out = np.ones((1, 1), bool)
         pairs_near(np.zeros((1, 2, 3)), np.stack([np.zeros((2, 3)), ends])[None], frames,
                    np.array([0]), np.array([1]), np.array([-1.0]), np.array([10.0]),
-                   np.array([2.0, radius]), np.zeros(2), start, count, cube[0], cube[1], out)
+                   np.array([-1.0]), np.array([2.0, radius]), np.zeros(2), start, count,
+                   cube[0], cube[1], out, np.zeros((1, 1), bool))
         return bool(out[0, 0])
 
     side = np.array([[1.5, -1.0, 0.0], [1.5, 1.0, 0.0]])

@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
+import pytest
 
 import fta
 from fta.collision import self_collision
@@ -134,6 +135,39 @@ def _apart(p: np.ndarray, q: np.ndarray) -> np.ndarray:
             b = np.einsum("kj,nj->nk", q, n)
             out |= (a.max(1) < b.min(1)) | (b.max(1) < a.min(1))
     return out
+
+
+@pytest.mark.parametrize("model", ["hull", "primitive"])
+def test_convex_models_answer_as_coal_where_inner_capsules_decide(model: str) -> None:
+    """On the convex models a configuration at which two solids' inner capsules overlap is in
+    collision without asking coal: the staged check answers as Pinocchio's loop at random
+    configurations and ones bisected to 2^-34 of contact, and coal finds every pair the
+    certificate names in collision."""
+    arm = fta.load("panda")
+    test = self_collision(arm, workers=1, model=model)
+    checker = test._checker
+    pairs = [(p.first, p.second) for p in test.geometry.collisionPairs]
+    assert [tuple(p) for p in checker.pairs] == pairs
+
+    def reference(theta: np.ndarray) -> np.ndarray:
+        return plain(arm, test.geometry, pairs, theta)
+    start = uniform(arm.limits, 1000, seed=3)
+    start[::2, 3] = -2.8  # the wrist folded back against the base: deep collisions
+    theta, want = near_contact(reference, start, 34)
+    np.testing.assert_array_equal(checker.check(theta), want)
+    _, sure = checker._near(theta, list(range(len(pairs))))
+    named = np.argwhere(sure)
+    assert len(named) > 50 and want[sure.any(axis=1)].all()
+    geom, data, gdata = test.geometry, arm.model.createData(), test.geometry.createData()
+    qs = arm.configuration(theta)
+    for s, k in named[:: max(1, len(named) // 300)]:
+        pin.updateGeometryPlacements(arm.model, data, geom, gdata, qs[s])
+        a, b = pairs[k]
+        result = pin.coal.CollisionResult()
+        pin.coal.collide(geom.geometryObjects[a].geometry, gdata.oMg[a],
+                         geom.geometryObjects[b].geometry, gdata.oMg[b],
+                         pin.coal.CollisionRequest(), result)
+        assert result.isCollision()
 
 
 def test_the_hull_model_answers_as_the_convex_hulls_and_sees_a_link_inside_another(

@@ -137,7 +137,12 @@ def inner_radius(geo: object, ends: NDArray[np.float64]) -> float:
     """The radius of the largest capsule about segment ``ends`` (2, 3) inside the convex hull
     of coal geometry ``geo``'s points (:func:`hull_points`; its own frame): the least distance
     of the two ends from the hull's facets (the hull is convex, so every point of the segment
-    is at least that far from each); 0 where the points have no hull or an end lies outside."""
+    is at least that far from each); 0 where the points have no hull or an end lies outside.
+    A sphere's and a capsule's is the shape itself, about its own segment."""
+    if isinstance(geo, pin.coal.Sphere | pin.coal.Capsule):
+        own = _own_capsule(geo)
+        assert own is not None
+        return own[1] if np.array_equal(own[0], ends) else 0.0
     found = _hull(geo)
     if found is None:
         return 0.0
@@ -193,9 +198,9 @@ def _segment_distance2(p0, p1, p2, q0, q1, q2, r0, r1, r2, s0, s1, s2):
 
 
 @njit(cache=True)
-def pairs_near(centres, ends, frames, first, second, sphere_reach, capsule_reach, radius,
-               inner, plane_start, plane_count, normals, offsets,
-               near):  # pragma: no cover - compiled
+def pairs_near(centres, ends, frames, first, second, sphere_reach, capsule_reach, sure_reach,
+               radius, inner, plane_start, plane_count, normals, offsets,
+               near, sure):  # pragma: no cover - compiled
     """Clear ``near[i, k]`` (N, K) where pair k's bounding spheres, or else its capsules, are
     apart at configuration i, or else one geometry's capsule lies beyond one of the other's
     supporting planes.
@@ -213,6 +218,9 @@ def pairs_near(centres, ends, frames, first, second, sphere_reach, capsule_reach
     clear a fifth as many pairs), and none where the segments are nearer than the two
     geometries' ``inner`` radii (G,) (0: none), the radii of capsules about the same segments
     inside their hulls: the hulls then meet, and no plane can separate them.
+    ``sure[i, k]`` is set where the segments are nearer than ``sure_reach[k]`` (K,) (at most 0:
+    no such test): the pair's inner capsules overlap so deeply that two convex solids holding
+    them collide (the caller gives a reach only where coal's geometries are such solids).
     Only entries already set are tested; a NaN distance never clears one."""
     N, K = near.shape
     for i in range(N):
@@ -238,6 +246,10 @@ def pairs_near(centres, ends, frames, first, second, sphere_reach, capsule_reach
                 ends[i, b, 1, 0], ends[i, b, 1, 1], ends[i, b, 1, 2])
             if g > r * r:
                 near[i, k] = False
+                continue
+            r = sure_reach[k]
+            if r > 0.0 and g < r * r:
+                sure[i, k] = True
                 continue
             if _inner_meet(g, inner[a], inner[b]):
                 continue

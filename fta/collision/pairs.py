@@ -96,6 +96,10 @@ class _Sphere:
     planes: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None
     #: the radius of a capsule about the same segment inside the geometry's hull (0: none)
     inner_radius: float = 0.0
+    #: whether coal's geometry is a convex solid (a primitive or a convex, not a mesh): it
+    #: holds that inner capsule, and coal finds it in collision wherever the capsule overlaps
+    #: another such solid
+    solid: bool = False
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -156,8 +160,10 @@ def _sphere(g: pin.GeometryObject) -> _Sphere | None:
         rotation = np.asarray(g.placement.rotation, dtype=float)
         normals = planes[0] @ rotation.T
         planes = (normals, planes[1] + normals @ np.asarray(g.placement.translation, float))
+    solid = isinstance(geo, (pin.coal.ConvexBase, pin.coal.Box, pin.coal.Sphere,
+                             pin.coal.Capsule, pin.coal.Cylinder, pin.coal.Ellipsoid))
     return _Sphere(None if g.parentJoint == 0 else int(g.parentJoint), centre, radius, ends,
-                   capsule_radius, planes=planes, inner_radius=inner)
+                   capsule_radius, planes=planes, inner_radius=inner, solid=solid)
 
 
 def _pool(arm: Arm, objects: Sequence[pin.GeometryObject], threads: int,
@@ -362,14 +368,22 @@ class PairChecker:
         beyond one of the other geometry's supporting planes (True where it is unknown): only
         these can be in collision. A half-space is tested against the other geometry's
         sphere."""
+        return self._near(theta, which, capsules, planes)[0]
+
+    def _near(self, theta: NDArray[np.float64], which: Sequence[int], capsules: bool = True,
+              planes: bool = True) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
+        """:meth:`near`, and (N, len(which)) where each pair is surely in collision: two
+        convex solids whose inner capsules overlap by more than :data:`BOUND_SLACK`."""
         involved = sorted({i for k in which for i in self.pairs[k]})
         c, ends, frames = self.place(theta, involved, capsules)
         out = np.ones((len(theta), len(which)), bool)
-        first, second, sphere, capsule, halves = self._pair_tests(tuple(which))
+        sure = np.zeros((len(theta), len(which)), bool)
+        first, second, sphere, capsule, solid, halves = self._pair_tests(tuple(which))
         if len(theta):  # (without capsules, ``ends`` is empty and no pair has a capsule test)
-            pairs_near(c, ends, frames, first, second, sphere,
-                       capsule if capsules else np.full(len(which), -1.0),
-                       *(self._planes if planes else self._no_planes), out)
+            none = np.full(len(which), -1.0)
+            pairs_near(c, ends, frames, first, second, sphere, capsule if capsules else none,
+                       solid if capsules else none,
+                       *(self._planes if planes else self._no_planes), out, sure)
         for col in halves:  # a sphere against a half-space
             a, b = self.pairs[which[col]]
             sa, sb = self.spheres[a], self.spheres[b]
@@ -378,7 +392,7 @@ class PairChecker:
             assert half.plane is not None
             n, d = half.plane
             out[:, col] = c[:, other] @ n - self.radii[other] <= d  # the sphere reaches in
-        return out
+        return out, sure
 
     def swept_near(self, theta: NDArray[np.float64], which: Sequence[int],
                    turned: Sequence[int] | NDArray[np.int64], centre: NDArray[np.float64],
@@ -393,7 +407,7 @@ class PairChecker:
             return out
         involved = sorted({i for k in which for i in self.pairs[k]})
         c, ends, frames = self.place(theta, involved, True)
-        _, _, sphere, capsule, halves = self._pair_tests(tuple(which))
+        _, _, sphere, capsule, _, halves = self._pair_tests(tuple(which))
         assert not halves
         moved = np.asarray(turned, np.int64)
         still = np.array([a + b - t for (a, b), t in zip((self.pairs[k] for k in which), moved,
@@ -440,8 +454,10 @@ class PairChecker:
     def _pair_tests(self, which: tuple[int, ...]) -> tuple[Any, ...]:
         """Per pair of ``which``: its geometries, the distance of their sphere centres and of
         their capsules' segments below which they may touch (:data:`SPHERE_SLACK` and
-        :data:`BOUND_SLACK` added; -1: no such test), and the positions of the pairs of a
-        sphere and a half-space (kept for each ``which`` asked for)."""
+        :data:`BOUND_SLACK` added; -1: no such test), the distance of the segments below which
+        two convex solids surely collide (their inner radii less :data:`BOUND_SLACK`; -1:
+        not both such solids), and the positions of the pairs of a sphere and a half-space
+        (kept for each ``which`` asked for)."""
         cache = self._pair_tests_kept
         if which in cache:
             return cache[which]
@@ -449,6 +465,7 @@ class PairChecker:
         second = np.array([self.pairs[k][1] for k in which], np.int64)
         sphere = np.full(len(which), -1.0)
         capsule = np.full(len(which), -1.0)
+        solid = np.full(len(which), -1.0)
         planes: list[int] = []
         for col, k in enumerate(which):
             sa, sb = (self.spheres[i] for i in self.pairs[k])
@@ -461,7 +478,9 @@ class PairChecker:
             if sa.ends is not None and sb.ends is not None:
                 capsule[col] = ((sa.capsule_radius + sb.capsule_radius) * (1.0 + SPHERE_SLACK)
                                 + BOUND_SLACK)
-        cache[which] = first, second, sphere, capsule, planes
+                if sa.solid and sb.solid and sa.inner_radius > 0 and sb.inner_radius > 0:
+                    solid[col] = sa.inner_radius + sb.inner_radius - BOUND_SLACK
+        cache[which] = first, second, sphere, capsule, solid, planes
         return cache[which]
 
     def _pool(self, k: int) -> Any:
@@ -490,15 +509,17 @@ class PairChecker:
         """(N,) whether any of the pairs ``which`` (indices into :attr:`pairs`, default all) is
         in collision at each chain configuration ``theta`` (N, n). Coal checks a pair only
         where the bounding spheres and capsules overlap and no earlier pair already collides,
-        and a pair with a mesh only where the hulls collide too."""
+        and a pair with a mesh only where the hulls collide too; a configuration at which two
+        convex solids' inner capsules overlap is in collision without asking coal."""
         theta = np.atleast_2d(np.asarray(theta, dtype=float))
         which = list(range(len(self.pairs))) if which is None else [int(k) for k in which]
         hit = np.zeros(len(theta), bool)
         if not which or not len(theta):
             return hit
-        near = self.near(theta, which)
+        near, sure = self._near(theta, which)
+        hit |= sure.any(axis=1)  # (coal would say so)
         asked = set(np.flatnonzero(near.any(axis=0)).tolist())  # the pairs coal may see
-        if not asked:
+        if not asked or hit.all():
             return hit
         q = self.arm.configuration(theta)
         for col in self._order(which):
