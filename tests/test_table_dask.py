@@ -23,6 +23,9 @@ import fta
 from fta.cli import main
 from fta.errors import FtaError, OptionError
 from fta.table import CHECKPOINT, build_table
+from fta.table.cells import cell_locks, compute_part, shared_full, table_cells
+from fta.table.formats import prepare_checkpoint
+from fta.table.options import table_options
 
 #: Seven cells of about a second each: long enough to kill a worker in the middle of the run.
 OPTS = dict(measures=["manipulability"], values=5, samples=30_000, seed=7, progress=False)
@@ -220,12 +223,69 @@ def test_tolerance_table_on_the_cluster_is_the_local_one(tmp_path, panda, cluste
     _same_table(here.folder, there.folder)
 
 
-def test_a_split_workspace_table_is_the_cluster_s_whole_cells(tmp_path, panda, cluster,
-                                                              panda_split_opts,
-                                                              panda_split_reference):
-    """The cluster computes every cell whole (the local pool splits panda_joint3's and
-    panda_joint4's workspace cells into parts, and joint 3's share out a lock and its mirror
-    image once: tests/test_tables.py holds the pool to the serial table): the serial bytes."""
+def _keys_seen(client, prefix: str) -> set[str]:
+    """The task keys starting with ``prefix`` that the scheduler has handled (its log)."""
+    def keys(dask_scheduler, prefix=prefix):
+        return sorted({str(t[0]) for t in dask_scheduler.transition_log
+                       if str(t[0]).startswith(prefix)})
+
+    return set(client.run_on_scheduler(keys))
+
+
+def test_a_split_workspace_table_on_the_cluster_is_the_serial_one(tmp_path, panda, cluster,
+                                                                  panda_split_opts,
+                                                                  panda_split_reference):
+    """The cluster splits panda_joint3's and panda_joint4's workspace cells into parts as the
+    local pool does (joint 3's sharing out a lock and its mirror image once; tests/test_tables.py
+    holds the pool to the serial table), each part a task, and writes the serial bytes."""
     there = build_table(panda, out=tmp_path / "cluster", scheduler=cluster[1],
                         **panda_split_opts)
     _same_table(panda_split_reference, there.folder)
+    opts, _ = table_options(panda, pairs=False, task=None, index="yoshikawa", points=None,
+                            **{k: v for k, v in panda_split_opts.items() if k != "progress"})
+    split = {c.key for c in table_cells(panda, opts) if c.joints != ("panda_joint1",)}
+    parts = _keys_seen(cluster[1], "fta-part")
+    assert {k.split("-")[2] for k in parts} == split and len(split) == 2
+    assert len(parts) >= 4
+    assert not list((there.folder / CHECKPOINT).glob("*.part*.json"))  # parts removed
+
+
+def test_a_cluster_run_resumes_from_part_files(tmp_path, panda, cluster, panda_split_opts,
+                                               panda_split_reference):
+    """A part file left by an interrupted run: the cluster does not compute that part again,
+    sends it with the task that finishes the cell, and writes the serial bytes."""
+    out = tmp_path / "resumed"
+    opts, _ = table_options(panda, pairs=False, task=None, index="yoshikawa", points=None,
+                            **{k: v for k, v in panda_split_opts.items() if k != "progress"})
+    folder, _ = prepare_checkpoint(out, opts, force=False)
+    (cell,) = [c for c in table_cells(panda, opts) if c.joints == ("panda_joint4",)]
+    locks = cell_locks(panda, cell, opts)
+    compute_part(panda, cell, opts, None, folder, shared_full(panda, opts, [cell]), 0,
+                 locks[0::5])
+    before = _keys_seen(cluster[1], f"fta-part000-{cell.key}-")
+    there = build_table(panda, out=out, scheduler=cluster[1], **panda_split_opts)
+    _same_table(panda_split_reference, there.folder)
+    assert _keys_seen(cluster[1], f"fta-part000-{cell.key}-") == before
+    assert _keys_seen(cluster[1], f"fta-part001-{cell.key}-")
+
+
+def test_the_task_finishing_a_cell_reads_the_parts_the_client_sends(tmp_path, panda, cluster,
+                                                                    panda_split_opts):
+    """The workers share no files with the client: a part's values reach the cell only in the
+    finishing task's arguments. A part file edited on the client shows in the cell."""
+    out = tmp_path / "edited"
+    opts, _ = table_options(panda, pairs=False, task=None, index="yoshikawa", points=None,
+                            **{k: v for k, v in panda_split_opts.items() if k != "progress"})
+    folder, _ = prepare_checkpoint(out, opts, force=False)
+    (cell,) = [c for c in table_cells(panda, opts) if c.joints == ("panda_joint4",)]
+    locks = cell_locks(panda, cell, opts)
+    compute_part(panda, cell, opts, None, folder, shared_full(panda, opts, [cell]), 0,
+                 locks[0::5])
+    path = next(folder.glob(f"{cell.key}.part000.json"))
+    record = json.loads(path.read_text())
+    assert record["locks"][0] == list(locks[0])
+    record["loss"][0] = 0.123456789
+    path.write_text(json.dumps(record))
+    build_table(panda, out=out, scheduler=cluster[1], **panda_split_opts)
+    finished = json.loads((folder / f"{cell.key}.json").read_text())
+    assert finished["grid"][0] == list(locks[0]) and finished["loss"][0] == 0.123456789

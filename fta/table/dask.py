@@ -1,10 +1,13 @@
 """A runner for a lock table's cells as tasks on a ``dask.distributed`` cluster.
 
-The only module that imports Dask, and only when a cluster runs the cells. A worker computes a
-cell with the same :func:`~fta.table.cells.compute_cell` from the same seed and sends back the
-exact bytes of the cell file it wrote; the client writes them into the table's checkpoint folder
-as they arrive, so the workers need no shared file system. ``docs/dask.md`` tells how it behaves
-when workers die.
+The only module that imports Dask, and only when a cluster runs the cells. The tasks are those
+of the local pool (:func:`~fta.table.schedule.plan`): whole cells, and the parts of a split
+workspace cell, each a share of its lock values. A worker computes one with the same
+:func:`~fta.table.cells.compute_cell` or :func:`~fta.table.cells.compute_part` from the same
+seed and sends back the exact bytes of the file it wrote; the client writes them into the
+table's checkpoint folder as they arrive, and sends a split cell's part files with the task
+that finishes it, so the workers need no shared file system. ``docs/dask.md`` tells how it
+behaves when workers die.
 """
 
 from __future__ import annotations
@@ -25,10 +28,11 @@ from fta.errors import ClusterError, FtaError, OptionError
 from fta.files import atomic_write
 from fta.measures.workspace import FullWorkspace
 from fta.robot import Arm
-from fta.table.cells import Cell, compute_cell
-from fta.table.formats import cell_path
+from fta.table.cells import Cell, cell_parts, compute_cell, compute_part
+from fta.table.formats import cell_path, part_path
 from fta.table.options import TableOptions
 from fta.table.runners import Progress, Runner
+from fta.table.schedule import Job, plan
 
 #: Seconds to wait for the scheduler to answer before giving up.
 CONNECT_TIMEOUT = 5.0
@@ -63,9 +67,11 @@ def _connect(scheduler: Any) -> tuple[Any, bool]:
     return client, True
 
 
-def _cell_task(arm: Arm, cell: Cell, opts: TableOptions, points: NDArray[np.float64] | None,
-               full: FullWorkspace | None) -> tuple[str, str | FtaError]:
-    """On a worker: compute one cell; ``("ok", file text)`` or ``("error", the FtaError)``."""
+def _cell_task(arm: Arm, job: Job, opts: TableOptions, points: NDArray[np.float64] | None,
+               full: FullWorkspace | None, parts: dict[str, str]
+               ) -> tuple[str, str | FtaError]:
+    """On a worker: compute one cell (from its finished ``parts``, file name to text) or one
+    part of a cell; ``("ok", the text of the file written)`` or ``("error", the FtaError)``."""
     if __version__ != opts.fta_version:
         return "error", ClusterError(f"worker runs fta {__version__}, the client fta "
                                      f"{opts.fta_version}: install the same version everywhere")
@@ -76,8 +82,15 @@ def _cell_task(arm: Arm, cell: Cell, opts: TableOptions, points: NDArray[np.floa
     except (ImportError, ValueError):
         base = None
     # a fresh folder per attempt: a partial left by another table must never be reused
+    cell = job.cell
     folder = Path(tempfile.mkdtemp(prefix=f"fta-{cell.key}-", dir=base))
     try:
+        if job.part is not None:
+            assert job.locks is not None, "a part has its lock values"
+            compute_part(arm, cell, opts, points, folder, full, job.part, job.locks)
+            return "ok", part_path(folder, cell.key, job.part).read_text()
+        for name, text in parts.items():
+            (folder / name).write_text(text)
         compute_cell(arm, cell, opts, points, folder, full)
         return "ok", cell_path(folder, cell.key).read_text()
     except FtaError as exc:  # deterministic: retrying would fail the same way
@@ -86,15 +99,18 @@ def _cell_task(arm: Arm, cell: Cell, opts: TableOptions, points: NDArray[np.floa
         shutil.rmtree(folder, ignore_errors=True)
 
 
-def _task_key(cell: Cell, opts: TableOptions) -> str:
-    """A key naming the cell and its options: the same work submitted twice is computed once."""
+def _task_key(job: Job, opts: TableOptions) -> str:
+    """A key naming the cell (or part) and its options: the same work submitted twice is
+    computed once."""
     digest = hashlib.sha256(json.dumps(opts.fingerprint(), sort_keys=True).encode()).hexdigest()
-    return f"fta-cell-{cell.key}-{digest[:16]}"
+    what = "cell" if job.part is None else f"part{job.part:03d}"
+    return f"fta-{what}-{job.cell.key}-{digest[:16]}"
 
 
 def cluster(scheduler: Any) -> Runner:
     """A runner computing the cells on the cluster of ``scheduler`` (an address such as
-    ``tcp://HOST:8786``, or a ``distributed.Client``), each cell file written as it arrives.
+    ``tcp://HOST:8786``, or a ``distributed.Client``), workspace cells split into parts as on
+    the local pool, each cell and part file written as it arrives.
 
     The runner raises:
         ClusterError: Dask is not installed, the scheduler is unreachable, or a cell failed.
@@ -109,14 +125,25 @@ def cluster(scheduler: Any) -> Runner:
         from distributed import as_completed  # lazy: optional extra (fta[dask])
 
         address = _address(scheduler) or getattr(client.scheduler, "address", None)
+        jobs, waiting = plan(arm, todo, opts, points, folder, full)
         futures: list[Any] = []
+        submitted: dict[str, Job] = {}
+
+        def submit(job: Job) -> Any:
+            # a cell's task carries its finished parts (none for a cell not split)
+            parts = {} if job.part is not None else {
+                p.name: p.read_text() for p in cell_parts(folder, job.cell)}
+            fut = client.submit(_cell_task, arm, job, opts, points, full, parts,
+                                key=_task_key(job, opts), retries=RETRIES, pure=False)
+            submitted[fut.key] = job
+            futures.append(fut)
+            return fut
+
         try:
-            futures = [client.submit(_cell_task, arm, c, opts, points, full,
-                                     key=_task_key(c, opts), retries=RETRIES, pure=False)
-                       for c in todo]
-            cells = {f.key: c for f, c in zip(futures, todo)}
-            for fut in as_completed(futures, loop=client.loop):
-                cell = cells[fut.key]
+            done = as_completed([submit(j) for j in jobs], loop=client.loop)
+            for fut in done:
+                job = submitted[fut.key]
+                cell = job.cell
                 try:
                     _, payload = fut.result()
                 except Exception as exc:
@@ -125,7 +152,15 @@ def cluster(scheduler: Any) -> Runner:
                         f"the cluster: {type(exc).__name__}: {exc}", address=address) from exc
                 if isinstance(payload, FtaError):
                     raise payload  # the worker's error, message and fields as raised there
+                if job.part is not None:
+                    atomic_write(part_path(folder, cell.key, job.part), payload)
+                    waiting[cell.key] -= 1
+                    if waiting[cell.key] == 0:
+                        done.add(submit(Job(cell)))
+                    continue
                 atomic_write(cell_path(folder, cell.key), payload)
+                for p in cell_parts(folder, cell):  # as the worker's compute_cell did its own
+                    p.unlink(missing_ok=True)
                 progress.update()
         finally:
             if futures:
