@@ -17,11 +17,14 @@ from fta.collision import collision_geometry, collision_models, self_collision, 
 from fta.collision.bounds import (
     PLANES,
     bounding_capsule,
+    convex_solid,
     hull_points,
     inner_radius,
     pairs_near,
     support_planes,
 )
+from fta.collision.geometry import convex_hull
+from fta.collision.pairs import GJK_TOLERANCE
 from fta.errors import CollisionError, OptionError
 from fta.robot import registry as reg
 from fta.sampling import uniform
@@ -67,10 +70,12 @@ def test_fraction_matches_a_plain_pinocchio_loop_with_the_srdf(name: str) -> Non
 def pinocchio_loop(arm: fta.Arm, geom: pin.GeometryModel, srdf: Path,
                    theta: np.ndarray) -> np.ndarray:
     """Pinocchio's own answers: every pair of ``geom`` but the SRDF's disabled ones, checked
-    per configuration (stop at the first collision)."""
+    per configuration (stop at the first collision), with fta's GJK tolerance."""
     geom.addAllCollisionPairs()
     pin.removeCollisionPairs(arm.model, geom, str(srdf))
     data, gdata = arm.model.createData(), geom.createData()
+    for request in gdata.collisionRequests:
+        request.gjk_tolerance = GJK_TOLERANCE
     return np.array([pin.computeCollisions(arm.model, data, geom, gdata, q, True)
                      for q in arm.configuration(theta)])
 
@@ -451,6 +456,38 @@ def test_inner_capsule_of_a_box_in_closed_form() -> None:
     assert inner_radius(pin.coal.Capsule(0.1, 0.4), np.array([[0, 0, -0.2], [0, 0, 0.2]])) == 0.1
     assert inner_radius(pin.coal.Capsule(0.1, 0.4), np.array([[0, 0, -0.1], [0, 0, 0.2]])) == 0.0
     assert inner_radius(pin.coal.Cylinder(0.1, 0.4), np.array([[0, 0, -0.2], [0, 0, 0.2]])) == 0.0
+
+
+def test_convex_solids_are_the_shapes_coal_treats_as_their_points_hull() -> None:
+    assert all(convex_solid(g) for g in (pin.coal.Box(1, 2, 3), pin.coal.Sphere(0.1),
+                                         pin.coal.Capsule(0.1, 0.4)))
+    assert not convex_solid(pin.coal.Cylinder(0.1, 0.4))  # (no inner capsule about its axis)
+    # a cube whose top is dented in to its centre: the mesh, and a convex that keeps its
+    # triangles (a URDF's <convex> tag), are no solids; its hull is
+    corners = [[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)]
+    vertices = np.array([*corners, [0.0, 0.0, 0.5]])
+    top = [(1, 3, 8), (3, 7, 8), (7, 5, 8), (5, 1, 8)]
+    sides = [(0, 2, 3), (0, 3, 1), (4, 5, 7), (4, 7, 6), (0, 1, 5), (0, 5, 4), (2, 6, 7),
+             (2, 7, 3), (0, 4, 6), (0, 6, 2)]
+    mesh = pin.coal.BVHModelOBBRSS()
+    mesh.beginModel(len(top) + len(sides), len(vertices))
+    for v in vertices:
+        mesh.addVertex(v)
+    for t in top + sides:
+        mesh.addTriangle(*(vertices[i] for i in t))
+    mesh.endModel()
+    assert not convex_solid(mesh)
+    mesh.buildConvexRepresentation(False)
+    assert mesh.convex.num_polygons == 14 and not convex_solid(mesh.convex)
+    obj = pin.GeometryObject("dented", 0, pin.SE3.Identity(), mesh)
+    hull = convex_hull(obj, faces=True)
+    assert hull is not None and convex_solid(hull.geometry)
+    # every hull of Panda's hull model is one
+    arm = fta.load("panda")
+    geom = self_collision(arm, workers=1, model="hull").geometry
+    convex = [o.geometry for o in geom.geometryObjects
+              if isinstance(o.geometry, pin.coal.ConvexBase)]
+    assert len(convex) >= 9 and all(convex_solid(g) for g in convex)
 
 
 def test_plane_test_clears_a_capsule_beyond_a_face_only() -> None:

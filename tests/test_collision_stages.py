@@ -16,7 +16,7 @@ import pytest
 
 import fta
 from fta.collision import self_collision
-from fta.collision.pairs import PairChecker
+from fta.collision.pairs import GJK_TOLERANCE, PairChecker
 from fta.sampling import uniform
 from tests.collision_arms import CUBE, FORK, write_fork
 
@@ -25,7 +25,7 @@ def plain(arm: fta.Arm, geom: pin.GeometryModel, pairs: list[tuple[int, int]],
           theta: np.ndarray) -> np.ndarray:
     """Coal's answer, Pinocchio's loop over the pairs: a fresh ``GeometryData`` per
     configuration, every GJK started from coal's default guess (none cached from an earlier
-    call, nor from an earlier triangle of the same call)."""
+    call, nor from an earlier triangle of the same call) with fta's tolerance."""
     model = pin.GeometryModel()
     for g in geom.geometryObjects:
         model.addGeometryObject(g)
@@ -37,6 +37,7 @@ def plain(arm: fta.Arm, geom: pin.GeometryModel, pairs: list[tuple[int, int]],
         gdata = model.createData()
         for request in gdata.collisionRequests:
             request.gjk_initial_guess = pin.coal.GJKInitialGuess.DefaultGuess
+            request.gjk_tolerance = GJK_TOLERANCE
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", DeprecationWarning)
                 request.enable_cached_gjk_guess = False

@@ -48,6 +48,38 @@ def hull_points(geo: object) -> NDArray[np.float64] | None:
     return None
 
 
+def convex_solid(geo: object) -> bool:
+    """Whether coal treats geometry ``geo`` as the convex solid its points span, so that it
+    collides wherever a capsule inside that hull overlaps another such solid: a box, a sphere,
+    a capsule, or a convex whose polygons are all facets of its points' hull, over every hull
+    vertex (a ``Convex`` fta builds with qhull is). Not a mesh (coal intersects its
+    triangles), nor a convex whose polygons are a mesh that is not convex (a URDF's
+    ``<convex>`` tag keeps the mesh's own triangles, and coal's support climbs them to a
+    local maximum)."""
+    if isinstance(geo, pin.coal.Box | pin.coal.Sphere | pin.coal.Capsule):
+        return True
+    if not isinstance(geo, pin.coal.ConvexBase) or not getattr(geo, "num_polygons", 0):
+        return False
+    found = _hull(geo)
+    if found is None:
+        return False
+    points, hull = found
+    polygons = [geo.polygons(i) for i in range(geo.num_polygons)]
+    if any(p.size() != 3 for p in polygons):
+        return False
+    corners = np.array([[p[0], p[1], p[2]] for p in polygons], np.int64)
+    if set(np.unique(corners).tolist()) != set(hull.vertices.tolist()):
+        return False
+    a, b, c = (points[corners[:, k]] for k in range(3))
+    normal = np.cross(b - a, c - a)
+    size = np.linalg.norm(normal, axis=1)
+    live = size > 1e-300
+    height = np.einsum("tk,pk->tp", normal[live] / size[live, None], points) - np.einsum(
+        "tk,tk->t", normal[live] / size[live, None], a[live])[:, None]
+    tol = 1e-9 * max(1.0, float(np.abs(points).max()))
+    return bool(np.all((height <= tol).all(axis=1) | (height >= -tol).all(axis=1)))
+
+
 def segment_reach(points: NDArray[np.float64], ends: NDArray[np.float64]) -> float:
     """The largest distance of ``points`` (P, 3) from the segment ``ends`` (2, 3)."""
     d = ends[1] - ends[0]

@@ -19,6 +19,7 @@ from numpy.typing import NDArray
 
 from fta.collision.bounds import (
     bounding_capsule,
+    convex_solid,
     inner_radius,
     pairs_near,
     place_points,
@@ -50,12 +51,20 @@ BOUND_SLACK = 1e-4
 _FRAME = np.vstack([np.zeros(3), np.eye(3)])
 
 
+#: GJK's tolerance in every collision request fta makes (coal's default is 1e-6). With the
+#: default, coal's collision-only test (no contact points, as Pinocchio asks) called 25 of
+#: 582,070 pair checks of Panda's hulls free that coal's own distance puts 0.1 mm to 12 cm
+#: deep in each other (random configurations, half with the wrist folded back; docs/
+#: collisions.md, Method); at 1e-8 none.
+GJK_TOLERANCE = 1e-8
+
+
 def memoryless(data: Any) -> Any:
     """A ``pin.GeometryData`` whose GJK starts from coal's default guess at every query, not
     from the last query's result as Pinocchio sets it (``enable_cached_gjk_guess``): within
     GJK's tolerance of contact that start decides answers, so they depended on the order of a
     batch, its split among threads and what a process checked before (docs/collisions.md,
-    Method, and the one dependence left).
+    Method, and the one dependence left). Its tolerance is :data:`GJK_TOLERANCE`.
 
     Args:
         data: the geometry data (changed in place).
@@ -68,6 +77,7 @@ def memoryless(data: Any) -> Any:
         for request in data.collisionRequests:
             request.enable_cached_gjk_guess = False
             request.gjk_initial_guess = pin.coal.GJKInitialGuess.DefaultGuess
+            request.gjk_tolerance = GJK_TOLERANCE
     return data
 
 
@@ -96,9 +106,9 @@ class _Sphere:
     planes: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None
     #: the radius of a capsule about the same segment inside the geometry's hull (0: none)
     inner_radius: float = 0.0
-    #: whether coal's geometry is a convex solid (a primitive or a convex, not a mesh): it
-    #: holds that inner capsule, and coal finds it in collision wherever the capsule overlaps
-    #: another such solid
+    #: whether coal's geometry is the convex solid of its points
+    #: (:func:`~fta.collision.bounds.convex_solid`): it holds that inner capsule, and coal
+    #: finds it in collision wherever the capsule overlaps another such solid
     solid: bool = False
 
 
@@ -160,8 +170,7 @@ def _sphere(g: pin.GeometryObject) -> _Sphere | None:
         rotation = np.asarray(g.placement.rotation, dtype=float)
         normals = planes[0] @ rotation.T
         planes = (normals, planes[1] + normals @ np.asarray(g.placement.translation, float))
-    solid = isinstance(geo, (pin.coal.ConvexBase, pin.coal.Box, pin.coal.Sphere,
-                             pin.coal.Capsule, pin.coal.Cylinder, pin.coal.Ellipsoid))
+    solid = inner > 0.0 and convex_solid(geo)
     return _Sphere(None if g.parentJoint == 0 else int(g.parentJoint), centre, radius, ends,
                    capsule_radius, planes=planes, inner_radius=inner, solid=solid)
 
