@@ -96,10 +96,11 @@ def ur5() -> fta.Arm:
 
 
 #: A Panda workspace table small enough for a test, shared by the split-cell tests of
-#: test_tables.py and the cluster test of test_table_dask.py: the first joint (never split),
-#: panda_joint3 (mirrored: -t is measured at +t, so its parts share out half the locks) and
-#: panda_joint4 (split into parts on a pool), 5 values, a fixed small budget: the tests compare
-#: bytes and lock keys, and a cell's parts are set by its lock count, not its samples.
+#: test_tables.py and the cluster tests of test_table_dask.py: the first joint (never split
+#: without collisions), panda_joint3 (mirrored: -t is measured at +t, so its parts share out
+#: half the locks) and panda_joint4 (split into parts on a pool or a cluster), 5 values, a
+#: fixed small budget: the tests compare bytes and lock keys, and a cell's parts are set by
+#: its lock count, not its samples.
 PANDA_SPLIT_OPTS = dict(joints="panda_joint1,panda_joint3,panda_joint4", measures=["workspace"],
                         values=5, samples=5_000, seed=3, progress=False)
 
@@ -112,7 +113,7 @@ def panda_split_opts() -> dict:
 @pytest.fixture(scope="session")
 def panda_split_reference(tmp_path_factory, panda) -> Path:
     """The table of PANDA_SPLIT_OPTS computed cell by cell in this process (no parts): what a
-    pool (parts) and a cluster (whole cells) must write byte for byte."""
+    pool and a cluster (both in parts) must write byte for byte."""
     out = tmp_path_factory.mktemp("split") / "serial"
     fta.build_table(panda, out=out, workers=1, **PANDA_SPLIT_OPTS)
     return out

@@ -223,11 +223,13 @@ def test_tolerance_table_on_the_cluster_is_the_local_one(tmp_path, panda, cluste
     _same_table(here.folder, there.folder)
 
 
-def _keys_seen(client, prefix: str) -> set[str]:
-    """The task keys starting with ``prefix`` that the scheduler has handled (its log)."""
-    def keys(dask_scheduler, prefix=prefix):
+def _keys_sent(client, prefix: str, since: float = 0.0) -> set[str]:
+    """The task keys starting with ``prefix`` that the scheduler sent to a worker after time
+    ``since`` (its transition log: key, start, finish, ..., time)."""
+    def keys(dask_scheduler, prefix=prefix, since=since):
         return sorted({str(t[0]) for t in dask_scheduler.transition_log
-                       if str(t[0]).startswith(prefix)})
+                       if str(t[0]).startswith(prefix) and t[2] == "processing"
+                       and t[-1] > since})
 
     return set(client.run_on_scheduler(keys))
 
@@ -244,7 +246,7 @@ def test_a_split_workspace_table_on_the_cluster_is_the_serial_one(tmp_path, pand
     opts, _ = table_options(panda, pairs=False, task=None, index="yoshikawa", points=None,
                             **{k: v for k, v in panda_split_opts.items() if k != "progress"})
     split = {c.key for c in table_cells(panda, opts) if c.joints != ("panda_joint1",)}
-    parts = _keys_seen(cluster[1], "fta-part")
+    parts = _keys_sent(cluster[1], "fta-part")
     assert {k.split("-")[2] for k in parts} == split and len(split) == 2
     assert len(parts) >= 4
     assert not list((there.folder / CHECKPOINT).glob("*.part*.json"))  # parts removed
@@ -262,11 +264,11 @@ def test_a_cluster_run_resumes_from_part_files(tmp_path, panda, cluster, panda_s
     locks = cell_locks(panda, cell, opts)
     compute_part(panda, cell, opts, None, folder, shared_full(panda, opts, [cell]), 0,
                  locks[0::5])
-    before = _keys_seen(cluster[1], f"fta-part000-{cell.key}-")
+    start = time.time()
     there = build_table(panda, out=out, scheduler=cluster[1], **panda_split_opts)
     _same_table(panda_split_reference, there.folder)
-    assert _keys_seen(cluster[1], f"fta-part000-{cell.key}-") == before
-    assert _keys_seen(cluster[1], f"fta-part001-{cell.key}-")
+    assert not _keys_sent(cluster[1], f"fta-part000-{cell.key}-", start)
+    assert _keys_sent(cluster[1], f"fta-part001-{cell.key}-", start)
 
 
 def test_the_task_finishing_a_cell_reads_the_parts_the_client_sends(tmp_path, panda, cluster,

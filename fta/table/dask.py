@@ -29,7 +29,7 @@ from fta.files import atomic_write
 from fta.measures.workspace import FullWorkspace
 from fta.robot import Arm
 from fta.table.cells import Cell, cell_parts, compute_cell, compute_part
-from fta.table.formats import cell_path, part_path
+from fta.table.formats import cell_path, part_path, partial_path
 from fta.table.options import TableOptions
 from fta.table.runners import Progress, Runner
 from fta.table.schedule import Job, plan
@@ -68,10 +68,12 @@ def _connect(scheduler: Any) -> tuple[Any, bool]:
 
 
 def _cell_task(arm: Arm, job: Job, opts: TableOptions, points: NDArray[np.float64] | None,
-               full: FullWorkspace | None, parts: dict[str, str]
+               full: FullWorkspace | None, files: dict[str, str]
                ) -> tuple[str, str | FtaError]:
-    """On a worker: compute one cell (from its finished ``parts``, file name to text) or one
-    part of a cell; ``("ok", the text of the file written)`` or ``("error", the FtaError)``."""
+    """On a worker: compute one cell or one part of a cell, resuming from ``files`` (name to
+    text: the cell's finished parts and partial file, or the part's own file, from the
+    client's checkpoint folder); ``("ok", the text of the file written)`` or ``("error", the
+    FtaError)``."""
     if __version__ != opts.fta_version:
         return "error", ClusterError(f"worker runs fta {__version__}, the client fta "
                                      f"{opts.fta_version}: install the same version everywhere")
@@ -85,18 +87,29 @@ def _cell_task(arm: Arm, job: Job, opts: TableOptions, points: NDArray[np.float6
     cell = job.cell
     folder = Path(tempfile.mkdtemp(prefix=f"fta-{cell.key}-", dir=base))
     try:
+        for name, text in files.items():
+            (folder / name).write_text(text)
         if job.part is not None:
             assert job.locks is not None, "a part has its lock values"
             compute_part(arm, cell, opts, points, folder, full, job.part, job.locks)
             return "ok", part_path(folder, cell.key, job.part).read_text()
-        for name, text in parts.items():
-            (folder / name).write_text(text)
         compute_cell(arm, cell, opts, points, folder, full)
         return "ok", cell_path(folder, cell.key).read_text()
     except FtaError as exc:  # deterministic: retrying would fail the same way
         return "error", exc
     finally:
         shutil.rmtree(folder, ignore_errors=True)
+
+
+def _resumed(folder: Path, job: Job) -> list[Path]:
+    """The files in the client's checkpoint ``folder`` that ``job`` resumes from: a part's own
+    file, or a cell's partial file and parts."""
+    key = job.cell.key
+    if job.part is not None:
+        own = part_path(folder, key, job.part)
+        return [own] if own.exists() else []
+    partial = partial_path(folder, key)
+    return [*([partial] if partial.exists() else []), *cell_parts(folder, job.cell)]
 
 
 def _task_key(job: Job, opts: TableOptions) -> str:
@@ -125,21 +138,25 @@ def cluster(scheduler: Any) -> Runner:
         from distributed import as_completed  # lazy: optional extra (fta[dask])
 
         address = _address(scheduler) or getattr(client.scheduler, "address", None)
-        jobs, waiting = plan(arm, todo, opts, points, folder, full)
         futures: list[Any] = []
         submitted: dict[str, Job] = {}
-
-        def submit(job: Job) -> Any:
-            # a cell's task carries its finished parts (none for a cell not split)
-            parts = {} if job.part is not None else {
-                p.name: p.read_text() for p in cell_parts(folder, job.cell)}
-            fut = client.submit(_cell_task, arm, job, opts, points, full, parts,
-                                key=_task_key(job, opts), retries=RETRIES, pure=False)
-            submitted[fut.key] = job
-            futures.append(fut)
-            return fut
-
         try:
+            jobs, waiting = plan(arm, todo, opts, points, folder, full)
+            # sent to every worker once (the full arm's workspace with collisions: ~90 MiB),
+            # not with each of the tasks
+            shared = [None if x is None else client.scatter(x, broadcast=True, hash=False)
+                      for x in (arm, points, full)]
+
+            def submit(job: Job) -> Any:
+                files = {p.name: p.read_text() for p in _resumed(folder, job)}
+                finishing = job.part is None and job.cell.key in waiting
+                fut = client.submit(_cell_task, shared[0], job, opts, shared[1], shared[2],
+                                    files, key=_task_key(job, opts), retries=RETRIES,
+                                    pure=False, priority=1 if finishing else 0)
+                submitted[fut.key] = job
+                futures.append(fut)
+                return fut
+
             done = as_completed([submit(j) for j in jobs], loop=client.loop)
             for fut in done:
                 job = submitted[fut.key]
@@ -147,8 +164,9 @@ def cluster(scheduler: Any) -> Runner:
                 try:
                     _, payload = fut.result()
                 except Exception as exc:
+                    what = "cell" if job.part is None else f"part {job.part} of cell"
                     raise ClusterError(
-                        f"cell {cell.key} ({'+'.join(cell.joints)} {cell.measure}) failed on "
+                        f"{what} {cell.key} ({'+'.join(cell.joints)} {cell.measure}) failed on "
                         f"the cluster: {type(exc).__name__}: {exc}", address=address) from exc
                 if isinstance(payload, FtaError):
                     raise payload  # the worker's error, message and fields as raised there
@@ -159,7 +177,8 @@ def cluster(scheduler: Any) -> Runner:
                         done.add(submit(Job(cell)))
                     continue
                 atomic_write(cell_path(folder, cell.key), payload)
-                for p in cell_parts(folder, cell):  # as the worker's compute_cell did its own
+                # as the worker's compute_cell removed its own
+                for p in (partial_path(folder, cell.key), *cell_parts(folder, cell)):
                     p.unlink(missing_ok=True)
                 progress.update()
         finally:
