@@ -5,7 +5,9 @@ each expensive shared fixture built once when pytest-xdist runs the suite on sev
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
+import numpy as np
 import pytest
 from hypothesis import settings
 
@@ -108,6 +110,23 @@ PANDA_SPLIT_OPTS = dict(joints="panda_joint1,panda_joint3,panda_joint4", measure
 @pytest.fixture(scope="session")
 def panda_split_opts() -> dict:
     return dict(PANDA_SPLIT_OPTS)
+
+
+def interrupted_split(arm: fta.Arm, out: Path) -> tuple[Path, Any, np.ndarray]:
+    """The checkpoint an interrupted run of PANDA_SPLIT_OPTS into ``out`` leaves: part 0 of
+    panda_joint4's workspace cell (every fifth lock value, as a pool shares them) evaluated.
+    Returns the checkpoint folder, the cell and its lock values."""
+    from fta.table.cells import cell_locks, compute_part, shared_full, table_cells
+    from fta.table.formats import prepare_checkpoint
+    from fta.table.options import table_options
+
+    opts, _ = table_options(arm, pairs=False, task=None, index="yoshikawa", points=None,
+                            **{k: v for k, v in PANDA_SPLIT_OPTS.items() if k != "progress"})
+    folder, _ = prepare_checkpoint(out, opts, force=False)
+    (cell,) = [c for c in table_cells(arm, opts) if c.joints == ("panda_joint4",)]
+    locks = cell_locks(arm, cell, opts)
+    compute_part(arm, cell, opts, None, folder, shared_full(arm, opts, [cell]), 0, locks[0::5])
+    return folder, cell, locks
 
 
 @pytest.fixture(scope="session")

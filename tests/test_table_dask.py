@@ -23,9 +23,9 @@ import fta
 from fta.cli import main
 from fta.errors import FtaError, OptionError
 from fta.table import CHECKPOINT, build_table
-from fta.table.cells import cell_locks, compute_part, shared_full, table_cells
-from fta.table.formats import prepare_checkpoint
+from fta.table.cells import table_cells
 from fta.table.options import table_options
+from tests.conftest import interrupted_split
 
 #: Seven cells of about a second each: long enough to kill a worker in the middle of the run.
 OPTS = dict(measures=["manipulability"], values=5, samples=30_000, seed=7, progress=False)
@@ -257,13 +257,7 @@ def test_a_cluster_run_resumes_from_part_files(tmp_path, panda, cluster, panda_s
     """A part file left by an interrupted run: the cluster does not compute that part again,
     sends it with the task that finishes the cell, and writes the serial bytes."""
     out = tmp_path / "resumed"
-    opts, _ = table_options(panda, pairs=False, task=None, index="yoshikawa", points=None,
-                            **{k: v for k, v in panda_split_opts.items() if k != "progress"})
-    folder, _ = prepare_checkpoint(out, opts, force=False)
-    (cell,) = [c for c in table_cells(panda, opts) if c.joints == ("panda_joint4",)]
-    locks = cell_locks(panda, cell, opts)
-    compute_part(panda, cell, opts, None, folder, shared_full(panda, opts, [cell]), 0,
-                 locks[0::5])
+    _, cell, _ = interrupted_split(panda, out)
     start = time.time()
     there = build_table(panda, out=out, scheduler=cluster[1], **panda_split_opts)
     _same_table(panda_split_reference, there.folder)
@@ -276,13 +270,7 @@ def test_the_task_finishing_a_cell_reads_the_parts_the_client_sends(tmp_path, pa
     """The workers share no files with the client: a part's values reach the cell only in the
     finishing task's arguments. A part file edited on the client shows in the cell."""
     out = tmp_path / "edited"
-    opts, _ = table_options(panda, pairs=False, task=None, index="yoshikawa", points=None,
-                            **{k: v for k, v in panda_split_opts.items() if k != "progress"})
-    folder, _ = prepare_checkpoint(out, opts, force=False)
-    (cell,) = [c for c in table_cells(panda, opts) if c.joints == ("panda_joint4",)]
-    locks = cell_locks(panda, cell, opts)
-    compute_part(panda, cell, opts, None, folder, shared_full(panda, opts, [cell]), 0,
-                 locks[0::5])
+    folder, cell, locks = interrupted_split(panda, out)
     path = next(folder.glob(f"{cell.key}.part000.json"))
     record = json.loads(path.read_text())
     assert record["locks"][0] == list(locks[0])

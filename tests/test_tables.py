@@ -31,8 +31,7 @@ from fta.measures import registry
 from fta.measures.manipulability import ManipulabilityStudy
 from fta.measures.workspace import WorkspaceStudy
 from fta.table import LockTable, TableInterrupted, build_table, cell_seed
-from fta.table.cells import cell_locks, compute_part, shared_full, table_cells
-from fta.table.formats import prepare_checkpoint
+from fta.table.cells import cell_locks, shared_full, table_cells
 from fta.table.options import DEFAULT_TOLERANCE, table_options
 from fta.table.schedule import PART_LOCKS, plan
 from tests.collision_arms import (
@@ -42,6 +41,7 @@ from tests.collision_arms import (
     write_folding,
     write_tipball,
 )
+from tests.conftest import interrupted_split
 
 ROOT = Path(__file__).resolve().parents[1]
 SAMPLES = 1000
@@ -818,13 +818,7 @@ def test_a_cell_resumes_from_its_parts(tmp_path, panda, panda_split_opts, panda_
     """An interrupted pool run leaves part files: a rerun (any runner) evaluates only the
     lock values they do not hold, and writes the same table."""
     out = tmp_path / "resumed"
-    opts, _ = table_options(panda, pairs=False, task=None, index="yoshikawa", points=None,
-                            **{k: v for k, v in panda_split_opts.items() if k != "progress"})
-    folder, _ = prepare_checkpoint(out, opts, force=False)
-    (cell,) = [c for c in table_cells(panda, opts) if c.joints == ("panda_joint4",)]
-    locks = cell_locks(panda, cell, opts)
-    compute_part(panda, cell, opts, None, folder, shared_full(panda, opts, [cell]), 0,
-                 locks[0::5])
+    _, _, locks = interrupted_split(panda, out)
     seen: list[tuple[float, ...]] = []
     real = WorkspaceStudy.losses
 
