@@ -487,7 +487,7 @@ class PairChecker:
             if sa.ends is not None and sb.ends is not None:
                 capsule[col] = ((sa.capsule_radius + sb.capsule_radius) * (1.0 + SPHERE_SLACK)
                                 + BOUND_SLACK)
-                if sa.solid and sb.solid and sa.inner_radius > 0 and sb.inner_radius > 0:
+                if sa.solid and sb.solid:  # (a solid has an inner capsule)
                     solid[col] = sa.inner_radius + sb.inner_radius - BOUND_SLACK
         cache[which] = first, second, sphere, capsule, solid, planes
         return cache[which]
