@@ -29,6 +29,7 @@ from fta.errors import CollisionError, OptionError
 from fta.robot import registry as reg
 from fta.sampling import uniform
 from tests.collision_arms import Q_STAR, sphere_cylinder_distance, write_folding
+from tests.containment import contained
 
 
 @pytest.fixture(scope="module")
@@ -62,8 +63,13 @@ def test_fraction_matches_a_plain_pinocchio_loop_with_the_srdf(name: str) -> Non
     test = self_collision(arm)
     assert test.srdf is not None and test.srdf.name == f"{name}.srdf"
     theta = uniform(arm.limits, 300, seed=4)
-    loop = pinocchio_loop(arm, collision_geometry(arm), test.srdf, theta)
-    np.testing.assert_array_equal(test.in_collision(theta), loop)
+    geom = collision_geometry(arm)
+    loop = pinocchio_loop(arm, geom, test.srdf, theta)
+    # coal's triangle test calls a geometry wholly inside a mesh free: UR5's end box inside
+    # its upper arm or forearm (5 of these 300), by rays from its corners
+    inside = contained(arm, geom, [(p.first, p.second) for p in geom.collisionPairs], theta)
+    np.testing.assert_array_equal(test.in_collision(theta), loop | inside)
+    assert (inside & ~loop).sum() == (5 if name == "ur5" else 0)
     assert 0.0 < loop.mean() < 0.3  # some, but not most, random configurations collide
 
 

@@ -18,7 +18,8 @@ import fta
 from fta.collision import self_collision
 from fta.collision.pairs import GJK_TOLERANCE, PairChecker
 from fta.sampling import uniform
-from tests.collision_arms import CUBE, FORK, write_fork
+from tests.collision_arms import CUBE, FORK, FORK_PIECES, write_fork
+from tests.containment import contained
 
 
 def plain(arm: fta.Arm, geom: pin.GeometryModel, pairs: list[tuple[int, int]],
@@ -69,8 +70,9 @@ def staged_agrees(arm: fta.Arm, random: int, segments: int, seed: int) -> None:
     pairs = [(p.first, p.second) for p in test.geometry.collisionPairs]
     checker = PairChecker(arm, test.geometry, pairs, 1)
 
-    def reference(theta: np.ndarray) -> np.ndarray:
-        return plain(arm, test.geometry, pairs, theta)
+    def reference(theta: np.ndarray) -> np.ndarray:  # (a link wholly inside another too)
+        return plain(arm, test.geometry, pairs, theta) | contained(arm, test.geometry, pairs,
+                                                                   theta)
     theta, want = near_contact(reference, uniform(arm.limits, random, seed=seed), 34)
     assert len(theta) >= random + 34 * segments and 0.05 < want[random:].mean() < 0.95
     np.testing.assert_array_equal(checker.check(theta), want)
@@ -78,11 +80,11 @@ def staged_agrees(arm: fta.Arm, random: int, segments: int, seed: int) -> None:
     assert any(checker._hull_pool(k) is not None for k in range(len(pairs)))
 
 
-def test_staged_check_answers_as_coal_s_meshes_on_a_non_convex_mesh(tmp_path: Path) -> None:
+def test_staged_check_answers_as_the_solids_on_a_non_convex_mesh(tmp_path: Path) -> None:
     staged_agrees(fta.load(str(write_fork(tmp_path))), 400, 40, seed=3)
 
 
-def test_staged_check_answers_as_coal_s_meshes_on_panda() -> None:
+def test_staged_check_answers_as_the_solids_on_panda() -> None:
     staged_agrees(fta.load("panda"), 1200, 30, seed=11)
 
 
@@ -101,7 +103,8 @@ def test_answers_do_not_depend_on_what_was_checked_before() -> None:
     # ~250 segments bisected to contact: with Pinocchio's cached guess 8 of their 8,466
     # configurations changed their answer (20 segments, 884 configurations, showed 1)
     theta = near_contact(pair, uniform(arm.limits, 200_000, seed=2), 34)[0][200_000:]
-    want = plain(arm, test.geometry, [pairs[k]], theta)
+    want = plain(arm, test.geometry, [pairs[k]], theta) | contained(arm, test.geometry,
+                                                                    [pairs[k]], theta)
     assert len(theta) >= 34 * 200 and 0.05 < want.mean() < 0.95
     shuffled = np.random.default_rng(0).permutation(len(theta))
     for hulls in (False, True):
@@ -156,7 +159,7 @@ def test_convex_models_answer_as_coal_where_inner_capsules_decide(model: str) ->
     start[::2, 3] = -2.8  # the wrist folded back against the base: deep collisions
     theta, want = near_contact(reference, start, 34)
     np.testing.assert_array_equal(checker.check(theta), want)
-    _, sure = checker._near(theta, list(range(len(pairs))))
+    _, sure, _ = checker._near(theta, list(range(len(pairs))))
     named = np.argwhere(sure)
     assert len(named) > 50 and want[sure.any(axis=1)].all()
     geom, data, gdata = test.geometry, arm.model.createData(), test.geometry.createData()
@@ -171,13 +174,14 @@ def test_convex_models_answer_as_coal_where_inner_capsules_decide(model: str) ->
         assert result.isCollision()
 
 
-def test_the_hull_model_answers_as_the_convex_hulls_and_sees_a_link_inside_another(
+def test_both_models_answer_as_their_solids_and_see_a_link_inside_another(
         tmp_path: Path) -> None:
-    """The ``hull`` model on the fork arm, against the separating axis theorem on the cube's
-    square and the convex hull of the fork's outline (both prisms overlap in z): the same
-    answer at 3000 random configurations; its hull spans the gap between the prongs, where the
-    mesh is free. And with the cube wholly inside the tall prong, coal's mesh test calls the
-    pair free (it intersects triangles), the hull model in collision."""
+    """The fork arm against the separating axis theorem on the cube's square and, for the
+    ``hull`` model, the convex hull of the fork's outline, for the default model each convex
+    piece of the fork (both prisms overlap in z): the same answers at 3000 random
+    configurations; the hull spans the gap between the prongs, where the fork is free. With
+    the cube wholly inside the tall prong, coal's mesh test calls the pair free (it intersects
+    triangles); both models say collision."""
     arm = fta.load(str(write_fork(tmp_path)))
     hull = self_collision(arm, workers=1, model="hull")
     mesh = self_collision(arm, workers=1)
@@ -188,8 +192,12 @@ def test_the_hull_model_answers_as_the_convex_hulls_and_sees_a_link_inside_anoth
     np.testing.assert_array_equal(hull.check(theta), want)
     # the model goes to a table's workers whole (its hulls keep their faces so as to pickle)
     np.testing.assert_array_equal(pickle.loads(pickle.dumps(hull)).check(theta), want)
-    gap = want & ~mesh.check(theta)
-    assert gap.sum() > 20  # in the hull, not in the mesh
+    # the default model answers as the fork's solid: the union of its convex pieces
+    pieces = [np.array([FORK[i] for i in piece]) for piece in FORK_PIECES]
+    solid = np.any([~_apart(_square(theta), piece) for piece in pieces], axis=0)
+    np.testing.assert_array_equal(mesh.check(theta), solid)
+    gap = want & ~solid
+    assert gap.sum() > 20  # in the hull, not in the fork
     # the cube inside the tall prong (x in [0.3, 0.4], y in [-0.2, 0.3]), clear of its faces
     grid = np.stack(np.meshgrid(np.linspace(-3.1, 3.1, 600), np.linspace(-3.1, 3.1, 600)),
                     -1).reshape(-1, 2)
@@ -198,8 +206,65 @@ def test_the_hull_model_answers_as_the_convex_hulls_and_sees_a_link_inside_anoth
                     & (corners[..., 1] > -0.195) & (corners[..., 1] < 0.295), axis=1)
     held = grid[inside]
     assert len(held) > 5
-    assert not mesh.check(held).any()
-    assert hull.check(held).all()
+    assert hull.check(held).all() and mesh.check(held).all()
+    # coal's mesh test calls it free there (it intersects triangles); fta's test of a point
+    # of each connected part inside the other solid sees it
+    pairs = [(p.first, p.second) for p in mesh.geometry.collisionPairs]
+    assert not plain(arm, mesh.geometry, pairs, held).any()
+
+
+def test_an_obstacle_wholly_inside_a_link_collides(tmp_path: Path) -> None:
+    """The fork arm's cube against a small sphere obstacle it can swallow (both centred in the
+    plane): in collision wherever the sphere comes within its radius of the cube's square or
+    the cube meets the fork's pieces (the separating axis theorem), at random configurations
+    and at ones with the sphere wholly inside the cube, which coal's mesh test calls free (a
+    mesh wholly inside a box is coal's own "collision": its triangles are)."""
+    arm = fta.load(str(write_fork(tmp_path)))
+    scene = tmp_path / "ball.toml"
+    scene.write_text("[[sphere]]\nradius = 0.02\nposition = [-0.6, 0.0, 0.0]\n")
+    test = self_collision(arm, workers=1, scene=scene)
+    pieces = [np.array([FORK[i] for i in piece]) for piece in FORK_PIECES]
+
+    def ball_in_square(theta: np.ndarray) -> np.ndarray:  # the ball's centre, cube's frame
+        a = theta[:, 0] + theta[:, 1]
+        c = (np.stack([0.5 * np.cos(theta[:, 0]), 0.5 * np.sin(theta[:, 0])], 1)
+             + 0.3 * np.stack([np.cos(a), np.sin(a)], 1))
+        d = np.array([-0.6, 0.0]) - c
+        return np.stack([np.cos(a) * d[:, 0] + np.sin(a) * d[:, 1],
+                         -np.sin(a) * d[:, 0] + np.cos(a) * d[:, 1]], 1)
+
+    def want(theta: np.ndarray) -> np.ndarray:
+        gap = np.linalg.norm(np.maximum(np.abs(ball_in_square(theta)) - CUBE, 0.0), axis=1)
+        return (gap < 0.02) | np.any([~_apart(_square(theta), p) for p in pieces], axis=0)
+    theta = uniform(arm.limits, 3000, seed=6)
+    # half of them near the ball: the cube's centre 0.6 m out (q2 = +-1.504), turned to it
+    q2 = np.where(theta[::2, 1] > 0, 1.0, -1.0) * np.arccos(0.2 / 3) + theta[::2, 1] / 20
+    reach = 0.5 + 0.3 * np.exp(1j * q2)
+    theta[::2, 0] = np.pi - np.angle(reach) + theta[::2, 0] / 20
+    theta[::2, 1] = q2
+    ball = np.linalg.norm(np.maximum(np.abs(ball_in_square(theta)) - CUBE, 0.0), axis=1) < 0.02
+    assert ball.sum() > 100
+    np.testing.assert_array_equal(test.check(theta), want(theta))
+    grid = np.stack(np.meshgrid(np.linspace(-3.1, 3.1, 400), np.linspace(-3.1, 3.1, 400)),
+                    -1).reshape(-1, 2)
+    held = grid[np.all(np.abs(ball_in_square(grid)) < CUBE - 0.021, axis=1)]
+    assert len(held) > 5 and test.check(held).all()
+    pairs = [(p.first, p.second) for p in test.geometry.collisionPairs]
+    assert not plain(arm, test.geometry, pairs, held).any()
+
+
+def test_an_open_mesh_is_named_in_the_summary(tmp_path: Path) -> None:
+    """A mesh with a face missing bounds no solid: the one-line summary says that a link
+    wholly inside it is not seen; Panda's closed meshes are not named."""
+    path = write_fork(tmp_path)
+    lines = (tmp_path / "cube.obj").read_text().splitlines()
+    first_face = next(k for k, line in enumerate(lines) if line.startswith("f "))
+    (tmp_path / "cube.obj").write_text("\n".join(lines[:first_face] + lines[first_face + 1:]))
+    test = self_collision(fta.load(str(path)), workers=1)
+    assert test.open_meshes == ("link2_0",)
+    assert test.summary().endswith("; open meshes, which bound no solid (a link wholly inside "
+                                   "one is not seen): link2_0")
+    assert self_collision(fta.load("panda")).open_meshes == ()
 
 
 def test_the_hull_model_checks_the_pairs_the_meshes_check(tmp_path: Path) -> None:

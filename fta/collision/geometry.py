@@ -17,8 +17,7 @@ from fta.robot import Arm, builtin_robots, sources
 URDF_MODEL = "urdf"
 #: The collision model every arm has: its own elements, each mesh replaced by the convex hull
 #: of its vertices (a hull holds its mesh: never "free" where the mesh collides, up to coal's
-#: GJK tolerance of 1e-6 m; and a link wholly inside another collides, which coal's mesh test
-#: calls free). On an arm without meshes it is the ``urdf`` model.
+#: GJK tolerance). On an arm without meshes it is the ``urdf`` model.
 HULL_MODEL = "hull"
 #: How closely (m) a sphere must sit on a cylinder's end and match its radius to make a capsule.
 CAPSULE_TOLERANCE = 1e-9

@@ -3,7 +3,8 @@ bounding-capsule and supporting-plane tests first (each geometry's local boundin
 its capsule and its hull's largest facets, placed by one compiled pass per configuration), then
 for a pair with a mesh the convex hulls of its meshes (with a security margin, so that they
 never say "free" where the meshes would say "collision"), coal's mesh test only for the pairs
-that pass both, one small ``GeometryPool`` per pair and stage (docs/collisions.md)."""
+that pass both, one small ``GeometryPool`` per pair and stage, and where it says "free" a test
+of one geometry wholly inside the other (docs/collisions.md)."""
 
 from __future__ import annotations
 
@@ -27,6 +28,7 @@ from fta.collision.bounds import (
     swept_near,
 )
 from fta.collision.geometry import convex_hull
+from fta.collision.inside import Solid, solid
 from fta.kinematics import Chain, UnsupportedChain
 from fta.robot import Arm
 
@@ -380,9 +382,11 @@ class PairChecker:
         return self._near(theta, which, capsules, planes)[0]
 
     def _near(self, theta: NDArray[np.float64], which: Sequence[int], capsules: bool = True,
-              planes: bool = True) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
-        """:meth:`near`, and (N, len(which)) where each pair is surely in collision: two
-        convex solids whose inner capsules overlap by more than :data:`BOUND_SLACK`."""
+              planes: bool = True
+              ) -> tuple[NDArray[np.bool_], NDArray[np.bool_], NDArray[np.float64]]:
+        """:meth:`near`, (N, len(which)) where each pair is surely in collision (two convex
+        solids whose inner capsules overlap by more than :data:`BOUND_SLACK`), and the joint
+        frames of :meth:`place` (with ``capsules``)."""
         involved = sorted({i for k in which for i in self.pairs[k]})
         c, ends, frames = self.place(theta, involved, capsules)
         out = np.ones((len(theta), len(which)), bool)
@@ -401,7 +405,7 @@ class PairChecker:
             assert half.plane is not None
             n, d = half.plane
             out[:, col] = c[:, other] @ n - self.radii[other] <= d  # the sphere reaches in
-        return out, sure
+        return out, sure, frames
 
     def swept_near(self, theta: NDArray[np.float64], which: Sequence[int],
                    turned: Sequence[int] | NDArray[np.int64], centre: NDArray[np.float64],
@@ -518,14 +522,16 @@ class PairChecker:
         """(N,) whether any of the pairs ``which`` (indices into :attr:`pairs`, default all) is
         in collision at each chain configuration ``theta`` (N, n). Coal checks a pair only
         where the bounding spheres and capsules overlap and no earlier pair already collides,
-        and a pair with a mesh only where the hulls collide too; a configuration at which two
-        convex solids' inner capsules overlap is in collision without asking coal."""
+        and a pair with a mesh only where the hulls collide too; where coal calls a pair with
+        a mesh free, one geometry may still lie wholly inside the other's solid
+        (:mod:`fta.collision.inside`). A configuration at which two convex solids' inner
+        capsules overlap is in collision without asking coal."""
         theta = np.atleast_2d(np.asarray(theta, dtype=float))
         which = list(range(len(self.pairs))) if which is None else [int(k) for k in which]
         hit = np.zeros(len(theta), bool)
         if not which or not len(theta):
             return hit
-        near, sure = self._near(theta, which)
+        near, sure, frames = self._near(theta, which)
         hit |= sure.any(axis=1)  # (coal would say so)
         asked = set(np.flatnonzero(near.any(axis=0)).tolist())  # the pairs coal may see
         if not asked or hit.all():
@@ -542,9 +548,75 @@ class PairChecker:
                 idx = idx[_collide(hull, q, idx, self.threads)]
             if idx.size:
                 found = _collide(self._pool(k), q, idx, self.threads)
+                if k in self._enclosing:
+                    free = idx[~found]
+                    found[~found] = self._inside(k, frames[free], q[free])
                 hit[idx] = found
                 self._hits[k] += int(found.sum())
         return hit
+
+    @cached_property
+    def _solids(self) -> list[Solid | None]:
+        """Each geometry's solid (:func:`~fta.collision.inside.solid`; ``None``: not tested
+        for containment)."""
+        return [solid(g.geometry) for g in self.geometry.geometryObjects]
+
+    @cached_property
+    def _enclosing(self) -> frozenset[int]:
+        """The pairs coal's test can call free while one geometry is wholly inside the other:
+        those with a closed mesh whose partner's solid fta tests too."""
+        out = set()
+        for k, (a, b) in enumerate(self.pairs):
+            sa, sb = self._solids[a], self._solids[b]
+            if sa is not None and sb is not None and (sa.mesh or sb.mesh):
+                out.add(k)
+        return frozenset(out)
+
+    def _inside(self, k: int, frames: NDArray[np.float64],
+                q: NDArray[np.float64]) -> NDArray[np.bool_]:
+        """(N,) whether at each configuration ``q`` (N, Pinocchio's; ``frames`` the joint
+        frames :meth:`place` put there) pair ``k``'s one geometry lies inside the other's
+        solid (coal found their surfaces apart, so a point of each connected part decides:
+        :mod:`fta.collision.inside`)."""
+        out = np.zeros(len(q), bool)
+        if not len(q):
+            return out
+        a, b = self.pairs[k]
+        rot, trans = self._poses(frames, q, (a, b))
+        for s, o in ((0, 1), (1, 0)):
+            inner, outer = self._solids[(a, b)[s]], self._solids[(a, b)[o]]
+            assert inner is not None and outer is not None
+            rows = np.flatnonzero(~out)
+            world = (np.einsum("nij,pj->npi", rot[s, rows], inner.probes)
+                     + trans[s, rows, None])
+            local = np.einsum("nji,npj->npi", rot[o, rows], world - trans[o, rows, None])
+            out[rows] = outer.holds(local.reshape(-1, 3)).reshape(len(rows), -1).any(axis=1)
+        return out
+
+    def _poses(self, frames: NDArray[np.float64], q: NDArray[np.float64],
+               geometries: tuple[int, ...]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """World rotations (len(geometries), N, 3, 3) and translations (.., N, 3) of
+        ``geometries`` at configurations ``q`` (Pinocchio's): from their joint ``frames`` as
+        :meth:`place` put them, else (NaN: a joint the compiled pass cannot place)
+        Pinocchio's forward kinematics."""
+        objs = self.geometry.geometryObjects
+        rot = np.empty((len(geometries), len(q), 3, 3))
+        trans = np.empty((len(geometries), len(q), 3))
+        for s, g in enumerate(geometries):
+            origin = frames[:, g, 0]
+            joint = np.swapaxes(frames[:, g, 1:] - origin[:, None], 1, 2)  # columns: axes
+            placement = objs[g].placement
+            if np.isfinite(frames[:, g]).all():
+                rot[s] = joint @ placement.rotation
+                trans[s] = joint @ placement.translation + origin
+                continue
+            model = self.arm.model
+            data = model.createData()
+            for i, config in enumerate(q):
+                pin.forwardKinematics(model, data, config)
+                pose = data.oMi[objs[g].parentJoint] * placement
+                rot[s, i], trans[s, i] = pose.rotation, pose.translation
+        return rot, trans
 
     def _order(self, which: Sequence[int]) -> list[int]:
         """Positions in ``which`` in the order to check them: the pairs that collided most

@@ -21,6 +21,7 @@ from fta.collision.geometry import (
     hulls,
     model_file,
 )
+from fta.collision.inside import solid
 from fta.collision.pairs import PairChecker, memoryless
 from fta.collision.scene import Obstacle, read_scene
 from fta.collision.srdf import disabled_pairs, read_srdf, shipped_srdf
@@ -199,8 +200,23 @@ class SelfCollision:
             reasons[d.reason] = reasons.get(d.reason, 0) + 1
         why = ", ".join(f"{k} {v}" for k, v in sorted(reasons.items()))
         what = "self-collision" if self.scene is None else "collisions (self and scene)"
-        return (f"{what}: {len(self.pairs)} link pairs checked, {len(self.disabled)} "
+        line = (f"{what}: {len(self.pairs)} link pairs checked, {len(self.disabled)} "
                 f"disabled ({self.source}{': ' + why if why else ''})")
+        if self.open_meshes:
+            line += (f"; open meshes, which bound no solid (a link wholly inside one is not "
+                     f"seen): {', '.join(self.open_meshes)}")
+        return line
+
+    @cached_property
+    def open_meshes(self) -> tuple[str, ...]:
+        """The checked meshes that are not closed (an edge not on exactly two triangles): they
+        bound no solid, so a geometry wholly inside one counts as free
+        (:mod:`fta.collision.inside`)."""
+        objs = self.geometry.geometryObjects
+        used = sorted({i for p in self.geometry.collisionPairs for i in (p.first, p.second)})
+        return tuple(objs[i].name for i in used
+                     if isinstance(objs[i].geometry, pin.coal.BVHModelBase)
+                     and solid(objs[i].geometry) is None)
 
 
 def _link(model: pin.Model, g: pin.GeometryObject) -> str:
