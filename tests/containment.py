@@ -1,13 +1,14 @@
 """Whether one collision geometry holds a point of another, by a route of its own (test helper):
 a ray from each point, its crossings of a closed mesh's triangles counted (Moller and Trumbore;
-odd: inside), a box by its half sides. A point of one solid inside the other means the two
-solids overlap, whatever coal's triangle test says; and where one solid is wholly inside the
-other, every point of it is."""
+odd: inside), a box by its half sides, a sphere by its radius. A point of one solid inside the
+other means the two solids overlap, whatever coal's triangle test says; and where one solid is
+wholly inside the other, every point of it is."""
 
 from __future__ import annotations
 
 import numpy as np
 import pinocchio as pin
+from scipy.spatial import ConvexHull
 
 import fta
 
@@ -27,11 +28,13 @@ def _triangles(geo: object) -> np.ndarray:
 
 
 def points_of(geo: object, most: int = 40) -> np.ndarray:
-    """Up to ``most`` points of geometry ``geo``'s surface (its frame): a box's corners, a
-    mesh's vertices spread over its list."""
+    """Up to ``most`` points of geometry ``geo``'s solid (its frame): a box's corners, a
+    sphere's centre and six points of its surface, a mesh's vertices spread over its list."""
     if isinstance(geo, pin.coal.Box):
         h = np.asarray(geo.halfSide, dtype=float)
         return np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)]) * h
+    if isinstance(geo, pin.coal.Sphere):  # its centre and six points of its surface
+        return np.vstack([np.zeros(3), np.eye(3), -np.eye(3)]) * float(geo.radius)
     vertices = np.asarray(geo.vertices(), dtype=float)  # type: ignore[attr-defined]
     return vertices[:: max(1, len(vertices) // most)]
 
@@ -41,9 +44,30 @@ def holds(geo: object, points: np.ndarray) -> np.ndarray:
     :data:`DEPTH` deep."""
     if isinstance(geo, pin.coal.Box):
         return np.all(np.abs(points) <= np.asarray(geo.halfSide, dtype=float) - DEPTH, axis=1)
-    steps = np.vstack([np.zeros(3), DEPTH * np.eye(3), -DEPTH * np.eye(3)])
-    near = (points[:, None, :] + steps[None]).reshape(-1, 3)
-    return _parity(geo, near).reshape(len(points), len(steps)).all(axis=1)
+    if isinstance(geo, pin.coal.Sphere):
+        return np.linalg.norm(points, axis=1) <= float(geo.radius) - DEPTH
+    out = np.zeros(len(points), bool)
+    # outside the hull of its vertices (or within DEPTH of it) is outside the solid
+    eq = _hull_planes(geo)
+    live = np.flatnonzero((points @ eq[:, :3].T + eq[:, 3] <= -DEPTH).all(axis=1))
+    live = live[_parity(geo, points[live])]
+    steps = np.vstack([DEPTH * np.eye(3), -DEPTH * np.eye(3)])
+    near = (points[live, None, :] + steps[None]).reshape(-1, 3)
+    out[live] = _parity(geo, near).reshape(len(live), len(steps)).all(axis=1)
+    return out
+
+
+_PLANES: dict[bytes, np.ndarray] = {}
+
+
+def _hull_planes(geo: object) -> np.ndarray:
+    """The facet planes of the hull of mesh ``geo``'s vertices (kept by the vertices: coal's
+    Python objects are wrappers made anew at each access)."""
+    vertices = np.asarray(geo.vertices(), dtype=float)  # type: ignore[attr-defined]
+    key = vertices.tobytes()
+    if key not in _PLANES:
+        _PLANES[key] = ConvexHull(vertices).equations
+    return _PLANES[key]
 
 
 def _parity(geo: object, points: np.ndarray) -> np.ndarray:
@@ -66,32 +90,42 @@ def _parity(geo: object, points: np.ndarray) -> np.ndarray:
 
 def contained(arm: fta.Arm, geom: pin.GeometryModel, pairs: list[tuple[int, int]],
               theta: np.ndarray) -> np.ndarray:
-    """(N,) whether at each configuration some pair has a point of one geometry (a mesh or a
-    box; at least one of the two a mesh) inside the other's solid."""
+    """(N,) whether at each configuration some pair has a point of one geometry (a mesh, a box
+    or a sphere; at least one of the two a mesh) inside the other's solid."""
     objs = geom.geometryObjects
     meshy = [isinstance(g.geometry, pin.coal.BVHModelBase) for g in objs]
     kept = [(a, b) for a, b in pairs if meshy[a] or meshy[b]]
-    data, gdata = arm.model.createData(), geom.createData()
-    surface = {g: points_of(objs[g].geometry) for pair in kept for g in pair}
-    for g in surface:
-        objs[g].geometry.computeLocalAABB()
-    ball = {g: (np.asarray(objs[g].geometry.aabb_center, dtype=float),
-                float(objs[g].geometry.aabb_radius)) for g in surface}
     out = np.zeros(len(theta), bool)
+    if not kept or not len(theta):
+        return out
+    used = sorted({g for pair in kept for g in pair})
+    data, gdata = arm.model.createData(), geom.createData()
+    rot = np.empty((len(objs), len(theta), 3, 3))
+    trans = np.empty((len(objs), len(theta), 3))
     for s, q in enumerate(arm.configuration(theta)):
         pin.updateGeometryPlacements(arm.model, data, geom, gdata, q)
-        for a, b in kept:
-            (ca, ra), (cb, rb) = ball[a], ball[b]
-            if np.linalg.norm(gdata.oMg[a].act(ca) - gdata.oMg[b].act(cb)) > ra + rb:
-                continue  # (a solid holds no point beyond its bounding sphere)
-            for inner, outer in ((a, b), (b, a)):
-                place = gdata.oMg[inner]
-                world = surface[inner] @ place.rotation.T + place.translation
-                pose = gdata.oMg[outer]
-                local = (world - pose.translation) @ pose.rotation
-                if holds(objs[outer].geometry, local).any():
-                    out[s] = True
-                    break
-            if out[s]:
-                break
+        for g in used:
+            rot[g, s], trans[g, s] = gdata.oMg[g].rotation, gdata.oMg[g].translation
+    surface = {g: points_of(objs[g].geometry) for g in used}
+    ball = {}
+    for g in used:
+        objs[g].geometry.computeLocalAABB()
+        centre = np.asarray(objs[g].geometry.aabb_center, dtype=float)
+        ball[g] = (np.einsum("nij,j->ni", rot[g], centre) + trans[g],
+                   float(objs[g].geometry.aabb_radius))
+    for a, b in kept:
+        (ca, ra), (cb, rb) = ball[a], ball[b]
+        # (a solid holds no point beyond its bounding sphere)
+        rows = np.flatnonzero(~out & (np.linalg.norm(ca - cb, axis=1) <= ra + rb))
+        for inner, outer in ((a, b), (b, a)):
+            for chunk in np.array_split(rows, max(1, len(rows) // 64)):
+                if not len(chunk):
+                    continue
+                world = (np.einsum("nij,pj->npi", rot[inner, chunk], surface[inner])
+                         + trans[inner, chunk, None])
+                local = np.einsum("nji,npj->npi", rot[outer, chunk],
+                                  world - trans[outer, chunk, None])
+                got = holds(objs[outer].geometry, local.reshape(-1, 3))
+                out[chunk] |= got.reshape(len(chunk), -1).any(axis=1)
+            rows = rows[~out[rows]]
     return out

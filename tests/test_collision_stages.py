@@ -141,12 +141,13 @@ def _apart(p: np.ndarray, q: np.ndarray) -> np.ndarray:
     return out
 
 
-@pytest.mark.parametrize("model", ["hull", "primitive"])
-def test_convex_models_answer_as_coal_where_inner_capsules_decide(model: str) -> None:
-    """On the convex models a configuration at which two solids' inner capsules overlap is in
-    collision without asking coal: the staged check answers as Pinocchio's loop at random
-    configurations and ones bisected to 2^-34 of contact, and coal finds every pair the
-    certificate names in collision."""
+@pytest.mark.parametrize("model", ["urdf", "hull", "primitive"])
+def test_solids_collide_where_inner_capsules_decide(model: str) -> None:
+    """Where two solids' inner capsules overlap the configuration is in collision without
+    asking coal (on every Panda model: its closed meshes' capsules shrunk by how deep their
+    surfaces go below their hulls): the staged check answers as Pinocchio's loop (and the test
+    of a link inside another, by rays) at random configurations and ones bisected to 2^-34 of
+    contact, and coal (or those rays) finds every pair the certificate names in collision."""
     arm = fta.load("panda")
     test = self_collision(arm, workers=1, model=model)
     checker = test._checker
@@ -154,7 +155,8 @@ def test_convex_models_answer_as_coal_where_inner_capsules_decide(model: str) ->
     assert [tuple(p) for p in checker.pairs] == pairs
 
     def reference(theta: np.ndarray) -> np.ndarray:
-        return plain(arm, test.geometry, pairs, theta)
+        return plain(arm, test.geometry, pairs, theta) | contained(arm, test.geometry, pairs,
+                                                                   theta)
     start = uniform(arm.limits, 1000, seed=3)
     start[::2, 3] = -2.8  # the wrist folded back against the base: deep collisions
     theta, want = near_contact(reference, start, 34)
@@ -171,7 +173,7 @@ def test_convex_models_answer_as_coal_where_inner_capsules_decide(model: str) ->
         pin.coal.collide(geom.geometryObjects[a].geometry, gdata.oMg[a],
                          geom.geometryObjects[b].geometry, gdata.oMg[b],
                          pin.coal.CollisionRequest(), result)
-        assert result.isCollision()
+        assert result.isCollision() or contained(arm, geom, [pairs[k]], theta[s:s + 1])[0]
 
 
 def test_both_models_answer_as_their_solids_and_see_a_link_inside_another(

@@ -8,12 +8,16 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
+from scipy.spatial import ConvexHull
 
 import fta
 from fta.collision import self_collision
+from fta.collision.bounds import surface_depth
 from fta.collision.inside import solid
 from fta.sampling import uniform
 from tests.collision_arms import FORK, FORK_PIECES, cube_obj, fork_obj
+from tests.containment import contained
+from tests.test_collision_stages import plain
 
 
 def _convex() -> object:
@@ -115,3 +119,79 @@ def test_geometry_poses_from_the_compiled_frames_are_pinocchio_s() -> None:
             for g in every:
                 np.testing.assert_allclose(rot[g, i], gdata.oMg[g].rotation, atol=1e-12)
                 np.testing.assert_allclose(trans[g, i], gdata.oMg[g].translation, atol=1e-12)
+
+
+def _sampled_depth(geo: object) -> float:
+    """The deepest of many points spread over each triangle of mesh ``geo`` below the hull of
+    its vertices (a point's depth: its least distance below the hull's facet planes)."""
+    vertices = np.asarray(geo.vertices(), dtype=float)
+    tris = np.array([[geo.tri_indices(i)[k] for k in range(3)] for i in range(geo.num_tris)])
+    eq = ConvexHull(vertices).equations
+    u, v = np.meshgrid(np.linspace(0, 1, 21), np.linspace(0, 1, 21))
+    keep = u + v <= 1
+    w = np.stack([1 - u[keep] - v[keep], u[keep], v[keep]], 1)  # barycentric, (P, 3)
+    points = np.einsum("pk,tkj->tpj", w, vertices[tris]).reshape(-1, 3)
+    return float((-(points @ eq[:, :3].T + eq[:, 3])).min(axis=1).max())
+
+
+def test_surface_depth_bounds_how_deep_a_mesh_goes_below_its_hull(tmp_path: Path) -> None:
+    cube = _mesh(cube_obj(), tmp_path, "cube")
+    assert surface_depth(cube) == pytest.approx(0.0, abs=1e-15)
+    fork = _mesh(fork_obj(), tmp_path, "fork")
+    # the prism's walls between the prongs reach 0.05 below the hull (its half thickness);
+    # the bound takes each wall triangle's corners against one facet: 0.1
+    assert _sampled_depth(fork) == pytest.approx(0.05, abs=1e-6)  # (single-precision OBJ)
+    assert surface_depth(fork) == pytest.approx(0.1, abs=1e-6)
+    geom = self_collision(fta.load("panda")).geometry
+    for g in geom.geometryObjects:
+        if isinstance(g.geometry, pin.coal.BVHModelBase):
+            bound = surface_depth(g.geometry)
+            assert bound is not None and _sampled_depth(g.geometry) <= bound + 1e-12 < 1e-3
+
+
+def _dented_cube(half: float, apex: float) -> str:
+    """A cube's mesh whose +x face is a pyramid dent down to ``(apex, 0, 0)``."""
+    corners = [(x, y, z) for x in (-half, half) for y in (-half, half) for z in (-half, half)]
+    lines = [f"v {x} {y} {z}" for x, y, z in corners] + [f"v {apex} 0 0"]
+    # corner k (1-based) = 1 + 4 (x > 0) + 2 (y > 0) + (z > 0)
+    quads = [(1, 2, 4, 3), (1, 5, 6, 2), (3, 4, 8, 7), (1, 3, 7, 5), (2, 6, 8, 4)]  # -x,-y,+y,-z,+z
+    for a, b, c, d in quads:
+        lines += [f"f {a} {b} {c}", f"f {a} {c} {d}"]
+    ring = (5, 7, 8, 6)  # the +x face's corners
+    for a, b in zip(ring, ring[1:] + ring[:1], strict=True):
+        lines.append(f"f {a} {b} 9")
+    return "\n".join(lines) + "\n"
+
+
+def test_a_ball_in_a_mesh_s_dent_is_not_taken_for_a_collision(tmp_path: Path) -> None:
+    """A closed mesh's inner capsule is shrunk by how deep its surface goes below its hull: a
+    ball in a cube's deep dent lies inside the cube's hull, within the hull's inner capsule,
+    but outside the mesh. The staged check calls it free, as coal's mesh test and the rays do,
+    and its certificate of deep collisions does not fire there; it does where the ball is
+    inside the cube's solid."""
+    (tmp_path / "dent.obj").write_text(_dented_cube(0.1, 0.05))  # the dent 0.05 deep
+    joint = ('<joint name="{0}" type="{1}"><parent link="{2}"/><child link="{3}"/>'
+             '<origin xyz="{4} 0 0"/><axis xyz="1 0 0"/>'
+             '<limit lower="-0.6" upper="0" effort="1" velocity="1"/></joint>')
+    path = tmp_path / "dent.urdf"
+    path.write_text(
+        '<?xml version="1.0"?>\n<robot name="dent">\n'
+        '<link name="base"><collision><geometry><mesh filename="dent.obj"/></geometry>'
+        '</collision></link><link name="slide"/>'
+        '<link name="ball"><collision><geometry><sphere radius="0.015"/></geometry>'
+        '</collision></link>'
+        + joint.format("j1", "prismatic", "base", "slide", 0.0)
+        + joint.format("j2", "revolute", "slide", "ball", 0.5) + "</robot>\n")
+    arm = fta.load(str(path), ee="ball")
+    test = self_collision(arm, workers=1)
+    assert test.pairs == (("ball", "base"),)
+    ball_x = np.array([0.08, 0.05, 0.0, -0.05, 0.3])  # the dent, its apex, inside twice, out
+    theta = np.column_stack([ball_x - 0.5, np.zeros(5)])
+    checker = test._checker
+    _, sure, _ = checker._near(theta, [0])
+    np.testing.assert_array_equal(sure[:, 0], [False, True, True, True, False])
+    want = [False, True, True, True, False]
+    np.testing.assert_array_equal(checker.check(theta), want)
+    pairs = [(p.first, p.second) for p in test.geometry.collisionPairs]
+    np.testing.assert_array_equal(plain(arm, test.geometry, pairs, theta)
+                                  | contained(arm, test.geometry, pairs, theta), want)

@@ -183,6 +183,28 @@ def inner_radius(geo: object, ends: NDArray[np.float64]) -> float:
     return max(0.0, float(depth.min()))
 
 
+def surface_depth(geo: object, chunk: int = 256) -> float | None:
+    """How deep below the convex hull of mesh ``geo``'s vertices its surface can go, at most
+    (m): per triangle the least, over the hull's facets, of its deepest corner below that
+    facet's plane (the depth below the hull is the least depth below a facet, so no point of
+    the triangle is deeper), the largest over the triangles. 0 for a mesh that is its hull's
+    surface; ``None`` for what is not a mesh or has no hull."""
+    if not isinstance(geo, pin.coal.BVHModelBase) or not geo.num_tris:
+        return None
+    found = _hull(geo)
+    if found is None:
+        return None
+    points, hull = found
+    tris = np.array([[geo.tri_indices(i)[k] for k in range(3)] for i in range(geo.num_tris)],
+                    np.int64)
+    depth = -(points @ hull.equations[:, :3].T + hull.equations[:, 3])  # (V, F)
+    deepest = 0.0
+    for start in range(0, len(tris), chunk):
+        corners = depth[tris[start:start + chunk]]  # (t, 3, F)
+        deepest = max(deepest, float(corners.max(axis=1).min(axis=1).max()))
+    return deepest
+
+
 def _hull(geo: object) -> tuple[NDArray[np.float64], ConvexHull] | None:
     """Coal geometry ``geo``'s points (:func:`hull_points`) and their convex hull; ``None``
     where there are no points or their hull is flat."""

@@ -25,6 +25,7 @@ from fta.collision.bounds import (
     pairs_near,
     place_points,
     support_planes,
+    surface_depth,
     swept_near,
 )
 from fta.collision.geometry import convex_hull
@@ -106,11 +107,13 @@ class _Sphere:
     #: planes that hold the geometry: unit normals (K, 3) and offsets (K,), n . x <= d
     #: (:func:`~fta.collision.bounds.support_planes`; ``None``: none)
     planes: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None
-    #: the radius of a capsule about the same segment inside the geometry's hull (0: none)
+    #: the radius of a capsule about the same segment inside the geometry's hull (0: none);
+    #: for a closed mesh that is a solid, inside its solid (:func:`_mesh_core`)
     inner_radius: float = 0.0
-    #: whether coal's geometry is the convex solid of its points
-    #: (:func:`~fta.collision.bounds.convex_solid`): it holds that inner capsule, and coal
-    #: finds it in collision wherever the capsule overlaps another such solid
+    #: whether the geometry is a solid that holds that inner capsule and collides wherever the
+    #: capsule overlaps another such solid's: a convex solid coal tests as one
+    #: (:func:`~fta.collision.bounds.convex_solid`) or a closed mesh (coal's triangles, and the
+    #: test of one inside the other, :mod:`fta.collision.inside`)
     solid: bool = False
 
 
@@ -173,8 +176,25 @@ def _sphere(g: pin.GeometryObject) -> _Sphere | None:
         normals = planes[0] @ rotation.T
         planes = (normals, planes[1] + normals @ np.asarray(g.placement.translation, float))
     solid = inner > 0.0 and convex_solid(geo)
+    if inner > 0.0 and not solid and capsule is not None:
+        inner, solid = _mesh_core(geo, capsule[0], inner)
     return _Sphere(None if g.parentJoint == 0 else int(g.parentJoint), centre, radius, ends,
                    capsule_radius, planes=planes, inner_radius=inner, solid=solid)
+
+
+def _mesh_core(geo: Any, ends: NDArray[np.float64], inner: float) -> tuple[float, bool]:
+    """The inner capsule of a closed mesh ``geo`` about segment ``ends`` (the capsule inside its
+    hull has radius ``inner``): that radius less the deepest the surface goes below the hull
+    (:func:`~fta.collision.bounds.surface_depth`), so the capsule lies where no surface is, in
+    the solid, when a point of the segment is inside (its winding number); and whether the
+    mesh is such a solid. Otherwise ``inner`` and ``False``."""
+    body = solid(geo) if isinstance(geo, pin.coal.BVHModelBase) else None
+    depth = surface_depth(geo) if body is not None else None
+    if body is None or depth is None or inner - depth <= 0.0:
+        return inner, False
+    if not body.holds(np.asarray(ends, dtype=float).mean(axis=0, keepdims=True))[0]:
+        return inner, False
+    return inner - depth, True
 
 
 def _pool(arm: Arm, objects: Sequence[pin.GeometryObject], threads: int,
