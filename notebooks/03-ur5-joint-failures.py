@@ -246,7 +246,8 @@ print(f"full arm in self-collision in {100 * full_share:.1f}% of uniform configu
       f"{len(rows)} best locks in {time.time() - t0:.0f} s")
 
 # %% [markdown]
-# (Full run.) The UR5 collides far more often (13 % of uniform configurations, its long links
-# fold onto each other). With the shoulder lift locked, 14 % of the configurations at the old best
-# lock collide: the best lock moves from 360° to −40° and costs 5 points more (0.73 instead of
-# 0.68), all of it due to collisions. The elbow keeps its best lock (0°) and its loss.
+# (Full run.) The UR5 collides far more often (14 % of uniform configurations, its long links
+# fold onto each other, and its end box can sit wholly inside the upper arm or forearm). With the
+# shoulder lift locked, 15 % of the configurations at its new best lock collide: the best lock
+# moves from 360° to −40° and costs 5 points more (0.73 instead of 0.68), all of it due to
+# collisions. The elbow keeps its best lock (0°) and its loss.
