@@ -256,16 +256,18 @@ def test_an_obstacle_wholly_inside_a_link_collides(tmp_path: Path) -> None:
 
 
 def test_an_open_mesh_is_named_in_the_summary(tmp_path: Path) -> None:
-    """A mesh with a face missing bounds no solid: the one-line summary says that a link
-    wholly inside it is not seen; Panda's closed meshes are not named."""
+    """A mesh with a face missing bounds no solid: where the disabled pairs came from (every
+    result's ``collision_source`` and the summary) says that a link wholly inside it is not
+    seen; Panda's closed meshes are not named."""
     path = write_fork(tmp_path)
     lines = (tmp_path / "cube.obj").read_text().splitlines()
     first_face = next(k for k, line in enumerate(lines) if line.startswith("f "))
     (tmp_path / "cube.obj").write_text("\n".join(lines[:first_face] + lines[first_face + 1:]))
     test = self_collision(fta.load(str(path)), workers=1)
     assert test.open_meshes == ("link2_0",)
-    assert test.summary().endswith("; open meshes, which bound no solid (a link wholly inside "
-                                   "one is not seen): link2_0")
+    assert test.source == ("automatic; open meshes, which bound no solid (a link wholly inside "
+                           "one is not seen): link2_0")
+    assert test.source in test.summary()
     assert self_collision(fta.load("panda")).open_meshes == ()
 
 

@@ -89,13 +89,17 @@ class SelfCollision:
 
     @property
     def source(self) -> str:
-        """``srdf <path>`` or ``automatic``: where the disabled pairs came from (and the scene
-        file with ``scene``)."""
+        """``srdf <path>`` or ``automatic``: where the disabled pairs came from (and the model
+        when not ``urdf``, the scene file with ``scene``, the checked meshes that are not
+        closed)."""
         source = f"srdf {self.srdf}" if self.srdf is not None else "automatic"
         if self.model != URDF_MODEL:
             source += f"; collision model {self.model}"
         if self.scene is not None:
             source += f"; scene {self.scene} ({len(self.obstacles)} obstacles)"
+        if self.open_meshes:
+            source += (f"; open meshes, which bound no solid (a link wholly inside one is not "
+                       f"seen): {', '.join(self.open_meshes)}")
         return source
 
     @cached_property
@@ -200,12 +204,8 @@ class SelfCollision:
             reasons[d.reason] = reasons.get(d.reason, 0) + 1
         why = ", ".join(f"{k} {v}" for k, v in sorted(reasons.items()))
         what = "self-collision" if self.scene is None else "collisions (self and scene)"
-        line = (f"{what}: {len(self.pairs)} link pairs checked, {len(self.disabled)} "
+        return (f"{what}: {len(self.pairs)} link pairs checked, {len(self.disabled)} "
                 f"disabled ({self.source}{': ' + why if why else ''})")
-        if self.open_meshes:
-            line += (f"; open meshes, which bound no solid (a link wholly inside one is not "
-                     f"seen): {', '.join(self.open_meshes)}")
-        return line
 
     @cached_property
     def open_meshes(self) -> tuple[str, ...]:
