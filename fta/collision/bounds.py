@@ -14,6 +14,7 @@ the pairs whose capsules meet but which coal finds apart.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -183,6 +184,12 @@ def inner_radius(geo: object, ends: NDArray[np.float64]) -> float:
     return max(0.0, float(depth.min()))
 
 
+def triangles(geo: Any) -> NDArray[np.int64]:
+    """(T, 3) the vertex indices of mesh ``geo``'s triangles."""
+    return np.array([[geo.tri_indices(i)[k] for k in range(3)] for i in range(geo.num_tris)],
+                    np.int64).reshape(-1, 3)
+
+
 def surface_depth(geo: object, chunk: int = 256) -> float | None:
     """How deep below the convex hull of mesh ``geo``'s vertices its surface can go, at most
     (m): per triangle the least, over the hull's facets, of its deepest corner below that
@@ -195,8 +202,7 @@ def surface_depth(geo: object, chunk: int = 256) -> float | None:
     if found is None:
         return None
     points, hull = found
-    tris = np.array([[geo.tri_indices(i)[k] for k in range(3)] for i in range(geo.num_tris)],
-                    np.int64)
+    tris = triangles(geo)
     depth = -(points @ hull.equations[:, :3].T + hull.equations[:, 3])  # (V, F)
     deepest = 0.0
     for start in range(0, len(tris), chunk):

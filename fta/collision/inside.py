@@ -26,6 +26,8 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import ConvexHull, QhullError
 
+from fta.collision.bounds import triangles
+
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class Solid:
@@ -103,7 +105,7 @@ def _mesh(geo: Any) -> Solid | None:
     if n < 4 or t < 4:
         return None
     vertices = np.asarray(geo.vertices(), dtype=np.float64)
-    tris = np.array([[geo.tri_indices(i)[k] for k in range(3)] for i in range(t)], np.int64)
+    tris = triangles(geo)
     edges = np.sort(np.concatenate([tris[:, [0, 1]], tris[:, [1, 2]], tris[:, [2, 0]]]), axis=1)
     _, count = np.unique(edges, axis=0, return_counts=True)
     if (count != 2).any() or not np.isfinite(vertices).all():

@@ -151,9 +151,10 @@ def _carrier(arm: Arm, jid: int) -> _Carrier | None:
     return _Carrier(chain, columns, held)
 
 
-def _sphere(g: pin.GeometryObject) -> _Sphere | None:
+def _sphere(g: pin.GeometryObject, body: Solid | None) -> _Sphere | None:
     """The bounding sphere and capsule of geometry ``g`` in its parent joint's frame (the
-    world's for a geometry fixed in it); ``None`` when no sphere bounds it."""
+    world's for a geometry fixed in it), ``body`` its solid (:func:`~fta.collision.inside.
+    solid`); ``None`` when no sphere bounds it."""
     geo = g.geometry
     if isinstance(geo, pin.coal.Halfspace):
         if g.parentJoint != 0:
@@ -177,18 +178,20 @@ def _sphere(g: pin.GeometryObject) -> _Sphere | None:
         planes = (normals, planes[1] + normals @ np.asarray(g.placement.translation, float))
     solid = inner > 0.0 and convex_solid(geo)
     if inner > 0.0 and not solid and capsule is not None:
-        inner, solid = _mesh_core(geo, capsule[0], inner)
+        inner, solid = _mesh_core(geo, body, capsule[0], inner)
     return _Sphere(None if g.parentJoint == 0 else int(g.parentJoint), centre, radius, ends,
                    capsule_radius, planes=planes, inner_radius=inner, solid=solid)
 
 
-def _mesh_core(geo: Any, ends: NDArray[np.float64], inner: float) -> tuple[float, bool]:
-    """The inner capsule of a closed mesh ``geo`` about segment ``ends`` (the capsule inside its
-    hull has radius ``inner``): that radius less the deepest the surface goes below the hull
-    (:func:`~fta.collision.bounds.surface_depth`), so the capsule lies where no surface is, in
-    the solid, when a point of the segment is inside (its winding number); and whether the
-    mesh is such a solid. Otherwise ``inner`` and ``False``."""
-    body = solid(geo) if isinstance(geo, pin.coal.BVHModelBase) else None
+def _mesh_core(geo: Any, body: Solid | None, ends: NDArray[np.float64],
+               inner: float) -> tuple[float, bool]:
+    """The inner capsule of a closed mesh ``geo`` (``body`` its solid) about segment ``ends``
+    (the capsule inside its hull has radius ``inner``): that radius less the deepest the surface
+    goes below the hull (:func:`~fta.collision.bounds.surface_depth`), so the capsule lies where
+    no surface is, in the solid, when a point of the segment is inside (its winding number);
+    and whether the mesh is such a solid. Otherwise ``inner`` and ``False``."""
+    if body is not None and not body.mesh:
+        body = None
     depth = surface_depth(geo) if body is not None else None
     if body is None or depth is None or inner - depth <= 0.0:
         return inner, False
@@ -272,8 +275,8 @@ class PairChecker:
         """Each geometry's bounding sphere and capsule (or half-space) in its parent joint's
         frame (``None``: unknown, or a joint the compiled kinematics cannot place)."""
         out: list[_Sphere | None] = []
-        for g in self.geometry.geometryObjects:
-            s = _sphere(g)
+        for g, body in zip(self.geometry.geometryObjects, self._solids, strict=True):
+            s = _sphere(g, body)
             out.append(None if s is None or (s.joint is not None and
                                              self._carriers.get(s.joint) is None) else s)
         return out

@@ -21,7 +21,6 @@ from fta.collision.geometry import (
     hulls,
     model_file,
 )
-from fta.collision.inside import solid
 from fta.collision.pairs import PairChecker, memoryless
 from fta.collision.scene import Obstacle, read_scene
 from fta.collision.srdf import disabled_pairs, read_srdf, shipped_srdf
@@ -212,11 +211,10 @@ class SelfCollision:
         """The checked meshes that are not closed (an edge not on exactly two triangles): they
         bound no solid, so a geometry wholly inside one counts as free
         (:mod:`fta.collision.inside`)."""
-        objs = self.geometry.geometryObjects
+        objs, solids = self.geometry.geometryObjects, self._checker._solids
         used = sorted({i for p in self.geometry.collisionPairs for i in (p.first, p.second)})
         return tuple(objs[i].name for i in used
-                     if isinstance(objs[i].geometry, pin.coal.BVHModelBase)
-                     and solid(objs[i].geometry) is None)
+                     if isinstance(objs[i].geometry, pin.coal.BVHModelBase) and solids[i] is None)
 
 
 def _link(model: pin.Model, g: pin.GeometryObject) -> str:
