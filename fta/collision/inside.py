@@ -3,14 +3,13 @@
 Coal tests a mesh by intersecting its triangles with the other geometry, so a box, a sphere or
 a mesh wholly inside a closed mesh is "free" there although the two solids overlap (a mesh
 wholly inside a primitive is not: its triangles are inside that solid). Where the surfaces do
-not meet, each connected part of
-one geometry is either wholly inside the other solid or wholly outside it, so one point of each
-part decides: a mesh's first vertex in each connected component, a primitive's centre. A point
-is inside a closed mesh where the mesh's winding number about it is at least one half in size
-(the sum of its triangles' solid angles, Van Oosterom and Strackee's formula, over 4 pi),
-inside a box, sphere, capsule, cylinder or convex by its closed form. A mesh that is not closed
-(an edge not shared by exactly two triangles) bounds no solid and is tested as the surface it
-is.
+not meet, each connected part of one geometry is either wholly inside the other solid or wholly
+outside it, so one point of each part decides: a mesh's first vertex in each connected
+component, a primitive's centre. A point is inside a closed mesh where the mesh's winding
+number about it is at least one half in size (the sum of its triangles' solid angles, Van
+Oosterom and Strackee's formula, over 4 pi), inside a box, sphere, capsule, cylinder or convex
+by its closed form. A mesh that is not closed (an edge not shared by exactly two triangles)
+bounds no solid and is tested as the surface it is.
 """
 
 from __future__ import annotations
