@@ -271,6 +271,41 @@ def test_an_open_mesh_is_named_in_the_summary(tmp_path: Path) -> None:
     assert self_collision(fta.load("panda")).open_meshes == ()
 
 
+def test_an_open_mesh_wholly_inside_a_closed_one_collides(tmp_path: Path) -> None:
+    """The fork arm's cube with a face missing (no solid) wholly inside the fork's tall prong:
+    coal's mesh test calls the pair free, fta finds the cube's vertex inside the fork's solid.
+    Where the open cube would hold the fork's prong tip it stays free: it holds nothing."""
+    path = write_fork(tmp_path)
+    lines = (tmp_path / "cube.obj").read_text().splitlines()
+    first_face = next(k for k, line in enumerate(lines) if line.startswith("f "))
+    (tmp_path / "cube.obj").write_text("\n".join(lines[:first_face] + lines[first_face + 1:]))
+    arm = fta.load(str(path))
+    test = self_collision(arm, workers=1)
+    assert test.open_meshes == ("link2_0",)
+    grid = np.stack(np.meshgrid(np.linspace(-3.1, 3.1, 600), np.linspace(-3.1, 3.1, 600)),
+                    -1).reshape(-1, 2)
+    corners = _square(grid)
+    inside = np.all((corners[..., 0] > 0.305) & (corners[..., 0] < 0.395)
+                    & (corners[..., 1] > -0.195) & (corners[..., 1] < 0.295), axis=1)
+    held = grid[inside]
+    assert len(held) > 5 and test.check(held).all()
+    pairs = [(p.first, p.second) for p in test.geometry.collisionPairs]
+    assert not plain(arm, test.geometry, pairs, held).any()
+    # at random configurations: coal's answer, or the cube's square wholly in the fork's
+    # outline (every corner in one of its convex pieces: left of each counter-clockwise edge)
+    theta = uniform(arm.limits, 2000, seed=4)
+    square = _square(theta)
+    within = np.zeros(square.shape[:2], bool)
+    for piece in FORK_PIECES:
+        poly = np.array([FORK[i] for i in piece])
+        edges = np.roll(poly, -1, axis=0) - poly
+        rel = square[:, :, None, :] - poly[None, None]
+        within |= (edges[..., 0] * rel[..., 1] - edges[..., 1] * rel[..., 0] >= 0).all(axis=2)
+    want = plain(arm, test.geometry, pairs, theta) | within.all(axis=1)
+    assert (want & ~plain(arm, test.geometry, pairs, theta)).any()
+    np.testing.assert_array_equal(test.check(theta), want)
+
+
 def test_the_hull_model_checks_the_pairs_the_meshes_check(tmp_path: Path) -> None:
     """Without an SRDF the pairs left out are chosen on the meshes, also for the ``hull``
     model: the fork arm with its cube in the gap between the prongs at the neutral pose, where

@@ -36,8 +36,8 @@ def _mesh(text: str, tmp_path: Path, name: str) -> object:
 
 @pytest.mark.parametrize("shape", [
     pin.coal.Box(0.3, 0.25, 0.4), pin.coal.Sphere(0.2), pin.coal.Capsule(0.12, 0.3),
-    pin.coal.Cylinder(0.15, 0.4), _convex()], ids=["box", "sphere", "capsule", "cylinder",
-                                                   "convex"])
+    pin.coal.Cylinder(0.15, 0.4), pin.coal.Cone(0.25, 0.5), pin.coal.Ellipsoid(0.1, 0.25, 0.2),
+    _convex()], ids=["box", "sphere", "capsule", "cylinder", "cone", "ellipsoid", "convex"])
 def test_primitives_hold_the_points_coal_puts_inside(shape: object) -> None:
     points = np.random.default_rng(0).uniform(-0.3, 0.3, (3000, 3))
     probe, request = pin.coal.Sphere(1e-9), pin.coal.DistanceRequest()
@@ -87,8 +87,11 @@ def test_a_non_convex_mesh_holds_the_points_of_its_prism(tmp_path: Path) -> None
 def test_an_open_mesh_bounds_no_solid_and_each_part_has_a_probe(tmp_path: Path) -> None:
     lines = cube_obj().splitlines()
     faces = [k for k, line in enumerate(lines) if line.startswith("f ")]
-    assert solid(_mesh("\n".join(lines[:faces[0]] + lines[faces[0] + 1:]) + "\n", tmp_path,
-                       "open")) is None
+    opened = solid(_mesh("\n".join(lines[:faces[0]] + lines[faces[0] + 1:]) + "\n", tmp_path,
+                         "open"))
+    assert opened is not None and opened.mesh and not opened.closed
+    assert len(opened.probes) == 1  # its parts can still lie inside another solid
+    assert not opened.holds(np.zeros((1, 3))).any()  # but it holds nothing, not its centre
     # two cubes in one file, 1 m apart: two connected parts
     second = [f"v {float(w[1]) + 1.0} {w[2]} {w[3]}" if w[0] == "v" else
               "f " + " ".join(str(int(i) + 8) for i in w[1:])

@@ -190,7 +190,7 @@ def _mesh_core(geo: Any, body: Solid | None, ends: NDArray[np.float64],
     goes below the hull (:func:`~fta.collision.bounds.surface_depth`), so the capsule lies where
     no surface is, in the solid, when a point of the segment is inside (its winding number);
     and whether the mesh is such a solid. Otherwise ``inner`` and ``False``."""
-    if body is not None and not body.mesh:
+    if body is not None and not (body.mesh and body.closed):
         body = None
     depth = surface_depth(geo) if body is not None else None
     if body is None or depth is None or inner - depth <= 0.0:
@@ -587,11 +587,14 @@ class PairChecker:
     @cached_property
     def _enclosing(self) -> frozenset[int]:
         """The pairs coal's test can call free while one geometry is wholly inside the other:
-        those with a closed mesh whose partner's solid fta tests too."""
+        those with a closed mesh whose partner has a solid (an open mesh's holds nothing, but
+        its parts can lie inside the closed one)."""
         out = set()
         for k, (a, b) in enumerate(self.pairs):
             sa, sb = self._solids[a], self._solids[b]
-            if sa is not None and sb is not None and (sa.mesh or sb.mesh):
+            if sa is None or sb is None:
+                continue
+            if (sa.mesh and sa.closed) or (sb.mesh and sb.closed):
                 out.add(k)
         return frozenset(out)
 
@@ -609,6 +612,8 @@ class PairChecker:
         for s, o in ((0, 1), (1, 0)):
             inner, outer = self._solids[(a, b)[s]], self._solids[(a, b)[o]]
             assert inner is not None and outer is not None
+            if not outer.closed:
+                continue
             rows = np.flatnonzero(~out)
             world = (np.einsum("nij,pj->npi", rot[s, rows], inner.probes)
                      + trans[s, rows, None])

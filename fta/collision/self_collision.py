@@ -209,12 +209,13 @@ class SelfCollision:
     @cached_property
     def open_meshes(self) -> tuple[str, ...]:
         """The checked meshes that are not closed (an edge not on exactly two triangles): they
-        bound no solid, so a geometry wholly inside one counts as free
-        (:mod:`fta.collision.inside`)."""
+        bound no solid, so a geometry wholly inside one counts as free (one wholly inside
+        another's solid is found: :mod:`fta.collision.inside`)."""
         objs, solids = self.geometry.geometryObjects, self._checker._solids
         used = sorted({i for p in self.geometry.collisionPairs for i in (p.first, p.second)})
         return tuple(objs[i].name for i in used
-                     if isinstance(objs[i].geometry, pin.coal.BVHModelBase) and solids[i] is None)
+                     if isinstance(objs[i].geometry, pin.coal.BVHModelBase)
+                     and (solids[i] is None or not solids[i].closed))
 
 
 def _link(model: pin.Model, g: pin.GeometryObject) -> str:
