@@ -292,6 +292,43 @@ def test_voxel_volumes_above_a_floor_match_the_closed_form(folder: Path) -> None
     assert d["full_stderr"] <= 0.001 * exact_full
 
 
+#: The tube arm: a turn about z, a radial slide over [TUBE_IN, TUBE_OUT], a lift over
+#: [0, TUBE_H]: its workspace is a tube whose hole about the axis is narrower than a voxel.
+TUBE_IN, TUBE_OUT, TUBE_H = 0.012, 0.5, 1.0
+
+
+def test_a_void_about_the_turning_axis_thinner_than_a_voxel_is_taken_off(folder: Path) -> None:
+    """The tube arm with a far obstacle (no collision anywhere, but a scene turns the
+    symmetric methods off: voxels) against the closed form pi (R^2 - r^2) h: its hole, 2.4 cm
+    across against cells of 3.4 cm, leaves no cell empty and so was counted whole (the size
+    5 of its bars large: 4.5e-4 m^3); the descents toward the axis find it."""
+    path = folder / "tube.urdf"
+    path.write_text(
+        '<?xml version="1.0"?>\n<robot name="tube">\n  <link name="base"/>\n'
+        '  <link name="l1"/>\n  <link name="l2"/>\n'
+        '  <link name="ee"><collision><geometry><sphere radius="0.01"/></geometry>'
+        '</collision></link>\n'
+        '  <joint name="turn" type="continuous"><parent link="base"/><child link="l1"/>'
+        '<axis xyz="0 0 1"/></joint>\n'
+        '  <joint name="reach" type="prismatic"><parent link="l1"/><child link="l2"/>'
+        f'<axis xyz="1 0 0"/><limit lower="{TUBE_IN}" upper="{TUBE_OUT}" effort="1" '
+        'velocity="1"/></joint>\n'
+        '  <joint name="lift" type="prismatic"><parent link="l2"/><child link="ee"/>'
+        f'<axis xyz="0 0 1"/><limit lower="0" upper="{TUBE_H}" effort="1" velocity="1"/>'
+        '</joint>\n</robot>\n')
+    far = folder / "far.toml"
+    far.write_text("[[sphere]]\nradius = 0.1\nposition = [3.0, 0.0, 0.0]\n")
+    arm = fta.load(path, ee="ee")
+    test = self_collision(arm, scene=far, workers=1)
+    size = measure_full(arm, task="translation", samples=250_000, seed=0,
+                        collisions=test).region.size
+    exact = math.pi * (TUBE_OUT**2 - TUBE_IN**2) * TUBE_H
+    hole = math.pi * TUBE_IN**2 * TUBE_H
+    assert size.method == "voxel" and size.resolution > 2 * TUBE_IN
+    assert hole > 4 * size.stderr
+    assert abs(size.value - exact) <= 2 * size.stderr
+
+
 #: The wedge arm: the spatial tip-ball arm with joint 0 in [-WEDGE_TURN, WEDGE_TURN], behind a
 #: wall its ee ball must stay short of (x <= WEDGE_WALL - RT).
 WEDGE_TURN, WEDGE_WALL = 1.2, 0.35

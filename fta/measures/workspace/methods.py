@@ -33,6 +33,7 @@ from fta.measures.workspace.occupancy import (
     MAX_ARC_BYTES,
     MAX_CUT_ARCS,
     Occupancy,
+    band_cells,
     edge_points,
     grid_size,
     occupy,
@@ -41,6 +42,7 @@ from fta.measures.workspace.occupancy import (
 )
 from fta.measures.workspace.sector import sector_size
 from fta.measures.workspace.sizes import GridKind, Region, WorkspaceGrid, WorkspaceSize
+from fta.measures.workspace.voids import axis_void
 from fta.robot import Arm, Task
 from fta.sampling import generator, uniform
 
@@ -192,15 +194,15 @@ def measure_region(
                                                 and collision.turns_with(a0)):
         method = "plane" if dim == 2 else "voxel"
     if method == "plane" or method == "voxel":
+        turning = None  # a revolute joint's axis fixed in the world: voxels look for a void there
+        if method == "voxel" and a0 is not None and arm.joints[a0].kind != "prismatic":
+            turning = _world_axis(arm, fixed, a0)
         return _cartesian(FreeJoints(arm, active, fixed, exclude), method, dim, box, samples,
-                          rng, resolution)
+                          rng, resolution, turning)
     assert a0 is not None, "a symmetric method has its axis joint"
     # the symmetry axis: joint a0's, fixed in the world; the grids start at its lower limit
     fixed0 = {**fixed, a0: float(arm.joints[a0].lower)}
-    theta0 = np.zeros(arm.n)
-    for i, v in fixed0.items():
-        theta0[i] = v
-    c, u = joint_axis(arm, theta0, a0)
+    c, u = _world_axis(arm, fixed, a0)
     j0 = arm.joints[a0]
     sweep = float(j0.upper - j0.lower)
     azimuths = None
@@ -225,6 +227,17 @@ def measure_region(
     swept = FreeJoints(arm, active, fixed, exclude) if method == "sector" else None
     return _section(chain, method, c, u, sweep, box, samples, rng, resolution, swept,
                     active.index(a0), azimuths)
+
+
+def _world_axis(arm: Arm, fixed: dict[int, float],
+                a0: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Joint ``a0``'s axis (a point and its unit direction), fixed in the world: the joints
+    ``fixed`` at their values, ``a0`` at its lower limit, the others at 0."""
+    theta0 = np.zeros(arm.n)
+    for i, v in {**fixed, a0: float(arm.joints[a0].lower)}.items():
+        theta0[i] = v
+    c, u = joint_axis(arm, theta0, a0)
+    return np.asarray(c, dtype=float), np.asarray(u, dtype=float)
 
 
 def _occupy_sector(chain: FreeJoints, to_grid: GridMap, shape: tuple[int, ...], cell: float,
@@ -298,8 +311,12 @@ def _section(chain: FreeJoints, kind: GridKind, c: NDArray[np.float64], u: NDArr
 
 
 def _cartesian(chain: FreeJoints, kind: GridKind, dim: int, box: BoundingBox, samples: int,
-               rng: np.random.Generator, resolution: int | None) -> Region:
-    """A ``plane`` or ``voxel`` measurement: an occupancy grid over the box."""
+               rng: np.random.Generator, resolution: int | None,
+               turning: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None
+               ) -> Region:
+    """A ``plane`` or ``voxel`` measurement: an occupancy grid over the box; ``turning``: the
+    axis (point, direction) of a revolute joint fixed in the world, along which a void thinner
+    than the voxels is looked for (:mod:`~fta.measures.workspace.voids`)."""
     res = grid_resolution(kind, samples, resolution)
     lo, hi = box.lo[:dim], box.hi[:dim]
     cell = float((hi - lo).max()) / res
@@ -320,6 +337,11 @@ def _cartesian(chain: FreeJoints, kind: GridKind, dim: int, box: BoundingBox, sa
     # sub-cell fractions on every grid, with collisions too (collision_boundary.py's points)
     edge = edge_points(surf, occ.occupied, False) if SUBCELL else None
     size, err, mask = grid_size(occ, cell, kind, missed, edge)
+    if edge is not None and kind == "voxel" and turning is not None:
+        assert occ.rep is not None, "an occupancy keeps a configuration per cell"
+        void, void_err = axis_void(surf, mask, mask & ~band_cells(mask, False), occ.rep,
+                                   (turning[0] - origin) / cell, turning[1])
+        size, err = max(size - void * cell**3, 0.0), math.hypot(err, void_err * cell**3)
     grid = WorkspaceGrid(kind, mask, occ.total, origin, cell)
     return Region(WorkspaceSize(size, err, occ.samples, cell, kind, dim), grid=grid,
                   surface=surf)
