@@ -176,6 +176,17 @@ def test_solids_collide_where_inner_capsules_decide(model: str) -> None:
         assert result.isCollision() or contained(arm, geom, [pairs[k]], theta[s:s + 1])[0]
 
 
+def _cube_in_prong() -> np.ndarray:
+    """The fork arm's configurations on a 600 x 600 grid with the cube wholly inside the tall
+    prong (x in [0.3, 0.4], y in [-0.2, 0.3]), clear of its faces."""
+    grid = np.stack(np.meshgrid(np.linspace(-3.1, 3.1, 600), np.linspace(-3.1, 3.1, 600)),
+                    -1).reshape(-1, 2)
+    corners = _square(grid)
+    inside = np.all((corners[..., 0] > 0.305) & (corners[..., 0] < 0.395)
+                    & (corners[..., 1] > -0.195) & (corners[..., 1] < 0.295), axis=1)
+    return grid[inside]
+
+
 def test_both_models_answer_as_their_solids_and_see_a_link_inside_another(
         tmp_path: Path) -> None:
     """The fork arm against the separating axis theorem on the cube's square and, for the
@@ -200,13 +211,7 @@ def test_both_models_answer_as_their_solids_and_see_a_link_inside_another(
     np.testing.assert_array_equal(mesh.check(theta), solid)
     gap = want & ~solid
     assert gap.sum() > 20  # in the hull, not in the fork
-    # the cube inside the tall prong (x in [0.3, 0.4], y in [-0.2, 0.3]), clear of its faces
-    grid = np.stack(np.meshgrid(np.linspace(-3.1, 3.1, 600), np.linspace(-3.1, 3.1, 600)),
-                    -1).reshape(-1, 2)
-    corners = _square(grid)
-    inside = np.all((corners[..., 0] > 0.305) & (corners[..., 0] < 0.395)
-                    & (corners[..., 1] > -0.195) & (corners[..., 1] < 0.295), axis=1)
-    held = grid[inside]
+    held = _cube_in_prong()
     assert len(held) > 5
     assert hull.check(held).all() and mesh.check(held).all()
     # coal's mesh test calls it free there (it intersects triangles); fta's test of a point
@@ -282,12 +287,7 @@ def test_an_open_mesh_wholly_inside_a_closed_one_collides(tmp_path: Path) -> Non
     arm = fta.load(str(path))
     test = self_collision(arm, workers=1)
     assert test.open_meshes == ("link2_0",)
-    grid = np.stack(np.meshgrid(np.linspace(-3.1, 3.1, 600), np.linspace(-3.1, 3.1, 600)),
-                    -1).reshape(-1, 2)
-    corners = _square(grid)
-    inside = np.all((corners[..., 0] > 0.305) & (corners[..., 0] < 0.395)
-                    & (corners[..., 1] > -0.195) & (corners[..., 1] < 0.295), axis=1)
-    held = grid[inside]
+    held = _cube_in_prong()
     assert len(held) > 5 and test.check(held).all()
     pairs = [(p.first, p.second) for p in test.geometry.collisionPairs]
     assert not plain(arm, test.geometry, pairs, held).any()
