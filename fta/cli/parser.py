@@ -153,7 +153,7 @@ def _add_collisions(p: argparse.ArgumentParser) -> None:
     p.add_argument("--collision-model", metavar="M", default=URDF_MODEL,
                    help=f"collision geometry: {URDF_MODEL} (default: the URDF's <collision> "
                         f"elements), {HULL_MODEL} (the same, each mesh's convex hull: on Panda "
-                        "about 40 % of the time, conservative) or a "
+                        "about 40 %% of the time, conservative) or a "
                         "lighter model the robot ships ('fta info' lists them: Panda's "
                         "'primitive' capsules)")
 
