@@ -33,7 +33,6 @@ from fta.measures.workspace.occupancy import (
     MAX_ARC_BYTES,
     MAX_CUT_ARCS,
     Occupancy,
-    band_cells,
     edge_points,
     grid_size,
     occupy,
@@ -339,8 +338,8 @@ def _cartesian(chain: FreeJoints, kind: GridKind, dim: int, box: BoundingBox, sa
     size, err, mask = grid_size(occ, cell, kind, missed, edge)
     if edge is not None and kind == "voxel" and turning is not None:
         assert occ.rep is not None, "an occupancy keeps a configuration per cell"
-        void, void_err = axis_void(surf, mask, mask & ~band_cells(mask, False), occ.rep,
-                                   (turning[0] - origin) / cell, turning[1])
+        void, void_err = axis_void(surf, mask, occ.rep, (turning[0] - origin) / cell,
+                                   turning[1])
         size, err = max(size - void * cell**3, 0.0), math.hypot(err, void_err * cell**3)
     grid = WorkspaceGrid(kind, mask, occ.total, origin, cell)
     return Region(WorkspaceSize(size, err, occ.samples, cell, kind, dim), grid=grid,

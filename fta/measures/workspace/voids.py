@@ -20,6 +20,7 @@ from scipy import ndimage
 
 from fta.measures.workspace.collision_boundary import collision_free_targets
 from fta.measures.workspace.distance import Surface, project_targets
+from fta.measures.workspace.occupancy import band_cells
 
 #: Spacing of the targets along the axis (cells).
 AXIS_STEP = 0.5
@@ -27,14 +28,13 @@ AXIS_STEP = 0.5
 MAX_GAP = 1.5
 
 
-def axis_void(surface: Surface, mask: NDArray[np.bool_], whole: NDArray[np.bool_],
-              rep: NDArray[np.float64], centre: NDArray[np.float64],
-              direction: NDArray[np.float64]) -> tuple[float, float]:
+def axis_void(surface: Surface, mask: NDArray[np.bool_], rep: NDArray[np.float64],
+              centre: NDArray[np.float64], direction: NDArray[np.float64]) -> tuple[float, float]:
     """The volume (cells^3) of a void along an axis inside the cells a voxel grid counts whole.
 
     Args:
         surface: the grid's surface (its chain and map to cell coordinates).
-        mask: the occupied cells; ``whole`` those counted whole (away from the boundary).
+        mask: the occupied cells (those away from the boundary's band count whole).
         rep: (cells, k) a configuration that landed in each cell (flat index).
         centre, direction: the axis, in cell coordinates (a point and a unit vector).
 
@@ -59,6 +59,7 @@ def axis_void(surface: Surface, mask: NDArray[np.bool_], whole: NDArray[np.bool_
     idx = np.floor(points).astype(np.int64)
     ok = np.all((idx >= 0) & (idx < np.array(mask.shape)), axis=1)
     points, idx = points[ok], idx[ok]
+    whole = mask & ~band_cells(mask, False)
     keep = whole[tuple(idx.T)]
     targets, cells = points[keep], idx[keep]
     if not len(targets):
