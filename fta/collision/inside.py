@@ -48,6 +48,11 @@ class Solid:
     #: for points inside them
     hull: NDArray[np.float64] | None = None
 
+    @property
+    def closed_mesh(self) -> bool:
+        """A mesh that bounds a solid: what coal's triangle test misses a geometry inside."""
+        return self.mesh and self.closed
+
     def holds(self, points: NDArray[np.float64]) -> NDArray[np.bool_]:
         """(N,) whether each of ``points`` (N, 3, in the geometry's frame) is inside."""
         p = np.asarray(points, dtype=float)

@@ -190,7 +190,7 @@ def _mesh_core(geo: Any, body: Solid | None, ends: NDArray[np.float64],
     goes below the hull (:func:`~fta.collision.bounds.surface_depth`), so the capsule lies where
     no surface is, in the solid, when a point of the segment is inside (its winding number);
     and whether the mesh is such a solid. Otherwise ``inner`` and ``False``."""
-    if body is not None and not (body.mesh and body.closed):
+    if body is not None and not body.closed_mesh:
         body = None
     depth = surface_depth(geo) if body is not None else None
     if body is None or depth is None or inner - depth <= 0.0:
@@ -594,7 +594,7 @@ class PairChecker:
             sa, sb = self._solids[a], self._solids[b]
             if sa is None or sb is None:
                 continue
-            if (sa.mesh and sa.closed) or (sb.mesh and sb.closed):
+            if sa.closed_mesh or sb.closed_mesh:
                 out.add(k)
         return frozenset(out)
 
